@@ -1,0 +1,88 @@
+#include "foresight/sim/render.hpp"
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <stdexcept>
+
+namespace foresight::sim {
+namespace {
+
+cv::Point to_pixel(const View& view, Vec2 p) {
+  // x to the right, y downwards as in highway-env's viewer
+  return {static_cast<int>(std::lround((p.x - view.center.x) * view.pixels_per_metre + view.width / 2.0)),
+          static_cast<int>(std::lround((p.y - view.center.y) * view.pixels_per_metre + view.height / 2.0))};
+}
+
+void draw_lane(cv::Mat& img, const View& view, const Lane& lane) {
+  const double step = 2.0;  // [m]
+  const int n = std::max(2, static_cast<int>(lane.length / step) + 1);
+  const double visible = (view.width + view.height) / view.pixels_per_metre;
+  for (int side = 0; side < 2; ++side) {
+    const LineType type = lane.line_types[side];
+    if (type == LineType::kNone) continue;
+    const double r = (side == 0 ? -0.5 : 0.5) * lane.width;
+    for (int k = 0; k + 1 < n; ++k) {
+      const double s0 = lane.length * k / (n - 1), s1 = lane.length * (k + 1) / (n - 1);
+      if (type == LineType::kStriped && (k % 3) == 2) continue;
+      const Vec2 a = lane.position(s0, r), b = lane.position(s1, r);
+      if ((a - view.center).norm() > visible) continue;
+      cv::line(img, to_pixel(view, a), to_pixel(view, b), cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
+    }
+  }
+}
+
+}  // namespace
+
+void render_top_down(const Road& road, const View& view, std::vector<unsigned char>* bgr,
+                     const std::vector<std::string>& caption) {
+  bgr->assign(static_cast<size_t>(view.width) * view.height * 3, 0);
+  cv::Mat img(view.height, view.width, CV_8UC3, bgr->data());
+  img.setTo(cv::Scalar(100, 100, 100));
+  const auto& net = road.network();
+  for (int l = 0; l < net.lane_count(); ++l) draw_lane(img, view, net.lane_at(l));
+  auto draw = [&](const Vehicle& v) {
+    cv::Scalar colour(200, 100, 50);  // HV blue (BGR)
+    if (v.kind == VehicleKind::kControlled) colour = cv::Scalar(80, 200, 50);
+    if (v.is_mission) colour = cv::Scalar(0, 220, 240);
+    if (v.kind == VehicleKind::kObstacle) colour = cv::Scalar(160, 160, 160);
+    if (v.crashed) colour = cv::Scalar(40, 40, 230);
+    const auto corners = rectangle_corners(v.position, v.length, v.width, v.heading);
+    cv::Point pts[4];
+    for (int k = 0; k < 4; ++k) pts[k] = to_pixel(view, corners[k]);
+    cv::fillConvexPoly(img, pts, 4, colour, cv::LINE_AA);
+    cv::polylines(img, std::vector<cv::Point>(pts, pts + 4), true, cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
+  };
+  for (const auto& o : road.objects()) draw(o);
+  for (const auto& v : road.vehicles()) draw(v);
+  int y = 16;
+  for (const auto& line : caption) {
+    cv::putText(img, line, {6, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    y += 16;
+  }
+}
+
+struct VideoWriter::Impl {
+  cv::VideoWriter writer;
+  int width, height;
+};
+
+VideoWriter::VideoWriter(const std::string& path, int width, int height, double fps) : impl_(new Impl) {
+  impl_->width = width;
+  impl_->height = height;
+  const bool mp4 = path.size() > 4 && path.substr(path.size() - 4) == ".mp4";
+  const int fourcc = mp4 ? cv::VideoWriter::fourcc('m', 'p', '4', 'v') : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  if (!impl_->writer.open(path, fourcc, fps, cv::Size(width, height))) {
+    throw std::runtime_error("cannot open video file '" + path + "' for writing (use .avi or .mp4)");
+  }
+}
+
+VideoWriter::~VideoWriter() = default;
+
+void VideoWriter::write(const std::vector<unsigned char>& bgr) {
+  cv::Mat img(impl_->height, impl_->width, CV_8UC3, const_cast<unsigned char*>(bgr.data()));
+  impl_->writer.write(img);
+  ++frames_;
+}
+
+}  // namespace foresight::sim

@@ -1,0 +1,237 @@
+// foresight-sim: replays highway-env scenes and runs the five scenarios with simple policies,
+// printing per-episode events and optionally writing a top-down video.
+#include "foresight/common/config.hpp"
+#include "foresight/common/random.hpp"
+#include "foresight/sim/fixture.hpp"
+#include "foresight/sim/render.hpp"
+#include "foresight/sim/scenario.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+using namespace foresight;
+using namespace foresight::sim;
+
+namespace {
+
+const char* kUsage = R"(usage:
+  foresight-sim replay FIXTURE.json [--steps K] [--out OUT.json]
+      Runs a scene in the shared/reference/highway_env format for K steps (default: the file's
+      n_steps) and writes {"steps": [[{x, y, speed, heading, lane, target_lane, crashed}, ...], ...]}
+      with steps[0] the initial state. Without --out, prints a one-line summary.
+  foresight-sim run --scenario NAME [--seed S] [--episodes E] [--policy idle|random]
+                    [--config FILE.json] [--video FILE.avi|FILE.mp4]
+      Runs E episodes (default 1) of highway|merge|exit|intersection|roundabout from seed S
+      (default 0; episode e uses seed S+e) and prints each episode's events. FILE.json holds
+      {"<scenario>": {key: value, ...}} overrides of the defaults in actors/README.md.
+)";
+
+struct Args {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> options;
+};
+
+Args parse(int argc, char** argv, const std::vector<std::string>& known) {
+  Args a;
+  for (int i = 2; i < argc; ++i) {
+    std::string s = argv[i];
+    if (s.rfind("--", 0) == 0) {
+      bool ok = false;
+      for (const auto& k : known) ok |= (k == s);
+      if (!ok) throw std::invalid_argument("unknown option " + s);
+      if (i + 1 >= argc) throw std::invalid_argument("option " + s + " needs a value");
+      a.options[s] = argv[++i];
+    } else {
+      a.positional.push_back(s);
+    }
+  }
+  return a;
+}
+
+long to_integer(const std::string& option, const std::string& value, long lo, long hi) {
+  size_t used = 0;
+  long x = 0;
+  try {
+    x = std::stol(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != value.size() || x < lo || x > hi) {
+    throw std::invalid_argument(option + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                "], got '" + value + "'");
+  }
+  return x;
+}
+
+int cmd_replay(int argc, char** argv) {
+  const Args a = parse(argc, argv, {"--steps", "--out"});
+  if (a.positional.size() != 1) throw std::invalid_argument("replay needs exactly one FIXTURE.json");
+  Fixture f = load_fixture_file(a.positional[0]);
+  const int steps = a.options.count("--steps") ? static_cast<int>(to_integer("--steps", a.options.at("--steps"), 0, 10000000))
+                                               : f.n_steps;
+  Road& road = *f.road;
+  const bool record = a.options.count("--out") > 0;
+  nlohmann::json out_steps = nlohmann::json::array();
+  auto snapshot = [&] {
+    nlohmann::json frame = nlohmann::json::array();
+    for (const auto& v : road.vehicles()) frame.push_back(vehicle_state_json(road, v));
+    out_steps.push_back(std::move(frame));
+  };
+  if (record) snapshot();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < steps; ++k) {
+    road.act();
+    road.step(f.dt);
+    if (record) snapshot();
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (record) {
+    const std::string path = a.options.at("--out");
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp);
+      if (!out) throw std::runtime_error("cannot write '" + path + "'");
+      out << nlohmann::json{{"steps", out_steps}}.dump() << "\n";
+      if (!out) throw std::runtime_error("failed writing '" + path + "'");
+    }
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot rename to '" + path + "'");
+  } else {
+    int crashed = 0;
+    for (const auto& v : road.vehicles()) crashed += v.crashed;
+    const double vs = static_cast<double>(steps) * road.vehicle_count();
+    std::printf("%s: steps=%d vehicles=%d crashed=%d wall=%.6fs vehicle-steps/s=%.0f\n", f.name.c_str(), steps,
+                road.vehicle_count(), crashed, wall, wall > 0 ? vs / wall : 0.0);
+  }
+  return 0;
+}
+
+View view_for(const Simulation& sim) {
+  View v;
+  const auto& road = sim.road();
+  if (sim.config().kind == ScenarioKind::kIntersection || sim.config().kind == ScenarioKind::kRoundabout) {
+    v.width = v.height = 600;
+    v.pixels_per_metre = sim.config().kind == ScenarioKind::kIntersection ? 4.0 : 3.0;
+    return v;
+  }
+  double x = 0;
+  int n = 0;
+  for (int k = 0; k < sim.av_count(); ++k) {
+    const int i = sim.av_index(k);
+    if (i >= 0) {
+      x += road.vehicles()[i].position.x;
+      ++n;
+    }
+  }
+  v.center = {n ? x / n : 0.0, sim.config().kind == ScenarioKind::kMerge ? 6.0 : 4.0};
+  v.width = 1000;
+  v.height = 200;
+  v.pixels_per_metre = 4;
+  return v;
+}
+
+int cmd_run(int argc, char** argv) {
+  const Args a = parse(argc, argv, {"--scenario", "--seed", "--episodes", "--policy", "--video", "--config"});
+  if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
+  if (!a.options.count("--scenario")) throw std::invalid_argument("run needs --scenario NAME");
+  const ScenarioKind kind = scenario_kind(a.options.at("--scenario"));
+  const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
+  const long episodes = a.options.count("--episodes") ? to_integer("--episodes", a.options.at("--episodes"), 1, 1000000) : 1;
+  const std::string policy = a.options.count("--policy") ? a.options.at("--policy") : "idle";
+  if (policy != "idle" && policy != "random") throw std::invalid_argument("--policy must be idle or random");
+  ScenarioConfig cfg = default_scenario_config(kind);
+  nlohmann::json file_json;
+  if (a.options.count("--config")) {
+    const std::string path = a.options.at("--config");
+    file_json = load_json_file(path);
+    ConfigSection root(&file_json, path);
+    cfg = read_scenario_config(kind, root.section(scenario_names()[static_cast<int>(kind)]));
+    for (const auto& name : scenario_names()) (void)root.section(name);
+    root.finish();
+  }
+  Simulation sim(cfg);
+  std::unique_ptr<VideoWriter> video;
+  std::vector<unsigned char> frame;
+  long episode = 0;
+  if (a.options.count("--video")) {
+    const View v0 = view_for(sim);
+    video = std::make_unique<VideoWriter>(a.options.at("--video"), v0.width, v0.height, cfg.simulation_frequency);
+    sim.set_frame_callback([&](const Road& road) {
+      char line[160];
+      std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed + episode, sim.time());
+      render_top_down(road, view_for(sim), &frame, {line});
+      video->write(frame);
+    });
+  }
+  RandomStream policy_rng(static_cast<uint64_t>(seed), 7);
+  for (episode = 0; episode < episodes; ++episode) {
+    sim.reset(static_cast<uint64_t>(seed + episode));
+    std::printf("episode %ld scenario=%s seed=%ld avs=%d vehicles=%d\n", episode, cfg.name.c_str(), seed + episode,
+                sim.av_count(), sim.road().vehicle_count());
+    std::vector<MetaAction> actions(sim.av_count(), MetaAction::kIdle);
+    int lane_changes = 0, crashes = 0;
+    bool success = false;
+    while (!sim.done()) {
+      if (policy == "random") {
+        for (auto& act : actions) act = static_cast<MetaAction>(policy_rng.integer(kActionCount));
+      }
+      const auto& ev = sim.step(actions.data());
+      auto who = [&](int id) {
+        if (id < 0) return "obstacle " + std::to_string(-1 - id);
+        const int i = sim.road().index_of_id(id);
+        const Vehicle* v = i >= 0 ? &sim.road().vehicles()[i] : nullptr;
+        std::string role = !v ? "" : v->kind == VehicleKind::kControlled ? " (AV)" : v->is_mission ? " (mission HV)"
+                                                                      : std::string(" (HV ") + behaviour_name(v->behaviour) + ")";
+        return "vehicle " + std::to_string(id) + role;
+      };
+      for (const auto& c : ev.frames.crashes) {
+        ++crashes;
+        std::printf("  t=%4.1fs crash: %s with %s\n", sim.time(), who(c.a).c_str(), who(c.b).c_str());
+      }
+      lane_changes += static_cast<int>(ev.frames.lane_changes.size());
+      if (ev.mission_success) {
+        success = true;
+        std::printf("  t=%4.1fs mission vehicle %d reached its goal\n", sim.time(), sim.mission_id());
+      }
+      for (int id : ev.offroad) std::printf("  t=%4.1fs vehicle %d off-road\n", sim.time(), id);
+    }
+    double av_distance = 0;
+    int avs = 0;
+    for (int k = 0; k < sim.av_count(); ++k) {
+      const int i = sim.av_index(k);
+      if (i >= 0) {
+        av_distance += sim.road().vehicles()[i].distance_travelled;
+        ++avs;
+      }
+    }
+    std::printf("  end t=%.1fs crashes=%d crashed_any=%s lane_changes=%d mean_av_distance=%.1fm", sim.time(), crashes,
+                sim.any_crash() ? "yes" : "no", lane_changes, avs ? av_distance / avs : 0.0);
+    if (sim.mission_id() >= 0) std::printf(" mission=%s", success ? "success" : "not reached");
+    std::printf("\n");
+  }
+  if (video) std::printf("video: %s (%d frames)\n", a.options.at("--video").c_str(), video->frames());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string cmd = argv[1];
+  try {
+    if (cmd == "replay") return cmd_replay(argc, argv);
+    if (cmd == "run") return cmd_run(argc, argv);
+    std::fprintf(stderr, "foresight-sim: unknown command '%s'\n%s", cmd.c_str(), kUsage);
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "foresight-sim: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,54 @@
+// Validated configuration sections. Every reader states the type, default and allowed range of a
+// key; a wrong type, an out-of-range value or a key nobody asked for is a ConfigError that names
+// the file, the dotted key path and what was allowed. Defaults live next to the reader call, so
+// the code that consumes a value is also its documentation.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace foresight {
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Reads a JSON file; a missing file or a syntax error is a ConfigError naming the file.
+nlohmann::json load_json_file(const std::string& path);
+
+class ConfigSection {
+ public:
+  /// `file` names the source in error messages; `path` is the dotted prefix of this section.
+  ConfigSection(const nlohmann::json* node, std::string file, std::string path = "");
+
+  double number(const std::string& key, double def, double lo, double hi);
+  int integer(const std::string& key, int def, int lo, int hi);
+  bool boolean(const std::string& key, bool def);
+  std::string choice(const std::string& key, const std::string& def, const std::vector<std::string>& allowed);
+  std::vector<double> numbers(const std::string& key, const std::vector<double>& def, double lo, double hi);
+  /// A nested section; an absent key gives an empty section (all defaults).
+  ConfigSection section(const std::string& key);
+  bool has(const std::string& key) const;
+
+  /// Throws if the section holds keys that no reader consumed (typos).
+  void finish() const;
+
+  const std::string& file() const { return file_; }
+  std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+ private:
+  const nlohmann::json* get(const std::string& key);
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
+
+  const nlohmann::json* node_;
+  std::string file_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+}  // namespace foresight

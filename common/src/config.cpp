@@ -1,0 +1,120 @@
+#include "foresight/common/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace foresight {
+
+nlohmann::json load_json_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open file");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw ConfigError(path + ": malformed JSON: " + e.what());
+  }
+}
+
+ConfigSection::ConfigSection(const nlohmann::json* node, std::string file, std::string path)
+    : node_(node), file_(std::move(file)), path_(std::move(path)) {
+  if (node_ && !node_->is_object()) {
+    throw ConfigError(file_ + ": '" + (path_.empty() ? std::string("<root>") : path_) + "' must be an object");
+  }
+}
+
+void ConfigSection::fail(const std::string& key, const std::string& what) const {
+  throw ConfigError(file_ + ": key '" + key_path(key) + "': " + what);
+}
+
+const nlohmann::json* ConfigSection::get(const std::string& key) {
+  used_.insert(key);
+  if (!node_) return nullptr;
+  auto it = node_->find(key);
+  return it == node_->end() ? nullptr : &*it;
+}
+
+bool ConfigSection::has(const std::string& key) const { return node_ && node_->contains(key); }
+
+static std::string range_text(double lo, double hi) {
+  std::ostringstream s;
+  s << "[" << lo << ", " << hi << "]";
+  return s.str();
+}
+
+double ConfigSection::number(const std::string& key, double def, double lo, double hi) {
+  const auto* v = get(key);
+  if (!v) return def;
+  if (!v->is_number()) fail(key, "expected a number in " + range_text(lo, hi) + ", got " + v->dump());
+  const double x = v->get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi) {
+    fail(key, "value " + v->dump() + " is outside the allowed range " + range_text(lo, hi));
+  }
+  return x;
+}
+
+int ConfigSection::integer(const std::string& key, int def, int lo, int hi) {
+  const auto* v = get(key);
+  if (!v) return def;
+  if (!v->is_number_integer()) fail(key, "expected an integer in " + range_text(lo, hi) + ", got " + v->dump());
+  const long long x = v->get<long long>();
+  if (x < lo || x > hi) fail(key, "value " + v->dump() + " is outside the allowed range " + range_text(lo, hi));
+  return static_cast<int>(x);
+}
+
+bool ConfigSection::boolean(const std::string& key, bool def) {
+  const auto* v = get(key);
+  if (!v) return def;
+  if (!v->is_boolean()) fail(key, "expected true or false, got " + v->dump());
+  return v->get<bool>();
+}
+
+std::string ConfigSection::choice(const std::string& key, const std::string& def,
+                                  const std::vector<std::string>& allowed) {
+  const auto* v = get(key);
+  std::string options;
+  for (const auto& a : allowed) options += (options.empty() ? "" : ", ") + a;
+  if (!v) return def;
+  if (!v->is_string()) fail(key, "expected one of {" + options + "}, got " + v->dump());
+  const auto s = v->get<std::string>();
+  for (const auto& a : allowed) {
+    if (a == s) return s;
+  }
+  fail(key, "'" + s + "' is not one of {" + options + "}");
+}
+
+std::vector<double> ConfigSection::numbers(const std::string& key, const std::vector<double>& def, double lo,
+                                           double hi) {
+  const auto* v = get(key);
+  if (!v) return def;
+  if (!v->is_array() || v->empty()) fail(key, "expected a non-empty array of numbers in " + range_text(lo, hi));
+  std::vector<double> out;
+  for (const auto& e : *v) {
+    if (!e.is_number()) fail(key, "expected numbers, got " + e.dump());
+    const double x = e.get<double>();
+    if (!std::isfinite(x) || x < lo || x > hi) {
+      fail(key, "element " + e.dump() + " is outside the allowed range " + range_text(lo, hi));
+    }
+    out.push_back(x);
+  }
+  return out;
+}
+
+ConfigSection ConfigSection::section(const std::string& key) {
+  const auto* v = get(key);
+  if (v && !v->is_object()) fail(key, "expected an object, got " + v->dump());
+  return ConfigSection(v, file_, key_path(key));
+}
+
+void ConfigSection::finish() const {
+  if (!node_) return;
+  for (auto it = node_->begin(); it != node_->end(); ++it) {
+    if (!used_.count(it.key())) {
+      std::string known;
+      for (const auto& k : used_) known += (known.empty() ? "" : ", ") + k;
+      throw ConfigError(file_ + ": unknown key '" + key_path(it.key()) + "' (known keys here: " + known + ")");
+    }
+  }
+}
+
+}  // namespace foresight

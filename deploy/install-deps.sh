@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every Debian package Foresight needs to build, test and run. Idempotent: packages that
+# are already present are skipped by apt-get, and apt-get update runs only when something is missing.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config git
+  libeigen3-dev            # linear algebra (GP, geometry)
+  libopencv-dev            # VelocityMap rendering, videos
+  libsuitesparse-dev       # sparse Cholesky for block-diagonal GP fits
+  nlohmann-json3-dev       # JSON config and fixtures
+  libyaml-cpp-dev          # YAML config
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libfastrtps-dev fastddsgen fastdds-tools default-jre-headless   # DDS transport, IDL generation
+  libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower
+  libhdf5-dev              # dataset files
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install-deps: installing ${missing[*]}"
+$SUDO apt-get update -q
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+echo "install-deps: done"

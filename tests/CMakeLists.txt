@@ -1,0 +1,30 @@
+find_package(GTest REQUIRED)
+set(FORESIGHT_REFERENCE_DIR "${CMAKE_SOURCE_DIR}/../shared/reference/highway_env" CACHE PATH
+    "highway-env reference scenes (shared/reference/highway_env)")
+set(FORESIGHT_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+if(FORESIGHT_BUILD_TESTS)
+  add_executable(foresight_unit_tests
+    unit/test_geometry.cpp
+    unit/test_config.cpp
+    unit/test_lane.cpp
+    unit/test_fidelity.cpp
+    unit/test_scenarios.cpp)
+  target_link_libraries(foresight_unit_tests PRIVATE foresight_sim GTest::gtest GTest::gtest_main)
+  target_compile_definitions(foresight_unit_tests PRIVATE
+    FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
+    FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
+  include(GoogleTest)
+  gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
+
+  # The CLI end to end: replay a reference scene, bad input, a video of each scenario.
+  add_test(NAME cli_sim COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_foresight_sim.sh
+           $<TARGET_FILE:foresight-sim> ${FORESIGHT_REFERENCE_DIR} ${FORESIGHT_TEST_DATA_DIR})
+endif()
+
+if(FORESIGHT_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(foresight_bench_sim bench/bench_sim.cpp)
+  target_link_libraries(foresight_bench_sim PRIVATE foresight_sim benchmark::benchmark)
+  target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
+endif()

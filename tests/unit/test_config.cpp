@@ -1,0 +1,66 @@
+#include "foresight/common/config.hpp"
+#include "foresight/sim/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <functional>
+
+using namespace foresight;
+
+namespace {
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Config, readsValuesAndDefaults) {
+  const auto j = nlohmann::json::parse(R"({"a": 2.5, "n": 3, "flag": true, "mode": "fast", "v": [1, 2]})");
+  ConfigSection s(&j, "cfg.json");
+  EXPECT_DOUBLE_EQ(s.number("a", 0, 0, 10), 2.5);
+  EXPECT_EQ(s.integer("n", 0, 0, 10), 3);
+  EXPECT_TRUE(s.boolean("flag", false));
+  EXPECT_EQ(s.choice("mode", "paper", {"paper", "fast"}), "fast");
+  EXPECT_EQ(s.numbers("v", {}, 0, 5).size(), 2u);
+  EXPECT_DOUBLE_EQ(s.number("absent", 7, 0, 10), 7);
+  EXPECT_NO_THROW(s.finish());
+}
+
+TEST(Config, errorsNameFileKeyAndRange) {
+  const auto j = nlohmann::json::parse(R"({"highway": {"lanes": 12, "lanse": 3, "duration": "long"}})");
+  ConfigSection root(&j, "cfg.json");
+  auto hw = root.section("highway");
+  EXPECT_EQ(error_of([&] { hw.integer("lanes", 4, 1, 8); }),
+            "cfg.json: key 'highway.lanes': value 12 is outside the allowed range [1, 8]");
+  EXPECT_EQ(error_of([&] { hw.number("duration", 18, 1, 600); }),
+            "cfg.json: key 'highway.duration': expected a number in [1, 600], got \"long\"");
+  EXPECT_NE(error_of([&] { hw.finish(); }).find("unknown key 'highway.lanse'"), std::string::npos);
+}
+
+TEST(Config, scenarioReaderRejectsTyposAndBadValues) {
+  using namespace foresight::sim;
+  const auto typo = nlohmann::json::parse(R"({"n_avz": 3})");
+  EXPECT_NE(error_of([&] { read_scenario_config(ScenarioKind::kHighway, ConfigSection(&typo, "f.json", "highway")); })
+                .find("unknown key 'highway.n_avz'"),
+            std::string::npos);
+  const auto bad = nlohmann::json::parse(R"({"behaviour": "reckless"})");
+  EXPECT_NE(error_of([&] { read_scenario_config(ScenarioKind::kMerge, ConfigSection(&bad, "f.json", "merge")); })
+                .find("'reckless' is not one of"),
+            std::string::npos);
+  const auto ok = nlohmann::json::parse(R"({"n_avs": 3, "lanes": 3})");
+  const auto c = read_scenario_config(ScenarioKind::kHighway, ConfigSection(&ok, "f.json", "highway"));
+  EXPECT_EQ(c.n_avs, 3);
+  EXPECT_EQ(c.lanes, 3);
+}
+
+TEST(Config, malformedFileIsAConfigError) {
+  const std::string path = ::testing::TempDir() + "/malformed.json";
+  std::ofstream(path) << "{\"a\": 1,";
+  EXPECT_NE(error_of([&] { load_json_file(path); }).find("malformed JSON"), std::string::npos);
+  EXPECT_NE(error_of([&] { load_json_file(path + ".missing"); }).find("cannot open"), std::string::npos);
+}
