@@ -1,5 +1,6 @@
 #include "foresight/sim/render.hpp"
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -60,6 +61,11 @@ void render_top_down(const Road& road, const View& view, std::vector<unsigned ch
     cv::putText(img, line, {6, y}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     y += 16;
   }
+}
+
+void write_png(const std::string& path, const std::vector<unsigned char>& bgr, int width, int height) {
+  cv::Mat img(height, width, CV_8UC3, const_cast<unsigned char*>(bgr.data()));
+  if (!cv::imwrite(path, img)) throw std::runtime_error("cannot write image '" + path + "'");
 }
 
 struct VideoWriter::Impl {

@@ -169,21 +169,32 @@ bool Road::on_road(int i) const {
   return network_->lane(v.lane_index).on_lane(v.position);
 }
 
-double Road::desired_gap(const Vehicle& p, const Vehicle& ego, const Vehicle& front) const {
+void Road::refresh_directions() {
+  const int n = entity_count();
+  if (dir_epoch_ == epoch_ && static_cast<int>(dir_.size()) == n) return;
+  dir_.resize(n);
+  for (int i = 0; i < n; ++i) dir_[i] = entity(i).direction();
+  dir_epoch_ = epoch_;
+}
+
+double Road::desired_gap(const Vehicle& p, int ego, int front) const {
+  const Vehicle& e = entity(ego);
+  const Vehicle& f = entity(front);
   const double ab = -p.idm.comfort_acc_max * p.idm.comfort_acc_min;
-  const Vec2 dir = ego.direction();
-  const double dv = (ego.velocity() - front.velocity()).dot(dir);
-  return p.idm.distance_wanted + ego.speed * p.idm.time_wanted + ego.speed * dv / (2 * std::sqrt(ab));
+  const Vec2 dir = dir_[ego];
+  const double dv = (dir_[ego] * e.speed - dir_[front] * f.speed).dot(dir);
+  return p.idm.distance_wanted + e.speed * p.idm.time_wanted + e.speed * dv / (2 * std::sqrt(ab));
 }
 
 double Road::idm_acceleration(const Vehicle& p, int ego, int front) {
   if (ego < 0 || !entity(ego).is_vehicle()) return 0.0;
+  refresh_directions();
   const Vehicle& e = entity(ego);
   const double ego_target_speed = std::abs(not_zero(e.target_speed));
   double acc = p.idm.comfort_acc_max * (1 - std::pow(std::max(e.speed, 0.0) / ego_target_speed, p.idm.delta));
   if (front >= 0) {
     const double d = lane_distance(ego, front);
-    const double ratio = desired_gap(p, e, entity(front)) / not_zero(d);
+    const double ratio = desired_gap(p, ego, front) / not_zero(d);
     acc -= p.idm.comfort_acc_max * (ratio * ratio);
   }
   return acc;
@@ -238,6 +249,7 @@ void Road::apply_action(int i, MetaAction action) {
 }
 
 void Road::act() {
+  refresh_directions();
   for (int i = 0; i < vehicle_count(); ++i) {
     switch (vehicles_[i].kind) {
       case VehicleKind::kHuman: act_human(i); break;
@@ -281,7 +293,7 @@ void Road::change_lane_policy(int i) {
         if (k == i || o.kind == VehicleKind::kObstacle) continue;
         if (o.lane_index != v.target_lane_index && o.target_lane_index == v.target_lane_index) {
           const double d = lane_distance(i, k);
-          const double d_star = desired_gap(v, v, o);
+          const double d_star = desired_gap(v, i, k);
           if (0 < d && d < d_star) {
             set_target_lane(v, v.lane_index);
             break;
@@ -359,18 +371,15 @@ void Road::record_crash(const Vehicle& a, int b_id) {
   events_.crashes.push_back({a.id, b_id});
 }
 
-void Road::handle_collisions(int i, int j, double dt) {
+void Road::handle_collisions(int i, int j, double dt, const std::array<Vec2, 4>& corners_i,
+                             const std::array<Vec2, 4>& corners_j) {
   Vehicle& self = vehicles_[i];
   const bool other_is_object = j >= vehicle_count();
   Vehicle& other = other_is_object ? objects_[j - vehicle_count()] : vehicles_[j];
   if (!(self.check_collisions || other.check_collisions)) return;
   if (!(self.collidable && other.collidable)) return;
-  // fast spherical pre-check, with the first vehicle's speed only (as highway-env)
-  const double reach = (self.diagonal() + other.diagonal()) / 2 + self.speed * dt;
-  if (reach < 0 || (other.position - self.position).squared_norm() > reach * reach) return;
-  const auto contact = polygons_intersect(rectangle_corners(self.position, self.length, self.width, self.heading),
-                                          rectangle_corners(other.position, other.length, other.width, other.heading),
-                                          self.velocity() * dt, other.velocity() * dt);
+  const auto contact =
+      polygons_intersect(corners_i, corners_j, dir_[i] * (self.speed * dt), dir_[j] * (other.speed * dt));
   if (contact.will_intersect && self.solid && other.solid) {
     if (other.kind == VehicleKind::kObstacle) {
       self.impact = contact.translation;
@@ -400,11 +409,27 @@ void Road::step(double dt) {
     if (v.kind != VehicleKind::kObstacle) step_vehicle(v, dt);
   }
   invalidate();
+  // Fast spherical pre-check over all pairs i < j, with the first vehicle's speed only (as
+  // highway-env), on packed arrays; the separating-axis test runs for the few close pairs.
   const int n = vehicle_count();
   const int m = entity_count();
+  refresh_directions();
+  broad_.resize(m);
+  corners_.resize(m);
+  for (int i = 0; i < m; ++i) {
+    const Vehicle& v = entity(i);
+    broad_[i] = {v.position.x, v.position.y, v.diagonal() / 2, v.speed * dt};
+    corners_[i] = rectangle_corners(v.position, v.length, v.width, dir_[i]);
+  }
   for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) handle_collisions(i, j, dt);
-    for (int j = n; j < m; ++j) handle_collisions(i, j, dt);
+    const Broad a = broad_[i];
+    for (int j = i + 1; j < m; ++j) {
+      const Broad& b = broad_[j];
+      const double reach = a.half_diagonal + b.half_diagonal + a.travel;
+      const double dx = b.x - a.x, dy = b.y - a.y;
+      if (reach < 0 || dx * dx + dy * dy > reach * reach) continue;
+      handle_collisions(i, j, dt, corners_[i], corners_[j]);
+    }
   }
 }
 

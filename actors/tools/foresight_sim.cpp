@@ -29,6 +29,8 @@ const char* kUsage = R"(usage:
       Runs E episodes (default 1) of highway|merge|exit|intersection|roundabout from seed S
       (default 0; episode e uses seed S+e) and prints each episode's events. FILE.json holds
       {"<scenario>": {key: value, ...}} overrides of the defaults in actors/README.md.
+  foresight-sim snapshot --scenario NAME [--seed S] [--time T] [--config FILE.json] --out FILE.png
+      Runs one episode with idle AVs for T seconds (default 0) and writes a top-down picture.
 )";
 
 struct Args {
@@ -134,25 +136,52 @@ View view_for(const Simulation& sim) {
   return v;
 }
 
+/// The scenario named by --scenario with the overrides of --config (every section validated).
+ScenarioConfig scenario_from_args(const Args& a) {
+  if (!a.options.count("--scenario")) throw std::invalid_argument("needs --scenario NAME");
+  const ScenarioKind kind = scenario_kind(a.options.at("--scenario"));
+  ScenarioConfig cfg = default_scenario_config(kind);
+  if (a.options.count("--config")) {
+    const std::string path = a.options.at("--config");
+    const nlohmann::json file_json = load_json_file(path);
+    ConfigSection root(&file_json, path);
+    for (size_t k = 0; k < scenario_names().size(); ++k) {
+      const ScenarioConfig c = read_scenario_config(static_cast<ScenarioKind>(k), root.section(scenario_names()[k]));
+      if (c.kind == kind) cfg = c;
+    }
+    root.finish();
+  }
+  return cfg;
+}
+
+int cmd_snapshot(int argc, char** argv) {
+  const Args a = parse(argc, argv, {"--scenario", "--seed", "--time", "--config", "--out"});
+  if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
+  if (!a.options.count("--out")) throw std::invalid_argument("snapshot needs --out FILE.png");
+  const ScenarioConfig cfg = scenario_from_args(a);
+  const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
+  const long t = a.options.count("--time") ? to_integer("--time", a.options.at("--time"), 0, 600) : 0;
+  Simulation sim(cfg);
+  sim.reset(static_cast<uint64_t>(seed));
+  std::vector<MetaAction> idle(sim.av_count(), MetaAction::kIdle);
+  while (sim.time() < t - 1e-9 && !sim.done()) sim.step(idle.data());
+  const View view = view_for(sim);
+  std::vector<unsigned char> frame;
+  char line[160];
+  std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed, sim.time());
+  render_top_down(sim.road(), view, &frame, {line});
+  write_png(a.options.at("--out"), frame, view.width, view.height);
+  return 0;
+}
+
 int cmd_run(int argc, char** argv) {
   const Args a = parse(argc, argv, {"--scenario", "--seed", "--episodes", "--policy", "--video", "--config"});
   if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
-  if (!a.options.count("--scenario")) throw std::invalid_argument("run needs --scenario NAME");
-  const ScenarioKind kind = scenario_kind(a.options.at("--scenario"));
+  const ScenarioConfig cfg = scenario_from_args(a);
   const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
   const long episodes = a.options.count("--episodes") ? to_integer("--episodes", a.options.at("--episodes"), 1, 1000000) : 1;
   const std::string policy = a.options.count("--policy") ? a.options.at("--policy") : "idle";
   if (policy != "idle" && policy != "random") throw std::invalid_argument("--policy must be idle or random");
-  ScenarioConfig cfg = default_scenario_config(kind);
-  nlohmann::json file_json;
-  if (a.options.count("--config")) {
-    const std::string path = a.options.at("--config");
-    file_json = load_json_file(path);
-    ConfigSection root(&file_json, path);
-    cfg = read_scenario_config(kind, root.section(scenario_names()[static_cast<int>(kind)]));
-    for (const auto& name : scenario_names()) (void)root.section(name);
-    root.finish();
-  }
   Simulation sim(cfg);
   std::unique_ptr<VideoWriter> video;
   std::vector<unsigned char> frame;
@@ -228,6 +257,7 @@ int main(int argc, char** argv) {
   try {
     if (cmd == "replay") return cmd_replay(argc, argv);
     if (cmd == "run") return cmd_run(argc, argv);
+    if (cmd == "snapshot") return cmd_snapshot(argc, argv);
     std::fprintf(stderr, "foresight-sim: unknown command '%s'\n%s", cmd.c_str(), kUsage);
     return 2;
   } catch (const std::exception& e) {

@@ -14,15 +14,13 @@ static void BM_DenseScene(benchmark::State& state) {
   const int frames = static_cast<int>(state.range(0));
   int64_t vehicle_steps = 0;
   for (auto _ : state) {
-    state.PauseTiming();
-    Fixture fresh = load_fixture_file(path);  // the same 150-step scene every iteration
-    state.ResumeTiming();
+    Road road = *f.road;  // the same 150-step scene every iteration (a copy is ~1% of the steps)
     for (int k = 0; k < frames; ++k) {
-      fresh.road->act();
-      fresh.road->step(fresh.dt);
+      road.act();
+      road.step(f.dt);
     }
-    vehicle_steps += static_cast<int64_t>(frames) * fresh.road->vehicle_count();
-    benchmark::DoNotOptimize(fresh.road->vehicles().data());
+    vehicle_steps += static_cast<int64_t>(frames) * road.vehicle_count();
+    benchmark::DoNotOptimize(road.vehicles().data());
   }
   state.SetItemsProcessed(vehicle_steps);
   state.counters["vehicles"] = f.road->vehicle_count();

@@ -20,6 +20,9 @@ struct View {
 void render_top_down(const Road& road, const View& view, std::vector<unsigned char>* bgr,
                      const std::vector<std::string>& caption = {});
 
+/// Writes a BGR image as PNG; throws std::runtime_error on failure.
+void write_png(const std::string& path, const std::vector<unsigned char>& bgr, int width, int height);
+
 /// Writes frames to a video file (.avi with MJPG, .mp4 with mp4v).
 class VideoWriter {
  public:

@@ -8,6 +8,7 @@
 #include "foresight/sim/road_network.hpp"
 #include "foresight/sim/vehicle.hpp"
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -100,7 +101,8 @@ class Road {
   }
 
   FrameEvents& events() { return events_; }
-  /// Drop cached lane coordinates after moving vehicles from outside act()/step().
+  /// Drop cached lane coordinates and directions after moving or turning vehicles from outside
+  /// act()/step().
   void invalidate() { ++epoch_; }
 
  private:
@@ -115,10 +117,11 @@ class Road {
   double steering_control(const Vehicle& v, const LaneIndex& target) const;
   void change_lane_policy(int i);
   bool mobil(int i, const LaneIndex& lane);
-  double desired_gap(const Vehicle& params_of, const Vehicle& ego, const Vehicle& front) const;
+  double desired_gap(const Vehicle& params_of, int ego, int front) const;
   void set_target_lane(Vehicle& v, const LaneIndex& lane);
   void step_vehicle(Vehicle& v, double dt);
-  void handle_collisions(int i, int j, double dt);
+  void handle_collisions(int i, int j, double dt, const std::array<Vec2, 4>& corners_i,
+                         const std::array<Vec2, 4>& corners_j);
   void enforce_road_rules();
   bool is_conflict_possible(const Vehicle& a, const Vehicle& b) const;
   void record_crash(const Vehicle& a, int b_id);
@@ -138,6 +141,18 @@ class Road {
   bool regulated_ = false;
   int regulation_frequency_ = 2;
   long steps_ = 0;
+
+  /// Per-entity direction (cos, sin of heading), refreshed whenever headings may have changed:
+  /// headings are constant during act(), and IDM/MOBIL evaluate them many times per vehicle.
+  void refresh_directions();
+  std::vector<Vec2> dir_;
+  uint64_t dir_epoch_ = 0;
+
+  struct Broad {
+    double x, y, half_diagonal, travel;
+  };
+  std::vector<Broad> broad_;  // collision pre-check scratch, reused every frame
+  std::vector<std::array<Vec2, 4>> corners_;
 
   FrameEvents events_;
   std::vector<uint64_t> crashed_pairs_;

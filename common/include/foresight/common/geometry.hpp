@@ -55,8 +55,8 @@ inline double lmap(double v, double x0, double x1, double y0, double y1) {
 
 /// Corners of an oriented rectangle, in the order highway-env's RoadObject.polygon() uses:
 /// (-l/2,-w/2), (-l/2,+w/2), (+l/2,+w/2), (+l/2,-w/2), rotated by heading about the centre.
-inline std::array<Vec2, 4> rectangle_corners(Vec2 centre, double length, double width, double heading) {
-  const double c = std::cos(heading), s = std::sin(heading);
+inline std::array<Vec2, 4> rectangle_corners(Vec2 centre, double length, double width, Vec2 direction) {
+  const double c = direction.x, s = direction.y;
   const double hl = length / 2.0, hw = width / 2.0;
   const double local[4][2] = {{-hl, -hw}, {-hl, hw}, {hl, hw}, {hl, -hw}};
   std::array<Vec2, 4> out;
@@ -64,6 +64,9 @@ inline std::array<Vec2, 4> rectangle_corners(Vec2 centre, double length, double 
     out[i] = {c * local[i][0] - s * local[i][1] + centre.x, s * local[i][0] + c * local[i][1] + centre.y};
   }
   return out;
+}
+inline std::array<Vec2, 4> rectangle_corners(Vec2 centre, double length, double width, double heading) {
+  return rectangle_corners(centre, length, width, Vec2{std::cos(heading), std::sin(heading)});
 }
 
 struct PolygonContact {
