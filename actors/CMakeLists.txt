@@ -16,3 +16,9 @@ target_include_directories(foresight_render SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS
 
 add_executable(foresight-sim tools/foresight_sim.cpp)
 target_link_libraries(foresight-sim PRIVATE foresight_sim foresight_render)
+
+# Observations, rewards and the multi-agent environment (own rasteriser: no OpenCV in actors).
+add_library(foresight_env src/env/observation.cpp src/env/reward.cpp src/env/env.cpp)
+target_include_directories(foresight_env PUBLIC include)
+target_link_libraries(foresight_env PUBLIC foresight_sim)
+target_link_libraries(foresight-sim PRIVATE foresight_env)

@@ -9,12 +9,16 @@ if(FORESIGHT_BUILD_TESTS)
     unit/test_config.cpp
     unit/test_lane.cpp
     unit/test_fidelity.cpp
-    unit/test_scenarios.cpp)
-  target_link_libraries(foresight_unit_tests PRIVATE foresight_sim GTest::gtest GTest::gtest_main)
+    unit/test_scenarios.cpp
+    unit/test_env.cpp)
+  target_link_libraries(foresight_unit_tests PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
+  add_executable(foresight_alloc_test unit/test_alloc.cpp)
+  target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   include(GoogleTest)
+  gtest_discover_tests(foresight_alloc_test DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
 
   # The CLI end to end: replay a reference scene, bad input, a video of each scenario.

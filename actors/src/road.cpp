@@ -97,6 +97,17 @@ Vehicle Road::make_human_on_lane(LaneIndex lane, double longitudinal, double spe
   return make_human(l.position(longitudinal, 0.0), l.heading_at(longitudinal), speed);
 }
 
+void Road::clear() {
+  vehicles_.clear();
+  objects_.clear();
+  next_id_ = 0;
+  regulated_ = false;
+  steps_ = 0;
+  events_.clear();
+  crashed_pairs_.clear();
+  invalidate();
+}
+
 int Road::add_vehicle(Vehicle v) {
   v.id = next_id_++;
   vehicles_.push_back(std::move(v));

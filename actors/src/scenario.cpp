@@ -342,7 +342,11 @@ Vehicle Simulation::make_hv(Vehicle v) {
 
 void Simulation::reset(uint64_t seed) {
   rng_.reseed(seed, 0x5CE7A210);
-  road_ = std::make_unique<Road>(network_);
+  if (road_) {
+    road_->clear();
+  } else {
+    road_ = std::make_unique<Road>(network_);
+  }
   av_ids_.clear();
   mission_id_ = -1;
   mission_done_ = false;

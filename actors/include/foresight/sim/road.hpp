@@ -51,6 +51,9 @@ class Road {
   /// Creates a vehicle at (lane, longitudinal) with the lane's heading there.
   Vehicle make_human_on_lane(LaneIndex lane, double longitudinal, double speed) const;
 
+  /// Removes every vehicle and object and resets ids, events and the regulation clock, keeping
+  /// buffer capacity (so that a reset episode does not allocate in its first steps).
+  void clear();
   int add_vehicle(Vehicle v);  ///< returns the list index; assigns the id
   void add_object(Vehicle o);
   /// Removes vehicles for which keep(v) is false, keeping order.
