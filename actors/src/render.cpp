@@ -4,6 +4,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 
 namespace foresight::sim {
@@ -66,6 +68,79 @@ void render_top_down(const Road& road, const View& view, std::vector<unsigned ch
 void write_png(const std::string& path, const std::vector<unsigned char>& bgr, int width, int height) {
   cv::Mat img(height, width, CV_8UC3, const_cast<unsigned char*>(bgr.data()));
   if (!cv::imwrite(path, img)) throw std::runtime_error("cannot write image '" + path + "'");
+}
+
+std::vector<unsigned char> velocity_map_picture(const float* vm, int channels, int width, int height, int scale) {
+  const int W = width * scale, H = height * scale;
+  std::vector<unsigned char> out(static_cast<size_t>(W) * H * 3, 0);
+  // BGR colour per layer: road white, AV green, HV blue, mission yellow
+  const double colours[4][3] = {{255, 255, 255}, {60, 220, 60}, {255, 120, 40}, {0, 230, 255}};
+  const size_t plane = static_cast<size_t>(width) * height;
+  for (int r = 0; r < height; ++r) {
+    for (int c = 0; c < width; ++c) {
+      double bgr[3] = {0, 0, 0};
+      for (int l = 0; l < channels; ++l) {
+        const double v = std::min(1.0, std::max(0.0, static_cast<double>(vm[l * plane + r * width + c])));
+        const auto& col = colours[channels == 1 ? 0 : l];
+        for (int k = 0; k < 3; ++k) bgr[k] = std::max(bgr[k], v * col[k]);
+      }
+      for (int dy = 0; dy < scale; ++dy) {
+        for (int dx = 0; dx < scale; ++dx) {
+          unsigned char* p = &out[(static_cast<size_t>(r * scale + dy) * W + c * scale + dx) * 3];
+          for (int k = 0; k < 3; ++k) p[k] = static_cast<unsigned char>(bgr[k]);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+void write_plane_png(const std::string& path, const float* plane, int width, int height, int scale) {
+  cv::Mat img(height, width, CV_32F, const_cast<float*>(plane));
+  cv::Mat grey;
+  img.convertTo(grey, CV_8U, 255.0);
+  cv::Mat big;
+  cv::resize(grey, big, cv::Size(width * scale, height * scale), 0, 0, cv::INTER_NEAREST);
+  if (!cv::imwrite(path, big)) throw std::runtime_error("cannot write image '" + path + "'");
+}
+
+void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const std::vector<unsigned char>& src,
+           int src_width, int src_height, int x0, int y0) {
+  for (int r = -1; r <= src_height; ++r) {
+    for (int c = -1; c <= src_width; ++c) {
+      const int y = y0 + r, x = x0 + c;
+      if (x < 0 || y < 0 || x >= dst_width || y >= dst_height) continue;
+      unsigned char* p = &(*dst)[(static_cast<size_t>(y) * dst_width + x) * 3];
+      const bool border = r < 0 || c < 0 || r == src_height || c == src_width;
+      for (int k = 0; k < 3; ++k) {
+        p[k] = border ? 255 : src[(static_cast<size_t>(r) * src_width + c) * 3 + k];
+      }
+    }
+  }
+}
+
+void write_npy(const std::string& path, const float* data, const std::vector<int>& shape) {
+  std::string dims;
+  size_t count = 1;
+  for (size_t k = 0; k < shape.size(); ++k) {
+    dims += (k ? ", " : "") + std::to_string(shape[k]);
+    count *= static_cast<size_t>(shape[k]);
+  }
+  if (shape.size() == 1) dims += ",";  // a one-element tuple
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + dims + "), }";
+  const size_t total = 10 + header.size() + 1;
+  header.append((64 - total % 64) % 64, ' ');
+  header += '\n';
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error("cannot write '" + path + "'");
+  const unsigned char magic[8] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0};
+  const uint16_t len = static_cast<uint16_t>(header.size());
+  const unsigned char len_le[2] = {static_cast<unsigned char>(len & 0xff), static_cast<unsigned char>(len >> 8)};
+  bool ok = std::fwrite(magic, 1, 8, f) == 8 && std::fwrite(len_le, 1, 2, f) == 2 &&
+            std::fwrite(header.data(), 1, header.size(), f) == header.size() &&
+            std::fwrite(data, sizeof(float), count, f) == count;
+  ok &= std::fclose(f) == 0;
+  if (!ok) throw std::runtime_error("failed writing '" + path + "'");
 }
 
 struct VideoWriter::Impl {

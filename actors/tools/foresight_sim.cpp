@@ -2,6 +2,7 @@
 // printing per-episode events and optionally writing a top-down video.
 #include "foresight/common/config.hpp"
 #include "foresight/common/random.hpp"
+#include "foresight/env/env.hpp"
 #include "foresight/sim/fixture.hpp"
 #include "foresight/sim/render.hpp"
 #include "foresight/sim/scenario.hpp"
@@ -29,6 +30,11 @@ const char* kUsage = R"(usage:
       Runs E episodes (default 1) of highway|merge|exit|intersection|roundabout from seed S
       (default 0; episode e uses seed S+e) and prints each episode's events. FILE.json holds
       {"<scenario>": {key: value, ...}} overrides of the defaults in actors/README.md.
+  foresight-sim observe --scenario NAME [--seed S] [--step K] [--agent A] [--config FILE.json] --out DIR
+      Runs K policy steps (default 0) with idle AVs and writes what AV A (default 0) sees: one PNG
+      per VelocityMap layer (vm_road.png, vm_av.png, vm_hv.png, vm_mission.png, or vm_summed.png),
+      a colour composite vm.png, the raw floats vm.npy ([C][H][W] float32, NumPy format) and K as
+      k.csv. FILE.json may also hold "observation" and "reward" sections.
   foresight-sim snapshot --scenario NAME [--seed S] [--time T] [--config FILE.json] --out FILE.png
       Runs one episode with idle AVs for T seconds (default 0) and writes a top-down picture.
 )";
@@ -136,22 +142,57 @@ View view_for(const Simulation& sim) {
   return v;
 }
 
-/// The scenario named by --scenario with the overrides of --config (every section validated).
-ScenarioConfig scenario_from_args(const Args& a) {
+/// The environment of --scenario with the overrides of --config (every section validated).
+env::EnvConfig env_from_args(const Args& a) {
   if (!a.options.count("--scenario")) throw std::invalid_argument("needs --scenario NAME");
   const ScenarioKind kind = scenario_kind(a.options.at("--scenario"));
-  ScenarioConfig cfg = default_scenario_config(kind);
-  if (a.options.count("--config")) {
-    const std::string path = a.options.at("--config");
-    const nlohmann::json file_json = load_json_file(path);
-    ConfigSection root(&file_json, path);
-    for (size_t k = 0; k < scenario_names().size(); ++k) {
-      const ScenarioConfig c = read_scenario_config(static_cast<ScenarioKind>(k), root.section(scenario_names()[k]));
-      if (c.kind == kind) cfg = c;
-    }
-    root.finish();
+  if (!a.options.count("--config")) return env::default_env_config(kind);
+  const std::string path = a.options.at("--config");
+  return env::read_env_config(load_json_file(path), path, kind);
+}
+
+ScenarioConfig scenario_from_args(const Args& a) { return env_from_args(a).scenario; }
+
+int cmd_observe(int argc, char** argv) {
+  const Args a = parse(argc, argv, {"--scenario", "--seed", "--step", "--agent", "--config", "--out"});
+  if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
+  if (!a.options.count("--out")) throw std::invalid_argument("observe needs --out DIR");
+  env::MultiAgentEnv e(env_from_args(a));
+  const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
+  const long steps = a.options.count("--step") ? to_integer("--step", a.options.at("--step"), 0, 10000) : 0;
+  e.reset(static_cast<uint64_t>(seed));
+  const long agent = a.options.count("--agent") ? to_integer("--agent", a.options.at("--agent"), 0, e.agent_count() - 1) : 0;
+  std::vector<MetaAction> idle(e.agent_count(), MetaAction::kIdle);
+  for (long k = 0; k < steps && !e.episode_done(); ++k) e.step(idle.data());
+  const auto& oc = e.config().observation;
+  const std::string dir = a.options.at("--out");
+  const int scale = oc.width <= 200 ? 4 : 2;
+  const float* vm = e.vm_frame(static_cast<int>(agent), 0);
+  const size_t plane = static_cast<size_t>(oc.width) * oc.height;
+  const char* names[4] = {"road", "av", "hv", "mission"};
+  for (int l = 0; l < oc.channels(); ++l) {
+    write_plane_png(dir + "/vm_" + (oc.summed ? "summed" : names[l]) + ".png", vm + l * plane, oc.width, oc.height, scale);
   }
-  return cfg;
+  write_png(dir + "/vm.png", velocity_map_picture(vm, oc.channels(), oc.width, oc.height, scale), oc.width * scale,
+            oc.height * scale);
+  write_npy(dir + "/vm.npy", vm, {oc.channels(), oc.height, oc.width});
+  {
+    std::ofstream k(dir + "/k.csv");
+    if (!k) throw std::runtime_error("cannot write '" + dir + "/k.csv'");
+    k << "presence,x,y,v,psi\n";
+    const float* km = e.k_frame(static_cast<int>(agent), 0);
+    for (int r = 0; r < oc.k_rows(); ++r) {
+      for (int c = 0; c < env::ObservationConfig::kColumns; ++c) {
+        k << (c ? "," : "") << km[r * env::ObservationConfig::kColumns + c];
+      }
+      k << "\n";
+    }
+    if (!k) throw std::runtime_error("failed writing '" + dir + "/k.csv'");
+  }
+  std::printf("agent %ld (vehicle %d) of %s seed %ld at t=%.0fs: %dx%d px, %d channel(s) -> %s\n", agent,
+              e.agent(static_cast<int>(agent)).vehicle_id, e.config().scenario.name.c_str(), seed,
+              e.simulation().time(), oc.width, oc.height, oc.channels(), dir.c_str());
+  return 0;
 }
 
 int cmd_snapshot(int argc, char** argv) {
@@ -177,7 +218,12 @@ int cmd_snapshot(int argc, char** argv) {
 int cmd_run(int argc, char** argv) {
   const Args a = parse(argc, argv, {"--scenario", "--seed", "--episodes", "--policy", "--video", "--config"});
   if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
-  const ScenarioConfig cfg = scenario_from_args(a);
+  const env::EnvConfig env_cfg = env_from_args(a);
+  const ScenarioConfig& cfg = env_cfg.scenario;
+  const auto& oc = env_cfg.observation;
+  std::vector<float> vm(oc.frame_floats());
+  std::vector<unsigned char> visible;
+  std::vector<int> av_list;
   const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
   const long episodes = a.options.count("--episodes") ? to_integer("--episodes", a.options.at("--episodes"), 1, 1000000) : 1;
   const std::string policy = a.options.count("--policy") ? a.options.at("--policy") : "idle";
@@ -192,7 +238,19 @@ int cmd_run(int argc, char** argv) {
     sim.set_frame_callback([&](const Road& road) {
       char line[160];
       std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed + episode, sim.time());
-      render_top_down(road, view_for(sim), &frame, {line});
+      const View view = view_for(sim);
+      render_top_down(road, view, &frame, {line});
+      // inset: what AV 0 sees (its VelocityMap, upscaled)
+      av_list.clear();
+      for (int k = 0; k < sim.av_count(); ++k) av_list.push_back(sim.av_index(k));
+      if (!av_list.empty() && av_list[0] >= 0) {
+        env::perceived_vehicles(road, oc, av_list[0], av_list, &visible);
+        env::render_velocity_map(road, oc, av_list[0], visible, vm.data());
+        const int scale = std::max(1, std::min(view.width / 3 / oc.width, (view.height / 3) / oc.height));
+        const auto inset = velocity_map_picture(vm.data(), oc.channels(), oc.width, oc.height, scale);
+        paste(&frame, view.width, view.height, inset, oc.width * scale, oc.height * scale,
+              view.width - oc.width * scale - 4, view.height - oc.height * scale - 4);
+      }
       video->write(frame);
     });
   }
@@ -258,6 +316,7 @@ int main(int argc, char** argv) {
     if (cmd == "replay") return cmd_replay(argc, argv);
     if (cmd == "run") return cmd_run(argc, argv);
     if (cmd == "snapshot") return cmd_snapshot(argc, argv);
+    if (cmd == "observe") return cmd_observe(argc, argv);
     std::fprintf(stderr, "foresight-sim: unknown command '%s'\n%s", cmd.c_str(), kUsage);
     return 2;
   } catch (const std::exception& e) {

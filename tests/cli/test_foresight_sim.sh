@@ -45,4 +45,28 @@ for s in highway merge exit intersection roundabout; do
   grep -q "^episode 0 scenario=$s" "$work/$s.txt" || fail "$s: no episode line"
   [ -s "$work/$s.avi" ] || fail "$s: empty video"
 done
+# observe: PNG per layer, raw floats with the right size, K as CSV with padding rows
+mkdir -p "$work/obs"
+"$SIM" observe --scenario roundabout --seed 2 --step 3 --agent 1 --out "$work/obs" > /dev/null
+for f in vm_road.png vm_av.png vm_hv.png vm_mission.png vm.png vm.npy k.csv; do
+  [ -s "$work/obs/$f" ] || fail "observe: missing $f"
+done
+python3 - "$work/obs" <<'PY' || fail "observe output"
+import struct, sys
+d = open(sys.argv[1] + "/vm.npy", "rb").read()
+assert d[:6] == b"\x93NUMPY"
+n = struct.unpack("<H", d[8:10])[0]
+header = d[10:10 + n].decode()
+assert "(4, 32, 128)" in header, header
+assert len(d) - 10 - n == 4 * 32 * 128 * 4
+rows = open(sys.argv[1] + "/k.csv").read().split()
+assert rows[0] == "presence,x,y,v,psi" and len(rows) == 10, rows
+assert rows[1].startswith("1,0,0,")
+PY
+if "$SIM" observe --scenario highway --agent 9 --out "$work/obs" 2> "$work/err"; then fail "bad agent accepted"; fi
+grep -q -- "--agent must be an integer in \[0, 5\]" "$work/err" || fail "unclear agent error: $(cat "$work/err")"
+echo '{"observation": {"preset": "tiny"}}' > "$work/cfg2.json"
+if "$SIM" observe --scenario highway --config "$work/cfg2.json" --out "$work/obs" 2> "$work/err"; then fail "bad preset accepted"; fi
+grep -q "observation.preset" "$work/err" || fail "unclear preset error: $(cat "$work/err")"
+
 echo "cli_sim: all checks passed"

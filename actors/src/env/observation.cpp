@@ -223,10 +223,11 @@ void kinematic_matrix(const Road& road, const ObservationConfig& cfg, int ego, c
     const Vec2 d = v.position - e.position;
     float* r = out + row * ObservationConfig::kColumns;
     r[0] = 1.0f;
-    r[1] = static_cast<float>(d.dot(dir) / cfg.k_position_scale);
-    r[2] = static_cast<float>(d.dot(perp) / cfg.k_position_scale);
+    // "+ 0.0f" turns -0 into 0 (the ego row is exactly zero)
+    r[1] = static_cast<float>(d.dot(dir) / cfg.k_position_scale) + 0.0f;
+    r[2] = static_cast<float>(d.dot(perp) / cfg.k_position_scale) + 0.0f;
     r[3] = static_cast<float>(v.speed / Vehicle::kMaxSpeed);
-    r[4] = static_cast<float>(wrap_to_pi(v.heading - e.heading) / kPi);
+    r[4] = static_cast<float>(wrap_to_pi(v.heading - e.heading) / kPi) + 0.0f;
   };
   write(0, e);
   // nearest perceived vehicles: partial selection over (distance, index) pairs on the stack

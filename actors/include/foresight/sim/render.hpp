@@ -23,6 +23,18 @@ void render_top_down(const Road& road, const View& view, std::vector<unsigned ch
 /// Writes a BGR image as PNG; throws std::runtime_error on failure.
 void write_png(const std::string& path, const std::vector<unsigned char>& bgr, int width, int height);
 
+/// Colour picture of a VelocityMap ([C][H][W] floats, C = 4 layers or 1 summed), each pixel
+/// upscaled to scale x scale: road white, AVs green, HVs blue, mission vehicle yellow, brightness
+/// = value. Returns BGR bytes of (width*scale) x (height*scale).
+std::vector<unsigned char> velocity_map_picture(const float* vm, int channels, int width, int height, int scale);
+/// Grey PNG of one plane (value 0..1 -> 0..255), upscaled.
+void write_plane_png(const std::string& path, const float* plane, int width, int height, int scale);
+/// Pastes a BGR picture into a larger BGR image at (x0, y0), with a one-pixel white frame.
+void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const std::vector<unsigned char>& src,
+           int src_width, int src_height, int x0, int y0);
+/// Writes a float32 array as a NumPy .npy file (format 1.0, C order).
+void write_npy(const std::string& path, const float* data, const std::vector<int>& shape);
+
 /// Writes frames to a video file (.avi with MJPG, .mp4 with mp4v).
 class VideoWriter {
  public:
