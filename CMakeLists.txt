@@ -25,7 +25,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 
 add_subdirectory(common)
 add_subdirectory(actors)
-# idl/, learner/ and predictor/ are built by later parts (see their README.md): not yet implemented.
+add_subdirectory(predictor)
+add_subdirectory(learner)
 
 if(FORESIGHT_BUILD_TESTS OR FORESIGHT_BUILD_BENCHMARKS)
   enable_testing()

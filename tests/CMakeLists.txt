@@ -32,3 +32,6 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   target_link_libraries(foresight_bench_sim PRIVATE foresight_env benchmark::benchmark)
   target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
 endif()
+
+add_subdirectory(learner)
+add_subdirectory(predictor)

@@ -1,0 +1,1 @@
+# Networks and learner core (libtorch): see learner/README.md.

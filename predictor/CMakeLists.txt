@@ -1,0 +1,1 @@
+# Predictor (GP, baselines, HPN): see predictor/README.md.
