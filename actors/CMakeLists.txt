@@ -22,3 +22,16 @@ add_library(foresight_env src/env/observation.cpp src/env/reward.cpp src/env/env
 target_include_directories(foresight_env PUBLIC include)
 target_link_libraries(foresight_env PUBLIC foresight_sim)
 target_link_libraries(foresight-sim PRIVATE foresight_env)
+
+add_executable(foresight-monitor tools/monitor.cpp)
+target_link_libraries(foresight-monitor PRIVATE foresight_dds foresight_idl)
+
+add_executable(foresight-curve tools/curve.cpp)
+target_link_libraries(foresight-curve PRIVATE ${OpenCV_LIBS})
+target_include_directories(foresight-curve SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
+add_executable(foresight-actor src/actor/actor_main.cpp)
+target_link_libraries(foresight-actor PRIVATE foresight_env foresight_nets foresight_dds foresight_idl)
+add_executable(foresight-eval tools/eval.cpp)
+target_link_libraries(foresight-eval PRIVATE foresight_env foresight_learn)

@@ -1,3 +1,9 @@
 add_library(foresight_common src/config.cpp src/log.cpp)
 target_include_directories(foresight_common PUBLIC include)
 target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json)
+
+# DDS participant and QoS helpers: only the processes at the transport edge link this.
+add_library(foresight_dds src/dds.cpp)
+target_include_directories(foresight_dds PUBLIC include)
+target_link_libraries(foresight_dds PUBLIC foresight_common fastrtps fastcdr)
+target_compile_definitions(foresight_dds PRIVATE FORESIGHT_DEFAULT_QOS="${CMAKE_SOURCE_DIR}/deploy/qos/foresight_qos.xml")

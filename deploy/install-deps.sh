@@ -14,6 +14,8 @@ PACKAGES=(
   libfastrtps-dev fastddsgen fastdds-tools default-jre-headless   # DDS transport, IDL generation
   libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower
   libhdf5-dev              # dataset files
+  python3                  # test and launcher scripts (JSON checks, progress lines)
+  psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use
 )
 
 missing=()

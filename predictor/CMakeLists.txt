@@ -1,1 +1,23 @@
-# Predictor (GP, baselines, HPN): see predictor/README.md.
+# Predictor: GP regression and fits, kinematic baselines, foresight-predict (see predictor/README.md).
+# No DDS and no learner code here (DESIGN.md "Dependency rules").
+
+# SuiteSparse ships no CMake config on Debian 12: find CHOLMOD's header and library directly.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+
+add_library(foresight_predictor
+  src/gaussian_process.cpp
+  src/lbfgs.cpp
+  src/gp_fit.cpp
+  src/cholmod_lml.cpp
+  src/track.cpp
+  src/baselines.cpp
+  src/gp_predictor.cpp
+  src/kinematic_predictor.cpp
+  src/predictor_config.cpp)
+target_include_directories(foresight_predictor PUBLIC include)
+target_include_directories(foresight_predictor SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(foresight_predictor PUBLIC foresight_common Eigen3::Eigen PRIVATE ${CHOLMOD_LIBRARY})
+
+add_executable(foresight-predict tools/foresight_predict.cpp)
+target_link_libraries(foresight-predict PRIVATE foresight_predictor)

@@ -26,8 +26,14 @@ if(FORESIGHT_BUILD_TESTS)
            $<TARGET_FILE:foresight-sim> ${FORESIGHT_REFERENCE_DIR} ${FORESIGHT_TEST_DATA_DIR})
 endif()
 
+# test utility: malformed samples for the learner's fault tests
+add_executable(foresight-inject tools/inject.cpp)
+target_link_libraries(foresight-inject PRIVATE foresight_dds foresight_idl)
+
 if(FORESIGHT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
+  add_executable(foresight_bench_dds bench/bench_dds.cpp)
+  target_link_libraries(foresight_bench_dds PRIVATE foresight_dds foresight_idl)
   add_executable(foresight_bench_sim bench/bench_sim.cpp)
   target_link_libraries(foresight_bench_sim PRIVATE foresight_env benchmark::benchmark)
   target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")

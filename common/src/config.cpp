@@ -69,6 +69,13 @@ bool ConfigSection::boolean(const std::string& key, bool def) {
   return v->get<bool>();
 }
 
+std::string ConfigSection::text(const std::string& key, const std::string& def) {
+  const auto* v = get(key);
+  if (!v) return def;
+  if (!v->is_string() || v->get<std::string>().empty()) fail(key, "expected a non-empty string, got " + v->dump());
+  return v->get<std::string>();
+}
+
 std::string ConfigSection::choice(const std::string& key, const std::string& def,
                                   const std::vector<std::string>& allowed) {
   const auto* v = get(key);

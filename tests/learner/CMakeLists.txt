@@ -1,1 +1,25 @@
-# Tests of learner/.
+# Tests and benchmarks of learner/. The tests include learner/src/vfn.hpp (the torch module), so
+# they get libtorch's headers as SYSTEM includes like the libraries do.
+if(FORESIGHT_BUILD_TESTS)
+  find_package(Torch REQUIRED)  # variables and imported targets are per directory
+  add_executable(foresight_learner_tests
+    test_network.cpp
+    test_q_policy.cpp
+    test_replay_buffer.cpp
+    test_dqn_trainer.cpp
+    test_checkpoint.cpp)
+  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/src)
+  target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  target_link_libraries(foresight_learner_tests PRIVATE foresight_learn foresight_nets ${TORCH_LIBRARIES}
+                                                        GTest::gtest GTest::gtest_main)
+  include(GoogleTest)
+  # Pinned threads: the suite runs on 2-core machines beside other tests.
+  gtest_discover_tests(foresight_learner_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
+endif()
+
+if(FORESIGHT_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(foresight_bench_learner bench_learner.cpp)
+  target_link_libraries(foresight_bench_learner PRIVATE foresight_learn foresight_nets benchmark::benchmark)
+endif()

@@ -1,1 +1,29 @@
-# Tests of predictor/.
+# Tests and benchmark of predictor/: GP numerics and fits, kinematic predictors, track CSV, CLI.
+set(FORESIGHT_PREDICTOR_SCENES
+    "${FORESIGHT_REFERENCE_DIR}/s1_free_4lane_16veh.json;${FORESIGHT_REFERENCE_DIR}/s3_dense_idm_only_20veh.json;${FORESIGHT_TEST_DATA_DIR}/highway_env_extra/d1_dense_51veh.json")
+
+if(FORESIGHT_BUILD_TESTS)
+  add_executable(foresight_predictor_tests
+    test_gaussian_process.cpp
+    test_lbfgs.cpp
+    test_gp_fit.cpp
+    test_kinematic_predictors.cpp
+    test_track_csv.cpp)
+  target_link_libraries(foresight_predictor_tests PRIVATE foresight_predictor GTest::gtest GTest::gtest_main)
+  include(GoogleTest)
+  gtest_discover_tests(foresight_predictor_tests TEST_PREFIX "predictor." DISCOVERY_TIMEOUT 60)
+
+  add_test(NAME predictor.cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_foresight_predict.sh
+           $<TARGET_FILE:foresight-predict>)
+
+  # Accuracy on highway-env recordings (prints a report; see docs/predictor.md).
+  add_executable(foresight_predictor_accuracy accuracy_predictor.cpp)
+  target_link_libraries(foresight_predictor_accuracy PRIVATE foresight_predictor)
+  add_test(NAME predictor.accuracy_smoke COMMAND foresight_predictor_accuracy --quick ${FORESIGHT_PREDICTOR_SCENES})
+endif()
+
+if(FORESIGHT_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(foresight_bench_predictor bench_predictor.cpp)
+  target_link_libraries(foresight_bench_predictor PRIVATE foresight_predictor benchmark::benchmark)
+endif()

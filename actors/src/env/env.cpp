@@ -19,8 +19,10 @@ EnvConfig default_env_config(ScenarioKind kind) {
   return c;
 }
 
-EnvConfig read_env_config(const nlohmann::json& root, const std::string& file, ScenarioKind kind) {
+EnvConfig read_env_config(const nlohmann::json& root, const std::string& file, ScenarioKind kind,
+                          const std::vector<std::string>& other_sections) {
   ConfigSection r(&root, file);
+  for (const auto& name : other_sections) r.mark_used(name);
   EnvConfig c = default_env_config(kind);
   for (size_t k = 0; k < sim::scenario_names().size(); ++k) {
     const auto sc = sim::read_scenario_config(static_cast<ScenarioKind>(k), r.section(sim::scenario_names()[k]));

@@ -22,8 +22,10 @@ struct EnvConfig {
 /// Defaults for a scenario: the fast observation preset, the reward speed range from the AV grid.
 EnvConfig default_env_config(sim::ScenarioKind kind);
 /// From a JSON root {"<scenario>": {...}, "observation": {...}, "reward": {...}} (all optional);
-/// every scenario section is validated, unknown top-level keys are errors.
-EnvConfig read_env_config(const nlohmann::json& root, const std::string& file, sim::ScenarioKind kind);
+/// every scenario section is validated, unknown top-level keys are errors except
+/// `other_sections`, which belong to other readers of the same file.
+EnvConfig read_env_config(const nlohmann::json& root, const std::string& file, sim::ScenarioKind kind,
+                          const std::vector<std::string>& other_sections = {});
 
 struct AgentStep {
   int vehicle_id = -1;

@@ -29,11 +29,15 @@ class ConfigSection {
   double number(const std::string& key, double def, double lo, double hi);
   int integer(const std::string& key, int def, int lo, int hi);
   bool boolean(const std::string& key, bool def);
+  /// Any non-empty string (paths, names).
+  std::string text(const std::string& key, const std::string& def);
   std::string choice(const std::string& key, const std::string& def, const std::vector<std::string>& allowed);
   std::vector<double> numbers(const std::string& key, const std::vector<double>& def, double lo, double hi);
   /// A nested section; an absent key gives an empty section (all defaults).
   ConfigSection section(const std::string& key);
   bool has(const std::string& key) const;
+  /// Accepts `key` without reading it (it belongs to another reader of the same file).
+  void mark_used(const std::string& key) { used_.insert(key); }
 
   /// Throws if the section holds keys that no reader consumed (typos).
   void finish() const;

@@ -1,0 +1,122 @@
+// foresight-monitor: a live view of the fleet from the status topic: per actor env steps/s and
+// transitions/s, the learner's updates/s, replay fill, loss, epsilon, policy lag (learner version
+// minus the version an actor acts with), recent C (%) and DT. --json prints one JSON object per
+// refresh for scripts.
+#include "foresight/common/dds.hpp"
+#include "foresight/common/process.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <map>
+#include <mutex>
+
+using namespace foresight;
+using namespace eprosima::fastdds::dds;
+namespace msg = foresight::msg;
+
+namespace {
+
+const char* kUsage = R"(usage: foresight-monitor [--json 1] [--period SEC] [--duration SEC]
+  Shows every Foresight process on DDS domain $FORESIGHT_DOMAIN, refreshed every --period seconds
+  (default 1). With --json 1 it prints one JSON object per refresh instead of the table.
+)";
+
+class Board : public DataReaderListener {
+ public:
+  void on_data_available(DataReader* reader) override {
+    msg::ProcessStatus s;
+    SampleInfo info;
+    while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu_);
+      const std::string key = s.role() + "/" + s.host() + "/" + std::to_string(s.pid());
+      rows_[key] = {s, monotonic_seconds()};
+    }
+  }
+  std::map<std::string, std::pair<msg::ProcessStatus, double>> snapshot() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return rows_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::map<std::string, std::pair<msg::ProcessStatus, double>> rows_;
+};
+
+int run(int argc, char** argv) {
+  Options opt(argc, argv, {"--json", "--period", "--duration"});
+  if (opt.help()) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  const bool json = opt.integer("--json", 0, 0, 1) == 1;
+  const double period = opt.number("--period", 1.0, 0.05, 3600);
+  const double duration = opt.number("--duration", 1e18, 0, 1e18);
+  install_stop_handlers();
+  net::Participant participant("foresight-monitor");
+  Board board;
+  participant.reader(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_reader", &board);
+  const double t0 = monotonic_seconds();
+  while (!stop_requested() && monotonic_seconds() - t0 < duration) {
+    usleep(static_cast<useconds_t>(period * 1e6));
+    const auto rows = board.snapshot();
+    const double now = monotonic_seconds();
+    int64_t learner_version = -1;
+    for (const auto& [k, r] : rows) {
+      if (r.first.role() == "learner" && now - r.second < 5) learner_version = r.first.version();
+    }
+    if (json) {
+      nlohmann::json out{{"time", now - t0}, {"processes", nlohmann::json::array()}};
+      for (const auto& [k, r] : rows) {
+        const auto& s = r.first;
+        nlohmann::json p{{"role", s.role()}, {"host", s.host()}, {"pid", s.pid()}, {"actor", s.actor()},
+                         {"age_s", now - r.second}, {"env_steps_per_s", s.env_steps_per_s()},
+                         {"transitions_per_s", s.transitions_per_s()}, {"transitions_total", s.transitions_total()},
+                         {"updates_per_s", s.updates_per_s()}, {"replay_size", s.replay_size()},
+                         {"replay_capacity", s.replay_capacity()}, {"loss", s.loss()}, {"epsilon", s.epsilon()},
+                         {"version", s.version()}, {"rejected", s.rejected()}, {"buffered", s.buffered()},
+                         {"dropped", s.dropped()}, {"recent_crash_percent", s.recent_crash_percent()},
+                         {"recent_dt", s.recent_dt()}, {"episodes", s.episodes()}};
+        if (s.role() == "actor" && learner_version >= 0) p["policy_lag"] = learner_version - s.version();
+        out["processes"].push_back(p);
+      }
+      std::printf("%s\n", out.dump().c_str());
+    } else {
+      std::printf("\033[2J\033[H");
+      std::printf("Foresight fleet (domain %d)   t=%.0fs\n\n", net::domain_id(), now - t0);
+      std::printf("%-8s %-6s %7s %9s %9s %8s %12s %9s %7s %8s %5s %8s %7s %5s\n", "role", "id", "pid", "env st/s",
+                  "trans/s", "upd/s", "replay", "loss", "eps", "version", "lag", "C(%)", "DT(m)", "age");
+      for (const auto& [k, r] : rows) {
+        const auto& s = r.first;
+        char replay[48] = "-", lag[24] = "-";
+        if (s.role() == "learner") std::snprintf(replay, sizeof replay, "%lu/%lu", (unsigned long)s.replay_size(), (unsigned long)s.replay_capacity());
+        if (s.role() == "actor" && learner_version >= 0) std::snprintf(lag, sizeof lag, "%ld", (long)(learner_version - s.version()));
+        std::printf("%-8s %-6u %7u %9.1f %9.1f %8.1f %12s %9.4f %7.3f %8ld %5s %8.1f %7.1f %4.0fs%s\n", s.role().c_str(),
+                    s.actor(), s.pid(), s.env_steps_per_s(), s.transitions_per_s(), s.updates_per_s(), replay, s.loss(),
+                    s.epsilon(), (long)s.version(), lag, s.recent_crash_percent(), s.recent_dt(), now - r.second,
+                    now - r.second > 5 ? "  (silent)" : "");
+        if (s.role() == "learner" && s.rejected()) std::printf("         rejected samples: %lu\n", (unsigned long)s.rejected());
+        if (s.role() == "actor" && (s.buffered() || s.dropped())) {
+          std::printf("         holding %lu batch(es) for the learner, dropped %lu\n", (unsigned long)s.buffered(), (unsigned long)s.dropped());
+        }
+      }
+      if (rows.empty()) std::printf("(no process seen yet)\n");
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "foresight-monitor: error: %s\n", e.what());
+    return 1;
+  }
+}

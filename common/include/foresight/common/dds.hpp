@@ -1,0 +1,76 @@
+// Fast DDS helpers for Foresight's processes (the transport edge only: cores never include this).
+// A Participant loads the QoS profiles of deploy/qos/foresight_qos.xml, joins the domain given by
+// FORESIGHT_DOMAIN (default 0) and owns every entity it creates.
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <string>
+#include <vector>
+
+namespace foresight::net {
+
+/// Topic names (DESIGN.md "Processes and topics").
+constexpr const char* kTransitionsTopic = "foresight/transitions";
+constexpr const char* kEpisodesTopic = "foresight/episodes";
+constexpr const char* kWeightsTopic = "foresight/weights";
+constexpr const char* kScheduleTopic = "foresight/schedule";
+constexpr const char* kStatusTopic = "foresight/status";
+constexpr const char* kCheckpointsTopic = "foresight/checkpoints";
+
+/// The QoS profile file: $FORESIGHT_QOS, else the one in the source tree this was built from.
+std::string qos_profile_path();
+/// $FORESIGHT_DOMAIN or 0.
+int domain_id();
+
+class Participant {
+ public:
+  explicit Participant(const std::string& name);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  /// Registers the type (once) and creates the topic.
+  eprosima::fastdds::dds::Topic* topic(const std::string& name, eprosima::fastdds::dds::TopicDataType* type);
+  eprosima::fastdds::dds::DataWriter* writer(eprosima::fastdds::dds::Topic* topic, const std::string& profile,
+                                             eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
+  eprosima::fastdds::dds::DataReader* reader(eprosima::fastdds::dds::Topic* topic, const std::string& profile,
+                                             eprosima::fastdds::dds::DataReaderListener* listener = nullptr);
+  eprosima::fastdds::dds::DomainParticipant* get() { return participant_; }
+
+ private:
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::vector<eprosima::fastdds::dds::TypeSupport> types_;
+};
+
+/// FNV-1a 64-bit checksum (weights blobs, checkpoint files).
+uint64_t fnv1a64(const uint8_t* data, size_t n, uint64_t seed = 14695981039346656037ULL);
+
+/// Splits a weights blob into chunks of at most chunk_bytes and reassembles them.
+struct ChunkAssembler {
+  int64_t version = -1;
+  uint32_t chunks = 0;
+  uint64_t total_bytes = 0, checksum = 0;
+  std::vector<uint8_t> data;
+  std::vector<uint8_t> have;
+  uint32_t received = 0;
+  int64_t completed_version = -1;
+  uint64_t corrupt = 0;  ///< complete versions whose checksum did not match
+
+  /// Feeds one chunk; returns true when `out` holds a complete, verified blob of a newer version.
+  bool add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_count, uint64_t total, uint64_t sum,
+           const std::vector<uint8_t>& bytes, std::vector<uint8_t>* out);
+};
+
+}  // namespace foresight::net

@@ -1,0 +1,100 @@
+// Small helpers shared by Foresight's long-running processes: a stop flag set by SIGINT/SIGTERM,
+// a monotonic clock, the host name, and a command-line reader for "--key value" options.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+namespace foresight {
+
+inline std::atomic<bool>& stop_requested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+inline void install_stop_handlers() {
+  auto handler = [](int) { stop_requested().store(true); };
+  std::signal(SIGINT, handler);
+  std::signal(SIGTERM, handler);
+}
+
+inline double monotonic_seconds() {
+  static const auto start = std::chrono::steady_clock::now();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+inline std::string host_name() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+/// "--key value" options; every key must be in `known`, each takes one value; "--help" is a flag.
+class Options {
+ public:
+  Options(int argc, char** argv, const std::vector<std::string>& known) {
+    for (int i = 1; i < argc; ++i) {
+      const std::string s = argv[i];
+      if (s == "--help" || s == "-h") {
+        help_ = true;
+        continue;
+      }
+      bool ok = false;
+      for (const auto& k : known) ok |= (k == s);
+      if (!ok) throw std::invalid_argument("unknown option '" + s + "'");
+      if (i + 1 >= argc) throw std::invalid_argument("option " + s + " needs a value");
+      values_[s] = argv[++i];
+    }
+  }
+  bool help() const { return help_; }
+  bool has(const std::string& k) const { return values_.count(k) > 0; }
+  std::string get(const std::string& k, const std::string& def = "") const {
+    auto it = values_.find(k);
+    return it == values_.end() ? def : it->second;
+  }
+  long integer(const std::string& k, long def, long lo, long hi) const {
+    if (!has(k)) return def;
+    const std::string v = get(k);
+    size_t used = 0;
+    long x = 0;
+    try {
+      x = std::stol(v, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != v.size() || x < lo || x > hi) {
+      throw std::invalid_argument(k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                  "], got '" + v + "'");
+    }
+    return x;
+  }
+  double number(const std::string& k, double def, double lo, double hi) const {
+    if (!has(k)) return def;
+    const std::string v = get(k);
+    size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(v, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != v.size() || !(x >= lo && x <= hi)) {
+      throw std::invalid_argument(k + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                  "], got '" + v + "'");
+    }
+    return x;
+  }
+
+ private:
+  std::map<std::string, std::string> values_;
+  bool help_ = false;
+};
+
+}  // namespace foresight

@@ -1,0 +1,117 @@
+#include "foresight/common/dds.hpp"
+
+#include "foresight/common/log.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+namespace foresight::net {
+using namespace eprosima::fastdds::dds;
+
+std::string qos_profile_path() {
+  if (const char* env = std::getenv("FORESIGHT_QOS")) return env;
+  return FORESIGHT_DEFAULT_QOS;
+}
+
+int domain_id() {
+  const char* env = std::getenv("FORESIGHT_DOMAIN");
+  if (!env) return 0;
+  char* end = nullptr;
+  const long d = std::strtol(env, &end, 10);
+  if (!end || *end || d < 0 || d > 232) throw std::invalid_argument("FORESIGHT_DOMAIN must be an integer in [0, 232]");
+  return static_cast<int>(d);
+}
+
+Participant::Participant(const std::string& name) {
+  auto* factory = DomainParticipantFactory::get_instance();
+  static bool loaded = false;
+  if (!loaded) {
+    const std::string path = qos_profile_path();
+    if (factory->load_XML_profiles_file(path) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("cannot load DDS QoS profiles from '" + path + "' (set FORESIGHT_QOS)");
+    }
+    loaded = true;
+  }
+  DomainParticipantQos pqos;
+  if (factory->get_participant_qos_from_profile("foresight_participant", pqos) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("QoS profile 'foresight_participant' missing in " + qos_profile_path());
+  }
+  pqos.name(name);
+  participant_ = factory->create_participant(domain_id(), pqos);
+  if (!participant_) throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(domain_id()));
+  publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) throw std::runtime_error("cannot create DDS publisher/subscriber");
+}
+
+Participant::~Participant() {
+  if (!participant_) return;
+  participant_->delete_contained_entities();
+  DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+Topic* Participant::topic(const std::string& name, TopicDataType* type) {
+  TypeSupport support(type);
+  if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("cannot register DDS type " + std::string(support.get_type_name()));
+  }
+  types_.push_back(support);
+  Topic* t = participant_->create_topic(name, support.get_type_name(), TOPIC_QOS_DEFAULT);
+  if (!t) throw std::runtime_error("cannot create DDS topic " + name);
+  return t;
+}
+
+DataWriter* Participant::writer(Topic* topic, const std::string& profile, DataWriterListener* listener) {
+  DataWriter* w = publisher_->create_datawriter_with_profile(topic, profile, listener);
+  if (!w) throw std::runtime_error("cannot create DDS writer with profile '" + profile + "'");
+  return w;
+}
+
+DataReader* Participant::reader(Topic* topic, const std::string& profile, DataReaderListener* listener) {
+  DataReader* r = subscriber_->create_datareader_with_profile(topic, profile, listener);
+  if (!r) throw std::runtime_error("cannot create DDS reader with profile '" + profile + "'");
+  return r;
+}
+
+uint64_t fnv1a64(const uint8_t* data, size_t n, uint64_t h) {
+  for (size_t i = 0; i < n; ++i) {
+    h ^= data[i];
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+bool ChunkAssembler::add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_count, uint64_t total, uint64_t sum,
+                         const std::vector<uint8_t>& bytes, std::vector<uint8_t>* out) {
+  if (chunk_version <= completed_version || chunk_count == 0 || chunk >= chunk_count) return false;
+  if (chunk_version != version) {
+    if (chunk_version < version) return false;  // an older version's late chunk
+    version = chunk_version;
+    chunks = chunk_count;
+    total_bytes = total;
+    checksum = sum;
+    data.assign(total, 0);
+    have.assign(chunk_count, 0);
+    received = 0;
+  }
+  if (chunk_count != chunks || total != total_bytes || have[chunk]) return false;
+  const uint64_t chunk_size = (total_bytes + chunks - 1) / chunks;
+  const uint64_t offset = chunk * chunk_size;
+  if (offset + bytes.size() > total_bytes) return false;
+  std::memcpy(data.data() + offset, bytes.data(), bytes.size());
+  have[chunk] = 1;
+  if (++received < chunks) return false;
+  if (fnv1a64(data.data(), data.size()) != checksum) {
+    ++corrupt;
+    version = -1;
+    return false;
+  }
+  completed_version = version;
+  out->swap(data);
+  return true;
+}
+
+}  // namespace foresight::net

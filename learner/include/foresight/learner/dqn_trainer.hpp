@@ -1,0 +1,112 @@
+// Double DQN on the VFN (paper Algorithm 4): an online network w+ trained with Adam on replay
+// minibatches and a frozen target network w- hard-copied from w+ every `target_update` updates;
+// atomic checkpoints that can be resumed. libtorch stays behind a pimpl.
+#pragma once
+
+#include "foresight/common/config.hpp"
+#include "foresight/learner/network_shape.hpp"
+#include "foresight/learner/replay_buffer.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace foresight::learner {
+
+enum class DqnLoss { kHuber, kMse };
+
+/// Defaults: paper Table "Simulation parameters" (Adam lr 5e-4, batch 64, gamma 0.95, target
+/// update 300); Huber loss and gradient clipping as in the DQN literature (the paper is silent).
+struct DqnConfig {
+  double learning_rate = 5e-4;  ///< Adam step size
+  double adam_epsilon = 1e-8;
+  int batch_size = 64;          ///< transitions per update (what the caller samples)
+  double gamma = 0.95;          ///< discount per policy step (1 s)
+  int target_update = 300;      ///< updates between hard copies w- = w+
+  DqnLoss loss = DqnLoss::kHuber;
+  double huber_delta = 1.0;     ///< Huber transition point (smooth L1 beta), in reward units
+  double grad_clip_norm = 10.0; ///< max global L2 norm of the gradient; 0 = no clipping
+  bool double_dqn = true;       ///< false: vanilla DQN target max_a Q_target(s', a)
+  int keep_checkpoints = 3;     ///< checkpoints kept in a directory (older ones deleted)
+};
+
+/// Reads a "dqn" section: learning_rate, adam_epsilon, batch_size, gamma, target_update,
+/// loss ("huber"|"mse"), huber_delta, grad_clip_norm, double_dqn, keep_checkpoints; unknown keys
+/// are a ConfigError (the section is finished here).
+DqnConfig read_dqn_config(ConfigSection section);
+nlohmann::json to_json(const DqnConfig& config);
+/// FNV-1a 64 of the training-relevant config and the shape (keep_checkpoints excluded).
+uint64_t config_hash(const DqnConfig& config, const NetworkShape& shape);
+
+/// Thrown by DqnTrainer::update when the loss or the gradient norm is NaN or infinite; the
+/// update was not applied.
+class NonFiniteLossError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct UpdateStats {
+  double loss = 0.0;
+  double grad_norm = 0.0;  ///< before clipping
+  double mean_q = 0.0;     ///< mean Q_online(s, a) of the batch
+};
+
+class DqnTrainer {
+ public:
+  /// Seeds libtorch's global generator with `seed` before initialising w+ (w- = w+). Throws
+  /// std::invalid_argument for an unknown/unavailable device or an invalid shape.
+  DqnTrainer(const NetworkShape& shape, const DqnConfig& config, const std::string& device,
+             uint64_t seed);
+  ~DqnTrainer();
+  DqnTrainer(DqnTrainer&&) noexcept;
+  DqnTrainer& operator=(DqnTrainer&&) noexcept;
+
+  /// One Adam step on the batch: y = r + gamma (1 - done) Q_target(s', argmax_a Q_online(s', a)),
+  /// loss = Huber/MSE(Q_online(s, a), y) averaged over the batch. Returns the loss. Throws
+  /// NonFiniteLossError (nothing applied) on a NaN/inf loss or gradient, std::invalid_argument
+  /// when the batch does not match the network shape.
+  double update(const Batch& batch);
+  const UpdateStats& last_update() const;
+
+  /// Q-values of the online network, same layout as QPolicy::q_values.
+  void q_values(const float* stacks, int batch, float* out);
+
+  /// Weight blobs (foresight/learner/weights.hpp) with version = updates() for w+ and the
+  /// update count of the last hard copy for w-.
+  std::vector<uint8_t> online_weights() const;
+  std::vector<uint8_t> target_weights() const;
+  /// Replaces both networks (the optimizer's moments are kept). Both blobs are checked before
+  /// either is applied; throws std::runtime_error and changes nothing if one is bad.
+  void set_weights(const std::vector<uint8_t>& online, const std::vector<uint8_t>& target);
+
+  int64_t updates() const;
+  int64_t skipped_updates() const;  ///< updates refused for a non-finite loss
+  int64_t parameter_count() const;
+  const NetworkShape& shape() const;
+  const DqnConfig& config() const;
+  std::string device() const;
+
+  /// Writes vfn-<updates>.ckpt (w+, w-, Adam state) then vfn-<updates>.json (format, version,
+  /// updates, target version, shape, config, config hash, checkpoint size and FNV-1a 64 checksum,
+  /// and `metadata` under "metrics"), each through a temporary file renamed into place, so a
+  /// crash leaves either a whole checkpoint or none. Creates `dir`; keeps the newest
+  /// `keep_checkpoints`. Returns the path of the .json. Throws std::runtime_error on failure
+  /// (after removing what it wrote).
+  std::string save_checkpoint(const std::string& dir, const nlohmann::json& metadata);
+  /// Resumes from the newest valid checkpoint in `dir`: false if there is none. A checkpoint
+  /// whose metadata does not parse, whose file is missing or fails its checksum, or whose
+  /// contents do not load is logged and skipped in favour of the previous one. Throws
+  /// std::runtime_error if a checkpoint was written for another network shape. On success the
+  /// full metadata JSON goes to `metadata` (may be null).
+  bool load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace foresight::learner

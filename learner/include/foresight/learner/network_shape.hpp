@@ -1,0 +1,69 @@
+// The shape of the Value Function Network (VFN, the authors' ConvNet3D) and its layer plan,
+// computed without libtorch so that configuration code, the replay buffer and the transport can
+// size buffers without pulling torch headers in.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+namespace foresight::learner {
+
+/// What the VFN sees: a stack of `frames` VelocityMap frames of `channels` x `height` x `width`
+/// pixels, and how many Q-values it returns (5 meta-actions: LANE_LEFT, IDLE, LANE_RIGHT,
+/// FASTER, SLOWER).
+struct NetworkShape {
+  int channels;
+  int frames;
+  int height;
+  int width;
+  int actions = 5;
+
+  /// Floats in one frame, [C][H][W].
+  int64_t frame_floats() const { return static_cast<int64_t>(channels) * height * width; }
+  /// Floats in one stack, [frames][C][H][W] (oldest frame first, as the environment writes it).
+  int64_t stack_floats() const { return frame_floats() * frames; }
+  bool operator==(const NetworkShape& o) const {
+    return channels == o.channels && frames == o.frames && height == o.height && width == o.width &&
+           actions == o.actions;
+  }
+  bool operator!=(const NetworkShape& o) const { return !(*this == o); }
+};
+
+/// The paper-scale input (1 summed channel, 10 frames, 64 x 500 px) and our `fast` preset
+/// (4 separate layers, 3 frames, 32 x 128 px).
+inline NetworkShape paper_network_shape() { return NetworkShape{1, 10, 64, 500, 5}; }
+inline NetworkShape fast_network_shape() { return NetworkShape{4, 3, 32, 128, 5}; }
+
+/// One Conv3d layer after clamping; dimensions are ordered (time, height, width).
+struct Conv3dPlan {
+  int in_channels;
+  int out_channels;
+  std::array<int, 3> kernel;
+  std::array<int, 3> stride;
+  std::array<int, 3> in_size;
+  std::array<int, 3> out_size;
+  bool clamped;  ///< the nominal kernel or stride did not fit in at least one dimension
+};
+
+/// The whole network: three Conv3d + ReLU, flatten, FC 512 + ReLU, FC actions.
+struct VfnPlan {
+  std::array<Conv3dPlan, 3> conv;
+  int flat_features;  ///< conv3 out_channels * T * H * W
+  int hidden;         ///< 512
+  int actions;
+  int64_t parameters;  ///< weights and biases of every layer
+};
+
+/// Nominal kernels and strides (the authors' ConvNet3D): conv1 k(1,8,8) s(1,4,4) -> 32 maps,
+/// conv2 k(3,4,4) s(1,2,2) -> 64 maps, conv3 k(3,3,3) s(1,1,1) -> 64 maps, no padding.
+/// Clamping rule, per layer and per dimension with input extent n: if n < k the kernel becomes
+/// n and the stride 1 (the layer then spans that dimension and outputs 1); otherwise k and s are
+/// kept and the output is floor((n - k) / s) + 1. Nothing is padded, so no layer ever sees
+/// invented pixels. Throws std::invalid_argument if any size is not positive.
+VfnPlan plan_vfn(const NetworkShape& shape);
+
+/// A one-line description ("conv1 4->32 k(1,8,8) s(1,4,4) out(3,7,31); ...").
+std::string describe(const VfnPlan& plan);
+
+}  // namespace foresight::learner

@@ -1,0 +1,49 @@
+// What an actor runs: the VFN's Q-values for observation stacks, with weights received from the
+// learner. libtorch stays behind a pimpl so that actor code compiles without its headers.
+#pragma once
+
+#include "foresight/learner/network_shape.hpp"
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace foresight::learner {
+
+/// "cuda" when libtorch sees a CUDA device, else "cpu".
+std::string default_device();
+
+class QPolicy {
+ public:
+  /// `device` is a libtorch device string ("cpu", "cuda", "cuda:1"); throws std::invalid_argument
+  /// for an unknown or unavailable device or an invalid shape. Until load_weights() succeeds the
+  /// network holds libtorch's default random initialisation and version() is -1.
+  explicit QPolicy(const NetworkShape& shape, const std::string& device = default_device());
+  ~QPolicy();
+  QPolicy(QPolicy&&) noexcept;
+  QPolicy& operator=(QPolicy&&) noexcept;
+
+  /// Replaces the weights with a blob from DqnTrainer::online_weights()/target_weights().
+  /// Throws std::runtime_error on a malformed blob, a name or shape mismatch or a non-finite
+  /// value; the current weights and version are then unchanged.
+  void load_weights(const std::vector<uint8_t>& bytes);
+
+  /// `stacks`: batch x (frames x [C][H][W]) floats, frames oldest first (the environment's
+  /// layout); `out`: batch x actions Q-values. Throws std::invalid_argument for batch < 1.
+  void q_values(const float* stacks, int batch, float* out);
+  /// argmax of the Q-values of one stack (the lowest index on ties).
+  int greedy(const float* stack);
+
+  /// The policy version carried by the last loaded blob (the trainer's update count), -1 before.
+  int64_t version() const;
+  const NetworkShape& shape() const;
+  std::string device() const;
+  int64_t parameter_count() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace foresight::learner

@@ -1,0 +1,162 @@
+// Experience replay for the VFN. Every frame is stored once, as 8-bit, and each transition keeps
+// only links (slot + generation) to its frame and to the next one; history stacks are rebuilt at
+// sampling time by following per-stream links backwards, as DQN/Ape-X replay does. Eviction is
+// FIFO; a link whose slot has been overwritten is detected by its generation and never followed.
+// Not thread-safe: the learner process serialises pushes and samples.
+#pragma once
+
+#include "foresight/common/random.hpp"
+#include "foresight/learner/network_shape.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace foresight {
+class ConfigSection;
+}
+
+namespace foresight::learner {
+
+struct ReplayConfig {
+  int capacity = 8000;            ///< transitions (and frame slots) kept; paper default 8,000
+  double frame_value_max = 1.0;   ///< frame value stored as 255; values are clipped to [0, max]
+};
+
+/// Reads a "replay" section (capacity, frame_value_max); unknown keys are a ConfigError.
+ReplayConfig read_replay_config(ConfigSection section);
+
+/// What a sampling-weight function sees of a transition.
+struct TransitionInfo {
+  uint64_t stream;  ///< (actor, env, agent slot, episode) as one id chosen by the caller
+  int t;            ///< policy step in the episode
+  int action;
+  float reward;
+  bool done;
+  bool unsafe;  ///< the safety prioritizer's masked action (stored as terminal)
+};
+
+/// A sampled minibatch, row-major. states/next_states: size x frames x [C][H][W] (the layout
+/// QPolicy::q_values and DqnTrainer take); next_states rows of terminal transitions are zeros.
+struct Batch {
+  NetworkShape shape{0, 0, 0, 0, 0};
+  int size = 0;
+  std::vector<float> states;
+  std::vector<float> next_states;
+  std::vector<int64_t> actions;
+  std::vector<float> rewards;
+  std::vector<float> dones;  ///< 1 for terminal or unsafe transitions, else 0
+  std::vector<TransitionInfo> info;
+};
+
+enum class PushResult { kStored = 0, kBadFrameSize, kNonFinite, kBadAction, kBadStep };
+constexpr int kPushResultCount = 5;
+const char* to_string(PushResult r);
+
+struct ReplayStats {
+  uint64_t pushes = 0;                                ///< calls to push
+  uint64_t rejected[kPushResultCount] = {0, 0, 0, 0, 0};  ///< by PushResult (index 0 unused)
+  uint64_t clipped_values = 0;  ///< frame values outside [0, frame_value_max], stored clipped
+  uint64_t orphaned = 0;        ///< transitions that can never get a next frame (step gap)
+  size_t transitions = 0;       ///< live transitions (sampleable or waiting for the next frame)
+  size_t sampleable = 0;
+  size_t frames = 0;            ///< live frames
+  size_t streams = 0;           ///< streams with a live latest frame
+  size_t bytes = 0;             ///< memory reserved by the buffer (frames + metadata)
+};
+
+class ReplayBuffer {
+ public:
+  /// Throws std::invalid_argument for an invalid shape, capacity < 1 or frame_value_max <= 0.
+  ReplayBuffer(const NetworkShape& shape, const ReplayConfig& config = {});
+
+  /// Stores the observation s_t of `stream` with the action taken and the reward received at
+  /// s_t. Transition t becomes sampleable when frame t+1 of the same stream arrives, or at once
+  /// if `done` or `unsafe` (no next state). Pushes of one stream must come in step order; several
+  /// pushes at the same t (the real action plus masked unsafe ones) share one stored frame, the
+  /// frame of the first. A rejected push changes nothing but the counters.
+  PushResult push(uint64_t stream, int t, const float* frame, int action, float reward, bool done,
+                  bool unsafe);
+  /// Same, checking that the frame has `frame_floats` = C*H*W floats.
+  PushResult push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
+                  float reward, bool done, bool unsafe);
+
+  /// Draws `batch` transitions with replacement, with probability proportional to the sampling
+  /// weight (uniform by default). Returns false (and leaves `out` empty) when nothing is
+  /// sampleable. Throws std::invalid_argument for batch < 1.
+  bool sample(int batch, RandomStream& rng, Batch* out) const;
+
+  /// Unnormalised sampling probability of a transition, evaluated once when it becomes
+  /// sampleable (and for every live one when the function is set); negative or NaN counts as 0.
+  /// An empty function restores uniform sampling.
+  void set_sampling_weight(std::function<double(const TransitionInfo&)> weight);
+
+  size_t size() const { return live_transitions_; }
+  size_t sampleable() const { return sampleable_; }
+  int capacity() const { return config_.capacity; }
+  const NetworkShape& shape() const { return shape_; }
+  uint64_t rejected() const;
+  ReplayStats stats() const;
+  /// Memory reserved for `capacity` transitions of `shape`: frames (1 byte per value) + metadata.
+  static size_t bytes_for(const NetworkShape& shape, int capacity);
+
+ private:
+  static constexpr uint32_t kNone = 0xffffffffu;
+  struct Link {
+    uint32_t slot = kNone;
+    uint64_t gen = 0;  ///< 0: no link; generations start at 1
+  };
+  struct FrameMeta {
+    uint64_t gen = 0;
+    Link prev;                                     ///< frame t-1 of the same stream
+    std::vector<std::pair<uint32_t, uint64_t>> late_users;  ///< transitions pushed after the frame
+  };
+  struct TransMeta {
+    uint64_t gen = 0;
+    Link frame;
+    Link next;  ///< frame t+1; none for terminal/unsafe
+    TransitionInfo info{};
+    bool ready = false;
+  };
+  struct StreamState {
+    int last_t;
+    Link frame;    ///< the frame of last_t
+    Link pending;  ///< the real (not unsafe) transition at last_t, if any
+    bool has_real;
+  };
+
+  bool frame_live(const Link& l) const { return l.gen != 0 && frames_[l.slot].gen == l.gen; }
+  bool trans_live(const Link& l) const { return l.gen != 0 && trans_[l.slot].gen == l.gen; }
+  Link store_frame(const float* frame, Link prev);
+  Link store_transition(Link frame, const TransitionInfo& info, bool ready);
+  void make_ready(uint32_t slot);
+  void invalidate(uint32_t slot);
+  void set_weight(uint32_t slot, double w);
+  double weight_of(const TransitionInfo& info) const;
+  void write_stack(Link last, float* out) const;
+  void prune_streams();
+
+  NetworkShape shape_;
+  ReplayConfig config_;
+  size_t frame_bytes_;
+  std::unique_ptr<uint8_t[]> pixels_;  // capacity x frame_bytes_, touched only as filled
+  std::vector<FrameMeta> frames_;
+  std::vector<TransMeta> trans_;
+  std::vector<double> tree_;  // sum tree over transition slots, leaves at [leaves_, 2 leaves_)
+  size_t leaves_;
+  uint64_t frame_head_ = 0;  // frames ever stored (next generation - 1)
+  uint64_t trans_head_ = 0;
+  size_t live_frames_ = 0;
+  size_t live_transitions_ = 0;
+  size_t sampleable_ = 0;
+  std::unordered_map<uint64_t, StreamState> streams_;
+  std::function<double(const TransitionInfo&)> weight_;
+  float dequant_[256];
+  ReplayStats counters_;
+};
+
+}  // namespace foresight::learner

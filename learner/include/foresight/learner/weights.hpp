@@ -1,0 +1,61 @@
+// The VFN weight blob exchanged between the trainer, the weight broadcast and the actors'
+// QPolicy: a small self-describing little-endian format with a trailing checksum, so that a
+// truncated or corrupted blob is rejected before it touches a network.
+//
+//   u32 magic 'FSWB' (0x42575346)   u32 format version (1)   i64 policy version   u32 count
+//   count x { u32 name length, name bytes, u32 ndim, i64 dims[ndim], f32 data[prod(dims)] }
+//   u64 FNV-1a 64 of every byte before it
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace foresight::learner {
+
+constexpr uint32_t kWeightsMagic = 0x42575346u;  // "FSWB" read as little-endian bytes
+constexpr uint32_t kWeightsFormatVersion = 1;
+constexpr uint64_t kFnv1a64Offset = 0xcbf29ce484222325ULL;
+constexpr uint64_t kFnv1a64Prime = 0x100000001b3ULL;
+
+/// FNV-1a 64 over `size` bytes, continuing from `hash` (chain calls to hash chunks in order).
+uint64_t fnv1a64(const void* data, size_t size, uint64_t hash = kFnv1a64Offset);
+/// 16 lower-case hex digits.
+std::string hex64(uint64_t value);
+
+/// Builds a blob parameter by parameter (no copy of the data beyond the output buffer).
+class WeightsWriter {
+ public:
+  WeightsWriter(int64_t version, uint32_t count);
+  void add(const std::string& name, const std::vector<int64_t>& shape, const float* data);
+  /// Appends the checksum; throws std::logic_error if fewer or more than `count` were added.
+  std::vector<uint8_t> finish();
+
+ private:
+  std::vector<uint8_t> bytes_;
+  uint32_t count_;
+  uint32_t added_ = 0;
+};
+
+/// One parameter of a parsed blob; `data` points into the blob (unaligned: memcpy it).
+struct ParameterView {
+  std::string name;
+  std::vector<int64_t> shape;
+  int64_t numel;
+  const uint8_t* data;
+};
+
+struct WeightsView {
+  int64_t version;
+  std::vector<ParameterView> parameters;
+};
+
+/// Checks the structure (magic, format version, bounds of every field, no trailing bytes,
+/// checksum) and returns views into `bytes`. Throws std::runtime_error naming what is wrong.
+WeightsView parse_weights(const uint8_t* bytes, size_t size);
+inline WeightsView parse_weights(const std::vector<uint8_t>& bytes) {
+  return parse_weights(bytes.data(), bytes.size());
+}
+
+}  // namespace foresight::learner

@@ -1,0 +1,82 @@
+#include "foresight/learner/network_shape.hpp"
+
+#include <sstream>
+#include <stdexcept>
+
+namespace foresight::learner {
+namespace {
+
+constexpr int kHidden = 512;
+
+struct Nominal {
+  int out_channels;
+  std::array<int, 3> kernel;
+  std::array<int, 3> stride;
+};
+// The authors' ConvNet3D, dimensions (time, height, width).
+constexpr Nominal kLayers[3] = {
+    {32, {1, 8, 8}, {1, 4, 4}},
+    {64, {3, 4, 4}, {1, 2, 2}},
+    {64, {3, 3, 3}, {1, 1, 1}},
+};
+
+}  // namespace
+
+VfnPlan plan_vfn(const NetworkShape& shape) {
+  if (shape.channels < 1 || shape.frames < 1 || shape.height < 1 || shape.width < 1 || shape.actions < 1) {
+    std::ostringstream s;
+    s << "VFN shape must be positive, got channels " << shape.channels << " frames " << shape.frames
+      << " height " << shape.height << " width " << shape.width << " actions " << shape.actions;
+    throw std::invalid_argument(s.str());
+  }
+  VfnPlan plan{};
+  std::array<int, 3> size = {shape.frames, shape.height, shape.width};
+  int in_channels = shape.channels;
+  int64_t params = 0;
+  for (int l = 0; l < 3; ++l) {
+    Conv3dPlan& c = plan.conv[l];
+    c.in_channels = in_channels;
+    c.out_channels = kLayers[l].out_channels;
+    c.in_size = size;
+    c.clamped = false;
+    for (int d = 0; d < 3; ++d) {
+      int k = kLayers[l].kernel[d];
+      int s = kLayers[l].stride[d];
+      if (size[d] < k) {  // does not fit: span the whole extent
+        k = size[d];
+        s = 1;
+        c.clamped = true;
+      }
+      c.kernel[d] = k;
+      c.stride[d] = s;
+      c.out_size[d] = (size[d] - k) / s + 1;
+    }
+    params += static_cast<int64_t>(c.out_channels) * c.in_channels * c.kernel[0] * c.kernel[1] * c.kernel[2] +
+              c.out_channels;
+    size = c.out_size;
+    in_channels = c.out_channels;
+  }
+  plan.flat_features = in_channels * size[0] * size[1] * size[2];
+  plan.hidden = kHidden;
+  plan.actions = shape.actions;
+  params += static_cast<int64_t>(plan.flat_features) * kHidden + kHidden;
+  params += static_cast<int64_t>(kHidden) * shape.actions + shape.actions;
+  plan.parameters = params;
+  return plan;
+}
+
+std::string describe(const VfnPlan& plan) {
+  std::ostringstream s;
+  for (int l = 0; l < 3; ++l) {
+    const Conv3dPlan& c = plan.conv[l];
+    s << "conv" << l + 1 << ' ' << c.in_channels << "->" << c.out_channels << " k(" << c.kernel[0] << ','
+      << c.kernel[1] << ',' << c.kernel[2] << ") s(" << c.stride[0] << ',' << c.stride[1] << ',' << c.stride[2]
+      << ") out(" << c.out_size[0] << ',' << c.out_size[1] << ',' << c.out_size[2] << ')'
+      << (c.clamped ? " clamped" : "") << "; ";
+  }
+  s << "fc " << plan.flat_features << "->" << plan.hidden << "; fc " << plan.hidden << "->" << plan.actions
+    << "; " << plan.parameters << " parameters";
+  return s.str();
+}
+
+}  // namespace foresight::learner

@@ -1,0 +1,295 @@
+#include "foresight/learner/replay_buffer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace foresight::learner {
+
+const char* to_string(PushResult r) {
+  switch (r) {
+    case PushResult::kStored: return "stored";
+    case PushResult::kBadFrameSize: return "bad frame size";
+    case PushResult::kNonFinite: return "non-finite value";
+    case PushResult::kBadAction: return "action out of range";
+    case PushResult::kBadStep: return "step out of order";
+  }
+  return "?";
+}
+
+ReplayBuffer::ReplayBuffer(const NetworkShape& shape, const ReplayConfig& config)
+    : shape_(shape), config_(config) {
+  plan_vfn(shape);  // validates the shape
+  if (config.capacity < 1) throw std::invalid_argument("replay capacity must be >= 1");
+  if (!(config.frame_value_max > 0.0) || !std::isfinite(config.frame_value_max))
+    throw std::invalid_argument("replay frame_value_max must be > 0");
+  frame_bytes_ = static_cast<size_t>(shape.frame_floats());
+  const size_t cap = static_cast<size_t>(config.capacity);
+  // Default-initialised: pages are committed by the OS only as frames are written.
+  pixels_.reset(new uint8_t[cap * frame_bytes_]);
+  frames_.resize(cap);
+  trans_.resize(cap);
+  leaves_ = 1;
+  while (leaves_ < cap) leaves_ <<= 1;
+  tree_.assign(2 * leaves_, 0.0);
+  streams_.reserve(cap);
+  for (int i = 0; i < 256; ++i) dequant_[i] = static_cast<float>(i * config.frame_value_max / 255.0);
+}
+
+size_t ReplayBuffer::bytes_for(const NetworkShape& shape, int capacity) {
+  size_t leaves = 1;
+  while (leaves < static_cast<size_t>(capacity)) leaves <<= 1;
+  const size_t cap = static_cast<size_t>(capacity);
+  return cap * static_cast<size_t>(shape.frame_floats()) + cap * (sizeof(FrameMeta) + sizeof(TransMeta)) +
+         2 * leaves * sizeof(double) + cap * (sizeof(StreamState) + sizeof(uint64_t) + 2 * sizeof(void*));
+}
+
+uint64_t ReplayBuffer::rejected() const {
+  uint64_t n = 0;
+  for (int i = 1; i < kPushResultCount; ++i) n += counters_.rejected[i];
+  return n;
+}
+
+ReplayStats ReplayBuffer::stats() const {
+  ReplayStats s = counters_;
+  s.transitions = live_transitions_;
+  s.sampleable = sampleable_;
+  s.frames = live_frames_;
+  s.streams = streams_.size();
+  s.bytes = bytes_for(shape_, config_.capacity);
+  for (const FrameMeta& f : frames_) s.bytes += f.late_users.capacity() * sizeof(f.late_users[0]);
+  return s;
+}
+
+PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, int action, float reward, bool done,
+                              bool unsafe) {
+  return push(stream, t, frame, frame_bytes_, action, reward, done, unsafe);
+}
+
+PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
+                              float reward, bool done, bool unsafe) {
+  ++counters_.pushes;
+  auto reject = [this](PushResult r) {
+    ++counters_.rejected[static_cast<int>(r)];
+    return r;
+  };
+  if (frame == nullptr || frame_floats != frame_bytes_) return reject(PushResult::kBadFrameSize);
+  if (action < 0 || action >= shape_.actions) return reject(PushResult::kBadAction);
+  if (!std::isfinite(reward)) return reject(PushResult::kNonFinite);
+  if (t < 0) return reject(PushResult::kBadStep);
+  for (size_t i = 0; i < frame_bytes_; ++i)
+    if (!std::isfinite(frame[i])) return reject(PushResult::kNonFinite);
+
+  auto it = streams_.find(stream);
+  if (it != streams_.end() && !frame_live(it->second.frame)) {  // its frames are gone: start afresh
+    streams_.erase(it);
+    it = streams_.end();
+  }
+  if (it != streams_.end()) {
+    const StreamState& st = it->second;
+    if (t < st.last_t || (t == st.last_t && !unsafe && st.has_real)) return reject(PushResult::kBadStep);
+  }
+
+  const TransitionInfo info{stream, t, action, reward, done, unsafe};
+  const bool terminal = done || unsafe;
+  if (it == streams_.end()) {
+    const Link f = store_frame(frame, Link{});
+    const Link tr = store_transition(f, info, terminal);
+    streams_.emplace(stream, StreamState{t, f, unsafe ? Link{} : tr, !unsafe});
+  } else {
+    StreamState& st = it->second;
+    if (t == st.last_t) {  // the real action and the masked unsafe ones of one step share a frame
+      const Link tr = store_transition(st.frame, info, terminal);
+      frames_[st.frame.slot].late_users.emplace_back(tr.slot, tr.gen);
+      if (!unsafe) {
+        st.pending = tr;
+        st.has_real = true;
+      }
+    } else {
+      const bool consecutive = t == st.last_t + 1;
+      const Link f = store_frame(frame, consecutive ? st.frame : Link{});
+      if (trans_live(st.pending) && !trans_[st.pending.slot].ready) {
+        if (consecutive) {
+          trans_[st.pending.slot].next = f;
+          make_ready(st.pending.slot);
+        } else {
+          ++counters_.orphaned;  // a step went missing: transition last_t has no next state
+        }
+      }
+      const Link tr = store_transition(f, info, terminal);
+      st = StreamState{t, f, unsafe ? Link{} : tr, !unsafe};
+    }
+  }
+  if (streams_.size() > 2 * static_cast<size_t>(config_.capacity)) prune_streams();
+  return PushResult::kStored;
+}
+
+ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, Link prev) {
+  const uint32_t slot = static_cast<uint32_t>(frame_head_ % config_.capacity);
+  FrameMeta& m = frames_[slot];
+  if (m.gen != 0) {
+    // Transitions that reused this frame after it was stored may outlive it: retire them now.
+    for (const auto& [tslot, tgen] : m.late_users)
+      if (trans_[tslot].gen == tgen) invalidate(tslot);
+  } else {
+    ++live_frames_;
+  }
+  m.late_users.clear();
+  m.gen = ++frame_head_;
+  m.prev = prev;
+  uint8_t* px = pixels_.get() + static_cast<size_t>(slot) * frame_bytes_;
+  const float scale = static_cast<float>(255.0 / config_.frame_value_max);
+  const float vmax = static_cast<float>(config_.frame_value_max);
+  for (size_t i = 0; i < frame_bytes_; ++i) {
+    float v = frame[i];
+    if (v < 0.0f || v > vmax) {
+      ++counters_.clipped_values;
+      v = std::clamp(v, 0.0f, vmax);
+    }
+    px[i] = static_cast<uint8_t>(std::lround(v * scale));
+  }
+  return Link{slot, m.gen};
+}
+
+ReplayBuffer::Link ReplayBuffer::store_transition(Link frame, const TransitionInfo& info, bool ready) {
+  const uint32_t slot = static_cast<uint32_t>(trans_head_ % config_.capacity);
+  TransMeta& m = trans_[slot];
+  if (m.gen != 0)
+    invalidate(slot);
+  m.gen = ++trans_head_;
+  m.frame = frame;
+  m.next = Link{};
+  m.info = info;
+  m.ready = false;
+  ++live_transitions_;
+  if (ready) make_ready(slot);
+  return Link{slot, m.gen};
+}
+
+void ReplayBuffer::make_ready(uint32_t slot) {
+  TransMeta& m = trans_[slot];
+  m.ready = true;
+  ++sampleable_;
+  set_weight(slot, weight_of(m.info));
+}
+
+void ReplayBuffer::invalidate(uint32_t slot) {
+  TransMeta& m = trans_[slot];
+  if (m.gen == 0) return;
+  if (m.ready) {
+    --sampleable_;
+    set_weight(slot, 0.0);
+  }
+  m.ready = false;
+  m.gen = 0;
+  --live_transitions_;
+}
+
+double ReplayBuffer::weight_of(const TransitionInfo& info) const {
+  if (!weight_) return 1.0;
+  const double w = weight_(info);
+  return (w > 0.0 && std::isfinite(w)) ? w : 0.0;
+}
+
+void ReplayBuffer::set_weight(uint32_t slot, double w) {
+  size_t i = leaves_ + slot;
+  tree_[i] = w;
+  // Parents are recomputed from their children (not updated by deltas), so no drift accumulates.
+  for (i >>= 1; i >= 1; i >>= 1) tree_[i] = tree_[2 * i] + tree_[2 * i + 1];
+}
+
+void ReplayBuffer::set_sampling_weight(std::function<double(const TransitionInfo&)> weight) {
+  weight_ = std::move(weight);
+  for (size_t s = 0; s < trans_.size(); ++s)
+    tree_[leaves_ + s] = (trans_[s].gen != 0 && trans_[s].ready) ? weight_of(trans_[s].info) : 0.0;
+  for (size_t i = leaves_ - 1; i >= 1; --i) tree_[i] = tree_[2 * i] + tree_[2 * i + 1];
+}
+
+void ReplayBuffer::prune_streams() {
+  for (auto it = streams_.begin(); it != streams_.end();) {
+    if (!frame_live(it->second.frame))
+      it = streams_.erase(it);
+    else
+      ++it;
+  }
+}
+
+void ReplayBuffer::write_stack(Link last, float* out) const {
+  const int n = shape_.frames;
+  // Slots oldest first: follow prev links back from the newest frame; where a link is missing
+  // (episode start, gap) or stale (evicted), repeat the oldest frame reached.
+  uint32_t slots[256];
+  std::vector<uint32_t> big;
+  uint32_t* s = slots;
+  if (n > 256) {
+    big.resize(n);
+    s = big.data();
+  }
+  s[n - 1] = last.slot;
+  for (int k = n - 2; k >= 0; --k) {
+    const Link& prev = frames_[s[k + 1]].prev;
+    s[k] = frame_live(prev) ? prev.slot : s[k + 1];
+  }
+  for (int k = 0; k < n; ++k) {
+    const uint8_t* px = pixels_.get() + static_cast<size_t>(s[k]) * frame_bytes_;
+    float* o = out + static_cast<size_t>(k) * frame_bytes_;
+    for (size_t i = 0; i < frame_bytes_; ++i) o[i] = dequant_[px[i]];
+  }
+}
+
+bool ReplayBuffer::sample(int batch, RandomStream& rng, Batch* out) const {
+  if (batch < 1) throw std::invalid_argument("ReplayBuffer::sample: batch must be >= 1");
+  if (out == nullptr) throw std::invalid_argument("ReplayBuffer::sample: null output");
+  const double total = tree_[1];
+  if (sampleable_ == 0 || !(total > 0.0)) {
+    *out = Batch{};
+    return false;
+  }
+  const size_t stack = static_cast<size_t>(shape_.stack_floats());
+  out->shape = shape_;
+  out->size = batch;
+  out->states.resize(batch * stack);
+  out->next_states.resize(batch * stack);
+  out->actions.resize(batch);
+  out->rewards.resize(batch);
+  out->dones.resize(batch);
+  out->info.resize(batch);
+  for (int b = 0; b < batch; ++b) {
+    size_t i = 1;
+    for (int attempt = 0;; ++attempt) {
+      double u = rng.uniform() * total;
+      i = 1;
+      while (i < leaves_) {
+        const double left = tree_[2 * i];
+        if (u < left) {
+          i = 2 * i;
+        } else {
+          u -= left;
+          i = 2 * i + 1;
+        }
+      }
+      // Rounding can walk into a zero-weight leaf at the right edge; draw again.
+      if (tree_[i] > 0.0 || attempt > 64) break;
+    }
+    if (!(tree_[i] > 0.0)) {  // pathological rounding: take the first leaf with weight
+      i = 1;
+      while (i < leaves_) i = tree_[2 * i] > 0.0 ? 2 * i : 2 * i + 1;
+    }
+    const TransMeta& m = trans_[i - leaves_];
+    const bool terminal = m.next.gen == 0;
+    write_stack(m.frame, out->states.data() + b * stack);
+    float* next = out->next_states.data() + b * stack;
+    if (terminal)
+      std::fill(next, next + stack, 0.0f);
+    else
+      write_stack(m.next, next);
+    out->actions[b] = m.info.action;
+    out->rewards[b] = m.info.reward;
+    out->dones[b] = terminal ? 1.0f : 0.0f;
+    out->info[b] = m.info;
+  }
+  return true;
+}
+
+}  // namespace foresight::learner

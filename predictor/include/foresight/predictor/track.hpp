@@ -1,0 +1,49 @@
+// One vehicle's kinematic track as plain data, and its CSV form `t,x,y,v,psi` (one row per
+// sample, uniformly sampled, SI units). Reading validates everything a predictor assumes; a bad
+// file is a TrackError "FILE:LINE: problem" that names the offending line and cell.
+#pragma once
+
+#include <iosfwd>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace foresight::predictor {
+
+struct KinematicState {
+  double t = 0.0;    ///< time [s]
+  double x = 0.0;    ///< longitudinal position, world frame [m]
+  double y = 0.0;    ///< lateral position, world frame [m]
+  double v = 0.0;    ///< speed along the heading [m/s]
+  double psi = 0.0;  ///< heading, counter-clockwise from +x [rad]
+};
+
+using Track = std::vector<KinematicState>;
+
+class TrackError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+constexpr int kMinTrackRows = 3;
+constexpr double kUniformTolerance = 1e-6;  ///< allowed |dt_i - dt| / dt [-]
+
+/// Parses a track CSV; `name` is the file name used in messages. Enforces the exact header
+/// `t,x,y,v,psi`, 5 finite numeric cells per row, at least kMinTrackRows rows and strictly
+/// increasing, uniform times. Blank lines are ignored.
+Track parse_track_csv(std::istream& in, const std::string& name);
+/// Opens and parses `path`; an unreadable file is a TrackError too.
+Track read_track_csv(const std::string& path);
+void write_track_csv(std::ostream& out, const Track& track);
+/// Writes `path` (throws TrackError if it cannot be written).
+void write_track_csv(const std::string& path, const Track& track);
+
+/// Sampling interval of a uniformly sampled track [s] ((t_last - t_first) / (n - 1)).
+double sampling_interval(const Track& track);
+
+/// The times after the last sample at the track's sampling interval up to `horizon` [s]:
+/// t_last + k dt for k = 1 .. floor(horizon / dt). Throws std::invalid_argument if horizon <= 0
+/// or shorter than one interval.
+std::vector<double> horizon_times(const Track& track, double horizon);
+
+}  // namespace foresight::predictor

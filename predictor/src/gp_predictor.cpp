@@ -1,0 +1,127 @@
+#include "foresight/predictor/gp_predictor.hpp"
+
+#include "predict_common.hpp"
+
+#include <cmath>
+
+namespace foresight::predictor {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// Copies the used part of the track (the last `history` samples) into t and two columns.
+template <typename Pick>
+void extract(const Track& track, int history, Eigen::VectorXd& t, Eigen::VectorXd& a, Eigen::VectorXd& b, Pick pick) {
+  const size_t n = history > 0 ? std::min(track.size(), static_cast<size_t>(history)) : track.size();
+  const size_t first = track.size() - n;
+  t.resize(static_cast<Eigen::Index>(n));
+  a.resize(t.size());
+  b.resize(t.size());
+  for (size_t i = 0; i < n; ++i) {
+    const KinematicState& s = track[first + i];
+    t[static_cast<Eigen::Index>(i)] = s.t;
+    pick(s, a[static_cast<Eigen::Index>(i)], b[static_cast<Eigen::Index>(i)]);
+  }
+}
+
+/// Fits (or, with fixed hyperparameters, only conditions) one series' GP.
+FitResult fit_or_condition(GaussianProcess& gp, const std::optional<GpHyperparameters>& fixed, const FitOptions& fit,
+                           const char* method, const char* series) {
+  if (fixed) {
+    if (!std::isfinite(gp.condition(*fixed))) {
+      throw GpError(std::string(method) + ": the " + series + " kernel matrix is not positive definite");
+    }
+    return {*fixed, gp.log_marginal_likelihood(), 1, 1, true};
+  }
+  return fit_series(gp, fit);
+}
+
+}  // namespace
+
+void unwrap_angles(Eigen::Ref<Eigen::VectorXd> psi) {
+  for (Eigen::Index i = 1; i < psi.size(); ++i) {
+    const double d = psi[i] - psi[i - 1];
+    psi[i] -= 2.0 * kPi * std::round(d / (2.0 * kPi));
+  }
+}
+
+GpIndirectPredictor::GpIndirectPredictor(const PredictorOptions& options)
+    : options_(options), gp_v_(options.gp), gp_psi_(options.gp) {}
+
+Track GpIndirectPredictor::predict(const Track& track, const std::vector<double>& times) {
+  check_predict_inputs(name(), track, times);
+  extract(track, options_.history, t_, a_, b_, [](const KinematicState& s, double& v, double& psi) {
+    v = s.v;
+    psi = s.psi;
+  });
+  unwrap_angles(b_);
+  // Continue on the branch of the last observed heading.
+  b_.array() += track.back().psi - b_[b_.size() - 1];
+  gp_v_.set_data(t_, a_);
+  gp_psi_.set_data(t_, b_);
+  fits_[0] = fit_or_condition(gp_v_, options_.speed, options_.fit, name(), "speed");
+  fits_[1] = fit_or_condition(gp_psi_, options_.heading, options_.fit, name(), "heading");
+  ts_ = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+  mean_a_.resize(ts_.size());
+  mean_b_.resize(ts_.size());
+  gp_v_.predict(ts_, mean_a_);
+  gp_psi_.predict(ts_, mean_b_);
+
+  Track out;
+  out.reserve(times.size());
+  KinematicState prev = track.back();
+  for (size_t k = 0; k < times.size(); ++k) {
+    const double dt = times[k] - prev.t;
+    KinematicState s;
+    s.t = times[k];
+    s.x = prev.x + prev.v * std::cos(prev.psi) * dt;
+    s.y = prev.y + prev.v * std::sin(prev.psi) * dt;
+    s.v = mean_a_[static_cast<Eigen::Index>(k)];
+    s.psi = mean_b_[static_cast<Eigen::Index>(k)];
+    out.push_back(s);
+    prev = s;
+  }
+  return out;
+}
+
+GpDirectPredictor::GpDirectPredictor(const PredictorOptions& options)
+    : options_(options), gp_x_(options.gp), gp_y_(options.gp) {}
+
+Track GpDirectPredictor::predict(const Track& track, const std::vector<double>& times) {
+  check_predict_inputs(name(), track, times);
+  extract(track, options_.history, t_, a_, b_, [](const KinematicState& s, double& x, double& y) {
+    x = s.x;
+    y = s.y;
+  });
+  gp_x_.set_data(t_, a_);
+  gp_y_.set_data(t_, b_);
+  fits_[0] = fit_or_condition(gp_x_, options_.x, options_.fit, name(), "x");
+  fits_[1] = fit_or_condition(gp_y_, options_.y, options_.fit, name(), "y");
+  ts_ = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+  mean_a_.resize(ts_.size());
+  mean_b_.resize(ts_.size());
+  gp_x_.predict(ts_, mean_a_);
+  gp_y_.predict(ts_, mean_b_);
+
+  // v and psi from the displacement since the previous point (the last observation for k = 0);
+  // a standing vehicle keeps its heading.
+  Track out;
+  out.reserve(times.size());
+  KinematicState prev = track.back();
+  for (size_t k = 0; k < times.size(); ++k) {
+    KinematicState s;
+    s.t = times[k];
+    s.x = mean_a_[static_cast<Eigen::Index>(k)];
+    s.y = mean_b_[static_cast<Eigen::Index>(k)];
+    const double dx = s.x - prev.x, dy = s.y - prev.y;
+    const double dist = std::hypot(dx, dy);
+    s.v = dist / (s.t - prev.t);
+    s.psi = dist > 1e-9 ? std::atan2(dy, dx) : prev.psi;
+    out.push_back(s);
+    prev = s;
+  }
+  return out;
+}
+
+}  // namespace foresight::predictor

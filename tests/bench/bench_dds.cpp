@@ -1,0 +1,191 @@
+// DDS transport benchmarks between two processes on one host (run both roles, see
+// tests/bench/run_dds_bench.sh):
+//   throughput: a writer sends N transition batches of B bytes of frames as fast as the reliable
+//               writer accepts them; the reader counts samples and bytes, and reports samples/s,
+//               MB/s and losses (gaps in sequence numbers).
+//   weights:    a writer broadcasts a blob of M MB in chunks K times; the reader reports the
+//               latency from the first chunk's write to the verified blob (p50, p99).
+#include "foresight/common/dds.hpp"
+#include "foresight/common/process.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <vector>
+
+using namespace foresight;
+using namespace eprosima::fastdds::dds;
+
+namespace {
+
+uint64_t now_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);  // system-wide: comparable across processes on one host
+  return static_cast<uint64_t>(ts.tv_sec) * 1000000000ULL + static_cast<uint64_t>(ts.tv_nsec);
+}
+
+void wait_matched(DataWriter* w, double timeout) {
+  const double t0 = monotonic_seconds();
+  PublicationMatchedStatus st;
+  do {
+    w->get_publication_matched_status(st);
+    if (st.current_count > 0) return;
+    usleep(10000);
+  } while (monotonic_seconds() - t0 < timeout);
+  throw std::runtime_error("no reader matched");
+}
+
+class Counter : public DataReaderListener {
+ public:
+  void on_data_available(DataReader* r) override {
+    msg::TransitionBatch b;
+    SampleInfo info;
+    while (r->take_next_sample(&b, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      if (samples == 0) first_ns = now_ns();
+      last_ns = now_ns();
+      if (b.sequence_number() < next) ++duplicates;
+      if (b.sequence_number() > next) gaps += b.sequence_number() - next;
+      next = b.sequence_number() + 1;
+      for (const auto& s : b.steps()) bytes += s.frame().size();
+      ++samples;
+    }
+  }
+  std::atomic<uint64_t> samples{0};
+  uint64_t bytes = 0, gaps = 0, duplicates = 0, next = 0, first_ns = 0, last_ns = 0;
+};
+
+class WeightsLatency : public DataReaderListener {
+ public:
+  void on_data_available(DataReader* r) override {
+    msg::WeightsChunk c;
+    SampleInfo info;
+    while (r->take_next_sample(&c, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::vector<uint8_t> blob;
+      if (assembler.add(c.version(), c.chunk(), c.chunks(), c.total_bytes(), c.checksum(), c.bytes(), &blob)) {
+        uint64_t sent = 0;
+        std::memcpy(&sent, blob.data(), sizeof sent);
+        std::lock_guard<std::mutex> lock(mu);
+        latencies_ms.push_back((now_ns() - sent) / 1e6);
+      }
+    }
+  }
+  net::ChunkAssembler assembler;
+  std::mutex mu;
+  std::vector<double> latencies_ms;
+};
+
+int run(int argc, char** argv) {
+  if (argc < 2) throw std::invalid_argument("usage: foresight_bench_dds throughput-pub|throughput-sub|weights-pub|weights-sub [options]");
+  const std::string role = argv[1];
+  Options opt(argc - 1, argv + 1, {"--samples", "--bytes", "--mb", "--count", "--chunk-bytes", "--timeout"});
+  const long samples = opt.integer("--samples", 20000, 1, 100000000);
+  const long bytes = opt.integer("--bytes", 100000, 1, 64 << 20);
+  const double mb = opt.number("--mb", 10, 0.001, 1000);
+  const long count = opt.integer("--count", 50, 1, 100000);
+  const long chunk = opt.integer("--chunk-bytes", 1 << 20, 1024, 64 << 20);
+  const double timeout = opt.number("--timeout", 120, 1, 3600);
+  net::Participant p("foresight-bench-" + role);
+  if (role == "throughput-pub") {
+    DataWriter* w = p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
+    wait_matched(w, timeout);
+    msg::TransitionBatch b;
+    b.channels(4);
+    b.height(32);
+    b.width(128);
+    msg::AgentStep s;
+    s.frame().assign(static_cast<size_t>(bytes), 7);
+    b.steps().push_back(s);
+    const uint64_t t0 = now_ns();
+    uint64_t retries = 0;
+    for (long k = 0; k < samples; ++k) {
+      b.sequence_number(static_cast<uint64_t>(k));
+      while (!w->write(&b)) ++retries;  // false: the history stayed full for max_blocking_time
+    }
+    w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(static_cast<int>(timeout), 0));
+    const double secs = (now_ns() - t0) / 1e9;
+    std::printf("writer: %ld samples of %ld B in %.3f s (%.0f samples/s), %lu blocked writes retried\n", samples, bytes,
+                secs, samples / secs, (unsigned long)retries);
+  } else if (role == "throughput-sub") {
+    Counter counter;
+    p.reader(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_reader", &counter);
+    const double t0 = monotonic_seconds();
+    while (counter.samples < static_cast<uint64_t>(samples) && monotonic_seconds() - t0 < timeout) usleep(5000);
+    const double secs = (counter.last_ns - counter.first_ns) / 1e9;
+    std::printf("reader: %lu/%ld samples, %lu lost, %lu duplicates, %.0f samples/s, %.1f MB/s\n",
+                (unsigned long)counter.samples.load(), samples, (unsigned long)counter.gaps,
+                (unsigned long)counter.duplicates, secs > 0 ? (counter.samples - 1) / secs : 0.0,
+                secs > 0 ? counter.bytes / secs / 1e6 : 0.0);
+    return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : 3;
+  } else if (role == "weights-pub") {
+    DataWriter* w = p.writer(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer");
+    wait_matched(w, timeout);
+    std::vector<uint8_t> blob(static_cast<size_t>(mb * 1e6));
+    for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<uint8_t>(i * 31);
+    for (long v = 0; v < count; ++v) {
+      const uint64_t t = now_ns();
+      std::memcpy(blob.data(), &t, sizeof t);
+      const uint64_t sum = net::fnv1a64(blob.data(), blob.size());
+      const uint32_t chunks = static_cast<uint32_t>((blob.size() + chunk - 1) / chunk);
+      const size_t size = (blob.size() + chunks - 1) / chunks;
+      for (uint32_t c = 0; c < chunks; ++c) {
+        msg::WeightsChunk m;
+        m.model(1);
+        m.version(v);
+        m.chunk(c);
+        m.chunks(chunks);
+        m.total_bytes(blob.size());
+        m.checksum(sum);
+        const size_t b0 = c * size, b1 = std::min(blob.size(), b0 + size);
+        m.bytes().assign(blob.begin() + static_cast<std::ptrdiff_t>(b0), blob.begin() + static_cast<std::ptrdiff_t>(b1));
+        w->write(&m);
+      }
+      w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+      usleep(100000);  // one broadcast at a time
+    }
+    std::printf("writer: %ld broadcasts of %.1f MB\n", count, mb);
+  } else if (role == "weights-sub") {
+    WeightsLatency lat;
+    p.reader(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_reader", &lat);
+    const double t0 = monotonic_seconds();
+    for (;;) {
+      {
+        std::lock_guard<std::mutex> lock(lat.mu);
+        if (static_cast<long>(lat.latencies_ms.size()) >= count) break;
+      }
+      if (monotonic_seconds() - t0 > timeout) break;
+      usleep(5000);
+    }
+    std::lock_guard<std::mutex> lock(lat.mu);
+    auto v = lat.latencies_ms;
+    std::sort(v.begin(), v.end());
+    if (v.empty()) throw std::runtime_error("no broadcast received");
+    std::printf("reader: %zu/%ld broadcasts, latency p50 %.2f ms, p99 %.2f ms, max %.2f ms\n", v.size(), count,
+                v[v.size() / 2], v[std::min(v.size() - 1, static_cast<size_t>(v.size() * 0.99))], v.back());
+  } else {
+    throw std::invalid_argument("unknown role " + role);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "foresight_bench_dds: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,100 @@
+// Learner costs: one double-DQN update (batch 64) at the fast and the paper shapes, replay
+// sampling, and the actor's batch-1 Q-value latency. Run pinned to two cores:
+//   OMP_NUM_THREADS=2 taskset -c 0,1 ./build/tests/learner/foresight_bench_learner
+// items_per_second is samples/s; the "updates/s" counter is updates per second.
+#include "foresight/common/random.hpp"
+#include "foresight/learner/dqn_trainer.hpp"
+#include "foresight/learner/q_policy.hpp"
+#include "foresight/learner/replay_buffer.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+
+using namespace foresight;
+using namespace foresight::learner;
+
+namespace {
+
+Batch random_batch(const NetworkShape& shape, int size, uint64_t seed) {
+  RandomStream rng(seed, 1);
+  Batch b;
+  b.shape = shape;
+  b.size = size;
+  b.states.resize(static_cast<size_t>(size * shape.stack_floats()));
+  b.next_states.resize(b.states.size());
+  for (float& x : b.states) x = static_cast<float>(rng.uniform());
+  for (float& x : b.next_states) x = static_cast<float>(rng.uniform());
+  for (int i = 0; i < size; ++i) {
+    b.actions.push_back(rng.integer(shape.actions));
+    b.rewards.push_back(static_cast<float>(rng.uniform(-1.0, 1.0)));
+    b.dones.push_back(rng.uniform() < 0.1 ? 1.0f : 0.0f);
+  }
+  return b;
+}
+
+NetworkShape shape_arg(int64_t which) {
+  switch (which) {
+    case 0: return fast_network_shape();                   // 4 x 3 x 32 x 128
+    case 1: return paper_network_shape();                  // 1 x 10 x 64 x 500
+    default: return NetworkShape{1, 3, 32, 128, 5};        // fast raster, layers summed
+  }
+}
+
+/// The least contended repetition: on a shared 2-core machine the median is pulled up by other
+/// processes; the minimum is the cost of the work itself.
+double min_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
+
+const char* shape_label(int64_t which) {
+  return which == 0 ? "fast 4x3x32x128" : which == 1 ? "paper 1x10x64x500" : "fast-summed 1x3x32x128";
+}
+
+void BM_DqnUpdate(benchmark::State& state) {
+  const NetworkShape shape = shape_arg(state.range(0));
+  DqnTrainer trainer(shape, DqnConfig{}, "cpu", 1);
+  const Batch batch = random_batch(shape, 64, 2);
+  trainer.update(batch);  // warm-up: allocator, Adam state
+  for (auto _ : state) benchmark::DoNotOptimize(trainer.update(batch));
+  state.SetItemsProcessed(state.iterations() * batch.size);
+  state.counters["updates/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["parameters"] = static_cast<double>(trainer.parameter_count());
+  state.SetLabel(shape_label(state.range(0)));
+}
+BENCHMARK(BM_DqnUpdate)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+BENCHMARK(BM_DqnUpdate)->Arg(1)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+
+void BM_QValuesBatch1(benchmark::State& state) {
+  const NetworkShape shape = shape_arg(state.range(0));
+  QPolicy policy(shape, "cpu");
+  const Batch batch = random_batch(shape, 1, 3);
+  float q[5];
+  for (auto _ : state) {
+    policy.q_values(batch.states.data(), 1, q);
+    benchmark::DoNotOptimize(q);
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel(shape_label(state.range(0)));
+}
+BENCHMARK(BM_QValuesBatch1)->Arg(0)->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
+
+void BM_ReplaySample(benchmark::State& state) {
+  const NetworkShape shape = shape_arg(state.range(0));
+  ReplayBuffer replay(shape, ReplayConfig{8000, 1.0});
+  RandomStream rng(4);
+  std::vector<float> frame(static_cast<size_t>(shape.frame_floats()));
+  for (int e = 0; e < 8000 / 18; ++e)
+    for (int t = 0; t < 18; ++t) {
+      for (float& x : frame) x = static_cast<float>(rng.uniform());
+      replay.push(static_cast<uint64_t>(e), t, frame.data(), rng.integer(5), 0.0f, t == 17, false);
+    }
+  Batch batch;
+  for (auto _ : state) benchmark::DoNotOptimize(replay.sample(64, rng, &batch));
+  state.SetItemsProcessed(state.iterations() * 64);
+  state.counters["replay_MB"] = static_cast<double>(replay.stats().bytes) / 1e6;
+  state.SetLabel(shape_label(state.range(0)));
+}
+BENCHMARK(BM_ReplaySample)->Arg(0)->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
+
+}  // namespace
+
+BENCHMARK_MAIN();

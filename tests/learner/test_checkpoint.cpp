@@ -1,0 +1,165 @@
+// Checkpoints: round trip with optimizer state, atomic writes, corruption and fallback.
+#include "foresight/learner/atomic_file.hpp"
+#include "foresight/learner/dqn_trainer.hpp"
+#include "learner_test_util.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+using namespace foresight;
+using namespace foresight::learner;
+using namespace foresight::learner::testing;
+
+namespace {
+
+bool has_temp_files(const TempDir& dir) {
+  for (const auto& n : dir.names())
+    if (n.find(".tmp.") != std::string::npos) return true;
+  return false;
+}
+
+void flip_byte(const std::filesystem::path& path, size_t at) {
+  std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekg(static_cast<std::streamoff>(at));
+  char c;
+  f.get(c);
+  f.seekp(static_cast<std::streamoff>(at));
+  f.put(static_cast<char>(c ^ 0x20));
+}
+
+DqnTrainer trained(int updates, uint64_t seed = 1) {
+  DqnTrainer t(tiny_shape(), DqnConfig{}, "cpu", seed);
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int i = 0; i < updates; ++i) t.update(batch);
+  return t;
+}
+
+}  // namespace
+
+TEST(Checkpoint, roundTripRestoresWeightsUpdatesAndOptimizerState) {
+  // Generate
+  TempDir dir("roundtrip");
+  DqnConfig config;
+  config.target_update = 4;
+  DqnTrainer a(tiny_shape(), config, "cpu", 1);
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int i = 0; i < 7; ++i) a.update(batch);
+  const std::string path = a.save_checkpoint(dir.str(), {{"episodes", 12}, {"crash_rate", 0.25}});
+  EXPECT_TRUE(std::filesystem::exists(path));
+  // Check
+  DqnTrainer b(tiny_shape(), config, "cpu", 99);
+  nlohmann::json meta;
+  ASSERT_TRUE(b.load_latest_checkpoint(dir.str(), &meta));
+  EXPECT_EQ(b.updates(), 7);
+  EXPECT_EQ(b.online_weights(), a.online_weights());
+  EXPECT_EQ(b.target_weights(), a.target_weights());
+  EXPECT_EQ(meta["updates"], 7);
+  EXPECT_EQ(meta["version"], 7);
+  EXPECT_EQ(meta["target_version"], 4);
+  EXPECT_EQ(meta["metrics"]["episodes"], 12);
+  EXPECT_EQ(meta["config_hash"].get<std::string>().size(), 16u);
+  EXPECT_EQ(meta["checkpoint_checksum"].get<std::string>().size(), 16u);
+  // Adam's moments came back too: the next update is the same on both.
+  EXPECT_DOUBLE_EQ(a.update(batch), b.update(batch));
+  EXPECT_EQ(a.online_weights(), b.online_weights());
+  EXPECT_EQ(a.target_weights(), b.target_weights());  // update 8: both hard-copied
+  EXPECT_FALSE(has_temp_files(dir));
+}
+
+TEST(Checkpoint, noCheckpointMeansFalse) {
+  TempDir dir("none");
+  DqnTrainer t(tiny_shape(), DqnConfig{}, "cpu", 1);
+  EXPECT_FALSE(t.load_latest_checkpoint(dir.str(), nullptr));
+  EXPECT_FALSE(t.load_latest_checkpoint(dir.str() + "/missing", nullptr));
+  EXPECT_EQ(t.updates(), 0);
+}
+
+TEST(Checkpoint, atomicWriteLeavesNoPartialFileOnFailure) {
+  // Generate: a good file, then a replacement that fails just before the rename.
+  TempDir dir("atomic");
+  const std::string path = (dir.path() / "f.bin").string();
+  const std::string old_text = "old contents";
+  write_file_atomic(path, old_text.data(), old_text.size());
+  const std::string new_text(100000, 'x');
+  EXPECT_THROW(write_file_atomic(path, new_text.data(), new_text.size(),
+                                 [] { throw std::runtime_error("simulated crash"); }),
+               std::runtime_error);
+  // Check: the old file intact, no temporary left behind.
+  const std::vector<uint8_t> back = read_file(path);
+  EXPECT_EQ(std::string(back.begin(), back.end()), old_text);
+  EXPECT_FALSE(has_temp_files(dir));
+  // A new file that fails never appears.
+  const std::string other = (dir.path() / "g.bin").string();
+  EXPECT_THROW(write_file_atomic(other, "abc", 3, [] { throw std::runtime_error("simulated crash"); }),
+               std::runtime_error);
+  EXPECT_FALSE(std::filesystem::exists(other));
+  EXPECT_THROW(write_file_atomic((dir.path() / "no/such/dir/h.bin").string(), "abc", 3), std::runtime_error);
+}
+
+TEST(Checkpoint, failedSaveLeavesThePreviousCheckpointInCharge) {
+  // Generate: a checkpoint at update 2, then a save at update 5 whose metadata cannot be renamed
+  // into place (a directory squats on its name).
+  TempDir dir("failedsave");
+  DqnTrainer t = trained(2);
+  t.save_checkpoint(dir.str(), {});
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int i = 0; i < 3; ++i) t.update(batch);
+  std::filesystem::create_directories(dir.path() / "vfn-000000000005.json");
+  EXPECT_THROW(t.save_checkpoint(dir.str(), {}), std::runtime_error);
+  // Check: no data file or temporary of the failed save; the earlier checkpoint loads.
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "vfn-000000000005.ckpt"));
+  EXPECT_FALSE(has_temp_files(dir));
+  DqnTrainer fresh(tiny_shape(), DqnConfig{}, "cpu", 3);
+  ASSERT_TRUE(fresh.load_latest_checkpoint(dir.str(), nullptr));
+  EXPECT_EQ(fresh.updates(), 2);
+}
+
+TEST(Checkpoint, corruptedLatestIsDetectedAndThePreviousOneUsed) {
+  // Generate: checkpoints at updates 3 and 6; corrupt 6's data file, then 3's metadata.
+  TempDir dir("corrupt");
+  DqnTrainer t = trained(3);
+  const std::vector<uint8_t> at3 = t.online_weights();
+  t.save_checkpoint(dir.str(), {});
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int i = 0; i < 3; ++i) t.update(batch);
+  t.save_checkpoint(dir.str(), {});
+  flip_byte(dir.path() / "vfn-000000000006.ckpt", 300);
+  // Check
+  DqnTrainer fresh(tiny_shape(), DqnConfig{}, "cpu", 3);
+  nlohmann::json meta;
+  ASSERT_TRUE(fresh.load_latest_checkpoint(dir.str(), &meta));
+  EXPECT_EQ(fresh.updates(), 3);
+  EXPECT_EQ(meta["updates"], 3);
+  EXPECT_EQ(fresh.online_weights(), at3);
+  // Truncated metadata of the only remaining good checkpoint: nothing usable.
+  std::filesystem::resize_file(dir.path() / "vfn-000000000003.json", 10);
+  DqnTrainer none(tiny_shape(), DqnConfig{}, "cpu", 4);
+  EXPECT_FALSE(none.load_latest_checkpoint(dir.str(), nullptr));
+  EXPECT_EQ(none.updates(), 0);
+}
+
+TEST(Checkpoint, checkpointOfAnotherShapeIsAnError) {
+  TempDir dir("shape");
+  trained(1).save_checkpoint(dir.str(), {});
+  DqnTrainer other(tiny_shape(3), DqnConfig{}, "cpu", 1);
+  EXPECT_THROW(other.load_latest_checkpoint(dir.str(), nullptr), std::runtime_error);
+}
+
+TEST(Checkpoint, keepsOnlyTheNewestCheckpoints) {
+  TempDir dir("retention");
+  DqnConfig config;
+  config.keep_checkpoints = 2;
+  DqnTrainer t(tiny_shape(), config, "cpu", 1);
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int k = 0; k < 4; ++k) {
+    t.update(batch);
+    t.save_checkpoint(dir.str(), {{"k", k}});
+  }
+  std::vector<std::string> names = dir.names();
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"vfn-000000000003.ckpt", "vfn-000000000003.json",
+                                             "vfn-000000000004.ckpt", "vfn-000000000004.json"}));
+}
