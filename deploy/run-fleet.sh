@@ -25,10 +25,13 @@ echo "fleet: $ACTORS actor(s), ${DURATION}s, DDS domain $FORESIGHT_DOMAIN, logs 
 pids=()
 stop_all() {
   for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
-  for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do
+    while kill -0 "$p" 2>/dev/null; do wait "$p" 2>/dev/null || true; done
+  done
   pids=()
 }
-trap 'echo; echo "fleet: stopping (Ctrl-C)"; stop_all; exit 130' INT TERM
+# Ctrl-C: stop the processes (the learner writes its final checkpoint), then evaluate as usual
+trap 'echo; echo "fleet: stopping early (Ctrl-C)"; for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
 
 "$BIN/learner/foresight-learner" --config "$CONFIG" --duration "$DURATION" --stats "$RUN_DIR/learner_stats.json" \
   --episodes-log "$RUN_DIR/episodes.csv" > "$RUN_DIR/learner.log" 2>&1 &
@@ -61,11 +64,15 @@ for line in sys.stdin:
              l["recent_crash_percent"], l["recent_dt"]), flush=True)
 ' &
 monitor=$!
-wait "$learner" || { echo "fleet: the learner failed, see $RUN_DIR/learner.log" >&2; stop_all; exit 1; }
+learner_rc=0
+while kill -0 "$learner" 2>/dev/null; do wait "$learner"; learner_rc=$?; done
 stop_all
+if [ "$learner_rc" != 0 ] && [ "$learner_rc" != 130 ]; then
+  grep -q "checkpoint v.*(final)" "$RUN_DIR/learner.log" || { echo "fleet: the learner failed, see $RUN_DIR/learner.log" >&2; exit 1; }
+fi
 kill "$monitor" 2>/dev/null || true
 wait "$monitor" 2>/dev/null || true
-fastdds shm clean > /dev/null 2>&1 || true
+bash deploy/clean-shm.sh
 trap - INT TERM
 
 echo "fleet: training done; evaluating on the same seeds"

@@ -19,7 +19,7 @@ add_library(foresight_learn
   src/replay_buffer.cpp
   src/dqn_config.cpp
   src/dqn_trainer.cpp
-  src/atomic_file.cpp)
+)
 target_include_directories(foresight_learn PUBLIC include PRIVATE src)
 target_include_directories(foresight_learn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(foresight_learn PUBLIC foresight_nets foresight_common nlohmann_json::nlohmann_json

@@ -26,6 +26,11 @@ if(FORESIGHT_BUILD_TESTS)
            $<TARGET_FILE:foresight-sim> ${FORESIGHT_REFERENCE_DIR} ${FORESIGHT_TEST_DATA_DIR})
 endif()
 
+# Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm
+add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+
 # test utility: malformed samples for the learner's fault tests
 add_executable(foresight-inject tools/inject.cpp)
 target_link_libraries(foresight-inject PRIVATE foresight_dds foresight_idl)

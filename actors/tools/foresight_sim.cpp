@@ -1,5 +1,6 @@
 // foresight-sim: replays highway-env scenes and runs the five scenarios with simple policies,
 // printing per-episode events and optionally writing a top-down video.
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/common/config.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"
@@ -99,15 +100,8 @@ int cmd_replay(int argc, char** argv) {
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (record) {
-    const std::string path = a.options.at("--out");
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream out(tmp);
-      if (!out) throw std::runtime_error("cannot write '" + path + "'");
-      out << nlohmann::json{{"steps", out_steps}}.dump() << "\n";
-      if (!out) throw std::runtime_error("failed writing '" + path + "'");
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot rename to '" + path + "'");
+    const std::string text = nlohmann::json{{"steps", out_steps}}.dump() + "\n";
+    write_file_atomic(a.options.at("--out"), text.data(), text.size());
   } else {
     int crashed = 0;
     for (const auto& v : road.vehicles()) crashed += v.crashed;

@@ -76,13 +76,6 @@ DataReader* Participant::reader(Topic* topic, const std::string& profile, DataRe
   return r;
 }
 
-uint64_t fnv1a64(const uint8_t* data, size_t n, uint64_t h) {
-  for (size_t i = 0; i < n; ++i) {
-    h ^= data[i];
-    h *= 1099511628211ULL;
-  }
-  return h;
-}
 
 bool ChunkAssembler::add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_count, uint64_t total, uint64_t sum,
                          const std::vector<uint8_t>& bytes, std::vector<uint8_t>* out) {

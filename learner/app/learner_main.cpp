@@ -2,6 +2,7 @@
 // frame once, trains the Q-network with double DQN, publishes weights on a period, runs the
 // semi-sequential schedule (paper Algorithm 4), writes checkpoints atomically and resumes from
 // the latest one on restart. Malformed samples are rejected and counted without stopping.
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
@@ -42,7 +43,7 @@ struct LearnerConfig {
   int publish_every = 20;          ///< updates between weight broadcasts
   int phase_updates = 500;         ///< updates per semi-sequential phase
   double epsilon_start = 1.0, epsilon_end = 0.05;
-  double epsilon_decay_transitions = 30000;
+  double epsilon_decay_updates = 2000;  ///< updates over which epsilon falls linearly
   double checkpoint_every = 60;    ///< [s]
   std::string checkpoint_dir = "runs/local/checkpoints";
   int chunk_bytes = 1 << 20;
@@ -61,7 +62,7 @@ LearnerConfig read_learner_config(const nlohmann::json& root, const std::string&
   c.phase_updates = s.integer("phase_updates", c.phase_updates, 1, 100000000);
   c.epsilon_start = s.number("epsilon_start", c.epsilon_start, 0, 1);
   c.epsilon_end = s.number("epsilon_end", c.epsilon_end, 0, 1);
-  c.epsilon_decay_transitions = s.number("epsilon_decay_transitions", c.epsilon_decay_transitions, 1, 1e12);
+  c.epsilon_decay_updates = s.number("epsilon_decay_updates", c.epsilon_decay_updates, 1, 1e12);
   c.checkpoint_every = s.number("checkpoint_every", c.checkpoint_every, 0.1, 1e9);
   c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
   c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
@@ -256,8 +257,9 @@ int run(int argc, char** argv) {
   DataWriter* w_status = participant.writer(t_status, "status_writer");
   DataWriter* w_checkpoints = participant.writer(t_checkpoints, "latest_writer");
 
-  auto epsilon_at = [&](uint64_t transitions) {
-    const double f = std::min(1.0, static_cast<double>(transitions) / lc.epsilon_decay_transitions);
+  // epsilon follows the learner's progress, not the actors' speed
+  auto epsilon_at = [&](uint64_t /*transitions*/) {
+    const double f = std::min(1.0, static_cast<double>(trainer.updates()) / lc.epsilon_decay_updates);
     return lc.epsilon_start + (lc.epsilon_end - lc.epsilon_start) * f;
   };
   auto publish_schedule = [&](uint64_t transitions) {
@@ -419,12 +421,8 @@ int run(int argc, char** argv) {
   log::info("learner: ", trainer.updates(), " updates, version ", version, ", received ", stats["steps"].get<uint64_t>(),
             " steps, rejected ", stats["rejected"].get<uint64_t>());
   if (opt.has("--stats")) {
-    const std::string out = opt.get("--stats"), tmp = out + ".tmp";
-    {
-      std::ofstream f(tmp);
-      f << stats.dump(2) << "\n";
-    }
-    std::rename(tmp.c_str(), out.c_str());
+    const std::string text = stats.dump(2) + "\n";
+    write_file_atomic(opt.get("--stats"), text.data(), text.size());
   }
   return 0;
 }

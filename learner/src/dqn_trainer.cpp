@@ -1,7 +1,7 @@
 #include "foresight/learner/dqn_trainer.hpp"
 
 #include "foresight/common/log.hpp"
-#include "foresight/learner/atomic_file.hpp"
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/learner/weights.hpp"
 #include "vfn.hpp"
 
@@ -12,6 +12,10 @@
 #include <torch/serialize/output-archive.h>
 #include <torch/utils.h>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -19,6 +23,7 @@
 #include <ctime>
 #include <filesystem>
 #include <limits>
+#include <mutex>
 #include <sstream>
 
 namespace foresight::learner {
@@ -34,6 +39,21 @@ class ShapeMismatch : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// An update allocates and frees tens of MB of activations and gradients. glibc returns such
+/// blocks to the OS on free (mmap threshold, heap trimming), so every update page-faults them
+/// back in; on the VMs we run on that was 85% of a fast-shape update (trainer update 245 ms
+/// against 27 ms for the same arithmetic, docs/learner.md). Keep freed memory in the heap
+/// instead: the learner process then stays at its peak footprint, which it needs anyway.
+void keep_freed_memory_in_heap() {
+#if defined(__GLIBC__)
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // the largest glibc accepts; larger blocks stay mmapped
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  });
+#endif
+}
 
 std::string checkpoint_stem(int64_t updates) {
   char name[40];
@@ -110,6 +130,7 @@ struct DqnTrainer::Impl {
       : shape(s), config(c), device(parse_device(dev)) {
     if (c.target_update < 1 || c.batch_size < 1 || !(c.learning_rate > 0.0) || c.gamma < 0.0 || c.gamma > 1.0)
       throw std::invalid_argument("DqnTrainer: invalid config");
+    keep_freed_memory_in_heap();
     torch::manual_seed(seed);
     online = make_vfn(shape, &parameters);
     target = make_vfn(shape);

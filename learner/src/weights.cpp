@@ -50,14 +50,6 @@ class Reader {
 
 }  // namespace
 
-uint64_t fnv1a64(const void* data, size_t size, uint64_t hash) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  for (size_t i = 0; i < size; ++i) {
-    hash ^= p[i];
-    hash *= kFnv1a64Prime;
-  }
-  return hash;
-}
 
 std::string hex64(uint64_t value) {
   static const char* kDigits = "0123456789abcdef";

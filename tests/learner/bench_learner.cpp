@@ -1,7 +1,9 @@
 // Learner costs: one double-DQN update (batch 64) at the fast and the paper shapes, replay
-// sampling, and the actor's batch-1 Q-value latency. Run pinned to two cores:
-//   OMP_NUM_THREADS=2 taskset -c 0,1 ./build/tests/learner/foresight_bench_learner
-// items_per_second is samples/s; the "updates/s" counter is updates per second.
+// sampling, and the actor's batch-1 Q-value latency. Run pinned to two cores, OpenBLAS on one
+// thread (its own threads otherwise fight libtorch's OpenMP ones; docs/learner.md):
+//   OMP_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 taskset -c 0,1 ./build/tests/learner/foresight_bench_learner
+// items_per_second is samples/s; the "updates/s" counter is updates per second. Arg 0 = fast
+// (4x3x32x128), 1 = paper (1x10x64x500, 2 iterations), 2 = fast raster with summed layers.
 #include "foresight/common/random.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/learner/q_policy.hpp"

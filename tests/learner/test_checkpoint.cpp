@@ -1,5 +1,5 @@
 // Checkpoints: round trip with optimizer state, atomic writes, corruption and fallback.
-#include "foresight/learner/atomic_file.hpp"
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "learner_test_util.hpp"
 

@@ -36,6 +36,9 @@ TEST(VfnPlan, fastShapeKeepsNominalKernelsUntilTheyDoNotFit) {
   EXPECT_EQ(plan.flat_features, 64 * 12);
   // 8,224 + 98,368 + 24,640 + 393,728 + 2,565
   EXPECT_EQ(plan.parameters, 527525);
+  EXPECT_EQ(describe(plan),
+            "conv1 4->32 k(1,8,8) s(1,4,4) out(3,7,31); conv2 32->64 k(3,4,4) s(1,2,2) out(1,2,14); "
+            "conv3 64->64 k(1,2,3) s(1,1,1) out(1,1,12) clamped; fc 768->512; fc 512->5; 527525 parameters");
 }
 
 TEST(VfnPlan, paperShapeNeedsNoClamping) {

@@ -2,6 +2,7 @@
 // weights it received (the AV slot in training with w+, the others with w-), and publishes
 // transitions in batches, episode summaries and its status over DDS. Starts before or after the
 // learner; while no learner is matched it keeps a bounded buffer of batches and says so.
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
@@ -42,6 +43,7 @@ struct ActorConfig {
   int buffer_batches = 512;       ///< batches kept while no learner is matched
   double status_period = 1.0;     ///< [s]
   double epsilon = 1.0;           ///< until the learner's schedule arrives
+  double max_steps_per_s = 0;     ///< policy steps per second per env; 0 = as fast as possible
   std::string device = "cpu";
 };
 
@@ -55,6 +57,7 @@ ActorConfig read_actor_config(const nlohmann::json& root, const std::string& fil
   c.buffer_batches = s.integer("buffer_batches", c.buffer_batches, 1, 1 << 20);
   c.status_period = s.number("status_period", c.status_period, 0.05, 60);
   c.epsilon = s.number("epsilon", c.epsilon, 0, 1);
+  c.max_steps_per_s = s.number("max_steps_per_s", c.max_steps_per_s, 0, 1e6);
   c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
   s.finish();
   return c;
@@ -354,6 +357,12 @@ int run(int argc, char** argv) {
     }
     ++steps_done;
     flush_held();
+    if (ac.max_steps_per_s > 0) {
+      // leave the CPU to the learner: at most max_steps_per_s policy steps per second per env
+      const double due = t0 + steps_done / ac.max_steps_per_s;
+      const double wait = due - monotonic_seconds();
+      if (wait > 0) usleep(static_cast<useconds_t>(std::min(wait, 1.0) * 1e6));
+    }
 
     const double now = monotonic_seconds();
     if (now - last_status >= ac.status_period) {
@@ -404,12 +413,8 @@ int run(int argc, char** argv) {
                                {"online_version", online_version}, {"frozen_version", frozen_version},
                                {"policy_steps", policy_steps}, {"corrupt_weights", inbox.corrupt()},
                                {"versions_received", inbox.completed(1)}};
-    const std::string out = opt.get("--stats"), tmp = out + ".tmp";
-    {
-      std::ofstream f(tmp);
-      f << stats.dump(2) << "\n";
-    }
-    std::rename(tmp.c_str(), out.c_str());
+    const std::string text = stats.dump(2) + "\n";
+    write_file_atomic(opt.get("--stats"), text.data(), text.size());
   }
   return 0;
 }

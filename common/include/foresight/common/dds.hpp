@@ -3,6 +3,8 @@
 // FORESIGHT_DOMAIN (default 0) and owns every entity it creates.
 #pragma once
 
+#include "foresight/common/checksum.hpp"
+
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
@@ -54,8 +56,7 @@ class Participant {
   std::vector<eprosima::fastdds::dds::TypeSupport> types_;
 };
 
-/// FNV-1a 64-bit checksum (weights blobs, checkpoint files).
-uint64_t fnv1a64(const uint8_t* data, size_t n, uint64_t seed = 14695981039346656037ULL);
+using foresight::fnv1a64;  // common/checksum.hpp
 
 /// Splits a weights blob into chunks of at most chunk_bytes and reassembles them.
 struct ChunkAssembler {

@@ -7,6 +7,8 @@
 //   u64 FNV-1a 64 of every byte before it
 #pragma once
 
+#include "foresight/common/checksum.hpp"
+
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -16,11 +18,7 @@ namespace foresight::learner {
 
 constexpr uint32_t kWeightsMagic = 0x42575346u;  // "FSWB" read as little-endian bytes
 constexpr uint32_t kWeightsFormatVersion = 1;
-constexpr uint64_t kFnv1a64Offset = 0xcbf29ce484222325ULL;
-constexpr uint64_t kFnv1a64Prime = 0x100000001b3ULL;
-
-/// FNV-1a 64 over `size` bytes, continuing from `hash` (chain calls to hash chunks in order).
-uint64_t fnv1a64(const void* data, size_t size, uint64_t hash = kFnv1a64Offset);
+using foresight::fnv1a64;  // common/checksum.hpp: FNV-1a 64, chainable over chunks
 /// 16 lower-case hex digits.
 std::string hex64(uint64_t value);
 

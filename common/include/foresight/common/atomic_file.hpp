@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace foresight::learner {
+namespace foresight {
 
 /// Throws std::runtime_error (errno text) on failure, after removing the temporary file.
 /// `before_rename` runs after the data is durable and before the rename (tests inject failures
@@ -18,4 +18,4 @@ void write_file_atomic(const std::string& path, const void* data, size_t size,
 /// Whole file; throws std::runtime_error if it cannot be read.
 std::vector<uint8_t> read_file(const std::string& path);
 
-}  // namespace foresight::learner
+}  // namespace foresight

@@ -1,4 +1,4 @@
-#include "foresight/learner/atomic_file.hpp"
+#include "foresight/common/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -12,7 +12,7 @@
 #include <fstream>
 #include <stdexcept>
 
-namespace foresight::learner {
+namespace foresight {
 namespace {
 
 [[noreturn]] void fail(const std::string& what, const std::string& path, int err) {
@@ -85,4 +85,4 @@ std::vector<uint8_t> read_file(const std::string& path) {
   return bytes;
 }
 
-}  // namespace foresight::learner
+}  // namespace foresight
