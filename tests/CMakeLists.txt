@@ -15,10 +15,13 @@ if(FORESIGHT_BUILD_TESTS)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
+  add_executable(foresight_dds_unit_tests unit/test_chunks.cpp)
+  target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds GTest::gtest GTest::gtest_main)
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(foresight_alloc_test DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(foresight_dds_unit_tests DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
 
   # The CLI end to end: replay a reference scene, bad input, a video of each scenario.

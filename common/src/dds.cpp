@@ -97,7 +97,7 @@ bool ChunkAssembler::add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_c
   std::memcpy(data.data() + offset, bytes.data(), bytes.size());
   have[chunk] = 1;
   if (++received < chunks) return false;
-  if (fnv1a64(data.data(), data.size()) != checksum) {
+  if (word_checksum64(data.data(), data.size()) != checksum) {
     ++corrupt;
     version = -1;
     return false;

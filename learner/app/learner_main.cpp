@@ -174,7 +174,7 @@ class Ingest : public DataReaderListener {
 };
 
 void publish_weights(DataWriter* w, int model, int64_t version, const std::vector<uint8_t>& blob, size_t chunk_bytes) {
-  const uint64_t sum = net::fnv1a64(blob.data(), blob.size());
+  const uint64_t sum = net::word_checksum64(blob.data(), blob.size());
   const uint32_t chunks = static_cast<uint32_t>(std::max<size_t>(1, (blob.size() + chunk_bytes - 1) / chunk_bytes));
   const size_t size = (blob.size() + chunks - 1) / chunks;
   for (uint32_t c = 0; c < chunks; ++c) {

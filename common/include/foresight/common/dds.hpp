@@ -57,6 +57,7 @@ class Participant {
 };
 
 using foresight::fnv1a64;  // common/checksum.hpp
+using foresight::word_checksum64;  // the checksum of weight blobs on the wire
 
 /// Splits a weights blob into chunks of at most chunk_bytes and reassembles them.
 struct ChunkAssembler {
