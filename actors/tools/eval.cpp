@@ -148,11 +148,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "foresight-eval: error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return foresight::run_main("foresight-eval", run, argc, argv); }

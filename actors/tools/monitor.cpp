@@ -112,11 +112,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "foresight-monitor: error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return foresight::run_main("foresight-monitor", run, argc, argv); }

@@ -181,11 +181,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "foresight_bench_dds: error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return foresight::run_main("foresight_bench_dds", run, argc, argv); }
