@@ -21,3 +21,17 @@ target_link_libraries(foresight_predictor PUBLIC foresight_common Eigen3::Eigen 
 
 add_executable(foresight-predict tools/foresight_predict.cpp)
 target_link_libraries(foresight-predict PRIVATE foresight_predictor)
+
+# Prediction datasets recorded from the multi-agent environment (.npy + JSON index).
+add_library(foresight_predict_data src/npy.cpp src/dataset.cpp)
+target_include_directories(foresight_predict_data PUBLIC include)
+target_link_libraries(foresight_predict_data PUBLIC foresight_env foresight_common nlohmann_json::nlohmann_json)
+
+# The HPN and the prediction chain. libtorch is PRIVATE with SYSTEM includes (as in learner/):
+# no public header includes a torch header.
+find_package(Torch REQUIRED)
+add_library(foresight_hpn src/hpn.cpp)
+target_include_directories(foresight_hpn PUBLIC include)
+target_include_directories(foresight_hpn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(foresight_hpn PUBLIC foresight_common PRIVATE nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
+target_link_libraries(foresight-predict PRIVATE foresight_predict_data foresight_hpn)

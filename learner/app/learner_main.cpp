@@ -14,6 +14,7 @@
 
 #include "foresightPubSubTypes.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <deque>
@@ -241,6 +242,7 @@ int run(int argc, char** argv) {
               lc.checkpoint_dir);
   }
   const int slots = ec.scenario.n_avs;
+  const auto t0_wall = std::chrono::system_clock::now().time_since_epoch().count();
 
   net::Participant participant("foresight-learner");
   Ingest ingest(oc.channels(), oc.height, oc.width, sim::kActionCount);
@@ -258,6 +260,7 @@ int run(int argc, char** argv) {
   DataWriter* w_checkpoints = participant.writer(t_checkpoints, "latest_writer");
 
   // epsilon follows the learner's progress, not the actors' speed
+  const uint64_t instance = fnv1a64(&t0_wall, sizeof t0_wall, static_cast<uint64_t>(getpid()));
   auto epsilon_at = [&](uint64_t /*transitions*/) {
     const double f = std::min(1.0, static_cast<double>(trainer.updates()) / lc.epsilon_decay_updates);
     return lc.epsilon_start + (lc.epsilon_end - lc.epsilon_start) * f;
@@ -268,6 +271,7 @@ int run(int argc, char** argv) {
     s.training_slot(static_cast<uint32_t>(phase % static_cast<uint64_t>(slots)));
     s.epsilon(static_cast<float>(epsilon_at(transitions)));
     s.learner_version(version);
+    s.learner_instance(instance);
     w_schedule->write(&s);
   };
   // the first broadcast: online and frozen weights and the schedule

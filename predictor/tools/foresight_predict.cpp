@@ -1,13 +1,21 @@
 // foresight-predict: kinematic prediction of one vehicle's track from a CSV file with any of the
-// paper's kinematic predictors; record/train/eval are placeholders for later parts.
+// paper's kinematic predictors; `record` writes prediction datasets from the environment, `train`
+// fits the HPN on them; eval is a placeholder for a later part.
 #include "foresight/common/config.hpp"
+#include "foresight/common/random.hpp"
+#include "foresight/predictor/dataset.hpp"
+#include "foresight/predictor/hpn.hpp"
 #include "foresight/predictor/kinematic_predictor.hpp"
 #include "foresight/predictor/predictor_config.hpp"
 #include "foresight/predictor/track.hpp"
 
 #include <cmath>
 #include <cstdlib>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <iostream>
+#include <numeric>
 #include <map>
 #include <string>
 #include <vector>
@@ -27,7 +35,18 @@ const char* kUsage = R"(usage:
       (the lstm and ae methods need the libtorch predictor and are not implemented yet).
       FILE.json overrides the GP defaults: {"gp": {...}, "fit": {...}, "history": N, "fixed": {...}}
       (keys in predictor/README.md).
-  foresight-predict record | train | eval
+  foresight-predict record --scenario NAME --episodes E --seed S --out DIR [--config FILE.json]
+                           [--policy idle|random] [--max-steps N]
+      Runs E MultiAgentEnv episodes (seeds S..S+E-1) with idle or random AV actions and writes
+      per AV the VelocityMap frames (uint8) and K matrices, plus every vehicle's track, as .npy
+      files under DIR/{train,validation,test}/episode_SEED/ (split by seed % 10: 0-7, 8, 9) with
+      DIR/index.json (layout in predictor/README.md). FILE.json: as foresight-sim's --config.
+  foresight-predict train --data DIR --epochs N --out MODEL [--window W] [--batch B] [--lr LR]
+                          [--seed S] [--max-samples N]
+      Trains the HPN on DIR's train split (window W frames, default 3; 1 = current observation
+      only) with Adam on MSE(VM) + MSE(K), printing train and validation loss per epoch; writes
+      MODEL (torch archive) and MODEL.json (shape).
+  foresight-predict eval
       Not implemented yet.
   foresight-predict --help
 Exit codes: 0 success, 1 bad input, 2 not implemented yet.
@@ -72,6 +91,148 @@ int kinematics(int argc, char** argv) {
   return 0;
 }
 
+std::map<std::string, std::string> parse_options(int argc, char** argv, const std::vector<std::string>& known,
+                                                 const std::vector<std::string>& required) {
+  std::map<std::string, std::string> opt;
+  for (int i = 2; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (std::find(known.begin(), known.end(), s) == known.end()) {
+      throw std::invalid_argument("unknown argument '" + s + "' (see --help)");
+    }
+    if (i + 1 >= argc) throw std::invalid_argument("option " + s + " needs a value");
+    opt[s] = argv[++i];
+  }
+  for (const auto& r : required) {
+    if (!opt.count(r)) throw std::invalid_argument("missing " + r + " (see --help)");
+  }
+  return opt;
+}
+
+long long parse_int(const std::map<std::string, std::string>& opt, const std::string& key, long long def,
+                    long long lo, long long hi) {
+  auto it = opt.find(key);
+  if (it == opt.end()) return def;
+  char* end = nullptr;
+  const long long v = std::strtoll(it->second.c_str(), &end, 10);
+  if (it->second.empty() || *end != '\0' || v < lo || v > hi) {
+    throw std::invalid_argument(key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                "], got '" + it->second + "'");
+  }
+  return v;
+}
+
+double parse_double(const std::map<std::string, std::string>& opt, const std::string& key, double def) {
+  auto it = opt.find(key);
+  if (it == opt.end()) return def;
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (it->second.empty() || *end != '\0' || !std::isfinite(v) || v <= 0) {
+    throw std::invalid_argument(key + " must be a positive number, got '" + it->second + "'");
+  }
+  return v;
+}
+
+int record(int argc, char** argv) {
+  auto opt = parse_options(argc, argv, {"--scenario", "--episodes", "--seed", "--out", "--config", "--policy", "--max-steps"},
+                           {"--scenario", "--episodes", "--seed", "--out"});
+  RecordOptions ro;
+  ro.scenario = opt["--scenario"];
+  ro.episodes = static_cast<int>(parse_int(opt, "--episodes", 1, 1, 1000000));
+  ro.seed = static_cast<uint64_t>(parse_int(opt, "--seed", 0, 0, (1LL << 62)));
+  ro.max_steps = static_cast<int>(parse_int(opt, "--max-steps", 0, 0, 1000000));
+  if (opt.count("--policy")) ro.policy = opt["--policy"];
+  if (ro.policy != "idle" && ro.policy != "random") {
+    throw std::invalid_argument("--policy must be idle or random, got '" + ro.policy + "'");
+  }
+  const sim::ScenarioKind kind = sim::scenario_kind(ro.scenario);
+  const env::EnvConfig ec = opt.count("--config")
+                                ? env::read_env_config(load_json_file(opt["--config"]), opt["--config"], kind)
+                                : env::default_env_config(kind);
+  if (ec.observation.summed) ro.vm_max = 4.0;  // the summed VM is not clipped to 1
+  const nlohmann::json index = record_dataset(ec, ro, opt["--out"]);
+  size_t frames = 0;
+  for (const auto& ep : index["episodes"]) {
+    for (const auto& ag : ep["agents"]) frames += ag["frames"].get<size_t>();
+  }
+  std::cout << "recorded " << index["episodes"].size() << " episodes, " << frames << " AV frames into " << opt["--out"]
+            << "\n";
+  return 0;
+}
+
+HpnBatch batch_of(const SampleSet& s, const std::vector<int>& order, size_t begin, size_t end,
+                  std::vector<float>* vi, std::vector<float>* ki, std::vector<float>* vo, std::vector<float>* ko) {
+  const size_t ff = s.shape.frame_floats(), kf = s.shape.k_floats(), w = static_cast<size_t>(s.window);
+  vi->clear(), ki->clear(), vo->clear(), ko->clear();
+  for (size_t i = begin; i < end; ++i) {
+    const size_t n = static_cast<size_t>(order[i]);
+    vi->insert(vi->end(), s.vm_in.begin() + static_cast<std::ptrdiff_t>(n * w * ff),
+               s.vm_in.begin() + static_cast<std::ptrdiff_t>((n + 1) * w * ff));
+    ki->insert(ki->end(), s.k_in.begin() + static_cast<std::ptrdiff_t>(n * w * kf),
+               s.k_in.begin() + static_cast<std::ptrdiff_t>((n + 1) * w * kf));
+    vo->insert(vo->end(), s.vm_out.begin() + static_cast<std::ptrdiff_t>(n * ff),
+               s.vm_out.begin() + static_cast<std::ptrdiff_t>((n + 1) * ff));
+    ko->insert(ko->end(), s.k_out.begin() + static_cast<std::ptrdiff_t>(n * kf),
+               s.k_out.begin() + static_cast<std::ptrdiff_t>((n + 1) * kf));
+  }
+  return HpnBatch{static_cast<int>(end - begin), vi->data(), ki->data(), vo->data(), ko->data()};
+}
+
+int train(int argc, char** argv) {
+  auto opt = parse_options(argc, argv,
+                           {"--data", "--epochs", "--out", "--window", "--batch", "--lr", "--seed", "--max-samples"},
+                           {"--data", "--epochs", "--out"});
+  const int epochs = static_cast<int>(parse_int(opt, "--epochs", 1, 1, 1000000));
+  const int window = static_cast<int>(parse_int(opt, "--window", 3, 1, 64));
+  const int batch = static_cast<int>(parse_int(opt, "--batch", 32, 1, 65536));
+  const long long max_samples = parse_int(opt, "--max-samples", 0, 0, 1LL << 40);
+  const double lr = parse_double(opt, "--lr", 1e-3);
+  const uint64_t seed = static_cast<uint64_t>(parse_int(opt, "--seed", 0, 0, 1LL << 62));
+  const SampleSet train_set = make_samples(load_dataset(opt["--data"], "train"), window);
+  const SampleSet val_set = make_samples(load_dataset(opt["--data"], "validation"), window);
+  if (train_set.count == 0) throw std::invalid_argument(opt["--data"] + ": no training samples (train split empty)");
+  HpnShape shape;
+  shape.channels = train_set.shape.channels;
+  shape.height = train_set.shape.height;
+  shape.width = train_set.shape.width;
+  shape.k_rows = train_set.shape.k_rows;
+  shape.window = window;
+  HybridPredictiveNetwork net(shape, lr, seed);
+  std::cout << "HPN: window " << window << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
+            << "; " << train_set.count << " train / " << val_set.count << " validation samples\n";
+  RandomStream rng(seed, 3);
+  std::vector<int> order(static_cast<size_t>(train_set.count));
+  std::iota(order.begin(), order.end(), 0);
+  std::vector<int> val_order(static_cast<size_t>(val_set.count));
+  std::iota(val_order.begin(), val_order.end(), 0);
+  std::vector<float> vi, ki, vo, ko;
+  for (int epoch = 1; epoch <= epochs; ++epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<size_t>(rng.integer(static_cast<int>(i)))]);
+    const size_t n = max_samples > 0 ? std::min(order.size(), static_cast<size_t>(max_samples)) : order.size();
+    double tr = 0, tr_vm = 0, tr_k = 0;
+    for (size_t b = 0; b < n; b += static_cast<size_t>(batch)) {
+      const size_t e = std::min(n, b + static_cast<size_t>(batch));
+      const HpnLoss l = net.train_step(batch_of(train_set, order, b, e, &vi, &ki, &vo, &ko));
+      tr += l.total * static_cast<double>(e - b), tr_vm += l.vm * static_cast<double>(e - b), tr_k += l.k * static_cast<double>(e - b);
+    }
+    double va = 0, va_vm = 0, va_k = 0;
+    for (size_t b = 0; b < val_order.size(); b += 256) {
+      const size_t e = std::min(val_order.size(), b + 256);
+      const HpnLoss l = net.evaluate(batch_of(val_set, val_order, b, e, &vi, &ki, &vo, &ko));
+      va += l.total * static_cast<double>(e - b), va_vm += l.vm * static_cast<double>(e - b), va_k += l.k * static_cast<double>(e - b);
+    }
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double nv = std::max<double>(1, static_cast<double>(val_order.size()));
+    std::printf("epoch %d: train loss %.6f (vm %.6f, k %.6f)  validation loss %.6f (vm %.6f, k %.6f)  %.1f s\n", epoch,
+                tr / static_cast<double>(n), tr_vm / static_cast<double>(n), tr_k / static_cast<double>(n),
+                val_order.empty() ? 0.0 : va / nv, va_vm / nv, va_k / nv, secs);
+    std::fflush(stdout);
+  }
+  net.save(opt["--out"]);
+  std::cout << "wrote " << opt["--out"] << " and " << opt["--out"] << ".json\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -94,7 +255,16 @@ int main(int argc, char** argv) {
       }
       return kinematics(argc, argv);
     }
-    if (cmd == "record" || cmd == "train" || cmd == "eval") {
+    if (cmd == "record" || cmd == "train") {
+      for (int i = 2; i < argc; ++i) {
+        if (std::string(argv[i]) == "--help") {
+          std::cout << kUsage;
+          return 0;
+        }
+      }
+      return cmd == "record" ? record(argc, argv) : train(argc, argv);
+    }
+    if (cmd == "eval") {
       std::cerr << "foresight-predict " << cmd << ": not implemented yet\n";
       return 2;
     }

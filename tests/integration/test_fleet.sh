@@ -105,6 +105,7 @@ check "actor says it holds batches while the learner is away" grep -q "no learne
 lpid=$!; pids+=("$lpid")
 check "restarted learner resumed from a checkpoint" wait_for 30 grep -q "resumed from checkpoint version" learner3b.log
 check "actor resumed sending" wait_for 30 grep -q "learner matched: sending" actor1c.log
+check "actor accepts the restarted learner's weights" wait_for 30 grep -q "new learner instance" actor1c.log
 wait "$a1"; rc1=$?
 kill -INT "$lpid"; wait "$lpid"
 check "actor carried on to the end" test "$rc1" = 0

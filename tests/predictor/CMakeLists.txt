@@ -13,6 +13,16 @@ if(FORESIGHT_BUILD_TESTS)
   include(GoogleTest)
   gtest_discover_tests(foresight_predictor_tests TEST_PREFIX "predictor." DISCOVERY_TIMEOUT 60)
 
+  # Dataset recorder, HPN and prediction chain (libtorch); threads pinned (2 shared cores).
+  add_executable(foresight_predictor_hpn_tests test_dataset.cpp test_hpn.cpp)
+  target_link_libraries(foresight_predictor_hpn_tests PRIVATE foresight_predict_data foresight_hpn GTest::gtest
+                                                              GTest::gtest_main)
+  gtest_discover_tests(foresight_predictor_hpn_tests TEST_PREFIX "predictor." DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+  add_test(NAME predictor.cli_record_train COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_record_train.sh
+           $<TARGET_FILE:foresight-predict>)
+  set_tests_properties(predictor.cli_record_train PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+
   add_test(NAME predictor.cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_foresight_predict.sh
            $<TARGET_FILE:foresight-predict>)
 

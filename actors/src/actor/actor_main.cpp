@@ -85,10 +85,15 @@ class Inbox : public DataReaderListener {
     } else if (topic == net::kScheduleTopic) {
       msg::Schedule s;
       while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-        if (info.valid_data) {
-          schedule_ = s;
-          has_schedule_ = true;
+        if (!info.valid_data) continue;
+        // A restarted learner numbers its versions from its checkpoint: forget the version
+        // numbers of the previous one, or its weights would be ignored as stale.
+        if (has_schedule_ && s.learner_instance() != schedule_.learner_instance()) {
+          for (int m = 1; m <= 2; ++m) assemblers_[m] = net::ChunkAssembler{};
+          log::info("actor: a new learner instance (version ", s.learner_version(), "): accepting its weights");
         }
+        schedule_ = s;
+        has_schedule_ = true;
       }
     }
   }

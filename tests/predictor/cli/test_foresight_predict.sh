@@ -40,7 +40,7 @@ for m in lstm-direct lstm-indirect ae-direct ae-indirect; do
   expect_error 2 "not implemented yet: needs the libtorch predictor (issue 5)" \
     kinematics --method "$m" --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
 done
-for c in record train eval; do expect_error 2 "not implemented yet" "$c"; done
+expect_error 2 "not implemented yet" eval
 
 # bad arguments
 expect_error 1 "unknown method 'kalman'" kinematics --method kalman --in "$work/track.csv" --horizon 4 --out "$work/p.csv"

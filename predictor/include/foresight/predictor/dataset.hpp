@@ -1,0 +1,65 @@
+// Prediction datasets: MultiAgentEnv episodes recorded as per-AV VelocityMap and K sequences plus
+// every vehicle's kinematic track, as .npy arrays with a JSON index (layout in predictor/README.md),
+// and the (window, next frame) samples the HPN trains on.
+#pragma once
+
+#include "foresight/env/env.hpp"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace foresight::predictor {
+
+struct RecordOptions {
+  std::string scenario = "highway";
+  int episodes = 1;
+  uint64_t seed = 0;            ///< episode e runs with seed + e
+  std::string policy = "idle";  ///< idle | random (AV actions)
+  int max_steps = 0;            ///< 0: run each episode to its end
+  double vm_max = 1.0;          ///< VM value stored as 255 (values are clipped to [0, vm_max])
+};
+
+/// "train" (seed % 10 in 0..7), "validation" (8) or "test" (9).
+std::string split_of_seed(uint64_t seed);
+
+/// Records `options.episodes` episodes into `dir` (created) and writes dir/index.json.
+/// Returns the index written.
+nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions& options, const std::string& dir);
+
+/// One AV's sequence: frames[t] is the observation after t policy steps (t = 0 at reset).
+struct AgentSequence {
+  int vehicle_id = -1;
+  int frames = 0;
+  std::vector<float> vm;  ///< frames x C x H x W, dequantised to [0, vm_max]
+  std::vector<float> k;   ///< frames x rows x 5
+};
+
+struct DatasetShape {
+  int channels = 0, height = 0, width = 0, k_rows = 0;
+  size_t frame_floats() const { return static_cast<size_t>(channels) * height * width; }
+  size_t k_floats() const { return static_cast<size_t>(k_rows) * 5; }
+};
+
+struct Dataset {
+  DatasetShape shape;
+  std::vector<AgentSequence> sequences;
+};
+
+/// Reads every episode of `split` ("train", "validation", "test" or "all") listed in dir/index.json.
+Dataset load_dataset(const std::string& dir, const std::string& split);
+
+/// Training samples: inputs are the `window` frames ending at t (oldest first, the first frame
+/// repeated before the sequence start, as the environment pads), targets frame t + 1.
+struct SampleSet {
+  DatasetShape shape;
+  int window = 1;
+  int count = 0;
+  std::vector<float> vm_in;   ///< count x window x C x H x W
+  std::vector<float> k_in;    ///< count x window x rows x 5
+  std::vector<float> vm_out;  ///< count x C x H x W
+  std::vector<float> k_out;   ///< count x rows x 5
+};
+SampleSet make_samples(const Dataset& data, int window);
+
+}  // namespace foresight::predictor

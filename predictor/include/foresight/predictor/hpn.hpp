@@ -1,0 +1,73 @@
+// The Hybrid Predictive Network (HPN, DESIGN.md "Prediction"): a predictive autoencoder from a
+// window of VelocityMaps and kinematic matrices K to the next VM and K, and the prediction chain
+// (paper Algorithm 1). libtorch is private: this header includes no torch header (pimpl).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace foresight::predictor {
+
+struct HpnShape {
+  int channels = 4;  ///< VM channels per frame
+  int height = 32;
+  int width = 128;
+  int k_rows = 9;    ///< K is k_rows x 5
+  int window = 3;    ///< frames in the input (1 = only the current observation)
+  int latent = 512;
+  size_t frame_floats() const { return static_cast<size_t>(channels) * height * width; }
+  size_t k_floats() const { return static_cast<size_t>(k_rows) * 5; }
+};
+
+/// A batch in the dataset layout: vm_in B x window x C x H x W (oldest first), k_in
+/// B x window x rows x 5, vm_out B x C x H x W, k_out B x rows x 5.
+struct HpnBatch {
+  int size = 0;
+  const float* vm_in = nullptr;
+  const float* k_in = nullptr;
+  const float* vm_out = nullptr;
+  const float* k_out = nullptr;
+};
+
+struct HpnLoss {
+  double total = 0, vm = 0, k = 0;  ///< total = vm + k (mean squared errors)
+};
+
+struct ChainResult {
+  std::vector<float> vm;  ///< M x C x H x W
+  std::vector<float> k;   ///< M x rows x 5
+};
+
+class HybridPredictiveNetwork {
+ public:
+  HybridPredictiveNetwork(const HpnShape& shape, double learning_rate = 1e-3, uint64_t seed = 0);
+  ~HybridPredictiveNetwork();
+  HybridPredictiveNetwork(const HybridPredictiveNetwork&) = delete;
+  HybridPredictiveNetwork& operator=(const HybridPredictiveNetwork&) = delete;
+
+  const HpnShape& shape() const;
+  int64_t parameter_count() const;
+  /// Width of the flattened CNN output (= the K branch's last layer).
+  int64_t flat_features() const;
+
+  /// One Adam step on the MSE of VM_{t+1} plus the MSE of K_{t+1}; returns the loss before it.
+  HpnLoss train_step(const HpnBatch& batch);
+  /// The loss without any update (no gradient).
+  HpnLoss evaluate(const HpnBatch& batch);
+  /// One step for `batch` windows: vm_next (batch x C x H x W), k_next (batch x rows x 5).
+  void predict(const float* vm_window, const float* k_window, int batch, float* vm_next, float* k_next);
+  /// Algorithm 1 for one window: M HPN steps, each output appended to the window (oldest dropped).
+  ChainResult predict_chain(const float* vm_window, const float* k_window, int steps);
+
+  void save(const std::string& path) const;  ///< weights (torch archive) and PATH.json (shape)
+  /// Loads a model saved by save(); throws std::runtime_error.
+  static std::unique_ptr<HybridPredictiveNetwork> load(const std::string& path);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace foresight::predictor

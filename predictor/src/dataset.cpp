@@ -1,0 +1,168 @@
+#include "foresight/predictor/dataset.hpp"
+
+#include "foresight/common/config.hpp"
+#include "foresight/common/random.hpp"
+#include "foresight/predictor/npy.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace foresight::predictor {
+
+namespace fs = std::filesystem;
+
+std::string split_of_seed(uint64_t seed) {
+  const uint64_t r = seed % 10;
+  return r <= 7 ? "train" : r == 8 ? "validation" : "test";
+}
+
+nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions& o, const std::string& dir) {
+  if (o.policy != "idle" && o.policy != "random") {
+    throw std::invalid_argument("policy must be idle or random, got '" + o.policy + "'");
+  }
+  if (o.episodes < 1) throw std::invalid_argument("episodes must be at least 1");
+  if (!(o.vm_max > 0)) throw std::invalid_argument("vm_max must be positive");
+  fs::create_directories(dir);
+  env::MultiAgentEnv e(config);
+  const env::ObservationConfig& oc = config.observation;
+  const int C = oc.channels(), H = oc.height, W = oc.width, R = oc.k_rows();
+  const size_t ff = oc.frame_floats(), kf = static_cast<size_t>(R) * env::ObservationConfig::kColumns;
+
+  nlohmann::json index;
+  index["format"] = "foresight-prediction-dataset";
+  index["version"] = 1;
+  index["scenario"] = o.scenario;
+  index["policy"] = o.policy;
+  index["vm_shape"] = {C, H, W};
+  index["k_shape"] = {R, env::ObservationConfig::kColumns};
+  index["vm_scale"] = o.vm_max / 255.0;
+  index["policy_frequency"] = config.scenario.policy_frequency;
+  index["episodes"] = nlohmann::json::array();
+
+  for (int ep = 0; ep < o.episodes; ++ep) {
+    const uint64_t seed = o.seed + static_cast<uint64_t>(ep);
+    RandomStream rng(seed, 11);
+    e.reset(seed);
+    const int n = e.agent_count();
+    std::vector<std::vector<uint8_t>> vm(n);
+    std::vector<std::vector<float>> km(n);
+    std::vector<int> frames(n, 0);
+    std::vector<bool> stopped(n, false);
+    std::vector<double> track;  // rows id, t, x, y, v, psi
+    auto observe = [&]() {
+      for (int k = 0; k < n; ++k) {
+        if (stopped[k]) continue;
+        const float* f = e.vm_frame(k, 0);
+        for (size_t i = 0; i < ff; ++i) {
+          const double q = std::round(std::clamp(static_cast<double>(f[i]), 0.0, o.vm_max) * 255.0 / o.vm_max);
+          vm[k].push_back(static_cast<uint8_t>(q));
+        }
+        const float* kk = e.k_frame(k, 0);
+        km[k].insert(km[k].end(), kk, kk + kf);
+        ++frames[k];
+        if (e.agent(k).done) stopped[k] = true;  // its last frame is the one it ended in
+      }
+      const double t = e.simulation().time();
+      for (const sim::Vehicle& v : e.simulation().road().vehicles()) {
+        track.insert(track.end(), {static_cast<double>(v.id), t, v.position.x, v.position.y, v.speed, v.heading});
+      }
+    };
+    observe();
+    std::vector<sim::MetaAction> actions(n, sim::MetaAction::kIdle);
+    int steps = 0;
+    while (!e.episode_done() && (o.max_steps <= 0 || steps < o.max_steps)) {
+      if (o.policy == "random") {
+        for (auto& a : actions) a = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
+      }
+      e.step(actions.data());
+      ++steps;
+      observe();
+    }
+    const std::string split = split_of_seed(seed);
+    const std::string rel = split + "/episode_" + std::to_string(seed);
+    fs::create_directories(fs::path(dir) / rel);
+    nlohmann::json entry{{"seed", seed}, {"split", split}, {"path", rel}, {"steps", steps}};
+    entry["agents"] = nlohmann::json::array();
+    for (int k = 0; k < n; ++k) {
+      const std::string vm_name = rel + "/agent" + std::to_string(k) + "_vm.npy";
+      const std::string k_name = rel + "/agent" + std::to_string(k) + "_k.npy";
+      write_npy_u8((fs::path(dir) / vm_name).string(), vm[k].data(), {frames[k], C, H, W});
+      write_npy_f32((fs::path(dir) / k_name).string(), km[k].data(), {frames[k], R, env::ObservationConfig::kColumns});
+      entry["agents"].push_back({{"agent", k}, {"vehicle_id", e.agent(k).vehicle_id}, {"frames", frames[k]},
+                                 {"vm", vm_name}, {"k", k_name}});
+    }
+    const std::string tr_name = rel + "/tracks.npy";
+    write_npy_f64((fs::path(dir) / tr_name).string(), track.data(), {static_cast<int64_t>(track.size() / 6), 6});
+    entry["tracks"] = tr_name;
+    index["episodes"].push_back(entry);
+  }
+  std::ofstream out(fs::path(dir) / "index.json");
+  out << index.dump(1) << "\n";
+  if (!out) throw std::runtime_error(dir + "/index.json: write failed");
+  return index;
+}
+
+Dataset load_dataset(const std::string& dir, const std::string& split) {
+  const std::string index_path = (fs::path(dir) / "index.json").string();
+  const nlohmann::json index = load_json_file(index_path);
+  Dataset d;
+  try {
+    d.shape.channels = index.at("vm_shape").at(0).get<int>();
+    d.shape.height = index.at("vm_shape").at(1).get<int>();
+    d.shape.width = index.at("vm_shape").at(2).get<int>();
+    d.shape.k_rows = index.at("k_shape").at(0).get<int>();
+    const float scale = index.at("vm_scale").get<float>();
+    for (const auto& ep : index.at("episodes")) {
+      if (split != "all" && ep.at("split").get<std::string>() != split) continue;
+      for (const auto& ag : ep.at("agents")) {
+        AgentSequence s;
+        s.vehicle_id = ag.at("vehicle_id").get<int>();
+        s.frames = ag.at("frames").get<int>();
+        const NpyArray vm = read_npy((fs::path(dir) / ag.at("vm").get<std::string>()).string());
+        const NpyArray k = read_npy((fs::path(dir) / ag.at("k").get<std::string>()).string());
+        const std::vector<int64_t> want_vm{s.frames, d.shape.channels, d.shape.height, d.shape.width};
+        const std::vector<int64_t> want_k{s.frames, d.shape.k_rows, 5};
+        if (vm.dtype != "|u1" || vm.shape != want_vm || k.dtype != "<f4" || k.shape != want_k) {
+          throw std::runtime_error(ag.at("vm").get<std::string>() + ": shape or dtype does not match the index");
+        }
+        s.vm.resize(static_cast<size_t>(vm.elements()));
+        for (size_t i = 0; i < s.vm.size(); ++i) s.vm[i] = static_cast<float>(vm.u8()[i]) * scale;
+        s.k.assign(k.f32(), k.f32() + k.elements());
+        d.sequences.push_back(std::move(s));
+      }
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(index_path + ": " + e.what());
+  }
+  return d;
+}
+
+SampleSet make_samples(const Dataset& data, int window) {
+  if (window < 1) throw std::invalid_argument("window must be at least 1");
+  SampleSet s;
+  s.shape = data.shape;
+  s.window = window;
+  const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
+  for (const AgentSequence& q : data.sequences) {
+    for (int t = 0; t + 1 < q.frames; ++t) {
+      for (int w = 0; w < window; ++w) {
+        const int src = std::max(0, t - window + 1 + w);
+        s.vm_in.insert(s.vm_in.end(), q.vm.begin() + static_cast<std::ptrdiff_t>(src * ff),
+                       q.vm.begin() + static_cast<std::ptrdiff_t>((src + 1) * ff));
+        s.k_in.insert(s.k_in.end(), q.k.begin() + static_cast<std::ptrdiff_t>(src * kf),
+                      q.k.begin() + static_cast<std::ptrdiff_t>((src + 1) * kf));
+      }
+      s.vm_out.insert(s.vm_out.end(), q.vm.begin() + static_cast<std::ptrdiff_t>((t + 1) * ff),
+                      q.vm.begin() + static_cast<std::ptrdiff_t>((t + 2) * ff));
+      s.k_out.insert(s.k_out.end(), q.k.begin() + static_cast<std::ptrdiff_t>((t + 1) * kf),
+                     q.k.begin() + static_cast<std::ptrdiff_t>((t + 2) * kf));
+      ++s.count;
+    }
+  }
+  return s;
+}
+
+}  // namespace foresight::predictor

@@ -1,0 +1,225 @@
+#include "foresight/predictor/hpn.hpp"
+
+#include "foresight/common/config.hpp"
+
+#include <torch/torch.h>
+
+#include <fstream>
+#include <stdexcept>
+
+namespace foresight::predictor {
+
+namespace {
+
+int conv_out(int n) { return (n + 2 - 3) / 2 + 1; }  // kernel 3, stride 2, padding 1
+
+struct HpnNet : torch::nn::Module {
+  explicit HpnNet(const HpnShape& s) : shape(s) {
+    h1 = s.height;
+    w1 = s.width;
+    h2 = conv_out(h1), w2 = conv_out(w1);
+    h3 = conv_out(h2), w3 = conv_out(w2);
+    h4 = conv_out(h3), w4 = conv_out(w3);
+    flat = 64LL * h4 * w4;
+    const int64_t in_c = static_cast<int64_t>(s.channels) * s.window;
+    const int64_t k_in = static_cast<int64_t>(s.k_floats()) * s.window;
+    auto conv = [](int64_t i, int64_t o) { return torch::nn::Conv2dOptions(i, o, 3).stride(2).padding(1); };
+    auto deconv = [](int64_t i, int64_t o) {
+      return torch::nn::ConvTranspose2dOptions(i, o, 3).stride(2).padding(1);
+    };
+    c1 = register_module("c1", torch::nn::Conv2d(conv(in_c, 32)));
+    c2 = register_module("c2", torch::nn::Conv2d(conv(32, 64)));
+    c3 = register_module("c3", torch::nn::Conv2d(conv(64, 64)));
+    k1 = register_module("k1", torch::nn::Linear(k_in, 128));
+    k2 = register_module("k2", torch::nn::Linear(128, 128));
+    k3 = register_module("k3", torch::nn::Linear(128, flat));
+    enc = register_module("enc", torch::nn::Linear(flat, s.latent));
+    dec = register_module("dec", torch::nn::Linear(s.latent, flat));
+    d3 = register_module("d3", torch::nn::ConvTranspose2d(deconv(64, 64)));
+    d2 = register_module("d2", torch::nn::ConvTranspose2d(deconv(64, 32)));
+    d1 = register_module("d1", torch::nn::ConvTranspose2d(deconv(32, s.channels)));
+    kd1 = register_module("kd1", torch::nn::Linear(s.latent, 128));
+    kd2 = register_module("kd2", torch::nn::Linear(128, 128));
+    kd3 = register_module("kd3", torch::nn::Linear(128, static_cast<int64_t>(s.k_floats())));
+  }
+
+  // vm: B x (window*C) x H x W, k: B x (window*rows*5). Returns VM_{t+1} in [0, 1] and K_{t+1}.
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& vm, const torch::Tensor& k) {
+    const int64_t b = vm.size(0);
+    auto x = torch::relu(c1->forward(vm));
+    x = torch::relu(c2->forward(x));
+    x = torch::relu(c3->forward(x)).reshape({b, flat});
+    auto y = torch::relu(k1->forward(k));
+    y = torch::relu(k2->forward(y));
+    y = k3->forward(y);
+    // TODO(issue 5): correct K's kinematic rows with the GP-indirect prediction before the fusion
+    // (DESIGN.md "Prediction": "The GP-indirect output corrects the AE's K"). Not implemented.
+    auto z = torch::relu(enc->forward(x + y));
+    auto v = torch::relu(dec->forward(z)).reshape({b, 64, h4, w4});
+    v = torch::relu(d3->forward(v, std::vector<int64_t>{h3, w3}));
+    v = torch::relu(d2->forward(v, std::vector<int64_t>{h2, w2}));
+    v = torch::sigmoid(d1->forward(v, std::vector<int64_t>{h1, w1}));
+    auto kk = torch::relu(kd1->forward(z));
+    kk = torch::relu(kd2->forward(kk));
+    kk = kd3->forward(kk);
+    return {v, kk};
+  }
+
+  HpnShape shape;
+  int64_t h1, w1, h2, w2, h3, w3, h4, w4, flat;
+  torch::nn::Conv2d c1{nullptr}, c2{nullptr}, c3{nullptr};
+  torch::nn::Linear k1{nullptr}, k2{nullptr}, k3{nullptr}, enc{nullptr}, dec{nullptr};
+  torch::nn::ConvTranspose2d d3{nullptr}, d2{nullptr}, d1{nullptr};
+  torch::nn::Linear kd1{nullptr}, kd2{nullptr}, kd3{nullptr};
+};
+
+void check_shape(const HpnShape& s) {
+  if (s.channels < 1 || s.height < 1 || s.width < 1 || s.k_rows < 1 || s.window < 1 || s.latent < 1) {
+    throw std::invalid_argument("HPN shape: every size must be at least 1");
+  }
+}
+
+}  // namespace
+
+struct HybridPredictiveNetwork::Impl {
+  Impl(const HpnShape& s, double lr, uint64_t seed) : shape(s) {
+    check_shape(s);
+    torch::manual_seed(seed);
+    net = std::make_shared<HpnNet>(s);
+    optimizer = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(lr));
+  }
+
+  torch::Tensor vm_window(const float* p, int b) const {
+    return torch::from_blob(const_cast<float*>(p),
+                            {b, static_cast<int64_t>(shape.window) * shape.channels, shape.height, shape.width},
+                            torch::kFloat32);
+  }
+  torch::Tensor k_window(const float* p, int b) const {
+    return torch::from_blob(const_cast<float*>(p), {b, static_cast<int64_t>(shape.window * shape.k_floats())},
+                            torch::kFloat32);
+  }
+
+  HpnLoss loss(const HpnBatch& batch, bool train) {
+    if (batch.size < 1 || !batch.vm_in || !batch.k_in || !batch.vm_out || !batch.k_out) {
+      throw std::invalid_argument("HPN batch: empty or missing arrays");
+    }
+    const int b = batch.size;
+    auto vm_t = torch::from_blob(const_cast<float*>(batch.vm_out), {b, shape.channels, shape.height, shape.width},
+                                 torch::kFloat32);
+    auto k_t = torch::from_blob(const_cast<float*>(batch.k_out), {b, static_cast<int64_t>(shape.k_floats())},
+                                torch::kFloat32);
+    HpnLoss out;
+    if (train) {
+      net->train();
+      optimizer->zero_grad();
+      auto [vm_p, k_p] = net->forward(vm_window(batch.vm_in, b), k_window(batch.k_in, b));
+      auto lv = torch::mse_loss(vm_p, vm_t);
+      auto lk = torch::mse_loss(k_p, k_t);
+      auto total = lv + lk;
+      total.backward();
+      optimizer->step();
+      out.vm = lv.item<double>();
+      out.k = lk.item<double>();
+    } else {
+      torch::NoGradGuard ng;
+      net->eval();
+      auto [vm_p, k_p] = net->forward(vm_window(batch.vm_in, b), k_window(batch.k_in, b));
+      out.vm = torch::mse_loss(vm_p, vm_t).item<double>();
+      out.k = torch::mse_loss(k_p, k_t).item<double>();
+    }
+    out.total = out.vm + out.k;
+    return out;
+  }
+
+  HpnShape shape;
+  std::shared_ptr<HpnNet> net;
+  std::unique_ptr<torch::optim::Adam> optimizer;
+};
+
+HybridPredictiveNetwork::HybridPredictiveNetwork(const HpnShape& shape, double learning_rate, uint64_t seed)
+    : impl_(std::make_unique<Impl>(shape, learning_rate, seed)) {}
+HybridPredictiveNetwork::~HybridPredictiveNetwork() = default;
+
+const HpnShape& HybridPredictiveNetwork::shape() const { return impl_->shape; }
+
+int64_t HybridPredictiveNetwork::parameter_count() const {
+  int64_t n = 0;
+  for (const auto& p : impl_->net->parameters()) n += p.numel();
+  return n;
+}
+
+int64_t HybridPredictiveNetwork::flat_features() const { return impl_->net->flat; }
+
+HpnLoss HybridPredictiveNetwork::train_step(const HpnBatch& batch) { return impl_->loss(batch, true); }
+HpnLoss HybridPredictiveNetwork::evaluate(const HpnBatch& batch) { return impl_->loss(batch, false); }
+
+void HybridPredictiveNetwork::predict(const float* vm_window, const float* k_window, int batch, float* vm_next,
+                                      float* k_next) {
+  if (batch < 1) throw std::invalid_argument("HPN predict: batch must be at least 1");
+  torch::NoGradGuard ng;
+  impl_->net->eval();
+  auto [v, k] = impl_->net->forward(impl_->vm_window(vm_window, batch), impl_->k_window(k_window, batch));
+  v = v.contiguous();
+  k = k.contiguous();
+  std::copy(v.data_ptr<float>(), v.data_ptr<float>() + v.numel(), vm_next);
+  std::copy(k.data_ptr<float>(), k.data_ptr<float>() + k.numel(), k_next);
+}
+
+ChainResult HybridPredictiveNetwork::predict_chain(const float* vm_window, const float* k_window, int steps) {
+  if (steps < 1) throw std::invalid_argument("prediction chain: steps must be at least 1");
+  const HpnShape& s = impl_->shape;
+  const size_t ff = s.frame_floats(), kf = s.k_floats();
+  std::vector<float> vw(vm_window, vm_window + ff * s.window), kw(k_window, k_window + kf * s.window);
+  ChainResult r;
+  r.vm.resize(ff * static_cast<size_t>(steps));
+  r.k.resize(kf * static_cast<size_t>(steps));
+  for (int m = 0; m < steps; ++m) {
+    float* vo = r.vm.data() + ff * m;
+    float* ko = r.k.data() + kf * m;
+    predict(vw.data(), kw.data(), 1, vo, ko);
+    // Slide the window: drop the oldest frame, append the prediction as the newest.
+    std::copy(vw.begin() + static_cast<std::ptrdiff_t>(ff), vw.end(), vw.begin());
+    std::copy(vo, vo + ff, vw.end() - static_cast<std::ptrdiff_t>(ff));
+    std::copy(kw.begin() + static_cast<std::ptrdiff_t>(kf), kw.end(), kw.begin());
+    std::copy(ko, ko + kf, kw.end() - static_cast<std::ptrdiff_t>(kf));
+  }
+  return r;
+}
+
+void HybridPredictiveNetwork::save(const std::string& path) const {
+  torch::serialize::OutputArchive archive;
+  impl_->net->save(archive);
+  archive.save_to(path);
+  const HpnShape& s = impl_->shape;
+  nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 1}, {"channels", s.channels}, {"height", s.height},
+                      {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent}};
+  std::ofstream out(path + ".json");
+  out << meta.dump(1) << "\n";
+  if (!out) throw std::runtime_error(path + ".json: write failed");
+}
+
+std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std::string& path) {
+  const nlohmann::json meta = load_json_file(path + ".json");
+  HpnShape s;
+  try {
+    s.channels = meta.at("channels").get<int>();
+    s.height = meta.at("height").get<int>();
+    s.width = meta.at("width").get<int>();
+    s.k_rows = meta.at("k_rows").get<int>();
+    s.window = meta.at("window").get<int>();
+    s.latent = meta.at("latent").get<int>();
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path + ".json: " + e.what());
+  }
+  auto model = std::make_unique<HybridPredictiveNetwork>(s);
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path);
+    model->impl_->net->load(archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(path + ": cannot load HPN weights: " + e.what_without_backtrace());
+  }
+  return model;
+}
+
+}  // namespace foresight::predictor

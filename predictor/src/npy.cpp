@@ -1,0 +1,94 @@
+#include "foresight/predictor/npy.hpp"
+
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+namespace foresight::predictor {
+
+int64_t NpyArray::elements() const {
+  int64_t n = 1;
+  for (int64_t d : shape) n *= d;
+  return n;
+}
+
+namespace {
+
+void write_npy(const std::string& path, const char* dtype, size_t item, const void* data,
+               const std::vector<int64_t>& shape) {
+  std::string dims;
+  int64_t n = 1;
+  for (int64_t d : shape) {
+    dims += std::to_string(d) + ",";
+    n *= d;
+  }
+  if (shape.size() > 1) dims.pop_back();
+  std::string header = std::string("{'descr': '") + dtype + "', 'fortran_order': False, 'shape': (" + dims + "), }";
+  const size_t unpadded = 10 + header.size() + 1;
+  header.append((64 - unpadded % 64) % 64, ' ');
+  header += '\n';
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  const char magic[8] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0};
+  out.write(magic, 8);
+  const uint16_t len = static_cast<uint16_t>(header.size());
+  const char len_bytes[2] = {static_cast<char>(len & 0xff), static_cast<char>(len >> 8)};
+  out.write(len_bytes, 2);
+  out.write(header.data(), static_cast<std::streamsize>(header.size()));
+  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(static_cast<size_t>(n) * item));
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace
+
+void write_npy_u8(const std::string& path, const uint8_t* data, const std::vector<int64_t>& shape) {
+  write_npy(path, "|u1", 1, data, shape);
+}
+void write_npy_f32(const std::string& path, const float* data, const std::vector<int64_t>& shape) {
+  write_npy(path, "<f4", 4, data, shape);
+}
+void write_npy_f64(const std::string& path, const double* data, const std::vector<int64_t>& shape) {
+  write_npy(path, "<f8", 8, data, shape);
+}
+
+NpyArray read_npy(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  char magic[10];
+  in.read(magic, 10);
+  if (!in || std::memcmp(magic, "\x93NUMPY", 6) != 0 || magic[6] != 1) {
+    throw std::runtime_error(path + ": not a .npy file (format 1.0)");
+  }
+  const size_t len = static_cast<uint8_t>(magic[8]) | (static_cast<size_t>(static_cast<uint8_t>(magic[9])) << 8);
+  std::string header(len, '\0');
+  in.read(&header[0], static_cast<std::streamsize>(len));
+  if (!in) throw std::runtime_error(path + ": truncated header");
+  NpyArray a;
+  size_t item = 0;
+  for (const char* d : {"|u1", "<f4", "<f8"}) {
+    if (header.find(std::string("'descr': '") + d + "'") != std::string::npos) a.dtype = d;
+  }
+  if (a.dtype.empty()) throw std::runtime_error(path + ": unsupported dtype (want |u1, <f4 or <f8)");
+  item = a.dtype == "|u1" ? 1 : a.dtype == "<f4" ? 4 : 8;
+  if (header.find("'fortran_order': False") == std::string::npos) {
+    throw std::runtime_error(path + ": only C order is supported");
+  }
+  const size_t open = header.find("'shape': (");
+  const size_t close = open == std::string::npos ? open : header.find(')', open);
+  if (close == std::string::npos) throw std::runtime_error(path + ": no shape in header");
+  std::string dims = header.substr(open + 10, close - open - 10);
+  size_t pos = 0;
+  while (pos < dims.size()) {
+    const size_t comma = dims.find(',', pos);
+    const std::string tok = dims.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    if (tok.find_first_not_of(' ') != std::string::npos) a.shape.push_back(std::stoll(tok));
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  a.bytes.resize(static_cast<size_t>(a.elements()) * item);
+  in.read(reinterpret_cast<char*>(a.bytes.data()), static_cast<std::streamsize>(a.bytes.size()));
+  if (!in) throw std::runtime_error(path + ": truncated data");
+  return a;
+}
+
+}  // namespace foresight::predictor

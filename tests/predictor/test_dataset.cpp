@@ -1,0 +1,147 @@
+// Recorder round trip: two short episodes written and read back match what the environment
+// produced (shapes, quantised VM values, K, tracks, split by seed).
+#include "foresight/common/random.hpp"
+#include "foresight/predictor/dataset.hpp"
+#include "foresight/predictor/npy.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include <unistd.h>
+
+using namespace foresight;
+using namespace foresight::predictor;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("foresight_predictor_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  return p;
+}
+
+}  // namespace
+
+TEST(PredictorDataset, SplitBySeed) {
+  EXPECT_EQ(split_of_seed(0), "train");
+  EXPECT_EQ(split_of_seed(7), "train");
+  EXPECT_EQ(split_of_seed(18), "validation");
+  EXPECT_EQ(split_of_seed(29), "test");
+}
+
+TEST(PredictorDataset, NpyRoundTrip) {
+  const fs::path d = temp_dir("npy");
+  fs::create_directories(d);
+  const std::vector<float> f{1.5f, -2.f, 3.25f, 0.f, 7.f, 8.f};
+  write_npy_f32((d / "a.npy").string(), f.data(), {2, 3});
+  const NpyArray a = read_npy((d / "a.npy").string());
+  EXPECT_EQ(a.dtype, "<f4");
+  EXPECT_EQ(a.shape, (std::vector<int64_t>{2, 3}));
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(a.f32()[i], f[i]);
+  const std::vector<uint8_t> u{0, 255, 7};
+  write_npy_u8((d / "b.npy").string(), u.data(), {3});
+  const NpyArray b = read_npy((d / "b.npy").string());
+  EXPECT_EQ(b.shape, (std::vector<int64_t>{3}));
+  EXPECT_EQ(b.u8()[1], 255);
+  fs::remove_all(d);
+}
+
+TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
+  const fs::path d = temp_dir("record");
+  env::EnvConfig cfg = env::default_env_config(sim::scenario_kind("highway"));
+  RecordOptions o;
+  o.scenario = "highway";
+  o.episodes = 2;
+  o.seed = 17;  // seeds 17 (train) and 18 (validation)
+  o.policy = "random";
+  o.max_steps = 4;
+  const nlohmann::json index = record_dataset(cfg, o, d.string());
+  ASSERT_EQ(index["episodes"].size(), 2u);
+  EXPECT_EQ(index["episodes"][0]["split"], "train");
+  EXPECT_EQ(index["episodes"][1]["split"], "validation");
+
+  // Replay the same episodes and compare frame by frame.
+  const Dataset all = load_dataset(d.string(), "all");
+  const Dataset train = load_dataset(d.string(), "train");
+  const env::ObservationConfig& oc = cfg.observation;
+  EXPECT_EQ(all.shape.channels, oc.channels());
+  EXPECT_EQ(all.shape.height, oc.height);
+  EXPECT_EQ(all.shape.width, oc.width);
+  EXPECT_EQ(all.shape.k_rows, oc.k_rows());
+  const size_t ff = oc.frame_floats(), kf = all.shape.k_floats();
+  env::MultiAgentEnv e(cfg);
+  size_t seq = 0;
+  for (int ep = 0; ep < 2; ++ep) {
+    e.reset(o.seed + static_cast<uint64_t>(ep));
+    RandomStream rng(o.seed + static_cast<uint64_t>(ep), 11);
+    const int n = e.agent_count();
+    if (ep == 0) {
+      EXPECT_EQ(train.sequences.size(), static_cast<size_t>(n));
+    }
+    std::vector<sim::MetaAction> actions(n, sim::MetaAction::kIdle);
+    std::vector<int> t(n, 0);
+    std::vector<bool> stopped(n, false);
+    const auto check = [&]() {
+      for (int k = 0; k < n; ++k) {
+        if (stopped[k]) continue;
+        const AgentSequence& s = all.sequences[seq + static_cast<size_t>(k)];
+        ASSERT_LT(t[k], s.frames);
+        EXPECT_EQ(s.vehicle_id, e.agent(k).vehicle_id);
+        const float* vm = e.vm_frame(k, 0);
+        double max_err = 0;
+        for (size_t i = 0; i < ff; ++i) {
+          const double want = std::min(1.0, std::max(0.0, static_cast<double>(vm[i])));
+          max_err = std::max(max_err, std::abs(want - s.vm[static_cast<size_t>(t[k]) * ff + i]));
+        }
+        EXPECT_LE(max_err, 0.5 / 255 + 1e-6);
+        const float* km = e.k_frame(k, 0);
+        for (size_t i = 0; i < kf; ++i) EXPECT_EQ(km[i], s.k[static_cast<size_t>(t[k]) * kf + i]);
+        ++t[k];
+        if (e.agent(k).done) stopped[k] = true;
+      }
+    };
+    check();
+    int steps = 0;
+    while (!e.episode_done() && steps < o.max_steps) {
+      for (auto& a : actions) a = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
+      e.step(actions.data());
+      ++steps;
+      check();
+    }
+    for (int k = 0; k < n; ++k) EXPECT_EQ(all.sequences[seq + static_cast<size_t>(k)].frames, t[k]);
+    // Tracks: (steps + 1) samples per vehicle present, columns id, t, x, y, v, psi.
+    const NpyArray tr = read_npy((d / index["episodes"][ep]["tracks"].get<std::string>()).string());
+    ASSERT_EQ(tr.shape.size(), 2u);
+    EXPECT_EQ(tr.shape[1], 6);
+    const auto& vehicles = e.simulation().road().vehicles();
+    const int64_t rows = tr.shape[0];
+    ASSERT_GE(rows, static_cast<int64_t>(vehicles.size()));
+    const double* last = tr.f64() + (rows - static_cast<int64_t>(vehicles.size())) * 6;
+    for (size_t v = 0; v < vehicles.size(); ++v) {
+      EXPECT_EQ(last[v * 6 + 0], vehicles[v].id);
+      EXPECT_DOUBLE_EQ(last[v * 6 + 1], e.simulation().time());
+      EXPECT_DOUBLE_EQ(last[v * 6 + 2], vehicles[v].position.x);
+      EXPECT_DOUBLE_EQ(last[v * 6 + 3], vehicles[v].position.y);
+      EXPECT_DOUBLE_EQ(last[v * 6 + 4], vehicles[v].speed);
+      EXPECT_DOUBLE_EQ(last[v * 6 + 5], vehicles[v].heading);
+    }
+    seq += static_cast<size_t>(n);
+  }
+  EXPECT_EQ(seq, all.sequences.size());
+
+  // Samples: window 3, the first frame repeated before the start; target = next frame.
+  const SampleSet s = make_samples(all, 3);
+  int expected = 0;
+  for (const auto& q : all.sequences) expected += q.frames - 1;
+  ASSERT_EQ(s.count, expected);
+  const AgentSequence& q0 = all.sequences[0];
+  for (size_t i = 0; i < ff; ++i) {
+    ASSERT_EQ(s.vm_in[i], q0.vm[i]);            // sample 0, window slot 0 = frame 0 (padding)
+    ASSERT_EQ(s.vm_in[2 * ff + i], q0.vm[i]);   // slot 2 = frame 0 (current)
+    ASSERT_EQ(s.vm_out[i], q0.vm[ff + i]);      // target = frame 1
+  }
+  fs::remove_all(d);
+}
