@@ -30,7 +30,7 @@ const char* kUsage = R"(usage: foresight-eval --config FILE.json [--checkpoint-d
 bool read_checkpoint_weights(const learner::NetworkShape& shape, const std::string& dir, long updates,
                              std::vector<uint8_t>* weights, nlohmann::json* meta) {
   namespace fs = std::filesystem;
-  learner::DqnTrainer trainer(shape, learner::DqnConfig{}, "cpu", 1);
+  learner::DqnTrainer trainer(shape, learner::DqnConfig{}, learner::default_device(), 1);
   std::string from = dir;
   fs::path scratch;
   if (updates >= 0) {
@@ -107,7 +107,7 @@ int run(int argc, char** argv) {
     env::MultiAgentEnv en(ec);
     const auto& oc = ec.observation;
     const learner::NetworkShape shape{oc.channels(), en.history_length(), oc.height, oc.width, sim::kActionCount};
-    learner::QPolicy q(shape, "cpu");
+    learner::QPolicy q(shape, learner::default_device());
     if (policy == "checkpoint" && !loaded) {
       if (!read_checkpoint_weights(shape, dir, updates, &weights, &meta)) {
         throw std::runtime_error("no valid checkpoint" + (updates >= 0 ? " after " + std::to_string(updates) + " updates" : std::string()) +
