@@ -140,28 +140,48 @@ Dataset load_dataset(const std::string& dir, const std::string& split) {
   return d;
 }
 
-SampleSet make_samples(const Dataset& data, int window) {
-  if (window < 1) throw std::invalid_argument("window must be at least 1");
-  SampleSet s;
-  s.shape = data.shape;
-  s.window = window;
-  const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
-  for (const AgentSequence& q : data.sequences) {
-    for (int t = 0; t + 1 < q.frames; ++t) {
-      for (int w = 0; w < window; ++w) {
-        const int src = std::max(0, t - window + 1 + w);
-        s.vm_in.insert(s.vm_in.end(), q.vm.begin() + static_cast<std::ptrdiff_t>(src * ff),
-                       q.vm.begin() + static_cast<std::ptrdiff_t>((src + 1) * ff));
-        s.k_in.insert(s.k_in.end(), q.k.begin() + static_cast<std::ptrdiff_t>(src * kf),
-                      q.k.begin() + static_cast<std::ptrdiff_t>((src + 1) * kf));
-      }
-      s.vm_out.insert(s.vm_out.end(), q.vm.begin() + static_cast<std::ptrdiff_t>((t + 1) * ff),
-                      q.vm.begin() + static_cast<std::ptrdiff_t>((t + 2) * ff));
-      s.k_out.insert(s.k_out.end(), q.k.begin() + static_cast<std::ptrdiff_t>((t + 1) * kf),
-                     q.k.begin() + static_cast<std::ptrdiff_t>((t + 2) * kf));
-      ++s.count;
-    }
+std::vector<SampleRef> sample_refs(const Dataset& data) {
+  std::vector<SampleRef> refs;
+  for (size_t q = 0; q < data.sequences.size(); ++q) {
+    for (int t = 0; t + 1 < data.sequences[q].frames; ++t) refs.push_back({static_cast<int>(q), t});
   }
+  return refs;
+}
+
+void gather_samples(const Dataset& data, int window, const SampleRef* refs, int n, SampleSet* s) {
+  if (window < 1) throw std::invalid_argument("window must be at least 1");
+  s->shape = data.shape;
+  s->window = window;
+  s->count = 0;
+  s->vm_in.clear(), s->k_in.clear(), s->vm_out.clear(), s->k_out.clear();
+  const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
+  for (int i = 0; i < n; ++i) {
+    const SampleRef r = refs[i];
+    if (r.sequence < 0 || static_cast<size_t>(r.sequence) >= data.sequences.size()) {
+      throw std::out_of_range("sample sequence out of range");
+    }
+    const AgentSequence& q = data.sequences[static_cast<size_t>(r.sequence)];
+    const int t = r.t;
+    if (t < 0 || t + 1 >= q.frames) throw std::out_of_range("sample time out of range");
+    for (int w = 0; w < window; ++w) {
+      const int src = std::max(0, t - window + 1 + w);
+      s->vm_in.insert(s->vm_in.end(), q.vm.begin() + static_cast<std::ptrdiff_t>(src * ff),
+                      q.vm.begin() + static_cast<std::ptrdiff_t>((src + 1) * ff));
+      s->k_in.insert(s->k_in.end(), q.k.begin() + static_cast<std::ptrdiff_t>(src * kf),
+                     q.k.begin() + static_cast<std::ptrdiff_t>((src + 1) * kf));
+    }
+    s->vm_out.insert(s->vm_out.end(), q.vm.begin() + static_cast<std::ptrdiff_t>((t + 1) * ff),
+                     q.vm.begin() + static_cast<std::ptrdiff_t>((t + 2) * ff));
+    s->k_out.insert(s->k_out.end(), q.k.begin() + static_cast<std::ptrdiff_t>((t + 1) * kf),
+                    q.k.begin() + static_cast<std::ptrdiff_t>((t + 2) * kf));
+    ++s->count;
+  }
+}
+
+SampleSet make_samples(const Dataset& data, int window) {
+  const std::vector<SampleRef> refs = sample_refs(data);
+  SampleSet s;
+  gather_samples(data, window, refs.data(), static_cast<int>(refs.size()), &s);
   return s;
 }
 

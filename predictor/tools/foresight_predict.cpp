@@ -159,22 +159,12 @@ int record(int argc, char** argv) {
   return 0;
 }
 
-HpnBatch batch_of(const SampleSet& s, const std::vector<int>& order, size_t begin, size_t end,
-                  std::vector<float>* vi, std::vector<float>* ki, std::vector<float>* vo, std::vector<float>* ko) {
-  const size_t ff = s.shape.frame_floats(), kf = s.shape.k_floats(), w = static_cast<size_t>(s.window);
-  vi->clear(), ki->clear(), vo->clear(), ko->clear();
-  for (size_t i = begin; i < end; ++i) {
-    const size_t n = static_cast<size_t>(order[i]);
-    vi->insert(vi->end(), s.vm_in.begin() + static_cast<std::ptrdiff_t>(n * w * ff),
-               s.vm_in.begin() + static_cast<std::ptrdiff_t>((n + 1) * w * ff));
-    ki->insert(ki->end(), s.k_in.begin() + static_cast<std::ptrdiff_t>(n * w * kf),
-               s.k_in.begin() + static_cast<std::ptrdiff_t>((n + 1) * w * kf));
-    vo->insert(vo->end(), s.vm_out.begin() + static_cast<std::ptrdiff_t>(n * ff),
-               s.vm_out.begin() + static_cast<std::ptrdiff_t>((n + 1) * ff));
-    ko->insert(ko->end(), s.k_out.begin() + static_cast<std::ptrdiff_t>(n * kf),
-               s.k_out.begin() + static_cast<std::ptrdiff_t>((n + 1) * kf));
-  }
-  return HpnBatch{static_cast<int>(end - begin), vi->data(), ki->data(), vo->data(), ko->data()};
+HpnBatch batch_of(const Dataset& data, int window, const std::vector<SampleRef>& refs, const std::vector<int>& order,
+                  size_t begin, size_t end, SampleSet* buf) {
+  std::vector<SampleRef> picked;
+  for (size_t i = begin; i < end; ++i) picked.push_back(refs[static_cast<size_t>(order[i])]);
+  gather_samples(data, window, picked.data(), static_cast<int>(picked.size()), buf);
+  return HpnBatch{buf->count, buf->vm_in.data(), buf->k_in.data(), buf->vm_out.data(), buf->k_out.data()};
 }
 
 int train(int argc, char** argv) {
@@ -187,24 +177,48 @@ int train(int argc, char** argv) {
   const long long max_samples = parse_int(opt, "--max-samples", 0, 0, 1LL << 40);
   const double lr = parse_double(opt, "--lr", 1e-3);
   const uint64_t seed = static_cast<uint64_t>(parse_int(opt, "--seed", 0, 0, 1LL << 62));
-  const SampleSet train_set = make_samples(load_dataset(opt["--data"], "train"), window);
-  const SampleSet val_set = make_samples(load_dataset(opt["--data"], "validation"), window);
-  if (train_set.count == 0) throw std::invalid_argument(opt["--data"] + ": no training samples (train split empty)");
+  const Dataset train_data = load_dataset(opt["--data"], "train");
+  const Dataset val_data = load_dataset(opt["--data"], "validation");
+  const std::vector<SampleRef> train_refs = sample_refs(train_data), val_refs = sample_refs(val_data);
+  if (train_refs.empty()) throw std::invalid_argument(opt["--data"] + ": no training samples (train split empty)");
   HpnShape shape;
-  shape.channels = train_set.shape.channels;
-  shape.height = train_set.shape.height;
-  shape.width = train_set.shape.width;
-  shape.k_rows = train_set.shape.k_rows;
+  shape.channels = train_data.shape.channels;
+  shape.height = train_data.shape.height;
+  shape.width = train_data.shape.width;
+  shape.k_rows = train_data.shape.k_rows;
   shape.window = window;
   HybridPredictiveNetwork net(shape, lr, seed);
   std::cout << "HPN: window " << window << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
-            << "; " << train_set.count << " train / " << val_set.count << " validation samples\n";
+            << "; " << train_refs.size() << " train / " << val_refs.size() << " validation samples\n";
+  SampleSet buf;
+  {
+    // Persistence baseline on the validation split: VM_{t+1} = VM_t, K_{t+1} = K_t.
+    const size_t ff = shape.frame_floats(), kf = shape.k_floats();
+    double sv = 0, sk = 0;
+    for (const SampleRef& r : val_refs) {
+      const AgentSequence& q = val_data.sequences[static_cast<size_t>(r.sequence)];
+      const size_t t = static_cast<size_t>(r.t);
+      for (size_t i = 0; i < ff; ++i) {
+        const double d = q.vm[t * ff + i] - q.vm[(t + 1) * ff + i];
+        sv += d * d;
+      }
+      for (size_t i = 0; i < kf; ++i) {
+        const double d = q.k[t * kf + i] - q.k[(t + 1) * kf + i];
+        sk += d * d;
+      }
+    }
+    if (!val_refs.empty()) {
+      const double nv = static_cast<double>(val_refs.size());
+      std::printf("validation persistence baseline (next = current): loss %.6f (vm %.6f, k %.6f)\n",
+                  sv / (nv * static_cast<double>(ff)) + sk / (nv * static_cast<double>(kf)),
+                  sv / (nv * static_cast<double>(ff)), sk / (nv * static_cast<double>(kf)));
+    }
+  }
   RandomStream rng(seed, 3);
-  std::vector<int> order(static_cast<size_t>(train_set.count));
+  std::vector<int> order(train_refs.size());
   std::iota(order.begin(), order.end(), 0);
-  std::vector<int> val_order(static_cast<size_t>(val_set.count));
+  std::vector<int> val_order(val_refs.size());
   std::iota(val_order.begin(), val_order.end(), 0);
-  std::vector<float> vi, ki, vo, ko;
   for (int epoch = 1; epoch <= epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<size_t>(rng.integer(static_cast<int>(i)))]);
@@ -212,20 +226,24 @@ int train(int argc, char** argv) {
     double tr = 0, tr_vm = 0, tr_k = 0;
     for (size_t b = 0; b < n; b += static_cast<size_t>(batch)) {
       const size_t e = std::min(n, b + static_cast<size_t>(batch));
-      const HpnLoss l = net.train_step(batch_of(train_set, order, b, e, &vi, &ki, &vo, &ko));
+      const HpnLoss l = net.train_step(batch_of(train_data, window, train_refs, order, b, e, &buf));
       tr += l.total * static_cast<double>(e - b), tr_vm += l.vm * static_cast<double>(e - b), tr_k += l.k * static_cast<double>(e - b);
     }
     double va = 0, va_vm = 0, va_k = 0;
     for (size_t b = 0; b < val_order.size(); b += 256) {
       const size_t e = std::min(val_order.size(), b + 256);
-      const HpnLoss l = net.evaluate(batch_of(val_set, val_order, b, e, &vi, &ki, &vo, &ko));
+      const HpnLoss l = net.evaluate(batch_of(val_data, window, val_refs, val_order, b, e, &buf));
       va += l.total * static_cast<double>(e - b), va_vm += l.vm * static_cast<double>(e - b), va_k += l.k * static_cast<double>(e - b);
     }
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double nv = std::max<double>(1, static_cast<double>(val_order.size()));
-    std::printf("epoch %d: train loss %.6f (vm %.6f, k %.6f)  validation loss %.6f (vm %.6f, k %.6f)  %.1f s\n", epoch,
-                tr / static_cast<double>(n), tr_vm / static_cast<double>(n), tr_k / static_cast<double>(n),
-                val_order.empty() ? 0.0 : va / nv, va_vm / nv, va_k / nv, secs);
+    std::printf("epoch %d: train loss %.6f (vm %.6f, k %.6f)  ", epoch, tr / static_cast<double>(n),
+                tr_vm / static_cast<double>(n), tr_k / static_cast<double>(n));
+    if (val_order.empty()) {
+      std::printf("validation: no samples  %.1f s\n", secs);
+    } else {
+      std::printf("validation loss %.6f (vm %.6f, k %.6f)  %.1f s\n", va / nv, va_vm / nv, va_k / nv, secs);
+    }
     std::fflush(stdout);
   }
   net.save(opt["--out"]);

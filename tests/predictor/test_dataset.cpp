@@ -143,5 +143,20 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
     ASSERT_EQ(s.vm_in[2 * ff + i], q0.vm[i]);   // slot 2 = frame 0 (current)
     ASSERT_EQ(s.vm_out[i], q0.vm[ff + i]);      // target = frame 1
   }
+  // A gathered batch is the same as the corresponding samples of make_samples.
+  const std::vector<SampleRef> refs = sample_refs(all);
+  ASSERT_EQ(refs.size(), static_cast<size_t>(s.count));
+  const SampleRef pick[2] = {refs[refs.size() - 1], refs[1]};
+  SampleSet g;
+  gather_samples(all, 3, pick, 2, &g);
+  ASSERT_EQ(g.count, 2);
+  const size_t last = refs.size() - 1;
+  for (size_t i = 0; i < 3 * ff; ++i) {
+    ASSERT_EQ(g.vm_in[i], s.vm_in[last * 3 * ff + i]);
+    ASSERT_EQ(g.vm_in[3 * ff + i], s.vm_in[1 * 3 * ff + i]);
+  }
+  for (size_t i = 0; i < kf; ++i) ASSERT_EQ(g.k_out[kf + i], s.k_out[kf + i]);
+  const SampleRef bad{0, all.sequences[0].frames - 1};  // no next frame
+  EXPECT_THROW(gather_samples(all, 3, &bad, 1, &g), std::out_of_range);
   fs::remove_all(d);
 }

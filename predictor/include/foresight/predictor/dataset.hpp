@@ -60,6 +60,16 @@ struct SampleSet {
   std::vector<float> vm_out;  ///< count x C x H x W
   std::vector<float> k_out;   ///< count x rows x 5
 };
+/// Every sample of `data` as a (sequence, t) pair, in order.
+struct SampleRef {
+  int sequence = 0;
+  int t = 0;
+};
+std::vector<SampleRef> sample_refs(const Dataset& data);
+/// The samples `refs[0..n)` in SampleSet's layout, into `out` (arrays replaced; memory is per
+/// batch, not per dataset: what `foresight-predict train` uses).
+void gather_samples(const Dataset& data, int window, const SampleRef* refs, int n, SampleSet* out);
+/// All samples at once (gather_samples over sample_refs).
 SampleSet make_samples(const Dataset& data, int window);
 
 }  // namespace foresight::predictor
