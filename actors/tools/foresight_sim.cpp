@@ -2,6 +2,7 @@
 // printing per-episode events and optionally writing a top-down video.
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/config.hpp"
+#include "foresight/common/process.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/sim/fixture.hpp"
@@ -40,51 +41,13 @@ const char* kUsage = R"(usage:
       Runs one episode with idle AVs for T seconds (default 0) and writes a top-down picture.
 )";
 
-struct Args {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> options;
-};
-
-Args parse(int argc, char** argv, const std::vector<std::string>& known) {
-  Args a;
-  for (int i = 2; i < argc; ++i) {
-    std::string s = argv[i];
-    if (s.rfind("--", 0) == 0) {
-      bool ok = false;
-      for (const auto& k : known) ok |= (k == s);
-      if (!ok) throw std::invalid_argument("unknown option " + s);
-      if (i + 1 >= argc) throw std::invalid_argument("option " + s + " needs a value");
-      a.options[s] = argv[++i];
-    } else {
-      a.positional.push_back(s);
-    }
-  }
-  return a;
-}
-
-long to_integer(const std::string& option, const std::string& value, long lo, long hi) {
-  size_t used = 0;
-  long x = 0;
-  try {
-    x = std::stol(value, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != value.size() || x < lo || x > hi) {
-    throw std::invalid_argument(option + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                "], got '" + value + "'");
-  }
-  return x;
-}
-
 int cmd_replay(int argc, char** argv) {
-  const Args a = parse(argc, argv, {"--steps", "--out"});
-  if (a.positional.size() != 1) throw std::invalid_argument("replay needs exactly one FIXTURE.json");
-  Fixture f = load_fixture_file(a.positional[0]);
-  const int steps = a.options.count("--steps") ? static_cast<int>(to_integer("--steps", a.options.at("--steps"), 0, 10000000))
-                                               : f.n_steps;
+  const Options a(argc, argv, {"--steps", "--out"}, 2);
+  a.expect_positional(1, "exactly one FIXTURE.json");
+  Fixture f = load_fixture_file(a.positional()[0]);
+  const int steps = static_cast<int>(a.integer("--steps", f.n_steps, 0, 10000000));
   Road& road = *f.road;
-  const bool record = a.options.count("--out") > 0;
+  const bool record = a.has("--out") > 0;
   nlohmann::json out_steps = nlohmann::json::array();
   auto snapshot = [&] {
     nlohmann::json frame = nlohmann::json::array();
@@ -101,7 +64,7 @@ int cmd_replay(int argc, char** argv) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (record) {
     const std::string text = nlohmann::json{{"steps", out_steps}}.dump() + "\n";
-    write_file_atomic(a.options.at("--out"), text.data(), text.size());
+    write_file_atomic(a.get("--out"), text.data(), text.size());
   } else {
     int crashed = 0;
     for (const auto& v : road.vehicles()) crashed += v.crashed;
@@ -137,29 +100,29 @@ View view_for(const Simulation& sim) {
 }
 
 /// The environment of --scenario with the overrides of --config (every section validated).
-env::EnvConfig env_from_args(const Args& a) {
-  if (!a.options.count("--scenario")) throw std::invalid_argument("needs --scenario NAME");
-  const ScenarioKind kind = scenario_kind(a.options.at("--scenario"));
-  if (!a.options.count("--config")) return env::default_env_config(kind);
-  const std::string path = a.options.at("--config");
+env::EnvConfig env_from_args(const Options& a) {
+  if (!a.has("--scenario")) throw std::invalid_argument("needs --scenario NAME");
+  const ScenarioKind kind = scenario_kind(a.get("--scenario"));
+  if (!a.has("--config")) return env::default_env_config(kind);
+  const std::string path = a.get("--config");
   return env::read_env_config(load_json_file(path), path, kind);
 }
 
-ScenarioConfig scenario_from_args(const Args& a) { return env_from_args(a).scenario; }
+ScenarioConfig scenario_from_args(const Options& a) { return env_from_args(a).scenario; }
 
 int cmd_observe(int argc, char** argv) {
-  const Args a = parse(argc, argv, {"--scenario", "--seed", "--step", "--agent", "--config", "--out"});
-  if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
-  if (!a.options.count("--out")) throw std::invalid_argument("observe needs --out DIR");
+  const Options a(argc, argv, {"--scenario", "--seed", "--step", "--agent", "--config", "--out"}, 2);
+  a.expect_positional(0, "");
+  if (!a.has("--out")) throw std::invalid_argument("observe needs --out DIR");
   env::MultiAgentEnv e(env_from_args(a));
-  const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
-  const long steps = a.options.count("--step") ? to_integer("--step", a.options.at("--step"), 0, 10000) : 0;
+  const long seed = a.integer("--seed", 0, 0, 1L << 40);
+  const long steps = a.integer("--step", 0, 0, 10000);
   e.reset(static_cast<uint64_t>(seed));
-  const long agent = a.options.count("--agent") ? to_integer("--agent", a.options.at("--agent"), 0, e.agent_count() - 1) : 0;
+  const long agent = a.integer("--agent", 0, 0, e.agent_count() - 1);
   std::vector<MetaAction> idle(e.agent_count(), MetaAction::kIdle);
   for (long k = 0; k < steps && !e.episode_done(); ++k) e.step(idle.data());
   const auto& oc = e.config().observation;
-  const std::string dir = a.options.at("--out");
+  const std::string dir = a.get("--out");
   const int scale = oc.width <= 200 ? 4 : 2;
   const float* vm = e.vm_frame(static_cast<int>(agent), 0);
   const size_t plane = static_cast<size_t>(oc.width) * oc.height;
@@ -190,12 +153,12 @@ int cmd_observe(int argc, char** argv) {
 }
 
 int cmd_snapshot(int argc, char** argv) {
-  const Args a = parse(argc, argv, {"--scenario", "--seed", "--time", "--config", "--out"});
-  if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
-  if (!a.options.count("--out")) throw std::invalid_argument("snapshot needs --out FILE.png");
+  const Options a(argc, argv, {"--scenario", "--seed", "--time", "--config", "--out"}, 2);
+  a.expect_positional(0, "");
+  if (!a.has("--out")) throw std::invalid_argument("snapshot needs --out FILE.png");
   const ScenarioConfig cfg = scenario_from_args(a);
-  const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
-  const long t = a.options.count("--time") ? to_integer("--time", a.options.at("--time"), 0, 600) : 0;
+  const long seed = a.integer("--seed", 0, 0, 1L << 40);
+  const long t = a.integer("--time", 0, 0, 600);
   Simulation sim(cfg);
   sim.reset(static_cast<uint64_t>(seed));
   std::vector<MetaAction> idle(sim.av_count(), MetaAction::kIdle);
@@ -205,30 +168,30 @@ int cmd_snapshot(int argc, char** argv) {
   char line[160];
   std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed, sim.time());
   render_top_down(sim.road(), view, &frame, {line});
-  write_png(a.options.at("--out"), frame, view.width, view.height);
+  write_png(a.get("--out"), frame, view.width, view.height);
   return 0;
 }
 
 int cmd_run(int argc, char** argv) {
-  const Args a = parse(argc, argv, {"--scenario", "--seed", "--episodes", "--policy", "--video", "--config"});
-  if (!a.positional.empty()) throw std::invalid_argument("unexpected argument '" + a.positional[0] + "'");
+  const Options a(argc, argv, {"--scenario", "--seed", "--episodes", "--policy", "--video", "--config"}, 2);
+  a.expect_positional(0, "");
   const env::EnvConfig env_cfg = env_from_args(a);
   const ScenarioConfig& cfg = env_cfg.scenario;
   const auto& oc = env_cfg.observation;
   std::vector<float> vm(oc.frame_floats());
   std::vector<unsigned char> visible;
   std::vector<int> av_list;
-  const long seed = a.options.count("--seed") ? to_integer("--seed", a.options.at("--seed"), 0, 1L << 40) : 0;
-  const long episodes = a.options.count("--episodes") ? to_integer("--episodes", a.options.at("--episodes"), 1, 1000000) : 1;
-  const std::string policy = a.options.count("--policy") ? a.options.at("--policy") : "idle";
+  const long seed = a.integer("--seed", 0, 0, 1L << 40);
+  const long episodes = a.integer("--episodes", 1, 1, 1000000);
+  const std::string policy = a.get("--policy", "idle");
   if (policy != "idle" && policy != "random") throw std::invalid_argument("--policy must be idle or random");
   Simulation sim(cfg);
   std::unique_ptr<VideoWriter> video;
   std::vector<unsigned char> frame;
   long episode = 0;
-  if (a.options.count("--video")) {
+  if (a.has("--video")) {
     const View v0 = view_for(sim);
-    video = std::make_unique<VideoWriter>(a.options.at("--video"), v0.width, v0.height, cfg.simulation_frequency);
+    video = std::make_unique<VideoWriter>(a.get("--video"), v0.width, v0.height, cfg.simulation_frequency);
     sim.set_frame_callback([&](const Road& road) {
       char line[160];
       std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed + episode, sim.time());
@@ -294,7 +257,7 @@ int cmd_run(int argc, char** argv) {
     if (sim.mission_id() >= 0) std::printf(" mission=%s", success ? "success" : "not reached");
     std::printf("\n");
   }
-  if (video) std::printf("video: %s (%d frames)\n", a.options.at("--video").c_str(), video->frames());
+  if (video) std::printf("video: %s (%d frames)\n", a.get("--video").c_str(), video->frames());
   return 0;
 }
 

@@ -51,11 +51,16 @@ inline int run_main(const char* name, int (*body)(int, char**), int argc, char**
 /// "--key value" options; every key must be in `known`, each takes one value; "--help" is a flag.
 class Options {
  public:
-  Options(int argc, char** argv, const std::vector<std::string>& known) {
-    for (int i = 1; i < argc; ++i) {
+  /// Reads argv[first..]; arguments that do not start with "--" are collected as positional.
+  Options(int argc, char** argv, const std::vector<std::string>& known, int first = 1) {
+    for (int i = first; i < argc; ++i) {
       const std::string s = argv[i];
       if (s == "--help" || s == "-h") {
         help_ = true;
+        continue;
+      }
+      if (s.rfind("--", 0) != 0) {
+        positional_.push_back(s);
         continue;
       }
       bool ok = false;
@@ -66,6 +71,12 @@ class Options {
     }
   }
   bool help() const { return help_; }
+  const std::vector<std::string>& positional() const { return positional_; }
+  /// Throws unless there are exactly `n` positional arguments.
+  void expect_positional(size_t n, const std::string& what) const {
+    if (positional_.size() > n) throw std::invalid_argument("unexpected argument '" + positional_[n] + "'");
+    if (positional_.size() < n) throw std::invalid_argument("needs " + what);
+  }
   bool has(const std::string& k) const { return values_.count(k) > 0; }
   std::string get(const std::string& k, const std::string& def = "") const {
     auto it = values_.find(k);
@@ -106,6 +117,7 @@ class Options {
 
  private:
   std::map<std::string, std::string> values_;
+  std::vector<std::string> positional_;
   bool help_ = false;
 };
 
