@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
   if (rmax - rmin < 1e-9) rmax = rmin + 1;
   auto panel = [&](int top, int height, auto value, double lo, double hi, cv::Scalar colour, const std::string& label) {
     cv::rectangle(img, {pad, top}, {W - 20, top + height}, cv::Scalar(0, 0, 0), 1);
-    cv::putText(img, label, {pad + 5, top + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv::LINE_AA);
+    cv::putText(img, label, {pad, top - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv::LINE_AA);
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.1f", hi);
     cv::putText(img, buf, {5, top + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
@@ -86,9 +86,9 @@ int main(int argc, char** argv) {
     cv::polylines(img, poly, false, colour, 2, cv::LINE_AA);
   };
   const int ph = (H - 2 * pad) / 2 - 10;
-  panel(pad / 2, ph, [](const Point& p) { return p.ret; }, rmin, rmax, cv::Scalar(180, 80, 0),
+  panel(pad / 2 + 10, ph, [](const Point& p) { return p.ret; }, rmin, rmax, cv::Scalar(180, 80, 0),
         "mean return per episode (block of " + std::to_string(b) + " episodes)");
-  panel(pad / 2 + ph + 30, ph, [](const Point& p) { return p.crash; }, 0, 100, cv::Scalar(40, 40, 220),
+  panel(pad / 2 + ph + 45, ph, [](const Point& p) { return p.crash; }, 0, 100, cv::Scalar(40, 40, 220),
         "C (%): episodes with a crash, per block");
   char buf[96];
   std::snprintf(buf, sizeof buf, "training time [s] (0 .. %.0f), %zu episodes", tmax, rows.size());
