@@ -198,9 +198,8 @@ int run(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  if (!opt.has("--config")) throw std::invalid_argument("--config FILE.json is required");
-  const std::string path = opt.get("--config");
-  const nlohmann::json root = load_json_file(path);
+  std::string path;
+  const nlohmann::json root = required_config(opt, &path);
   ConfigSection top(&root, path);
   const std::string scenario = top.choice("scenario", "highway", sim::scenario_names());
   const env::EnvConfig ec = env::read_env_config(root, path, sim::scenario_kind(scenario),

@@ -2,6 +2,7 @@
 
 #include "predict_common.hpp"
 
+#include <array>
 #include <cmath>
 
 namespace foresight::predictor {
@@ -37,6 +38,25 @@ FitResult fit_or_condition(GaussianProcess& gp, const std::optional<GpHyperparam
   return fit_series(gp, fit);
 }
 
+/// Shared by GP-indirect (v, psi) and GP-direct (x, y): sets both series on `t`, fits or
+/// conditions each, and predicts both means at `times`.
+void fit_and_predict_pair(GaussianProcess& ga, GaussianProcess& gb, const Eigen::VectorXd& t, const Eigen::VectorXd& a,
+                          const Eigen::VectorXd& b, const std::optional<GpHyperparameters>& fixed_a,
+                          const std::optional<GpHyperparameters>& fixed_b, const FitOptions& fit, const char* method,
+                          const char* series_a, const char* series_b, const std::vector<double>& times,
+                          std::array<FitResult, 2>* fits, Eigen::VectorXd* ts, Eigen::VectorXd* mean_a,
+                          Eigen::VectorXd* mean_b) {
+  ga.set_data(t, a);
+  gb.set_data(t, b);
+  (*fits)[0] = fit_or_condition(ga, fixed_a, fit, method, series_a);
+  (*fits)[1] = fit_or_condition(gb, fixed_b, fit, method, series_b);
+  *ts = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+  mean_a->resize(ts->size());
+  mean_b->resize(ts->size());
+  ga.predict(*ts, *mean_a);
+  gb.predict(*ts, *mean_b);
+}
+
 }  // namespace
 
 void unwrap_angles(Eigen::Ref<Eigen::VectorXd> psi) {
@@ -58,15 +78,8 @@ Track GpIndirectPredictor::predict(const Track& track, const std::vector<double>
   unwrap_angles(b_);
   // Continue on the branch of the last observed heading.
   b_.array() += track.back().psi - b_[b_.size() - 1];
-  gp_v_.set_data(t_, a_);
-  gp_psi_.set_data(t_, b_);
-  fits_[0] = fit_or_condition(gp_v_, options_.speed, options_.fit, name(), "speed");
-  fits_[1] = fit_or_condition(gp_psi_, options_.heading, options_.fit, name(), "heading");
-  ts_ = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
-  mean_a_.resize(ts_.size());
-  mean_b_.resize(ts_.size());
-  gp_v_.predict(ts_, mean_a_);
-  gp_psi_.predict(ts_, mean_b_);
+  fit_and_predict_pair(gp_v_, gp_psi_, t_, a_, b_, options_.speed, options_.heading, options_.fit, name(), "speed",
+                       "heading", times, &fits_, &ts_, &mean_a_, &mean_b_);
 
   Track out;
   out.reserve(times.size());
@@ -94,15 +107,8 @@ Track GpDirectPredictor::predict(const Track& track, const std::vector<double>& 
     x = s.x;
     y = s.y;
   });
-  gp_x_.set_data(t_, a_);
-  gp_y_.set_data(t_, b_);
-  fits_[0] = fit_or_condition(gp_x_, options_.x, options_.fit, name(), "x");
-  fits_[1] = fit_or_condition(gp_y_, options_.y, options_.fit, name(), "y");
-  ts_ = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
-  mean_a_.resize(ts_.size());
-  mean_b_.resize(ts_.size());
-  gp_x_.predict(ts_, mean_a_);
-  gp_y_.predict(ts_, mean_b_);
+  fit_and_predict_pair(gp_x_, gp_y_, t_, a_, b_, options_.x, options_.y, options_.fit, name(), "x", "y", times,
+                       &fits_, &ts_, &mean_a_, &mean_b_);
 
   // v and psi from the displacement since the previous point (the last observation for k = 0);
   // a standing vehicle keeps its heading.

@@ -140,9 +140,8 @@ int run(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  if (!opt.has("--config")) throw std::invalid_argument("--config FILE.json is required");
-  const std::string path = opt.get("--config");
-  const nlohmann::json root = load_json_file(path);
+  std::string path;
+  const nlohmann::json root = required_config(opt, &path);
   const ActorConfig ac = read_actor_config(root, path);
   const sim::ScenarioKind kind = sim::scenario_kind(ac.scenario);
   const env::EnvConfig ec =

@@ -2,6 +2,8 @@
 // a monotonic clock, the host name, and a command-line reader for "--key value" options.
 #pragma once
 
+#include "foresight/common/config.hpp"
+
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -120,5 +122,13 @@ class Options {
   std::vector<std::string> positional_;
   bool help_ = false;
 };
+
+/// The JSON of the required "--config FILE" option (a ConfigError names a missing or malformed
+/// file); its path goes to `path`.
+inline nlohmann::json required_config(const Options& opt, std::string* path) {
+  if (!opt.has("--config")) throw std::invalid_argument("--config FILE.json is required");
+  *path = opt.get("--config");
+  return load_json_file(*path);
+}
 
 }  // namespace foresight
