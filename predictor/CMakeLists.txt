@@ -24,14 +24,24 @@ target_link_libraries(foresight-predict PRIVATE foresight_predictor)
 
 # Prediction datasets recorded from the multi-agent environment (.npy + JSON index).
 add_library(foresight_predict_data src/npy.cpp src/dataset.cpp)
+# The GP correction of the chain's K from kinematic predictions (k_correction.hpp).
+target_sources(foresight_predict_data PRIVATE src/k_correction.cpp)
 target_include_directories(foresight_predict_data PUBLIC include)
-target_link_libraries(foresight_predict_data PUBLIC foresight_env foresight_common nlohmann_json::nlohmann_json)
+target_link_libraries(foresight_predict_data PUBLIC foresight_predictor foresight_env foresight_common nlohmann_json::nlohmann_json)
 
 # The HPN and the prediction chain. libtorch is PRIVATE with SYSTEM includes (as in learner/):
 # no public header includes a torch header.
 find_package(Torch REQUIRED)
-add_library(foresight_hpn src/hpn.cpp)
+add_library(foresight_hpn src/hpn.cpp src/sequence_predictors.cpp)
 target_include_directories(foresight_hpn PUBLIC include)
 target_include_directories(foresight_hpn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
-target_link_libraries(foresight_hpn PUBLIC foresight_common PRIVATE nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
+target_link_libraries(foresight_hpn PUBLIC foresight_common foresight_predictor PRIVATE nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
 target_link_libraries(foresight-predict PRIVATE foresight_predict_data foresight_hpn)
+# train-kinematic: the LSTM/AE kinematic baselines (sequence_predictors.hpp) on recorded tracks.
+target_sources(foresight-predict PRIVATE tools/cmd_train_kinematic.cpp)
+# chain-strip: VM pictures (foresight_render) with OpenCV text labels.
+target_sources(foresight-predict PRIVATE tools/cmd_chain_strip.cpp)
+target_link_libraries(foresight-predict PRIVATE foresight_render ${OpenCV_LIBS})
+target_include_directories(foresight-predict SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# eval (PE / PRE reports) and the line plots of eval and plot-losses (OpenCV).
+target_sources(foresight-predict PRIVATE tools/cmd_eval.cpp tools/plot.cpp)

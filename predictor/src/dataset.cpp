@@ -40,6 +40,7 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
   index["k_shape"] = {R, env::ObservationConfig::kColumns};
   index["vm_scale"] = o.vm_max / 255.0;
   index["policy_frequency"] = config.scenario.policy_frequency;
+  index["kinematic_rate"] = oc.kinematic_rate;
   index["episodes"] = nlohmann::json::array();
 
   for (int ep = 0; ep < o.episodes; ++ep) {
@@ -52,6 +53,17 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
     std::vector<int> frames(n, 0);
     std::vector<bool> stopped(n, false);
     std::vector<double> track;  // rows id, t, x, y, v, psi
+    // Every vehicle at the kinematic rate: the environment keeps history_seconds of samples per
+    // vehicle, more than one policy step, so each step appends the samples newer than the last.
+    std::vector<double> kin;    // rows id, t, x, y, v, psi, is_av
+    std::vector<double> kin_last_t;
+    std::vector<env::KinematicSample> kin_buf(256);
+    std::vector<char> is_av;
+    for (int k = 0; k < n; ++k) {
+      const int id = e.agent(k).vehicle_id;
+      if (id >= static_cast<int>(is_av.size())) is_av.resize(id + 1, 0);
+      is_av[id] = 1;
+    }
     auto observe = [&]() {
       for (int k = 0; k < n; ++k) {
         if (stopped[k]) continue;
@@ -68,6 +80,15 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
       const double t = e.simulation().time();
       for (const sim::Vehicle& v : e.simulation().road().vehicles()) {
         track.insert(track.end(), {static_cast<double>(v.id), t, v.position.x, v.position.y, v.speed, v.heading});
+        if (v.id >= static_cast<int>(kin_last_t.size())) kin_last_t.resize(v.id + 1, -1e300);
+        const int got = e.kinematic_track(v.id, kin_buf.data(), static_cast<int>(kin_buf.size()));
+        const double av = v.id < static_cast<int>(is_av.size()) && is_av[v.id] ? 1.0 : 0.0;
+        for (int i = 0; i < got; ++i) {
+          const env::KinematicSample& q = kin_buf[i];
+          if (q.t <= kin_last_t[v.id] + 1e-9) continue;
+          kin.insert(kin.end(), {static_cast<double>(v.id), q.t, q.x, q.y, q.v, q.psi, av});
+          kin_last_t[v.id] = q.t;
+        }
       }
     };
     observe();
@@ -97,6 +118,9 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
     const std::string tr_name = rel + "/tracks.npy";
     write_npy_f64((fs::path(dir) / tr_name).string(), track.data(), {static_cast<int64_t>(track.size() / 6), 6});
     entry["tracks"] = tr_name;
+    const std::string kin_name = rel + "/kinematics.npy";
+    write_npy_f64((fs::path(dir) / kin_name).string(), kin.data(), {static_cast<int64_t>(kin.size() / 7), 7});
+    entry["kinematics"] = kin_name;
     index["episodes"].push_back(entry);
   }
   std::ofstream out(fs::path(dir) / "index.json");
@@ -138,6 +162,57 @@ Dataset load_dataset(const std::string& dir, const std::string& split) {
     throw std::runtime_error(index_path + ": " + e.what());
   }
   return d;
+}
+
+double dataset_kinematic_rate(const std::string& dir) {
+  const std::string index_path = (fs::path(dir) / "index.json").string();
+  const nlohmann::json index = load_json_file(index_path);
+  if (!index.contains("kinematic_rate")) {
+    throw std::runtime_error(index_path + ": no 'kinematic_rate' (recorded before kinematics.npy existed; record again)");
+  }
+  return index.at("kinematic_rate").get<double>();
+}
+
+std::vector<VehicleTrack> load_kinematic_tracks(const std::string& dir, const std::string& split) {
+  const std::string index_path = (fs::path(dir) / "index.json").string();
+  const nlohmann::json index = load_json_file(index_path);
+  std::vector<VehicleTrack> out;
+  try {
+    for (const auto& ep : index.at("episodes")) {
+      if (split != "all" && ep.at("split").get<std::string>() != split) continue;
+      if (!ep.contains("kinematics")) {
+        throw std::runtime_error(index_path + ": episode " + std::to_string(ep.at("seed").get<uint64_t>()) +
+                                 " has no kinematics.npy (recorded by an older version; record again)");
+      }
+      const std::string name = ep.at("kinematics").get<std::string>();
+      const NpyArray a = read_npy((fs::path(dir) / name).string());
+      if (a.dtype != "<f8" || a.shape.size() != 2 || a.shape[1] != 7) {
+        throw std::runtime_error(name + ": expected float64 [N][7] (id, t, x, y, v, psi, is_av)");
+      }
+      const uint64_t seed = ep.at("seed").get<uint64_t>();
+      std::vector<int> slot;  // vehicle id -> index in out (this episode)
+      const size_t first = out.size();
+      const double* r = a.f64();
+      for (int64_t i = 0; i < a.shape[0]; ++i, r += 7) {
+        const int id = static_cast<int>(r[0]);
+        if (id < 0 || r[0] != id) throw std::runtime_error(name + ": row " + std::to_string(i) + ": bad vehicle id");
+        if (id >= static_cast<int>(slot.size())) slot.resize(id + 1, -1);
+        if (slot[id] < 0) {
+          slot[id] = static_cast<int>(out.size() - first);
+          out.push_back({seed, id, r[6] != 0.0, {}});
+        }
+        Track& t = out[first + static_cast<size_t>(slot[id])].track;
+        if (!t.empty() && !(r[1] > t.back().t)) {
+          throw std::runtime_error(name + ": row " + std::to_string(i) + ": time does not increase for vehicle " +
+                                   std::to_string(id));
+        }
+        t.push_back({r[1], r[2], r[3], r[4], r[5]});
+      }
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(index_path + ": " + e.what());
+  }
+  return out;
 }
 
 std::vector<SampleRef> sample_refs(const Dataset& data) {

@@ -81,21 +81,7 @@ Track GpIndirectPredictor::predict(const Track& track, const std::vector<double>
   fit_and_predict_pair(gp_v_, gp_psi_, t_, a_, b_, options_.speed, options_.heading, options_.fit, name(), "speed",
                        "heading", times, &fits_, &ts_, &mean_a_, &mean_b_);
 
-  Track out;
-  out.reserve(times.size());
-  KinematicState prev = track.back();
-  for (size_t k = 0; k < times.size(); ++k) {
-    const double dt = times[k] - prev.t;
-    KinematicState s;
-    s.t = times[k];
-    s.x = prev.x + prev.v * std::cos(prev.psi) * dt;
-    s.y = prev.y + prev.v * std::sin(prev.psi) * dt;
-    s.v = mean_a_[static_cast<Eigen::Index>(k)];
-    s.psi = mean_b_[static_cast<Eigen::Index>(k)];
-    out.push_back(s);
-    prev = s;
-  }
-  return out;
+  return integrate_forward_euler(track.back(), times, mean_a_.data(), mean_b_.data());
 }
 
 GpDirectPredictor::GpDirectPredictor(const PredictorOptions& options)
@@ -112,22 +98,7 @@ Track GpDirectPredictor::predict(const Track& track, const std::vector<double>& 
 
   // v and psi from the displacement since the previous point (the last observation for k = 0);
   // a standing vehicle keeps its heading.
-  Track out;
-  out.reserve(times.size());
-  KinematicState prev = track.back();
-  for (size_t k = 0; k < times.size(); ++k) {
-    KinematicState s;
-    s.t = times[k];
-    s.x = mean_a_[static_cast<Eigen::Index>(k)];
-    s.y = mean_b_[static_cast<Eigen::Index>(k)];
-    const double dx = s.x - prev.x, dy = s.y - prev.y;
-    const double dist = std::hypot(dx, dy);
-    s.v = dist / (s.t - prev.t);
-    s.psi = dist > 1e-9 ? std::atan2(dy, dx) : prev.psi;
-    out.push_back(s);
-    prev = s;
-  }
-  return out;
+  return rows_from_positions(track.back(), times, mean_a_.data(), mean_b_.data());
 }
 
 }  // namespace foresight::predictor

@@ -52,8 +52,9 @@ struct HpnNet : torch::nn::Module {
     auto y = torch::relu(k1->forward(k));
     y = torch::relu(k2->forward(y));
     y = k3->forward(y);
-    // TODO(issue 5): correct K's kinematic rows with the GP-indirect prediction before the fusion
-    // (DESIGN.md "Prediction": "The GP-indirect output corrects the AE's K"). Not implemented.
+    // The GP-indirect correction of K (DESIGN.md "Prediction") is not applied here but on the
+    // output K_{t+1}, in predict_chain: the paper corrects the predicted K' and that K' is what
+    // the next chain step reads, so the fusion always sees observed or already-corrected K.
     auto z = torch::relu(enc->forward(x + y));
     auto v = torch::relu(dec->forward(z)).reshape({b, 64, h4, w4});
     v = torch::relu(d3->forward(v, std::vector<int64_t>{h3, w3}));
@@ -165,19 +166,56 @@ void HybridPredictiveNetwork::predict(const float* vm_window, const float* k_win
   std::copy(k.data_ptr<float>(), k.data_ptr<float>() + k.numel(), k_next);
 }
 
-ChainResult HybridPredictiveNetwork::predict_chain(const float* vm_window, const float* k_window, int steps) {
+namespace {
+
+void check_correction(const KCorrection& c, int steps, int rows) {
+  const std::string where = "prediction chain correction: ";
+  if (c.steps != steps) {
+    throw std::invalid_argument(where + "covers " + std::to_string(c.steps) + " steps, the chain has " +
+                                std::to_string(steps));
+  }
+  if (c.rows != rows) {
+    throw std::invalid_argument(where + std::to_string(c.rows) + " rows, the HPN's K has " + std::to_string(rows));
+  }
+  const size_t cells = static_cast<size_t>(steps) * rows;
+  if (c.k.size() != cells * 5) {
+    throw std::invalid_argument(where + "k has " + std::to_string(c.k.size()) + " floats, expected steps x rows x 5 = " +
+                                std::to_string(cells * 5));
+  }
+  if (c.mask.size() != cells) {
+    throw std::invalid_argument(where + "mask has " + std::to_string(c.mask.size()) +
+                                " entries, expected steps x rows = " + std::to_string(cells));
+  }
+}
+
+}  // namespace
+
+ChainResult HybridPredictiveNetwork::predict_chain(const float* vm_window, const float* k_window, int steps,
+                                                   const KCorrection* correction) {
   if (steps < 1) throw std::invalid_argument("prediction chain: steps must be at least 1");
   const HpnShape& s = impl_->shape;
+  if (correction) check_correction(*correction, steps, s.k_rows);
   const size_t ff = s.frame_floats(), kf = s.k_floats();
   std::vector<float> vw(vm_window, vm_window + ff * s.window), kw(k_window, k_window + kf * s.window);
   ChainResult r;
   r.vm.resize(ff * static_cast<size_t>(steps));
   r.k.resize(kf * static_cast<size_t>(steps));
+  r.k_raw.resize(kf * static_cast<size_t>(steps));
   for (int m = 0; m < steps; ++m) {
     float* vo = r.vm.data() + ff * m;
     float* ko = r.k.data() + kf * m;
     predict(vw.data(), kw.data(), 1, vo, ko);
-    // Slide the window: drop the oldest frame, append the prediction as the newest.
+    std::copy(ko, ko + kf, r.k_raw.data() + kf * m);
+    if (correction) {
+      // K' = the HPN's K with the corrected rows replaced (paper: "the GP-corrected K'").
+      for (int row = 0; row < s.k_rows; ++row) {
+        const size_t cell = static_cast<size_t>(m) * s.k_rows + row;
+        if (!correction->mask[cell]) continue;
+        std::copy(correction->k.begin() + static_cast<std::ptrdiff_t>(cell * 5),
+                  correction->k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5), ko + static_cast<size_t>(row) * 5);
+      }
+    }
+    // Slide the window: drop the oldest frame, append the prediction (VM and K') as the newest.
     std::copy(vw.begin() + static_cast<std::ptrdiff_t>(ff), vw.end(), vw.begin());
     std::copy(vo, vo + ff, vw.end() - static_cast<std::ptrdiff_t>(ff));
     std::copy(kw.begin() + static_cast<std::ptrdiff_t>(kf), kw.end(), kw.begin());

@@ -1,8 +1,11 @@
-// Internal: argument checks shared by the kinematic predictors.
+// Internal: argument checks and the two ways of turning predicted series into rows, shared by the
+// kinematic predictors (GP and libtorch ones).
 #pragma once
 
 #include "foresight/predictor/track.hpp"
 
+#include <cmath>
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -21,6 +24,51 @@ inline void check_predict_inputs(const char* method, const Track& track, const s
     }
     previous = t;
   }
+}
+
+/// Indirect rows: speed v[k] [m/s] and heading psi[k] [rad] at times[k] as given, positions by
+/// forward Euler from `last` (the last observation): x_k = x_{k-1} + v_{k-1} cos(psi_{k-1}) (t_k - t_{k-1}),
+/// y likewise, with row -1 = `last` (the update highway-env's vehicles use).
+inline Track integrate_forward_euler(const KinematicState& last, const std::vector<double>& times, const double* v,
+                                     const double* psi) {
+  Track out;
+  out.reserve(times.size());
+  KinematicState prev = last;
+  for (size_t k = 0; k < times.size(); ++k) {
+    const double dt = times[k] - prev.t;
+    KinematicState s;
+    s.t = times[k];
+    s.x = prev.x + prev.v * std::cos(prev.psi) * dt;
+    s.y = prev.y + prev.v * std::sin(prev.psi) * dt;
+    s.v = v[k];
+    s.psi = psi[k];
+    out.push_back(s);
+    prev = s;
+  }
+  return out;
+}
+
+/// Direct rows: positions x[k], y[k] [m] at times[k] as given; v and psi from the displacement
+/// since the previous row (`last`, the last observation, for k = 0); a standing vehicle keeps its
+/// heading.
+inline Track rows_from_positions(const KinematicState& last, const std::vector<double>& times, const double* x,
+                                 const double* y) {
+  Track out;
+  out.reserve(times.size());
+  KinematicState prev = last;
+  for (size_t k = 0; k < times.size(); ++k) {
+    KinematicState s;
+    s.t = times[k];
+    s.x = x[k];
+    s.y = y[k];
+    const double dx = s.x - prev.x, dy = s.y - prev.y;
+    const double dist = std::hypot(dx, dy);
+    s.v = dist / (s.t - prev.t);
+    s.psi = dist > 1e-9 ? std::atan2(dy, dx) : prev.psi;
+    out.push_back(s);
+    prev = s;
+  }
+  return out;
 }
 
 }  // namespace foresight::predictor

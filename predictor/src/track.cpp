@@ -161,4 +161,21 @@ std::vector<double> horizon_times(const Track& track, double horizon) {
   return times;
 }
 
+std::vector<TrackWindow> make_track_windows(const std::vector<Track>& tracks, int history, int future, int stride) {
+  if (history < 2 || future < 1 || stride < 1) {
+    throw std::invalid_argument("make_track_windows: needs history >= 2, future >= 1, stride >= 1 (got " +
+                                std::to_string(history) + ", " + std::to_string(future) + ", " +
+                                std::to_string(stride) + ")");
+  }
+  std::vector<TrackWindow> windows;
+  const size_t span = static_cast<size_t>(history + future);
+  for (const Track& track : tracks) {
+    for (size_t start = 0; start + span <= track.size(); start += static_cast<size_t>(stride)) {
+      const auto first = track.begin() + static_cast<std::ptrdiff_t>(start);
+      windows.push_back({Track(first, first + history), Track(first + history, first + static_cast<std::ptrdiff_t>(span))});
+    }
+  }
+  return windows;
+}
+
 }  // namespace foresight::predictor

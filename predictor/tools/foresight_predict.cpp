@@ -7,13 +7,19 @@
 #include "foresight/predictor/hpn.hpp"
 #include "foresight/predictor/kinematic_predictor.hpp"
 #include "foresight/predictor/predictor_config.hpp"
+#include "foresight/predictor/sequence_predictors.hpp"
 #include "foresight/predictor/track.hpp"
+#include "cli_options.hpp"
+#include "commands.hpp"
+#include "plot.hpp"
 
 #include <cmath>
 #include <cstdlib>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <numeric>
 #include <map>
@@ -22,50 +28,61 @@
 
 using namespace foresight;
 using namespace foresight::predictor;
+using namespace foresight::predictor::cli;
 
 namespace {
 
+namespace fs = std::filesystem;
+
 const char* kUsage = R"(usage:
   foresight-predict kinematics --method METHOD --in TRACK.csv --horizon SECONDS --out PRED.csv
-                               [--config FILE.json]
+                               [--config FILE.json] [--model MODEL]
       Predicts one vehicle's future from TRACK.csv (header t,x,y,v,psi; one row per sample,
       uniformly sampled, at least 3 rows, SI units: s, m, m, m/s, rad) and writes PRED.csv with the
       same columns at the track's sampling interval after its last row, up to SECONDS.
       METHOD: gp-indirect | gp-direct | cs | ca | lstm-direct | lstm-indirect | ae-direct | ae-indirect
-      (the lstm and ae methods need the libtorch predictor and are not implemented yet).
+      (lstm and ae need MODEL, written by train-kinematic, at the track's sampling interval).
       FILE.json overrides the GP defaults: {"gp": {...}, "fit": {...}, "history": N, "fixed": {...}}
       (keys in predictor/README.md).
   foresight-predict record --scenario NAME --episodes E --seed S --out DIR [--config FILE.json]
                            [--policy idle|random] [--max-steps N]
       Runs E MultiAgentEnv episodes (seeds S..S+E-1) with idle or random AV actions and writes
-      per AV the VelocityMap frames (uint8) and K matrices, plus every vehicle's track, as .npy
-      files under DIR/{train,validation,test}/episode_SEED/ (split by seed % 10: 0-7, 8, 9) with
-      DIR/index.json (layout in predictor/README.md). FILE.json: as foresight-sim's --config.
+      per AV the VelocityMap frames (uint8) and K matrices, plus every vehicle's track per policy
+      step and at the kinematic rate, as .npy files under DIR/{train,validation,test}/episode_SEED/
+      (split by seed % 10: 0-7, 8, 9) with DIR/index.json (layout in predictor/README.md).
+      FILE.json: as foresight-sim's --config (e.g. {"highway": {"behaviour": "mixed"}}).
   foresight-predict train --data DIR --epochs N --out MODEL [--window W] [--batch B] [--lr LR]
                           [--seed S] [--max-samples N]
       Trains the HPN on DIR's train split (window W frames, default 3; 1 = current observation
       only) with Adam on MSE(VM) + MSE(K), printing train and validation loss per epoch; writes
-      MODEL (torch archive) and MODEL.json (shape).
-  foresight-predict eval
-      Not implemented yet.
+      MODEL (torch archive), MODEL.json (shape) and MODEL.losses.csv (losses per epoch).
+  foresight-predict train-kinematic --data DIR[,DIR...] --method lstm-direct|lstm-indirect|ae-direct|ae-indirect
+                          --out MODEL [--epochs N] [--history H] [--future F] [--stride S] [--seed S]
+                          [--max-windows N]
+      Trains an LSTM or AE kinematic predictor on the kinematic tracks of the datasets' train
+      splits (H observed and F predicted samples at the datasets' kinematic rate; defaults 11, 20,
+      20 epochs), validating on their validation splits; writes MODEL and MODEL.json.
+  foresight-predict eval --data DIR[,DIR...] --out OUTDIR [--models MODELS] [--methods M1,M2,...]
+                         [--history H] [--horizon SECONDS] [--stride S] [--vehicles hv|av|all]
+                         [--max-windows N] [--config FILE.json]
+                         [--hpn MODEL --hpn-current MODEL] [--chain-steps M]
+      Position error PE [m] at each whole second up to SECONDS (default 4) of the eight kinematic
+      methods on each dataset's test split (windows of H = 11 samples every S = 5, human drivers by
+      default): OUTDIR/pe.csv, pe.md, pe.png. lstm/ae models are looked up as MODELS/SCENARIO/METHOD,
+      then MODELS/METHOD (skipped when absent). With --hpn (a window > 1 model) and --hpn-current
+      (window 1): the VM prediction error PRE along a chain of M (default 4) steps against the
+      persistence baseline: OUTDIR/pre.csv, pre.md.
+  foresight-predict chain-strip --data DIR --model MODEL --out STRIP.png [--split S] [--sample N] [--steps M]
+      Runs the prediction chain on one recorded window and draws the true and predicted VMs.
+  foresight-predict plot-losses --in A.losses.csv[:LABEL][,B.losses.csv[:LABEL]...] --out PLOT.png
+      Train and validation losses per epoch of `train` runs.
   foresight-predict --help
-Exit codes: 0 success, 1 bad input, 2 not implemented yet.
+Exit codes: 0 success, 1 bad input.
 )";
 
 int kinematics(int argc, char** argv) {
-  std::map<std::string, std::string> opt;
-  const std::vector<std::string> known{"--method", "--in", "--horizon", "--out", "--config"};
-  for (int i = 2; i < argc; ++i) {
-    const std::string s = argv[i];
-    bool ok = false;
-    for (const auto& k : known) ok |= (k == s);
-    if (!ok) throw std::invalid_argument("unknown argument '" + s + "' (see --help)");
-    if (i + 1 >= argc) throw std::invalid_argument("option " + s + " needs a value");
-    opt[s] = argv[++i];
-  }
-  for (const char* required : {"--method", "--in", "--horizon", "--out"}) {
-    if (!opt.count(required)) throw std::invalid_argument(std::string("missing ") + required + " (see --help)");
-  }
+  auto opt = parse_options(argc, argv, {"--method", "--in", "--horizon", "--out", "--config", "--model"},
+                           {"--method", "--in", "--horizon", "--out"});
   const std::string& h = opt["--horizon"];
   char* end = nullptr;
   const double horizon = std::strtod(h.c_str(), &end);
@@ -78,7 +95,8 @@ int kinematics(int argc, char** argv) {
     options = read_predictor_options(ConfigSection(&cfg, opt["--config"]));
   }
   // Build the predictor first: an unimplemented method fails before any file is touched.
-  std::unique_ptr<KinematicPredictor> predictor = make_kinematic_predictor(opt["--method"], options);
+  std::unique_ptr<KinematicPredictor> predictor =
+      make_any_kinematic_predictor(opt["--method"], options, opt.count("--model") ? opt["--model"] : "");
   const Track track = read_track_csv(opt["--in"]);
   std::vector<double> times;
   try {
@@ -89,47 +107,6 @@ int kinematics(int argc, char** argv) {
   const Track prediction = predictor->predict(track, times);
   write_track_csv(opt["--out"], prediction);
   return 0;
-}
-
-std::map<std::string, std::string> parse_options(int argc, char** argv, const std::vector<std::string>& known,
-                                                 const std::vector<std::string>& required) {
-  std::map<std::string, std::string> opt;
-  for (int i = 2; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (std::find(known.begin(), known.end(), s) == known.end()) {
-      throw std::invalid_argument("unknown argument '" + s + "' (see --help)");
-    }
-    if (i + 1 >= argc) throw std::invalid_argument("option " + s + " needs a value");
-    opt[s] = argv[++i];
-  }
-  for (const auto& r : required) {
-    if (!opt.count(r)) throw std::invalid_argument("missing " + r + " (see --help)");
-  }
-  return opt;
-}
-
-long long parse_int(const std::map<std::string, std::string>& opt, const std::string& key, long long def,
-                    long long lo, long long hi) {
-  auto it = opt.find(key);
-  if (it == opt.end()) return def;
-  char* end = nullptr;
-  const long long v = std::strtoll(it->second.c_str(), &end, 10);
-  if (it->second.empty() || *end != '\0' || v < lo || v > hi) {
-    throw std::invalid_argument(key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                "], got '" + it->second + "'");
-  }
-  return v;
-}
-
-double parse_double(const std::map<std::string, std::string>& opt, const std::string& key, double def) {
-  auto it = opt.find(key);
-  if (it == opt.end()) return def;
-  char* end = nullptr;
-  const double v = std::strtod(it->second.c_str(), &end);
-  if (it->second.empty() || *end != '\0' || !std::isfinite(v) || v <= 0) {
-    throw std::invalid_argument(key + " must be a positive number, got '" + it->second + "'");
-  }
-  return v;
 }
 
 int record(int argc, char** argv) {
@@ -219,6 +196,11 @@ int train(int argc, char** argv) {
   std::iota(order.begin(), order.end(), 0);
   std::vector<int> val_order(val_refs.size());
   std::iota(val_order.begin(), val_order.end(), 0);
+  // Per-epoch losses beside the model, written as they come (foresight-predict plot-losses draws them).
+  const std::string loss_path = opt["--out"] + ".losses.csv";
+  std::ofstream losses(loss_path);
+  if (!losses) throw std::invalid_argument(loss_path + ": cannot open for writing");
+  losses << "epoch,train,train_vm,train_k,validation,validation_vm,validation_k,seconds\n";
   for (int epoch = 1; epoch <= epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<size_t>(rng.integer(static_cast<int>(i)))]);
@@ -245,9 +227,55 @@ int train(int argc, char** argv) {
       std::printf("validation loss %.6f (vm %.6f, k %.6f)  %.1f s\n", va / nv, va_vm / nv, va_k / nv, secs);
     }
     std::fflush(stdout);
+    const double nt = static_cast<double>(n);
+    char row[256];
+    std::snprintf(row, sizeof row, "%d,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.3f\n", epoch, tr / nt, tr_vm / nt, tr_k / nt,
+                  val_order.empty() ? NAN : va / nv, val_order.empty() ? NAN : va_vm / nv,
+                  val_order.empty() ? NAN : va_k / nv, secs);
+    losses << row << std::flush;
   }
   net.save(opt["--out"]);
-  std::cout << "wrote " << opt["--out"] << " and " << opt["--out"] << ".json\n";
+  std::cout << "wrote " << opt["--out"] << ", " << opt["--out"] << ".json and " << loss_path << "\n";
+  return 0;
+}
+
+/// plot-losses --in A.losses.csv[:LABEL],B.losses.csv[:LABEL] --out PNG: train and validation
+/// loss per epoch (two panels: total loss, VM part) of one or more `train` runs.
+int plot_losses(int argc, char** argv) {
+  auto opt = parse_options(argc, argv, {"--in", "--out"}, {"--in", "--out"});
+  plot::Panel total{"HPN loss (MSE VM + MSE K)", "epoch", "loss", {}, false};
+  plot::Panel vm{"VM part (validation = PRE, 1 step)", "epoch", "MSE per pixel", {}, false};
+  int colour = 0;
+  for (const std::string& item : split_list(opt["--in"])) {
+    const size_t colon = item.rfind(':');
+    const std::string path = colon == std::string::npos ? item : item.substr(0, colon);
+    const std::string label = colon == std::string::npos ? fs::path(path).stem().string() : item.substr(colon + 1);
+    std::ifstream in(path);
+    if (!in) throw std::invalid_argument(path + ": cannot open");
+    std::string line;
+    std::getline(in, line);
+    if (line.rfind("epoch,train,train_vm,train_k,validation,validation_vm", 0) != 0) {
+      throw std::invalid_argument(path + ":1: not a losses file written by foresight-predict train");
+    }
+    plot::Series tr{label + " train", {}, {}, true, colour}, va{label + " validation", {}, {}, false, colour};
+    plot::Series trv = tr, vav = va;
+    int line_no = 1;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line.empty()) continue;
+      std::vector<double> v;
+      for (const std::string& c : split_list(line)) v.push_back(std::strtod(c.c_str(), nullptr));
+      if (v.size() != 8) throw std::invalid_argument(path + ":" + std::to_string(line_no) + ": expected 8 columns");
+      tr.x.push_back(v[0]), tr.y.push_back(v[1]), va.x.push_back(v[0]), va.y.push_back(v[4]);
+      trv.x.push_back(v[0]), trv.y.push_back(v[2]), vav.x.push_back(v[0]), vav.y.push_back(v[5]);
+    }
+    if (tr.x.empty()) throw std::invalid_argument(path + ": no epochs");
+    total.series.push_back(tr), total.series.push_back(va);
+    vm.series.push_back(trv), vm.series.push_back(vav);
+    ++colour;
+  }
+  plot::write_png(opt["--out"], {total, vm}, 2);
+  std::cout << "wrote " << opt["--out"] << "\n";
   return 0;
 }
 
@@ -263,31 +291,24 @@ int main(int argc, char** argv) {
     std::cout << kUsage;
     return 0;
   }
+  const std::map<std::string, int (*)(int, char**)> commands{
+      {"kinematics", kinematics},       {"record", record},
+      {"train", train},                 {"train-kinematic", train_kinematic_main},
+      {"eval", eval_main},              {"chain-strip", chain_strip_main},
+      {"plot-losses", plot_losses}};
   try {
-    if (cmd == "kinematics") {
-      for (int i = 2; i < argc; ++i) {
-        if (std::string(argv[i]) == "--help") {
-          std::cout << kUsage;
-          return 0;
-        }
+    const auto it = commands.find(cmd);
+    if (it == commands.end()) {
+      std::cerr << "foresight-predict: unknown command '" << cmd << "'\n" << kUsage;
+      return 1;
+    }
+    for (int i = 2; i < argc; ++i) {
+      if (std::string(argv[i]) == "--help") {
+        std::cout << kUsage;
+        return 0;
       }
-      return kinematics(argc, argv);
     }
-    if (cmd == "record" || cmd == "train") {
-      for (int i = 2; i < argc; ++i) {
-        if (std::string(argv[i]) == "--help") {
-          std::cout << kUsage;
-          return 0;
-        }
-      }
-      return cmd == "record" ? record(argc, argv) : train(argc, argv);
-    }
-    if (cmd == "eval") {
-      std::cerr << "foresight-predict " << cmd << ": not implemented yet\n";
-      return 2;
-    }
-    std::cerr << "foresight-predict: unknown command '" << cmd << "'\n" << kUsage;
-    return 1;
+    return it->second(argc, argv);
   } catch (const NotImplementedError& e) {
     std::cerr << "foresight-predict: " << e.what() << "\n";
     return 2;

@@ -14,7 +14,7 @@ if(FORESIGHT_BUILD_TESTS)
   gtest_discover_tests(foresight_predictor_tests TEST_PREFIX "predictor." DISCOVERY_TIMEOUT 60)
 
   # Dataset recorder, HPN and prediction chain (libtorch); threads pinned (2 shared cores).
-  add_executable(foresight_predictor_hpn_tests test_dataset.cpp test_hpn.cpp)
+  add_executable(foresight_predictor_hpn_tests test_dataset.cpp test_hpn.cpp test_k_correction.cpp test_sequence_predictors.cpp)
   target_link_libraries(foresight_predictor_hpn_tests PRIVATE foresight_predict_data foresight_hpn GTest::gtest
                                                               GTest::gtest_main)
   gtest_discover_tests(foresight_predictor_hpn_tests TEST_PREFIX "predictor." DISCOVERY_TIMEOUT 60
@@ -36,4 +36,10 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(foresight_bench_predictor bench_predictor.cpp)
   target_link_libraries(foresight_bench_predictor PRIVATE foresight_predictor benchmark::benchmark)
+  # HPN chain inference per AV per step on the fast preset, with and without the GP correction.
+  add_executable(foresight_bench_hpn bench_hpn.cpp)
+  find_package(Torch REQUIRED)  # for torch::set_num_threads (variables are per directory)
+  target_include_directories(foresight_bench_hpn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  target_link_libraries(foresight_bench_hpn PRIVATE foresight_hpn foresight_predict_data benchmark::benchmark
+                                                    ${TORCH_LIBRARIES})
 endif()

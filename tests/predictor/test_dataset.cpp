@@ -1,5 +1,6 @@
 // Recorder round trip: two short episodes written and read back match what the environment
 // produced (shapes, quantised VM values, K, tracks, split by seed).
+#include "foresight/common/config.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/predictor/dataset.hpp"
 #include "foresight/predictor/npy.hpp"
@@ -159,4 +160,62 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
   const SampleRef bad{0, all.sequences[0].frames - 1};  // no next frame
   EXPECT_THROW(gather_samples(all, 3, &bad, 1, &g), std::out_of_range);
   fs::remove_all(d);
+}
+
+// kinematics.npy: every vehicle at the kinematic rate (5 Hz), uniform, AV flags set, and at the
+// policy instants the same states as tracks.npy.
+TEST(PredictorDataset, KinematicTracksAtTheKinematicRate) {
+  const fs::path d = temp_dir("kinematics");
+  env::EnvConfig cfg = env::default_env_config(sim::scenario_kind("highway"));
+  RecordOptions o;
+  o.episodes = 1;
+  o.seed = 3;
+  o.max_steps = 5;
+  record_dataset(cfg, o, d.string());
+  EXPECT_DOUBLE_EQ(dataset_kinematic_rate(d.string()), cfg.observation.kinematic_rate);
+  const std::vector<VehicleTrack> tracks = load_kinematic_tracks(d.string(), "all");
+  ASSERT_FALSE(tracks.empty());
+  const double dt = 1.0 / cfg.observation.kinematic_rate;
+  int avs = 0;
+  size_t longest = 0;
+  for (const VehicleTrack& v : tracks) {
+    EXPECT_EQ(v.seed, 3u);
+    avs += v.is_av ? 1 : 0;
+    longest = std::max(longest, v.track.size());
+    for (size_t i = 1; i < v.track.size(); ++i) ASSERT_NEAR(v.track[i].t - v.track[i - 1].t, dt, 1e-9);
+  }
+  env::MultiAgentEnv e(cfg);
+  e.reset(3);
+  EXPECT_EQ(avs, e.agent_count());
+  // 5 policy steps of 1 s: samples at 0, 0.2, ..., 5.0 s for a vehicle present throughout.
+  EXPECT_EQ(longest, static_cast<size_t>(std::lround(o.max_steps * cfg.observation.kinematic_rate)) + 1);
+
+  const nlohmann::json index = load_json_file((d / "index.json").string());
+  const NpyArray tr = read_npy((d / index["episodes"][0]["tracks"].get<std::string>()).string());
+  int matched = 0;
+  for (int64_t r = 0; r < tr.shape[0]; ++r) {
+    const double* row = tr.f64() + r * 6;
+    for (const VehicleTrack& v : tracks) {
+      if (v.vehicle_id != static_cast<int>(row[0])) continue;
+      for (const KinematicState& s : v.track) {
+        if (std::abs(s.t - row[1]) > 1e-9) continue;
+        EXPECT_DOUBLE_EQ(s.x, row[2]);
+        EXPECT_DOUBLE_EQ(s.v, row[4]);
+        ++matched;
+      }
+    }
+  }
+  EXPECT_EQ(matched, tr.shape[0]);
+  fs::remove_all(d);
+}
+
+TEST(PredictorDataset, TrackWindows) {
+  Track t;
+  for (int i = 0; i < 10; ++i) t.push_back({0.2 * i, 1.0 * i, 0, 5, 0});
+  const std::vector<TrackWindow> w = make_track_windows({t, Track(t.begin(), t.begin() + 4)}, 3, 2, 2);
+  ASSERT_EQ(w.size(), 3u);  // starts 0, 2, 4 of the long track; the short one is too short
+  EXPECT_EQ(w[1].history.front().x, 2.0);
+  EXPECT_EQ(w[1].future.front().x, 5.0);
+  EXPECT_EQ(w[2].future.back().x, 8.0);
+  EXPECT_THROW(make_track_windows({t}, 1, 2, 1), std::invalid_argument);
 }

@@ -86,6 +86,7 @@ void MultiAgentEnv::reset(uint64_t seed) {
   const size_t kf = static_cast<size_t>(config_.observation.k_rows()) * ObservationConfig::kColumns;
   vm_.resize(n);
   k_.resize(n);
+  k_ids_.assign(static_cast<size_t>(n) * config_.observation.k_rows(), -1);
   for (int k = 0; k < n; ++k) {
     vm_[k].resize(frame * history_);
     k_[k].resize(kf * history_);
@@ -116,7 +117,8 @@ void MultiAgentEnv::observe_all() {
     if (i < 0) continue;
     perceived_vehicles(road, config_.observation, i, av_indices_, &visible_);
     render_velocity_map(road, config_.observation, i, visible_, vm_[k].data() + frame * head_);
-    kinematic_matrix(road, config_.observation, i, visible_, k_[k].data() + kf * head_);
+    kinematic_matrix(road, config_.observation, i, visible_, k_[k].data() + kf * head_,
+                     k_ids_.data() + static_cast<size_t>(config_.observation.k_rows()) * k);
   }
 }
 

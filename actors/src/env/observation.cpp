@@ -212,22 +212,28 @@ void render_velocity_map(const Road& road, const ObservationConfig& cfg, int ego
   }
 }
 
+void k_row(const ObservationConfig& cfg, Vec2 ego_position, double ego_heading, Vec2 position, double speed,
+           double heading, float* out) {
+  const Vec2 dir{std::cos(ego_heading), std::sin(ego_heading)}, perp{-dir.y, dir.x};
+  const Vec2 d = position - ego_position;
+  out[0] = 1.0f;
+  // "+ 0.0f" turns -0 into 0 (the ego row is exactly zero)
+  out[1] = static_cast<float>(d.dot(dir) / cfg.k_position_scale) + 0.0f;
+  out[2] = static_cast<float>(d.dot(perp) / cfg.k_position_scale) + 0.0f;
+  out[3] = static_cast<float>(speed / Vehicle::kMaxSpeed);
+  out[4] = static_cast<float>(wrap_to_pi(heading - ego_heading) / kPi) + 0.0f;
+}
+
 void kinematic_matrix(const Road& road, const ObservationConfig& cfg, int ego, const std::vector<unsigned char>& visible,
-                      float* out) {
+                      float* out, int* row_ids) {
   const int rows = cfg.k_rows();
   std::fill(out, out + rows * ObservationConfig::kColumns, 0.0f);
+  if (row_ids) std::fill(row_ids, row_ids + rows, -1);
   const auto& vs = road.vehicles();
   const Vehicle& e = vs[ego];
-  const Vec2 dir = e.direction(), perp{-dir.y, dir.x};
   auto write = [&](int row, const Vehicle& v) {
-    const Vec2 d = v.position - e.position;
-    float* r = out + row * ObservationConfig::kColumns;
-    r[0] = 1.0f;
-    // "+ 0.0f" turns -0 into 0 (the ego row is exactly zero)
-    r[1] = static_cast<float>(d.dot(dir) / cfg.k_position_scale) + 0.0f;
-    r[2] = static_cast<float>(d.dot(perp) / cfg.k_position_scale) + 0.0f;
-    r[3] = static_cast<float>(v.speed / Vehicle::kMaxSpeed);
-    r[4] = static_cast<float>(wrap_to_pi(v.heading - e.heading) / kPi) + 0.0f;
+    k_row(cfg, e.position, e.heading, v.position, v.speed, v.heading, out + row * ObservationConfig::kColumns);
+    if (row_ids) row_ids[row] = v.id;
   };
   write(0, e);
   // nearest perceived vehicles: partial selection over (distance, index) pairs on the stack

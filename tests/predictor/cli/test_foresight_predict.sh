@@ -35,12 +35,18 @@ done
 "$BIN" kinematics --help | grep -q -- "--horizon" || fail "kinematics --help"
 expect_error 1 "usage" 
 
-# not implemented yet: exit 2
+# the learned methods need a model (train-kinematic); eval needs data
 for m in lstm-direct lstm-indirect ae-direct ae-indirect; do
-  expect_error 2 "not implemented yet: needs the libtorch predictor (issue 5)" \
+  expect_error 1 "'$m' needs a trained model" \
     kinematics --method "$m" --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
+  expect_error 1 "nomodel.json" \
+    kinematics --method "$m" --model "$work/nomodel" --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
 done
-expect_error 2 "not implemented yet" eval
+expect_error 1 "missing --data" eval --out "$work/e"
+expect_error 1 "index.json" eval --data "$work/nodata" --out "$work/e"
+expect_error 1 "unknown method 'kalman'" eval --data "$work/nodata" --out "$work/e" --methods cs,kalman
+expect_error 1 "--hpn and --hpn-current go together" eval --data "$work/nodata" --out "$work/e" --hpn "$work/m"
+expect_error 1 "unknown command 'fly'" fly
 
 # bad arguments
 expect_error 1 "unknown method 'kalman'" kinematics --method kalman --in "$work/track.csv" --horizon 4 --out "$work/p.csv"

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# foresight-predict record + train end to end: a tiny dataset (seeds 7, 8: train, validation),
-# two epochs of the HPN, the model files written; bad arguments are exit 1.
+# foresight-predict end to end on a tiny dataset (seeds 7, 8, 9: train, validation, test):
+# record, train (HPN, two windows), train-kinematic, eval (PE and PRE reports), plot-losses,
+# chain-strip; the files each writes; bad arguments are exit 1.
 set -u
 BIN=$1
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
-"$BIN" record --scenario highway --episodes 2 --seed 7 --out "$work/data" --policy random --max-steps 3 \
+"$BIN" record --scenario highway --episodes 3 --seed 7 --out "$work/data" --policy random --max-steps 8 \
   > "$work/rec.out" 2>&1 || fail "record: $(cat "$work/rec.out")"
 [ -f "$work/data/index.json" ] || fail "no index.json"
 [ -f "$work/data/train/episode_7/agent0_vm.npy" ] || fail "no train episode"
@@ -15,6 +16,32 @@ fail() { echo "FAIL: $*"; exit 1; }
   || fail "train: $(cat "$work/train.out")"
 grep -q "^epoch 2: train loss .* validation loss" "$work/train.out" || fail "no epoch lines: $(cat "$work/train.out")"
 [ -f "$work/hpn.pt" ] && [ -f "$work/hpn.pt.json" ] || fail "no model files"
+[ "$(wc -l < "$work/hpn.pt.losses.csv")" -eq 3 ] || fail "losses.csv: $(cat "$work/hpn.pt.losses.csv")"
+"$BIN" train --data "$work/data" --epochs 1 --out "$work/hpn1.pt" --window 1 > "$work/train1.out" 2>&1 \
+  || fail "train window 1: $(cat "$work/train1.out")"
+
+mkdir -p "$work/models"
+for m in lstm-indirect ae-direct; do
+  "$BIN" train-kinematic --data "$work/data" --method "$m" --epochs 1 --out "$work/models/$m" > "$work/tk.out" 2>&1 \
+    || fail "train-kinematic $m: $(cat "$work/tk.out")"
+  [ -f "$work/models/$m" ] && [ -f "$work/models/$m.json" ] || fail "no $m model files"
+done
+"$BIN" eval --data "$work/data" --out "$work/eval" --models "$work/models" --max-windows 20 --chain-steps 2 \
+  --methods cs,ca,gp-indirect,lstm-indirect,ae-direct,lstm-direct --hpn "$work/hpn.pt" --hpn-current "$work/hpn1.pt" \
+  > "$work/eval.out" 2>&1 || fail "eval: $(cat "$work/eval.out")"
+for f in pe.csv pe.md pe.png pre.csv pre.md; do [ -s "$work/eval/$f" ] || fail "eval wrote no $f"; done
+[ "$(grep -c '^highway,' "$work/eval/pe.csv")" -eq 5 ] || fail "pe.csv rows: $(cat "$work/eval/pe.csv")"
+grep -q "lstm-direct.*not evaluated: no trained model" "$work/eval/pe.md" || fail "pe.md: $(cat "$work/eval/pe.md")"
+# every PE is a finite non-negative number, increasing from 1 s to 4 s for CS
+awk -F, 'NR > 1 { for (i = 4; i <= 7; ++i) if (!($i >= 0 && $i < 1000)) { print "bad PE " $0; exit 1 } }
+  $2 == "cs" && !($4 <= $7) { print "CS PE not growing " $0; exit 1 }' "$work/eval/pe.csv" || fail "pe.csv values"
+[ "$(wc -l < "$work/eval/pre.csv")" -eq 4 ] || fail "pre.csv: $(cat "$work/eval/pre.csv")"
+"$BIN" plot-losses --in "$work/hpn.pt.losses.csv:w2,$work/hpn1.pt.losses.csv:w1" --out "$work/losses.png" \
+  > /dev/null 2>&1 && [ -s "$work/losses.png" ] || fail "plot-losses"
+"$BIN" chain-strip --data "$work/data" --model "$work/hpn.pt" --out "$work/strip.png" --steps 2 > "$work/cs.out" 2>&1 \
+  && [ -s "$work/strip.png" ] || fail "chain-strip: $(cat "$work/cs.out")"
+"$BIN" plot-losses --in "$work/data/index.json" --out "$work/x.png" > /dev/null 2>&1
+[ $? -eq 1 ] || fail "plot-losses of a non-losses file should exit 1"
 "$BIN" record --scenario nowhere --episodes 1 --seed 0 --out "$work/x" > /dev/null 2>&1
 [ $? -eq 1 ] || fail "unknown scenario should exit 1"
 "$BIN" train --data "$work/missing" --epochs 1 --out "$work/m.pt" > /dev/null 2>&1

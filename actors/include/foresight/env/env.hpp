@@ -72,6 +72,9 @@ class MultiAgentEnv {
   /// initial frame.
   const float* vm_frame(int k, int age) const;
   const float* k_frame(int k, int age) const;
+  /// Vehicle ids of the rows of agent k's current K (k_frame(k, 0)): k_rows() ids, row 0 the ego,
+  /// -1 for a padding row.
+  const int* k_row_ids(int k) const { return k_ids_.data() + static_cast<size_t>(config_.observation.k_rows()) * k; }
   /// The whole VM stack oldest first: history_length() * frame_floats() floats.
   void copy_vm_stack(int k, float* out) const;
   /// Kinematic history of a vehicle (oldest first, at kinematic_rate over history_seconds);
@@ -98,6 +101,7 @@ class MultiAgentEnv {
   int head_ = 0;                          // ring position of the current frame
   std::vector<std::vector<float>> vm_;    // per agent: history_ frames
   std::vector<std::vector<float>> k_;
+  std::vector<int> k_ids_;                // per agent: the current K's row vehicle ids
   std::vector<int> av_indices_;
   std::vector<unsigned char> visible_;
 

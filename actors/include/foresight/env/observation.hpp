@@ -57,9 +57,18 @@ void render_velocity_map(const sim::Road& road, const ObservationConfig& cfg, in
 
 /// Fills K (k_rows() x kColumns floats, row-major): row 0 the ego, then the nearest perceived
 /// vehicles by distance; padding rows are all zero (presence 0). x, y in the ego frame divided by
-/// k_position_scale, v = speed / 40 m/s, psi = wrap(psi - psi_ego) / pi.
+/// k_position_scale, v = speed / 40 m/s, psi = wrap(psi - psi_ego) / pi (k_row). With `row_ids`
+/// (k_rows() ints) it also writes each row's vehicle id, -1 for a padding row.
 void kinematic_matrix(const sim::Road& road, const ObservationConfig& cfg, int ego,
-                      const std::vector<unsigned char>& visible, float* out);
+                      const std::vector<unsigned char>& visible, float* out, int* row_ids = nullptr);
+
+/// One row of K (kColumns floats): a vehicle at `position` [m] with `speed` [m/s] and `heading`
+/// [rad] seen by an ego at `ego_position` [m] heading `ego_heading` [rad], all in world
+/// coordinates: presence 1, x and y in the ego frame / k_position_scale, v / 40 m/s,
+/// wrap(heading - ego_heading) / pi. The formula kinematic_matrix uses for every row (the ego's
+/// own row is [1, 0, 0, v / 40, 0]).
+void k_row(const ObservationConfig& cfg, Vec2 ego_position, double ego_heading, Vec2 position, double speed,
+           double heading, float* out);
 
 /// Relative-speed pixel value of a vehicle for an ego (the lmap above, clipped).
 float velocity_value(const ObservationConfig& cfg, const sim::Vehicle& ego, const sim::Vehicle& other);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "foresight/env/env.hpp"
+#include "foresight/predictor/track.hpp"
 
 #include <cstdint>
 #include <string>
@@ -48,6 +49,22 @@ struct Dataset {
 
 /// Reads every episode of `split` ("train", "validation", "test" or "all") listed in dir/index.json.
 Dataset load_dataset(const std::string& dir, const std::string& split);
+
+/// One vehicle's whole kinematic track in one episode, at the dataset's `kinematic_rate`
+/// (the environment's kinematic history rate, 5 Hz by default), world coordinates.
+struct VehicleTrack {
+  uint64_t seed = 0;   ///< the episode's seed
+  int vehicle_id = -1;
+  bool is_av = false;
+  Track track;
+};
+
+/// Every vehicle track of the episodes of `split` ("train", "validation", "test" or "all") from
+/// DIR/<episode>/kinematics.npy. Throws std::runtime_error for a dataset without kinematics
+/// (recorded before they were added) or a malformed file.
+std::vector<VehicleTrack> load_kinematic_tracks(const std::string& dir, const std::string& split);
+/// The kinematic sampling rate [Hz] of a dataset (index.json `kinematic_rate`).
+double dataset_kinematic_rate(const std::string& dir);
 
 /// Training samples: inputs are the `window` frames ending at t (oldest first, the first frame
 /// repeated before the sequence start, as the environment pads), targets frame t + 1.

@@ -35,9 +35,21 @@ struct HpnLoss {
   double total = 0, vm = 0, k = 0;  ///< total = vm + k (mean squared errors)
 };
 
+/// The GP correction of the chain's K (paper: "the GP-corrected K'", DESIGN.md "Prediction"):
+/// for chain step m (0 = t+1) and K row r, mask[m * rows + r] = 1 replaces the HPN's predicted row
+/// by k[(m * rows + r) * 5 .. + 5) (0 keeps the HPN's row). Built from kinematic predictions by
+/// k_correction.hpp; rows are those of the last observed K (the chain keeps their identities).
+struct KCorrection {
+  int steps = 0;               ///< chain steps M it covers (must equal predict_chain's steps)
+  int rows = 0;                ///< K rows (must equal HpnShape::k_rows)
+  std::vector<float> k;        ///< steps x rows x 5, the environment's normalised K units
+  std::vector<uint8_t> mask;   ///< steps x rows, 1 (any nonzero) = replace the row, 0 = keep the HPN's
+};
+
 struct ChainResult {
-  std::vector<float> vm;  ///< M x C x H x W
-  std::vector<float> k;   ///< M x rows x 5
+  std::vector<float> vm;     ///< M x C x H x W (the HPN's)
+  std::vector<float> k;      ///< M x rows x 5: K' (the corrected K where a correction was given)
+  std::vector<float> k_raw;  ///< M x rows x 5: the HPN's own K output at each step, uncorrected
 };
 
 class HybridPredictiveNetwork {
@@ -59,7 +71,11 @@ class HybridPredictiveNetwork {
   /// One step for `batch` windows: vm_next (batch x C x H x W), k_next (batch x rows x 5).
   void predict(const float* vm_window, const float* k_window, int batch, float* vm_next, float* k_next);
   /// Algorithm 1 for one window: M HPN steps, each output appended to the window (oldest dropped).
-  ChainResult predict_chain(const float* vm_window, const float* k_window, int steps);
+  /// With `correction`, step m's K rows are replaced where its mask says so, and that corrected
+  /// K' is both returned and fed back as the newest window frame for step m + 1 (the VM stays the
+  /// HPN's). Throws std::invalid_argument if the correction's steps, rows or sizes do not match.
+  ChainResult predict_chain(const float* vm_window, const float* k_window, int steps,
+                            const KCorrection* correction = nullptr);
 
   void save(const std::string& path) const;  ///< weights (torch archive) and PATH.json (shape)
   /// Loads a model saved by save(); throws std::runtime_error.

@@ -44,8 +44,9 @@ struct PredictorOptions {
 /// The method names, in the paper's order.
 const std::vector<std::string>& kinematic_method_names();
 
-/// Throws NotImplementedError for the libtorch methods and std::invalid_argument for an unknown
-/// name (the message lists the known ones).
+/// cs, ca, gp-direct, gp-indirect. Throws NotImplementedError for the libtorch methods (they need
+/// a trained model: make_any_kinematic_predictor in sequence_predictors.hpp makes all eight) and
+/// std::invalid_argument for an unknown name (the message lists the known ones).
 std::unique_ptr<KinematicPredictor> make_kinematic_predictor(const std::string& method,
                                                              const PredictorOptions& options = {});
 

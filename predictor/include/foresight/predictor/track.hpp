@@ -46,4 +46,17 @@ double sampling_interval(const Track& track);
 /// or shorter than one interval.
 std::vector<double> horizon_times(const Track& track, double horizon);
 
+/// A training or evaluation example cut from a longer track: `history` observed samples followed
+/// by the `future` samples to predict (same sampling interval, future[0] one interval after
+/// history.back()).
+struct TrackWindow {
+  Track history;
+  Track future;
+};
+
+/// Every window of `history` + `future` consecutive samples of each track, starting every
+/// `stride` samples (tracks too short give none). Throws std::invalid_argument if history < 2,
+/// future < 1 or stride < 1.
+std::vector<TrackWindow> make_track_windows(const std::vector<Track>& tracks, int history, int future, int stride);
+
 }  // namespace foresight::predictor

@@ -1,0 +1,158 @@
+// foresight-predict chain-strip: a picture of one prediction chain (paper Algorithm 1, the
+// qualitative figure of the paper's prediction-chain results). Top row: the observed VM at t and
+// the true VMs at t+1..t+M; bottom row: the chain's predicted VMs at t+1..t+M (below each, its
+// MSE against the truth). Also prints the per-step VM and K mean squared errors.
+#include "commands.hpp"
+
+#include "foresight/common/config.hpp"
+#include "foresight/common/process.hpp"
+#include "foresight/predictor/dataset.hpp"
+#include "foresight/predictor/hpn.hpp"
+#include "foresight/sim/render.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace foresight::predictor {
+
+namespace {
+
+const char* kChainStripUsage = R"(usage:
+  foresight-predict chain-strip --data DIR --model MODEL --out STRIP.png [--split test] [--sample N]
+                                [--steps M] [--frame T] [--scale S]
+      Runs the HPN chain of MODEL (written by `train`) for M steps (default 4) from the window of W
+      frames ending at frame T (default W-1, the first full window) of the N-th sequence (default
+      0, in index order) of DIR's split (default test) that has at least T+M+1 frames, and writes
+      STRIP.png: the true VMs t, t+1..t+M above the predicted t+1..t+M, each pixel S x S (default
+      3). Prints the per-step VM and K mean squared errors.
+)";
+
+double mse(const float* a, const float* b, size_t n) {
+  double s = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double d = static_cast<double>(a[i]) - b[i];
+    s += d * d;
+  }
+  return s / static_cast<double>(n);
+}
+
+void put_text(cv::Mat* img, const std::string& text, int x, int y, double size = 0.5) {
+  cv::putText(*img, text, {x, y}, cv::FONT_HERSHEY_SIMPLEX, size, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+}
+
+std::string step_label(int m, double interval) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "t+%g s", m * interval);
+  return buf;
+}
+
+}  // namespace
+
+int chain_strip_main(int argc, char** argv) {
+  const Options opt(argc, argv, {"--data", "--model", "--out", "--split", "--sample", "--steps", "--frame", "--scale"},
+                    2);
+  if (opt.help()) {
+    std::cout << kChainStripUsage;
+    return 0;
+  }
+  opt.expect_positional(0, "no positional arguments");
+  for (const char* required : {"--data", "--model", "--out"}) {
+    if (!opt.has(required)) throw std::invalid_argument(std::string("chain-strip: missing ") + required + " (see --help)");
+  }
+  const std::string data_dir = opt.get("--data"), split = opt.get("--split", "test");
+  if (split != "train" && split != "validation" && split != "test" && split != "all") {
+    throw std::invalid_argument("--split must be train, validation, test or all, got '" + split + "'");
+  }
+  const int sample = static_cast<int>(opt.integer("--sample", 0, 0, 1000000));
+  const int steps = static_cast<int>(opt.integer("--steps", 4, 1, 1000));
+  const int scale = static_cast<int>(opt.integer("--scale", 3, 1, 16));
+
+  const auto net = HybridPredictiveNetwork::load(opt.get("--model"));
+  const HpnShape& s = net->shape();
+  const int window = s.window;
+  const int t = static_cast<int>(opt.integer("--frame", window - 1, window - 1, 1000000));
+  const Dataset data = load_dataset(data_dir, split);
+  if (data.shape.channels != s.channels || data.shape.height != s.height || data.shape.width != s.width ||
+      data.shape.k_rows != s.k_rows) {
+    throw std::invalid_argument(data_dir + ": frames are " + std::to_string(data.shape.channels) + " x " +
+                                std::to_string(data.shape.height) + " x " + std::to_string(data.shape.width) + ", K " +
+                                std::to_string(data.shape.k_rows) + " rows; the model expects " +
+                                std::to_string(s.channels) + " x " + std::to_string(s.height) + " x " +
+                                std::to_string(s.width) + ", K " + std::to_string(s.k_rows) + " rows");
+  }
+  const nlohmann::json index = load_json_file(data_dir + "/index.json");
+  const double interval = 1.0 / index.value("policy_frequency", 1.0);
+
+  // The N-th sequence long enough for the window ending at t and M true frames after it.
+  const int needed = t + steps + 1;
+  const AgentSequence* seq = nullptr;
+  int found = 0, seq_index = -1;
+  for (size_t i = 0; i < data.sequences.size() && !seq; ++i) {
+    if (data.sequences[i].frames < needed) continue;
+    if (found++ == sample) {
+      seq = &data.sequences[i];
+      seq_index = static_cast<int>(i);
+    }
+  }
+  if (!seq) {
+    throw std::invalid_argument(data_dir + " (" + split + "): --sample " + std::to_string(sample) + " asked, but only " +
+                                std::to_string(found) + " sequences have at least " + std::to_string(needed) +
+                                " frames (window " + std::to_string(window) + " ending at frame " + std::to_string(t) +
+                                " + " + std::to_string(steps) + " steps)");
+  }
+
+  const size_t ff = s.frame_floats(), kf = s.k_floats();
+  const size_t first = static_cast<size_t>(t - window + 1);
+  const std::vector<float> vm_window(seq->vm.begin() + static_cast<std::ptrdiff_t>(first * ff),
+                                     seq->vm.begin() + static_cast<std::ptrdiff_t>((first + window) * ff));
+  const std::vector<float> k_window(seq->k.begin() + static_cast<std::ptrdiff_t>(first * kf),
+                                    seq->k.begin() + static_cast<std::ptrdiff_t>((first + window) * kf));
+  const ChainResult chain = net->predict_chain(vm_window.data(), k_window.data(), steps);
+
+  std::printf("sequence %d (vehicle %d, %d frames), window of %d frames ending at t = %d, %d steps of %g s\n",
+              seq_index, seq->vehicle_id, seq->frames, window, t, steps, interval);
+  std::vector<double> vm_mse(static_cast<size_t>(steps));
+  for (int m = 0; m < steps; ++m) {
+    const float* truth_vm = seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff;
+    const float* truth_k = seq->k.data() + static_cast<size_t>(t + 1 + m) * kf;
+    vm_mse[m] = mse(chain.vm.data() + static_cast<size_t>(m) * ff, truth_vm, ff);
+    std::printf("step %d (%s): VM MSE %.6f, K MSE %.6f\n", m + 1, step_label(m + 1, interval).c_str(), vm_mse[m],
+                mse(chain.k.data() + static_cast<size_t>(m) * kf, truth_k, kf));
+  }
+
+  // Layout: a label column, then M + 1 picture columns (t, t+1..t+M); a title line above each
+  // column, the true row, the predicted row, and an MSE line below each prediction.
+  const int pw = s.width * scale, ph = s.height * scale;
+  const int gap = 8, left = 100, top = 26, bottom = 24;
+  const int width = left + (steps + 1) * (pw + gap), height = top + 2 * ph + gap + bottom;
+  std::vector<unsigned char> canvas(static_cast<size_t>(width) * height * 3, 0);
+  auto column_x = [&](int c) { return left + c * (pw + gap); };
+  auto picture = [&](const float* vm) { return sim::velocity_map_picture(vm, s.channels, s.width, s.height, scale); };
+  sim::paste(&canvas, width, height, picture(seq->vm.data() + static_cast<size_t>(t) * ff), pw, ph, column_x(0), top);
+  for (int m = 0; m < steps; ++m) {
+    sim::paste(&canvas, width, height, picture(seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff), pw, ph,
+               column_x(m + 1), top);
+    sim::paste(&canvas, width, height, picture(chain.vm.data() + static_cast<size_t>(m) * ff), pw, ph, column_x(m + 1),
+               top + ph + gap);
+  }
+  cv::Mat img(height, width, CV_8UC3, canvas.data());  // a view: the text goes into `canvas`
+  put_text(&img, "t (observed)", column_x(0), top - 8);
+  for (int m = 0; m < steps; ++m) {
+    put_text(&img, step_label(m + 1, interval), column_x(m + 1), top - 8);
+    char buf[48];
+    std::snprintf(buf, sizeof buf, "MSE %.5f", vm_mse[m]);
+    put_text(&img, buf, column_x(m + 1), top + 2 * ph + gap + 18, 0.45);
+  }
+  put_text(&img, "true", 8, top + ph / 2 + 5);
+  put_text(&img, "predicted", 8, top + ph + gap + ph / 2 + 5);
+  sim::write_png(opt.get("--out"), canvas, width, height);
+  std::printf("wrote %s (%d x %d)\n", opt.get("--out").c_str(), width, height);
+  return 0;
+}
+
+}  // namespace foresight::predictor

@@ -1,0 +1,358 @@
+// foresight-predict eval: the paper's prediction comparison on held-out data.
+//  * Kinematics: position error PE [m] at every whole second of the horizon for the eight methods
+//    (GP D/I, LSTM D/I, CS, CA, AE D/I) on the test split of each dataset (one per scenario),
+//    windows of `history` samples at the dataset's kinematic rate; pe.csv, pe.md, pe.png.
+//  * VelocityMaps: the HPN's VM prediction error PRE (mean squared error per pixel) with a history
+//    window against the current observation only, one step and along the prediction chain; the
+//    persistence baseline (next = current) beside them; pre.csv, pre.md.
+#include "foresight/common/config.hpp"
+#include "foresight/predictor/dataset.hpp"
+#include "foresight/predictor/hpn.hpp"
+#include "foresight/predictor/kinematic_predictor.hpp"
+#include "foresight/predictor/predictor_config.hpp"
+#include "foresight/predictor/sequence_predictors.hpp"
+
+#include "cli_options.hpp"
+#include "commands.hpp"
+#include "plot.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace foresight::predictor {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct MethodResult {
+  std::string method;
+  std::string skipped;          ///< why the method was not evaluated ("" = evaluated)
+  int windows = 0;
+  std::vector<double> pe;       ///< per whole second of the horizon [m]
+  double us_per_window = 0;     ///< prediction time per window [µs]
+};
+
+struct ScenarioResult {
+  std::string scenario, dir;
+  int tracks = 0;
+  std::vector<MethodResult> methods;
+};
+
+std::string model_path_for(const std::string& models, const std::string& scenario, const std::string& method) {
+  if (models.empty()) return "";
+  for (const fs::path& p : {fs::path(models) / scenario / method, fs::path(models) / method}) {
+    if (fs::exists(p) && fs::exists(p.string() + ".json")) return p.string();
+  }
+  return "";
+}
+
+ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std::string>& methods,
+                                   const PredictorOptions& options, const std::string& models, int history,
+                                   double horizon, int stride, const std::string& vehicles, long long max_windows) {
+  ScenarioResult r;
+  r.dir = dir;
+  r.scenario = load_json_file((fs::path(dir) / "index.json").string()).at("scenario").get<std::string>();
+  const double rate = dataset_kinematic_rate(dir);
+  const int future = static_cast<int>(std::lround(horizon * rate));
+  const int seconds = static_cast<int>(std::floor(horizon + 1e-9));
+  std::vector<Track> tracks;
+  for (VehicleTrack& v : load_kinematic_tracks(dir, "test")) {
+    if ((vehicles == "hv" && v.is_av) || (vehicles == "av" && !v.is_av)) continue;
+    tracks.push_back(std::move(v.track));
+  }
+  r.tracks = static_cast<int>(tracks.size());
+  std::vector<TrackWindow> windows = make_track_windows(tracks, history, future, stride);
+  if (max_windows > 0 && static_cast<long long>(windows.size()) > max_windows) {
+    windows.resize(static_cast<size_t>(max_windows));
+  }
+  if (windows.empty()) {
+    throw std::invalid_argument(dir + ": no test windows of " + std::to_string(history + future) +
+                                " samples (record more or longer test episodes: seeds with seed % 10 == 9)");
+  }
+  std::printf("%s (%s): %d test tracks, %zu windows of %d + %d samples at %.3g Hz\n", r.scenario.c_str(), dir.c_str(),
+              r.tracks, windows.size(), history, future, rate);
+  for (const std::string& method : methods) {
+    MethodResult m;
+    m.method = method;
+    m.pe.assign(static_cast<size_t>(seconds), 0.0);
+    std::unique_ptr<KinematicPredictor> predictor;
+    const std::string model = model_path_for(models, r.scenario, method);
+    const bool learned = method.rfind("lstm", 0) == 0 || method.rfind("ae", 0) == 0;
+    if (learned && model.empty()) {
+      m.skipped = "no trained model under --models (" + (models.empty() ? std::string("not given") : models) + ")";
+      std::printf("  %-14s skipped: %s\n", method.c_str(), m.skipped.c_str());
+      r.methods.push_back(m);
+      continue;
+    }
+    predictor = make_any_kinematic_predictor(method, options, model);
+    std::vector<double> times(static_cast<size_t>(future));
+    const auto t0 = Clock::now();
+    for (const TrackWindow& w : windows) {
+      for (int k = 0; k < future; ++k) times[static_cast<size_t>(k)] = w.future[static_cast<size_t>(k)].t;
+      const Track p = predictor->predict(w.history, times);
+      for (int s = 1; s <= seconds; ++s) {
+        const size_t k = static_cast<size_t>(std::lround(s * rate)) - 1;
+        m.pe[static_cast<size_t>(s - 1)] += std::hypot(p[k].x - w.future[k].x, p[k].y - w.future[k].y);
+      }
+    }
+    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    m.windows = static_cast<int>(windows.size());
+    for (double& e : m.pe) e /= m.windows;
+    m.us_per_window = secs * 1e6 / m.windows;
+    std::printf("  %-14s PE", method.c_str());
+    for (int s = 1; s <= seconds; ++s) std::printf("  %d s %.3f", s, m.pe[static_cast<size_t>(s - 1)]);
+    std::printf(" m   (%.1f us/window)\n", m.us_per_window);
+    std::fflush(stdout);
+    r.methods.push_back(m);
+  }
+  return r;
+}
+
+void write_kinematic_reports(const std::string& out, const std::vector<ScenarioResult>& results, int history,
+                             double horizon, int stride, const std::string& vehicles) {
+  const int seconds = static_cast<int>(std::floor(horizon + 1e-9));
+  std::ofstream csv(fs::path(out) / "pe.csv");
+  csv << "scenario,method,windows";
+  for (int s = 1; s <= seconds; ++s) csv << ",pe_" << s << "s";
+  csv << ",us_per_window\n";
+  std::ofstream md(fs::path(out) / "pe.md");
+  md << "Position error PE [m] (mean over test windows; " << vehicles << " vehicles; " << history
+     << " observed samples, stride " << stride << ")\n\n| scenario | method | windows |";
+  for (int s = 1; s <= seconds; ++s) md << " " << s << " s |";
+  md << " µs/window |\n|---|---|---|";
+  for (int s = 1; s <= seconds; ++s) md << "---|";
+  md << "---|\n";
+  std::vector<plot::Panel> panels;
+  for (const ScenarioResult& r : results) {
+    plot::Panel p;
+    p.title = r.scenario + " (" + std::to_string(r.methods.empty() ? 0 : r.methods[0].windows) + " windows)";
+    p.x_label = "horizon [s]";
+    p.y_label = "PE [m]";
+    double best_last = INFINITY;
+    for (const MethodResult& m : r.methods) {
+      if (m.skipped.empty()) best_last = std::min(best_last, m.pe.back());
+    }
+    for (size_t k = 0; k < r.methods.size(); ++k) {
+      const MethodResult& m = r.methods[k];
+      if (!m.skipped.empty()) {
+        md << "| " << r.scenario << " | " << m.method << " | – | not evaluated: " << m.skipped << " |\n";
+        continue;
+      }
+      char buf[64];
+      csv << r.scenario << "," << m.method << "," << m.windows;
+      md << "| " << r.scenario << " | " << m.method << " | " << m.windows << " |";
+      plot::Series s;
+      s.label = m.method;
+      s.colour = static_cast<int>(k);
+      s.dashed = m.method.find("direct") != std::string::npos && m.method.find("indirect") == std::string::npos;
+      for (int t = 1; t <= seconds; ++t) {
+        const double e = m.pe[static_cast<size_t>(t - 1)];
+        std::snprintf(buf, sizeof buf, "%.4f", e);
+        csv << "," << buf;
+        md << (t == seconds && e == best_last ? " **" + std::string(buf) + "** |" : " " + std::string(buf) + " |");
+        s.x.push_back(t);
+        s.y.push_back(e);
+      }
+      std::snprintf(buf, sizeof buf, "%.1f", m.us_per_window);
+      csv << "," << buf << "\n";
+      md << " " << buf << " |\n";
+      p.series.push_back(s);
+    }
+    panels.push_back(p);
+  }
+  plot::write_png((fs::path(out) / "pe.png").string(), panels, 3);
+  if (!csv || !md) throw std::runtime_error(out + ": writing pe.csv / pe.md failed");
+}
+
+struct PreRow {
+  std::string scenario, model;
+  int samples = 0;
+  std::vector<double> vm_mse;  ///< per chain step
+  double k_mse = 0;            ///< first step
+};
+
+/// VM MSE per chain step (1..steps) of `net` on every test sample that has `steps` frames after
+/// it; the model's window is gathered from the dataset as in training.
+PreRow evaluate_pre(const Dataset& data, HybridPredictiveNetwork* net, int steps) {
+  PreRow row;
+  const HpnShape& shape = net->shape();
+  const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
+  row.vm_mse.assign(static_cast<size_t>(steps), 0.0);
+  SampleSet buf;
+  for (const SampleRef& ref : sample_refs(data)) {
+    const AgentSequence& q = data.sequences[static_cast<size_t>(ref.sequence)];
+    if (ref.t + steps >= q.frames) continue;
+    gather_samples(data, shape.window, &ref, 1, &buf);
+    const ChainResult c = net->predict_chain(buf.vm_in.data(), buf.k_in.data(), steps);
+    for (int m = 0; m < steps; ++m) {
+      const float* truth = q.vm.data() + static_cast<size_t>(ref.t + 1 + m) * ff;
+      double e = 0;
+      for (size_t i = 0; i < ff; ++i) {
+        const double d = c.vm[static_cast<size_t>(m) * ff + i] - truth[i];
+        e += d * d;
+      }
+      row.vm_mse[static_cast<size_t>(m)] += e / static_cast<double>(ff);
+    }
+    const float* k_truth = q.k.data() + static_cast<size_t>(ref.t + 1) * kf;
+    double ek = 0;
+    for (size_t i = 0; i < kf; ++i) ek += (c.k[i] - k_truth[i]) * (c.k[i] - k_truth[i]);
+    row.k_mse += ek / static_cast<double>(kf);
+    ++row.samples;
+  }
+  for (double& e : row.vm_mse) e /= std::max(1, row.samples);
+  row.k_mse /= std::max(1, row.samples);
+  return row;
+}
+
+/// The persistence baseline on the same samples: every predicted frame is the current one.
+PreRow persistence_pre(const Dataset& data, int steps) {
+  PreRow row;
+  row.model = "persistence (next = current)";
+  const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
+  row.vm_mse.assign(static_cast<size_t>(steps), 0.0);
+  for (const SampleRef& ref : sample_refs(data)) {
+    const AgentSequence& q = data.sequences[static_cast<size_t>(ref.sequence)];
+    if (ref.t + steps >= q.frames) continue;
+    const float* now = q.vm.data() + static_cast<size_t>(ref.t) * ff;
+    for (int m = 0; m < steps; ++m) {
+      const float* truth = q.vm.data() + static_cast<size_t>(ref.t + 1 + m) * ff;
+      double e = 0;
+      for (size_t i = 0; i < ff; ++i) e += (now[i] - truth[i]) * (now[i] - truth[i]);
+      row.vm_mse[static_cast<size_t>(m)] += e / static_cast<double>(ff);
+    }
+    const float* k_now = q.k.data() + static_cast<size_t>(ref.t) * kf;
+    const float* k_truth = k_now + kf;
+    double ek = 0;
+    for (size_t i = 0; i < kf; ++i) ek += (k_now[i] - k_truth[i]) * (k_now[i] - k_truth[i]);
+    row.k_mse += ek / static_cast<double>(kf);
+    ++row.samples;
+  }
+  for (double& e : row.vm_mse) e /= std::max(1, row.samples);
+  row.k_mse /= std::max(1, row.samples);
+  return row;
+}
+
+void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, int steps) {
+  std::ofstream csv(fs::path(out) / "pre.csv");
+  std::ofstream md(fs::path(out) / "pre.md");
+  csv << "scenario,model,samples";
+  md << "VM prediction error PRE (mean squared error per pixel, test split) along the chain\n\n"
+        "| scenario | model | samples |";
+  for (int m = 1; m <= steps; ++m) {
+    csv << ",vm_mse_step" << m;
+    md << " step " << m << " |";
+  }
+  csv << ",k_mse_step1\n";
+  md << " K MSE step 1 |\n|---|---|---|";
+  for (int m = 0; m <= steps; ++m) md << "---|";
+  md << "\n";
+  char buf[64];
+  for (const PreRow& r : rows) {
+    csv << r.scenario << "," << r.model << "," << r.samples;
+    md << "| " << r.scenario << " | " << r.model << " | " << r.samples << " |";
+    for (double e : r.vm_mse) {
+      std::snprintf(buf, sizeof buf, "%.6f", e);
+      csv << "," << buf;
+      md << " " << buf << " |";
+    }
+    std::snprintf(buf, sizeof buf, "%.6f", r.k_mse);
+    csv << "," << buf << "\n";
+    md << " " << buf << " |\n";
+  }
+  if (!csv || !md) throw std::runtime_error(out + ": writing pre.csv / pre.md failed");
+}
+
+}  // namespace
+
+int eval_main(int argc, char** argv) {
+  using namespace cli;
+  auto opt = parse_options(argc, argv,
+                           {"--data", "--out", "--models", "--methods", "--history", "--horizon", "--stride",
+                            "--vehicles", "--max-windows", "--config", "--hpn", "--hpn-current", "--chain-steps"},
+                           {"--data", "--out"});
+  const std::vector<std::string> dirs = split_list(opt["--data"]);
+  if (dirs.empty()) throw std::invalid_argument("--data needs at least one dataset directory");
+  std::vector<std::string> methods = opt.count("--methods") ? split_list(opt["--methods"]) : kinematic_method_names();
+  for (const std::string& m : methods) {
+    if (std::find(kinematic_method_names().begin(), kinematic_method_names().end(), m) == kinematic_method_names().end()) {
+      throw std::invalid_argument("--methods: unknown method '" + m + "'");
+    }
+  }
+  const int history = static_cast<int>(parse_int(opt, "--history", 11, 2, 10000));
+  const double horizon = parse_double(opt, "--horizon", 4.0);
+  const int stride = static_cast<int>(parse_int(opt, "--stride", 5, 1, 10000));
+  const long long max_windows = parse_int(opt, "--max-windows", 0, 0, 1LL << 40);
+  const int chain_steps = static_cast<int>(parse_int(opt, "--chain-steps", 4, 1, 64));
+  const std::string vehicles = opt.count("--vehicles") ? opt["--vehicles"] : "hv";
+  if (vehicles != "hv" && vehicles != "av" && vehicles != "all") {
+    throw std::invalid_argument("--vehicles must be hv, av or all, got '" + vehicles + "'");
+  }
+  if (opt.count("--hpn") != opt.count("--hpn-current")) {
+    throw std::invalid_argument("--hpn and --hpn-current go together (the model with history and the one without)");
+  }
+  PredictorOptions options;
+  if (opt.count("--config")) {
+    const nlohmann::json cfg = load_json_file(opt["--config"]);
+    options = read_predictor_options(ConfigSection(&cfg, opt["--config"]));
+  }
+  // Load the HPNs before the long kinematic part: a bad path fails at once.
+  std::unique_ptr<HybridPredictiveNetwork> hpn, hpn_current;
+  if (opt.count("--hpn")) {
+    hpn = HybridPredictiveNetwork::load(opt["--hpn"]);
+    hpn_current = HybridPredictiveNetwork::load(opt["--hpn-current"]);
+  }
+  fs::create_directories(opt["--out"]);
+  const std::string models = opt.count("--models") ? opt["--models"] : "";
+  const auto t0 = Clock::now();
+  std::vector<ScenarioResult> results;
+  for (const std::string& dir : dirs) {
+    results.push_back(evaluate_kinematics(dir, methods, options, models, history, horizon, stride, vehicles, max_windows));
+  }
+  write_kinematic_reports(opt["--out"], results, history, horizon, stride, vehicles);
+  std::printf("wrote %s/pe.csv, pe.md, pe.png (%.1f s)\n", opt["--out"].c_str(),
+              std::chrono::duration<double>(Clock::now() - t0).count());
+  if (hpn) {
+    std::vector<PreRow> rows;
+    for (const std::string& dir : dirs) {
+      const Dataset test = load_dataset(dir, "test");
+      const std::string scenario = load_json_file((fs::path(dir) / "index.json").string()).at("scenario").get<std::string>();
+      for (HybridPredictiveNetwork* net : {hpn.get(), hpn_current.get()}) {
+        const HpnShape& s = net->shape();
+        if (s.channels != test.shape.channels || s.height != test.shape.height || s.width != test.shape.width ||
+            s.k_rows != test.shape.k_rows) {
+          throw std::invalid_argument(dir + ": VM/K shape does not match the HPN model's");
+        }
+      }
+      PreRow base = persistence_pre(test, chain_steps);
+      base.scenario = scenario;
+      PreRow with = evaluate_pre(test, hpn.get(), chain_steps);
+      with.scenario = scenario;
+      with.model = "HPN window " + std::to_string(hpn->shape().window) + " (" + opt["--hpn"] + ")";
+      PreRow current = evaluate_pre(test, hpn_current.get(), chain_steps);
+      current.scenario = scenario;
+      current.model = "HPN window " + std::to_string(hpn_current->shape().window) + " (" + opt["--hpn-current"] + ")";
+      std::printf("%s PRE step 1: history %.6f, current only %.6f (%+.1f %%), persistence %.6f; %d samples\n",
+                  scenario.c_str(), with.vm_mse[0], current.vm_mse[0],
+                  100.0 * (with.vm_mse[0] - current.vm_mse[0]) / current.vm_mse[0], base.vm_mse[0], with.samples);
+      rows.push_back(base);
+      rows.push_back(with);
+      rows.push_back(current);
+    }
+    write_pre_reports(opt["--out"], rows, chain_steps);
+    std::printf("wrote %s/pre.csv, pre.md\n", opt["--out"].c_str());
+  }
+  return 0;
+}
+
+}  // namespace foresight::predictor
