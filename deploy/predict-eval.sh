@@ -2,18 +2,23 @@
 # The paper's prediction comparison, end to end (docs/predictor.md "Prediction comparison"):
 #  1. records a mixed-behaviour dataset of each scenario (random AV actions; split by seed),
 #  2. trains the four LSTM/AE kinematic baselines per scenario,
-#  3. trains two HPNs on highway: a history window of 3 frames and the current frame only,
-#  4. evaluates PE (eight methods, five scenarios) and PRE (HPN with history vs current only),
-#  5. draws the HPN loss curves and a prediction-chain strip.
+#  3. fits shared GP hyperparameters over all scenarios' train splits (fit-gp, the online mode),
+#  4. trains two HPNs on a larger highway recording: a history window of 3 frames and the current
+#     frame only,
+#  5. evaluates PE (eight methods, five scenarios; per-vehicle GP fits), PE of the GPs in online
+#     mode and of GP-indirect's diagnostic variants, and PRE (HPN with history vs current only),
+#  6. draws the HPN loss curves and prediction-chain strips.
 # Usage: bash deploy/predict-eval.sh [OUT_DIR]   (default experiments/predictor; BUILD=build)
-# Knobs (environment): EPISODES (60 per scenario), KIN_EPOCHS (15), HPN_EPOCHS (8), SCENARIOS.
+# Knobs (environment): EPISODES (60 per scenario), KIN_EPOCHS (15), HPN_EPISODES (200, highway),
+# HPN_EPOCHS (12; the models keep the epoch of lowest validation loss), SCENARIOS. Steps whose outputs exist are skipped (delete them to redo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-experiments/predictor}
 BUILD=${BUILD:-build}
 EPISODES=${EPISODES:-60}
 KIN_EPOCHS=${KIN_EPOCHS:-15}
-HPN_EPOCHS=${HPN_EPOCHS:-8}
+HPN_EPISODES=${HPN_EPISODES:-200}
+HPN_EPOCHS=${HPN_EPOCHS:-12}
 SCENARIOS=${SCENARIOS:-"highway merge exit intersection roundabout"}
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1  # two shared cores: one thread per process
 P=$BUILD/predictor/foresight-predict
@@ -46,21 +51,34 @@ for s in $SCENARIOS; do
 done
 wait
 
+if [ ! -f "$OUT/models/gp_shared.json" ]; then
+  stamp "fitting shared GP hyperparameters (all train windows of all scenarios)"
+  "$P" fit-gp --data "$dirs" --out "$OUT/models/gp_shared.json" --max-windows 1000000 | tee "$OUT/log/fit_gp.log"
+fi
+
+H=$OUT/data/highway_hpn
+if [ ! -f "$H/index.json" ]; then
+  stamp "recording highway for the HPN ($HPN_EPISODES episodes, seeds from 1000)"
+  "$P" record --scenario highway --episodes "$HPN_EPISODES" --seed 1000 --policy random \
+    --config "$OUT/config_highway.json" --out "$H" | tail -1
+fi
 if [ ! -f "$OUT/models/hpn_w3.json" ] || [ ! -f "$OUT/models/hpn_w1.json" ]; then
   stamp "training the HPNs (window 3 and window 1, $HPN_EPOCHS epochs, side by side)"
-  "$P" train --data "$OUT/data/highway" --epochs "$HPN_EPOCHS" --window 3 --out "$OUT/models/hpn_w3" \
-    > "$OUT/log/hpn_w3.log" 2>&1 &
-  "$P" train --data "$OUT/data/highway" --epochs "$HPN_EPOCHS" --window 1 --out "$OUT/models/hpn_w1" \
-    > "$OUT/log/hpn_w1.log" 2>&1 &
+  "$P" train --data "$H" --epochs "$HPN_EPOCHS" --window 3 --out "$OUT/models/hpn_w3" > "$OUT/log/hpn_w3.log" 2>&1 &
+  "$P" train --data "$H" --epochs "$HPN_EPOCHS" --window 1 --out "$OUT/models/hpn_w1" > "$OUT/log/hpn_w1.log" 2>&1 &
   wait
 fi
 
 stamp "evaluating"
 "$P" eval --data "$dirs" --out "$OUT/eval" --models "$OUT/models" | tee "$OUT/log/eval.log"
-"$P" eval --data "$OUT/data/highway" --out "$OUT/eval/highway_pre" --methods cs \
+"$P" eval --data "$dirs" --out "$OUT/eval/online" --methods gp-direct,gp-indirect,gp-indirect-hold-psi,gp-indirect-hold-v \
+  --config "$OUT/models/gp_shared.json" > "$OUT/log/eval_online.log"
+"$P" eval --data "$dirs" --out "$OUT/eval/diagnostic" --methods cs,ca,gp-indirect,gp-indirect-hold-psi,gp-indirect-hold-v \
+  > "$OUT/log/eval_diagnostic.log"
+"$P" eval --data "$H" --out "$OUT/eval/highway_pre" --methods cs \
   --hpn "$OUT/models/hpn_w3" --hpn-current "$OUT/models/hpn_w1" | tee -a "$OUT/log/eval.log"
 "$P" plot-losses --in "$OUT/models/hpn_w3.losses.csv:window 3,$OUT/models/hpn_w1.losses.csv:window 1" \
   --out "$OUT/eval/hpn_losses.png"
-"$P" chain-strip --data "$OUT/data/highway" --model "$OUT/models/hpn_w3" --out "$OUT/eval/chain_strip_w3.png" --steps 4
-"$P" chain-strip --data "$OUT/data/highway" --model "$OUT/models/hpn_w1" --out "$OUT/eval/chain_strip_w1.png" --steps 4
-stamp "done: $OUT/eval/{pe.md,pe.png,highway_pre/pre.md,hpn_losses.png,chain_strip_*.png}"
+"$P" chain-strip --data "$H" --model "$OUT/models/hpn_w3" --out "$OUT/eval/chain_strip_w3.png" --steps 4 --frame 2
+"$P" chain-strip --data "$H" --model "$OUT/models/hpn_w1" --out "$OUT/eval/chain_strip_w1.png" --steps 4 --frame 2
+stamp "done: $OUT/eval/{pe.md,pe.png,online/pe.md,diagnostic/pe.md,highway_pre/pre.md,hpn_losses.png,chain_strip_*.png}"

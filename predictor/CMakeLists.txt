@@ -45,3 +45,5 @@ target_link_libraries(foresight-predict PRIVATE foresight_render ${OpenCV_LIBS})
 target_include_directories(foresight-predict SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # eval (PE / PRE reports) and the line plots of eval and plot-losses (OpenCV).
 target_sources(foresight-predict PRIVATE tools/cmd_eval.cpp tools/plot.cpp)
+# fit-gp: offline shared GP hyperparameters over a dataset (the online mode's config).
+target_sources(foresight-predict PRIVATE tools/cmd_fit_gp.cpp)

@@ -18,7 +18,9 @@ std::unique_ptr<KinematicPredictor> make_kinematic_predictor(const std::string& 
   if (method == "gp-direct") return std::make_unique<GpDirectPredictor>(options);
   if (method == "gp-indirect") return std::make_unique<GpIndirectPredictor>(options);
   if (method == "lstm-direct" || method == "lstm-indirect" || method == "ae-direct" || method == "ae-indirect") {
-    throw NotImplementedError("method '" + method + "' is not implemented yet: needs the libtorch predictor (issue 5)");
+    throw NotImplementedError("method '" + method +
+                              "' needs a trained libtorch model: make it with make_any_kinematic_predictor "
+                              "(sequence_predictors.hpp)");
   }
   std::string known;
   for (const auto& n : kinematic_method_names()) known += (known.empty() ? "" : ", ") + n;

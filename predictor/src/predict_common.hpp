@@ -26,27 +26,7 @@ inline void check_predict_inputs(const char* method, const Track& track, const s
   }
 }
 
-/// Indirect rows: speed v[k] [m/s] and heading psi[k] [rad] at times[k] as given, positions by
-/// forward Euler from `last` (the last observation): x_k = x_{k-1} + v_{k-1} cos(psi_{k-1}) (t_k - t_{k-1}),
-/// y likewise, with row -1 = `last` (the update highway-env's vehicles use).
-inline Track integrate_forward_euler(const KinematicState& last, const std::vector<double>& times, const double* v,
-                                     const double* psi) {
-  Track out;
-  out.reserve(times.size());
-  KinematicState prev = last;
-  for (size_t k = 0; k < times.size(); ++k) {
-    const double dt = times[k] - prev.t;
-    KinematicState s;
-    s.t = times[k];
-    s.x = prev.x + prev.v * std::cos(prev.psi) * dt;
-    s.y = prev.y + prev.v * std::sin(prev.psi) * dt;
-    s.v = v[k];
-    s.psi = psi[k];
-    out.push_back(s);
-    prev = s;
-  }
-  return out;
-}
+// integrate_forward_euler (indirect rows) is public: track.hpp.
 
 /// Direct rows: positions x[k], y[k] [m] at times[k] as given; v and psi from the displacement
 /// since the previous row (`last`, the last observation, for k = 0); a standing vehicle keeps its

@@ -178,4 +178,23 @@ std::vector<TrackWindow> make_track_windows(const std::vector<Track>& tracks, in
   return windows;
 }
 
+Track integrate_forward_euler(const KinematicState& last, const std::vector<double>& times, const double* v,
+                              const double* psi) {
+  Track out;
+  out.reserve(times.size());
+  KinematicState prev = last;
+  for (size_t k = 0; k < times.size(); ++k) {
+    const double dt = times[k] - prev.t;
+    KinematicState s;
+    s.t = times[k];
+    s.x = prev.x + prev.v * std::cos(prev.psi) * dt;
+    s.y = prev.y + prev.v * std::sin(prev.psi) * dt;
+    s.v = v[k];
+    s.psi = psi[k];
+    out.push_back(s);
+    prev = s;
+  }
+  return out;
+}
+
 }  // namespace foresight::predictor

@@ -1,10 +1,15 @@
 // foresight-predict eval: the paper's prediction comparison on held-out data.
 //  * Kinematics: position error PE [m] at every whole second of the horizon for the eight methods
 //    (GP D/I, LSTM D/I, CS, CA, AE D/I) on the test split of each dataset (one per scenario),
-//    windows of `history` samples at the dataset's kinematic rate; pe.csv, pe.md, pe.png.
+//    windows of `history` samples at the dataset's kinematic rate; pe.csv, pe.md, pe.png. Each
+//    error is also split into its longitudinal and lateral parts (along and across the last
+//    observed heading; the signed longitudinal mean too: > 0 is ahead of the truth). Two diagnostic variants of GP-indirect, on request (--methods), isolate
+//    its two regressions: gp-indirect-hold-psi (GP speed, heading held at the last observed) and
+//    gp-indirect-hold-v (speed held, GP heading), integrated as GP-indirect integrates.
 //  * VelocityMaps: the HPN's VM prediction error PRE (mean squared error per pixel) with a history
 //    window against the current observation only, one step and along the prediction chain; the
-//    persistence baseline (next = current) beside them; pre.csv, pre.md.
+//    persistence baseline (next = current) and a blank (all-zero) prediction beside them, and the
+//    first step's error per VM channel (layer); pre.csv, pre.md.
 #include "foresight/common/config.hpp"
 #include "foresight/predictor/dataset.hpp"
 #include "foresight/predictor/hpn.hpp"
@@ -40,6 +45,8 @@ struct MethodResult {
   std::string skipped;          ///< why the method was not evaluated ("" = evaluated)
   int windows = 0;
   std::vector<double> pe;       ///< per whole second of the horizon [m]
+  std::vector<double> lon, lat; ///< mean |longitudinal| and |lateral| error per second [m]
+  std::vector<double> lon_bias; ///< mean signed longitudinal error per second [m] (> 0: ahead of the truth)
   double us_per_window = 0;     ///< prediction time per window [µs]
 };
 
@@ -55,6 +62,43 @@ std::string model_path_for(const std::string& models, const std::string& scenari
     if (fs::exists(p) && fs::exists(p.string() + ".json")) return p.string();
   }
   return "";
+}
+
+const std::vector<std::string>& diagnostic_method_names() {
+  static const std::vector<std::string> names{"gp-indirect-hold-psi", "gp-indirect-hold-v"};
+  return names;
+}
+
+/// A diagnostic variant of GP-indirect: one of its two series replaced by the last observed value,
+/// positions integrated again from the last observation (forward Euler, as GP-indirect does).
+class HoldOneSeries : public KinematicPredictor {
+ public:
+  HoldOneSeries(std::unique_ptr<KinematicPredictor> gp_indirect, bool hold_heading, std::string name)
+      : gp_(std::move(gp_indirect)), hold_heading_(hold_heading), name_(std::move(name)) {}
+  const char* name() const override { return name_.c_str(); }
+  Track predict(const Track& track, const std::vector<double>& times) override {
+    const Track p = gp_->predict(track, times);
+    std::vector<double> v(p.size()), psi(p.size());
+    for (size_t k = 0; k < p.size(); ++k) {
+      v[k] = hold_heading_ ? p[k].v : track.back().v;
+      psi[k] = hold_heading_ ? track.back().psi : p[k].psi;
+    }
+    return integrate_forward_euler(track.back(), times, v.data(), psi.data());
+  }
+
+ private:
+  std::unique_ptr<KinematicPredictor> gp_;
+  bool hold_heading_;
+  std::string name_;
+};
+
+std::unique_ptr<KinematicPredictor> make_eval_predictor(const std::string& method, const PredictorOptions& options,
+                                                        const std::string& model) {
+  if (method == "gp-indirect-hold-psi" || method == "gp-indirect-hold-v") {
+    return std::make_unique<HoldOneSeries>(make_kinematic_predictor("gp-indirect", options),
+                                           method == "gp-indirect-hold-psi", method);
+  }
+  return make_any_kinematic_predictor(method, options, model);
 }
 
 ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std::string>& methods,
@@ -86,33 +130,42 @@ ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std
     MethodResult m;
     m.method = method;
     m.pe.assign(static_cast<size_t>(seconds), 0.0);
+    m.lon = m.lat = m.lon_bias = m.pe;
     std::unique_ptr<KinematicPredictor> predictor;
     const std::string model = model_path_for(models, r.scenario, method);
     const bool learned = method.rfind("lstm", 0) == 0 || method.rfind("ae", 0) == 0;
     if (learned && model.empty()) {
       m.skipped = "no trained model under --models (" + (models.empty() ? std::string("not given") : models) + ")";
-      std::printf("  %-14s skipped: %s\n", method.c_str(), m.skipped.c_str());
+      std::printf("  %-20s skipped: %s\n", method.c_str(), m.skipped.c_str());
       r.methods.push_back(m);
       continue;
     }
-    predictor = make_any_kinematic_predictor(method, options, model);
+    predictor = make_eval_predictor(method, options, model);
     std::vector<double> times(static_cast<size_t>(future));
     const auto t0 = Clock::now();
     for (const TrackWindow& w : windows) {
       for (int k = 0; k < future; ++k) times[static_cast<size_t>(k)] = w.future[static_cast<size_t>(k)].t;
       const Track p = predictor->predict(w.history, times);
+      const double c = std::cos(w.history.back().psi), sn = std::sin(w.history.back().psi);
       for (int s = 1; s <= seconds; ++s) {
         const size_t k = static_cast<size_t>(std::lround(s * rate)) - 1;
-        m.pe[static_cast<size_t>(s - 1)] += std::hypot(p[k].x - w.future[k].x, p[k].y - w.future[k].y);
+        const double ex = p[k].x - w.future[k].x, ey = p[k].y - w.future[k].y;
+        m.pe[static_cast<size_t>(s - 1)] += std::hypot(ex, ey);
+        m.lon[static_cast<size_t>(s - 1)] += std::abs(ex * c + ey * sn);
+        m.lon_bias[static_cast<size_t>(s - 1)] += ex * c + ey * sn;
+        m.lat[static_cast<size_t>(s - 1)] += std::abs(-ex * sn + ey * c);
       }
     }
     const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
     m.windows = static_cast<int>(windows.size());
-    for (double& e : m.pe) e /= m.windows;
+    for (std::vector<double>* v : {&m.pe, &m.lon, &m.lat, &m.lon_bias}) {
+      for (double& e : *v) e /= m.windows;
+    }
     m.us_per_window = secs * 1e6 / m.windows;
-    std::printf("  %-14s PE", method.c_str());
+    std::printf("  %-20s PE", method.c_str());
     for (int s = 1; s <= seconds; ++s) std::printf("  %d s %.3f", s, m.pe[static_cast<size_t>(s - 1)]);
-    std::printf(" m   (%.1f us/window)\n", m.us_per_window);
+    std::printf(" m (at %d s: lon %.3f, lat %.3f, lon bias %+.3f)   (%.1f us/window)\n", seconds, m.lon.back(),
+                m.lat.back(), m.lon_bias.back(), m.us_per_window);
     std::fflush(stdout);
     r.methods.push_back(m);
   }
@@ -125,14 +178,17 @@ void write_kinematic_reports(const std::string& out, const std::vector<ScenarioR
   std::ofstream csv(fs::path(out) / "pe.csv");
   csv << "scenario,method,windows";
   for (int s = 1; s <= seconds; ++s) csv << ",pe_" << s << "s";
+  for (int s = 1; s <= seconds; ++s) csv << ",lon_" << s << "s";
+  for (int s = 1; s <= seconds; ++s) csv << ",lat_" << s << "s";
+  for (int s = 1; s <= seconds; ++s) csv << ",lon_bias_" << s << "s";
   csv << ",us_per_window\n";
   std::ofstream md(fs::path(out) / "pe.md");
   md << "Position error PE [m] (mean over test windows; " << vehicles << " vehicles; " << history
      << " observed samples, stride " << stride << ")\n\n| scenario | method | windows |";
   for (int s = 1; s <= seconds; ++s) md << " " << s << " s |";
-  md << " µs/window |\n|---|---|---|";
+  md << " lon " << seconds << " s | lat " << seconds << " s | lon bias " << seconds << " s | µs/window |\n|---|---|---|";
   for (int s = 1; s <= seconds; ++s) md << "---|";
-  md << "---|\n";
+  md << "---|---|---|---|\n";
   std::vector<plot::Panel> panels;
   for (const ScenarioResult& r : results) {
     plot::Panel p;
@@ -164,6 +220,14 @@ void write_kinematic_reports(const std::string& out, const std::vector<ScenarioR
         s.x.push_back(t);
         s.y.push_back(e);
       }
+      for (const std::vector<double>* v : {&m.lon, &m.lat, &m.lon_bias}) {
+        for (double e : *v) {
+          std::snprintf(buf, sizeof buf, "%.4f", e);
+          csv << "," << buf;
+        }
+        std::snprintf(buf, sizeof buf, "%.4f", v->back());
+        md << " " << buf << " |";
+      }
       std::snprintf(buf, sizeof buf, "%.1f", m.us_per_window);
       csv << "," << buf << "\n";
       md << " " << buf << " |\n";
@@ -178,9 +242,23 @@ void write_kinematic_reports(const std::string& out, const std::vector<ScenarioR
 struct PreRow {
   std::string scenario, model;
   int samples = 0;
-  std::vector<double> vm_mse;  ///< per chain step
-  double k_mse = 0;            ///< first step
+  std::vector<double> vm_mse;       ///< per chain step
+  std::vector<double> channel_mse;  ///< first step, per VM channel (the mean of them is vm_mse[0])
+  double k_mse = 0;                 ///< first step
 };
+
+/// Adds the first step's squared errors per channel of `pred` against `truth` to row->channel_mse.
+void add_channel_errors(const float* pred, const float* truth, int channels, size_t ff, PreRow* row) {
+  const size_t per = ff / static_cast<size_t>(channels);
+  row->channel_mse.resize(static_cast<size_t>(channels), 0.0);
+  for (int c = 0; c < channels; ++c) {
+    double e = 0;
+    for (size_t i = static_cast<size_t>(c) * per; i < static_cast<size_t>(c + 1) * per; ++i) {
+      e += (pred[i] - truth[i]) * (pred[i] - truth[i]);
+    }
+    row->channel_mse[static_cast<size_t>(c)] += e / static_cast<double>(per);
+  }
+}
 
 /// VM MSE per chain step (1..steps) of `net` on every test sample that has `steps` frames after
 /// it; the model's window is gathered from the dataset as in training.
@@ -204,6 +282,7 @@ PreRow evaluate_pre(const Dataset& data, HybridPredictiveNetwork* net, int steps
       }
       row.vm_mse[static_cast<size_t>(m)] += e / static_cast<double>(ff);
     }
+    add_channel_errors(c.vm.data(), q.vm.data() + static_cast<size_t>(ref.t + 1) * ff, data.shape.channels, ff, &row);
     const float* k_truth = q.k.data() + static_cast<size_t>(ref.t + 1) * kf;
     double ek = 0;
     for (size_t i = 0; i < kf; ++i) ek += (c.k[i] - k_truth[i]) * (c.k[i] - k_truth[i]);
@@ -211,34 +290,39 @@ PreRow evaluate_pre(const Dataset& data, HybridPredictiveNetwork* net, int steps
     ++row.samples;
   }
   for (double& e : row.vm_mse) e /= std::max(1, row.samples);
+  for (double& e : row.channel_mse) e /= std::max(1, row.samples);
   row.k_mse /= std::max(1, row.samples);
   return row;
 }
 
-/// The persistence baseline on the same samples: every predicted frame is the current one.
-PreRow persistence_pre(const Dataset& data, int steps) {
+/// The baselines on the same samples: persistence (every predicted frame is the current one) or,
+/// with `blank`, an empty VM (all zero: how far a prediction that draws nothing is off).
+PreRow baseline_pre(const Dataset& data, int steps, bool blank) {
   PreRow row;
-  row.model = "persistence (next = current)";
+  row.model = blank ? "blank (all-zero VM and K)" : "persistence (next = current)";
+  const std::vector<float> zeros(std::max(data.shape.frame_floats(), data.shape.k_floats()), 0.0f);
   const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
   row.vm_mse.assign(static_cast<size_t>(steps), 0.0);
   for (const SampleRef& ref : sample_refs(data)) {
     const AgentSequence& q = data.sequences[static_cast<size_t>(ref.sequence)];
     if (ref.t + steps >= q.frames) continue;
-    const float* now = q.vm.data() + static_cast<size_t>(ref.t) * ff;
+    const float* now = blank ? zeros.data() : q.vm.data() + static_cast<size_t>(ref.t) * ff;
     for (int m = 0; m < steps; ++m) {
       const float* truth = q.vm.data() + static_cast<size_t>(ref.t + 1 + m) * ff;
       double e = 0;
       for (size_t i = 0; i < ff; ++i) e += (now[i] - truth[i]) * (now[i] - truth[i]);
       row.vm_mse[static_cast<size_t>(m)] += e / static_cast<double>(ff);
     }
-    const float* k_now = q.k.data() + static_cast<size_t>(ref.t) * kf;
-    const float* k_truth = k_now + kf;
+    add_channel_errors(now, q.vm.data() + static_cast<size_t>(ref.t + 1) * ff, data.shape.channels, ff, &row);
+    const float* k_now = blank ? zeros.data() : q.k.data() + static_cast<size_t>(ref.t) * kf;
+    const float* k_truth = q.k.data() + static_cast<size_t>(ref.t + 1) * kf;
     double ek = 0;
     for (size_t i = 0; i < kf; ++i) ek += (k_now[i] - k_truth[i]) * (k_now[i] - k_truth[i]);
     row.k_mse += ek / static_cast<double>(kf);
     ++row.samples;
   }
   for (double& e : row.vm_mse) e /= std::max(1, row.samples);
+  for (double& e : row.channel_mse) e /= std::max(1, row.samples);
   row.k_mse /= std::max(1, row.samples);
   return row;
 }
@@ -253,18 +337,25 @@ void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, 
     csv << ",vm_mse_step" << m;
     md << " step " << m << " |";
   }
+  const size_t channels = rows.empty() ? 0 : rows[0].channel_mse.size();
+  for (size_t c = 0; c < channels; ++c) {
+    csv << ",vm_mse_step1_channel" << c;
+    md << " step 1 channel " << c << " |";
+  }
   csv << ",k_mse_step1\n";
   md << " K MSE step 1 |\n|---|---|---|";
-  for (int m = 0; m <= steps; ++m) md << "---|";
+  for (size_t m = 0; m <= static_cast<size_t>(steps) + channels; ++m) md << "---|";
   md << "\n";
   char buf[64];
   for (const PreRow& r : rows) {
     csv << r.scenario << "," << r.model << "," << r.samples;
     md << "| " << r.scenario << " | " << r.model << " | " << r.samples << " |";
-    for (double e : r.vm_mse) {
-      std::snprintf(buf, sizeof buf, "%.6f", e);
-      csv << "," << buf;
-      md << " " << buf << " |";
+    for (const std::vector<double>* v : {&r.vm_mse, &r.channel_mse}) {
+      for (double e : *v) {
+        std::snprintf(buf, sizeof buf, "%.6f", e);
+        csv << "," << buf;
+        md << " " << buf << " |";
+      }
     }
     std::snprintf(buf, sizeof buf, "%.6f", r.k_mse);
     csv << "," << buf << "\n";
@@ -285,7 +376,9 @@ int eval_main(int argc, char** argv) {
   if (dirs.empty()) throw std::invalid_argument("--data needs at least one dataset directory");
   std::vector<std::string> methods = opt.count("--methods") ? split_list(opt["--methods"]) : kinematic_method_names();
   for (const std::string& m : methods) {
-    if (std::find(kinematic_method_names().begin(), kinematic_method_names().end(), m) == kinematic_method_names().end()) {
+    const auto& k = kinematic_method_names();
+    const auto& d = diagnostic_method_names();
+    if (std::find(k.begin(), k.end(), m) == k.end() && std::find(d.begin(), d.end(), m) == d.end()) {
       throw std::invalid_argument("--methods: unknown method '" + m + "'");
     }
   }
@@ -334,8 +427,10 @@ int eval_main(int argc, char** argv) {
           throw std::invalid_argument(dir + ": VM/K shape does not match the HPN model's");
         }
       }
-      PreRow base = persistence_pre(test, chain_steps);
+      PreRow base = baseline_pre(test, chain_steps, false);
       base.scenario = scenario;
+      PreRow blank = baseline_pre(test, chain_steps, true);
+      blank.scenario = scenario;
       PreRow with = evaluate_pre(test, hpn.get(), chain_steps);
       with.scenario = scenario;
       with.model = "HPN window " + std::to_string(hpn->shape().window) + " (" + opt["--hpn"] + ")";
@@ -346,6 +441,7 @@ int eval_main(int argc, char** argv) {
                   scenario.c_str(), with.vm_mse[0], current.vm_mse[0],
                   100.0 * (with.vm_mse[0] - current.vm_mse[0]) / current.vm_mse[0], base.vm_mse[0], with.samples);
       rows.push_back(base);
+      rows.push_back(blank);
       rows.push_back(with);
       rows.push_back(current);
     }

@@ -8,5 +8,6 @@ namespace foresight::predictor {
 int train_kinematic_main(int argc, char** argv);  ///< cmd_train_kinematic.cpp
 int chain_strip_main(int argc, char** argv);      ///< cmd_chain_strip.cpp
 int eval_main(int argc, char** argv);             ///< cmd_eval.cpp
+int fit_gp_main(int argc, char** argv);           ///< cmd_fit_gp.cpp
 
 }  // namespace foresight::predictor

@@ -52,10 +52,12 @@ const char* kUsage = R"(usage:
       (split by seed % 10: 0-7, 8, 9) with DIR/index.json (layout in predictor/README.md).
       FILE.json: as foresight-sim's --config (e.g. {"highway": {"behaviour": "mixed"}}).
   foresight-predict train --data DIR --epochs N --out MODEL [--window W] [--batch B] [--lr LR]
-                          [--seed S] [--max-samples N]
+                          [--seed S] [--max-samples N] [--keep best|last]
       Trains the HPN on DIR's train split (window W frames, default 3; 1 = current observation
       only) with Adam on MSE(VM) + MSE(K), printing train and validation loss per epoch; writes
-      MODEL (torch archive), MODEL.json (shape) and MODEL.losses.csv (losses per epoch).
+      MODEL (torch archive), MODEL.json (shape) and MODEL.losses.csv (losses per epoch). MODEL
+      holds the epoch of lowest validation loss (--keep best, the default; the last epoch without
+      validation samples) or the last epoch (--keep last).
   foresight-predict train-kinematic --data DIR[,DIR...] --method lstm-direct|lstm-indirect|ae-direct|ae-indirect
                           --out MODEL [--epochs N] [--history H] [--future F] [--stride S] [--seed S]
                           [--max-windows N]
@@ -68,10 +70,18 @@ const char* kUsage = R"(usage:
                          [--hpn MODEL --hpn-current MODEL] [--chain-steps M]
       Position error PE [m] at each whole second up to SECONDS (default 4) of the eight kinematic
       methods on each dataset's test split (windows of H = 11 samples every S = 5, human drivers by
-      default): OUTDIR/pe.csv, pe.md, pe.png. lstm/ae models are looked up as MODELS/SCENARIO/METHOD,
+      default), with its longitudinal and lateral parts: OUTDIR/pe.csv, pe.md, pe.png. Diagnostic
+      methods (only when named): gp-indirect-hold-psi, gp-indirect-hold-v. lstm/ae models are looked up as MODELS/SCENARIO/METHOD,
       then MODELS/METHOD (skipped when absent). With --hpn (a window > 1 model) and --hpn-current
       (window 1): the VM prediction error PRE along a chain of M (default 4) steps against the
-      persistence baseline: OUTDIR/pre.csv, pre.md.
+      persistence and blank (all-zero) baselines, with the first step's error per VM layer:
+      OUTDIR/pre.csv, pre.md.
+  foresight-predict fit-gp --data DIR[,DIR...] --out GP.json [--history H] [--stride S] [--max-windows N]
+                          [--restarts R] [--backend dense|cholmod] [--vehicles hv|av|all]
+      Fits one shared GP hyperparameter set per series (speed, heading, x, y) over windows of H
+      (default 11) samples of the train splits' tracks (at most N, default 2000, evenly spread;
+      R + 1 starts, default 5) and writes {"history": H, "fixed": {...}}: the --config of
+      kinematics and eval for online conditioning (no per-vehicle fit).
   foresight-predict chain-strip --data DIR --model MODEL --out STRIP.png [--split S] [--sample N] [--steps M]
       Runs the prediction chain on one recorded window and draws the true and predicted VMs.
   foresight-predict plot-losses --in A.losses.csv[:LABEL][,B.losses.csv[:LABEL]...] --out PLOT.png
@@ -146,8 +156,11 @@ HpnBatch batch_of(const Dataset& data, int window, const std::vector<SampleRef>&
 
 int train(int argc, char** argv) {
   auto opt = parse_options(argc, argv,
-                           {"--data", "--epochs", "--out", "--window", "--batch", "--lr", "--seed", "--max-samples"},
+                           {"--data", "--epochs", "--out", "--window", "--batch", "--lr", "--seed", "--max-samples",
+                            "--keep"},
                            {"--data", "--epochs", "--out"});
+  const std::string keep = opt.count("--keep") ? opt["--keep"] : "best";
+  if (keep != "best" && keep != "last") throw std::invalid_argument("--keep must be best or last, got '" + keep + "'");
   const int epochs = static_cast<int>(parse_int(opt, "--epochs", 1, 1, 1000000));
   const int window = static_cast<int>(parse_int(opt, "--window", 3, 1, 64));
   const int batch = static_cast<int>(parse_int(opt, "--batch", 32, 1, 65536));
@@ -201,6 +214,10 @@ int train(int argc, char** argv) {
   std::ofstream losses(loss_path);
   if (!losses) throw std::invalid_argument(loss_path + ": cannot open for writing");
   losses << "epoch,train,train_vm,train_k,validation,validation_vm,validation_k,seconds\n";
+  // --keep best (with validation samples): the model files hold the epoch of lowest validation loss.
+  const bool keep_best = keep == "best" && !val_refs.empty();
+  double best_validation = INFINITY;
+  int best_epoch = 0;
   for (int epoch = 1; epoch <= epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<size_t>(rng.integer(static_cast<int>(i)))]);
@@ -233,9 +250,17 @@ int train(int argc, char** argv) {
                   val_order.empty() ? NAN : va / nv, val_order.empty() ? NAN : va_vm / nv,
                   val_order.empty() ? NAN : va_k / nv, secs);
     losses << row << std::flush;
+    if (keep_best && va / nv < best_validation) {
+      best_validation = va / nv;
+      best_epoch = epoch;
+      net.save(opt["--out"]);
+    }
   }
-  net.save(opt["--out"]);
-  std::cout << "wrote " << opt["--out"] << ", " << opt["--out"] << ".json and " << loss_path << "\n";
+  if (!keep_best) net.save(opt["--out"]);
+  std::cout << "wrote " << opt["--out"] << ", " << opt["--out"] << ".json ("
+            << (keep_best ? "epoch " + std::to_string(best_epoch) + " of lowest validation loss"
+                          : "epoch " + std::to_string(epochs))
+            << ") and " << loss_path << "\n";
   return 0;
 }
 
@@ -295,7 +320,7 @@ int main(int argc, char** argv) {
       {"kinematics", kinematics},       {"record", record},
       {"train", train},                 {"train-kinematic", train_kinematic_main},
       {"eval", eval_main},              {"chain-strip", chain_strip_main},
-      {"plot-losses", plot_losses}};
+      {"plot-losses", plot_losses},     {"fit-gp", fit_gp_main}};
   try {
     const auto it = commands.find(cmd);
     if (it == commands.end()) {
@@ -309,9 +334,6 @@ int main(int argc, char** argv) {
       }
     }
     return it->second(argc, argv);
-  } catch (const NotImplementedError& e) {
-    std::cerr << "foresight-predict: " << e.what() << "\n";
-    return 2;
   } catch (const std::exception& e) {
     std::cerr << "foresight-predict: " << e.what() << "\n";
     return 1;

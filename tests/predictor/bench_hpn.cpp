@@ -60,19 +60,20 @@ Scene& scene() {
   return s;
 }
 
-/// GP-indirect with fixed hyperparameters (online conditioning, no fit): the shared fit of
-/// docs/predictor.md on highway-env recordings (normalised units).
+/// GP-indirect with fixed hyperparameters (online conditioning, no fit): the shared fit over the
+/// five scenarios' recordings of deploy/predict-eval.sh (`foresight-predict fit-gp`, normalised
+/// units; docs/predictor.md "Prediction comparison").
 PredictorOptions online_options() {
   PredictorOptions o;
   GpHyperparameters v, psi;
-  v.linear_variance = 1.19;
-  v.signal_variance = 0.53;
-  v.length_scale = 0.53;
-  v.noise_variance = 2.0e-4;
-  psi.linear_variance = 0.16;
-  psi.signal_variance = 0.11;
-  psi.length_scale = 0.30;
-  psi.noise_variance = 2.7e-3;
+  v.linear_variance = 1.671;
+  v.signal_variance = 0.4385;
+  v.length_scale = 0.3951;
+  v.noise_variance = 6.661e-3;
+  psi.linear_variance = 0.6042;
+  psi.signal_variance = 0.2529;
+  psi.length_scale = 0.303;
+  psi.noise_variance = 1.681e-2;
   o.speed = v;
   o.heading = psi;
   return o;

@@ -125,13 +125,13 @@ TEST(KinematicPredictorFactory, buildsEveryImplementedMethod) {
   }
 }
 
-TEST(KinematicPredictorFactory, libtorchMethodsAreNotImplementedYet) {
+TEST(KinematicPredictorFactory, libtorchMethodsNeedTheModelFactory) {
   for (const char* m : {"lstm-direct", "lstm-indirect", "ae-direct", "ae-indirect"}) {
     try {
       make_kinematic_predictor(m);
       FAIL() << m << " was built";
     } catch (const NotImplementedError& e) {
-      EXPECT_NE(std::string(e.what()).find("not implemented yet: needs the libtorch predictor (issue 5)"),
+      EXPECT_NE(std::string(e.what()).find("needs a trained libtorch model: make it with make_any_kinematic_predictor"),
                 std::string::npos);
     }
   }

@@ -31,8 +31,8 @@ for m in cs ca gp-direct gp-indirect; do
       print m ": last row " $0; exit 1 } }' "$work/pred_$m.csv" || fail "$m: wrong prediction"
 done
 
-"$BIN" --help | grep -q "foresight-predict kinematics" || fail "--help"
-"$BIN" kinematics --help | grep -q -- "--horizon" || fail "kinematics --help"
+"$BIN" --help > "$work/help.out" && grep -q "foresight-predict kinematics" "$work/help.out" || fail "--help"  # no pipe: grep -q would close it early (SIGPIPE under pipefail)
+"$BIN" kinematics --help > "$work/help.out" && grep -q -- "--horizon" "$work/help.out" || fail "kinematics --help"
 expect_error 1 "usage" 
 
 # the learned methods need a model (train-kinematic); eval needs data

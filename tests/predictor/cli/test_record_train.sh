@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # foresight-predict end to end on a tiny dataset (seeds 7, 8, 9: train, validation, test):
-# record, train (HPN, two windows), train-kinematic, eval (PE and PRE reports), plot-losses,
-# chain-strip; the files each writes; bad arguments are exit 1.
+# record, train (HPN, two windows), train-kinematic, eval (PE and PRE reports), fit-gp and eval in
+# online mode, plot-losses, chain-strip; the files each writes; bad arguments are exit 1.
 set -u
 BIN=$1
 work=$(mktemp -d)
@@ -16,6 +16,9 @@ fail() { echo "FAIL: $*"; exit 1; }
   || fail "train: $(cat "$work/train.out")"
 grep -q "^epoch 2: train loss .* validation loss" "$work/train.out" || fail "no epoch lines: $(cat "$work/train.out")"
 [ -f "$work/hpn.pt" ] && [ -f "$work/hpn.pt.json" ] || fail "no model files"
+grep -q "epoch [12] of lowest validation loss" "$work/train.out" || fail "best epoch not reported: $(cat "$work/train.out")"
+"$BIN" train --data "$work/data" --epochs 1 --out "$work/x.pt" --keep first > /dev/null 2>&1
+[ $? -eq 1 ] || fail "--keep first should exit 1"
 [ "$(wc -l < "$work/hpn.pt.losses.csv")" -eq 3 ] || fail "losses.csv: $(cat "$work/hpn.pt.losses.csv")"
 "$BIN" train --data "$work/data" --epochs 1 --out "$work/hpn1.pt" --window 1 > "$work/train1.out" 2>&1 \
   || fail "train window 1: $(cat "$work/train1.out")"
@@ -35,7 +38,23 @@ grep -q "lstm-direct.*not evaluated: no trained model" "$work/eval/pe.md" || fai
 # every PE is a finite non-negative number, increasing from 1 s to 4 s for CS
 awk -F, 'NR > 1 { for (i = 4; i <= 7; ++i) if (!($i >= 0 && $i < 1000)) { print "bad PE " $0; exit 1 } }
   $2 == "cs" && !($4 <= $7) { print "CS PE not growing " $0; exit 1 }' "$work/eval/pe.csv" || fail "pe.csv values"
-[ "$(wc -l < "$work/eval/pre.csv")" -eq 4 ] || fail "pre.csv: $(cat "$work/eval/pre.csv")"
+[ "$(wc -l < "$work/eval/pre.csv")" -eq 5 ] || fail "pre.csv: $(cat "$work/eval/pre.csv")"
+# fit-gp: shared hyperparameters as a predictor config, then eval in online mode with the
+# diagnostic variants; holding the heading leaves exactly CS's lateral error.
+"$BIN" fit-gp --data "$work/data" --out "$work/gp.json" --max-windows 50 --restarts 1 > "$work/fit.out" 2>&1 \
+  || fail "fit-gp: $(cat "$work/fit.out")"
+for k in speed heading x y; do grep -q "\"$k\"" "$work/gp.json" || fail "gp.json lacks $k: $(cat "$work/gp.json")"; done
+"$BIN" eval --data "$work/data" --out "$work/online" --max-windows 20 --config "$work/gp.json" \
+  --methods cs,gp-indirect,gp-indirect-hold-psi,gp-indirect-hold-v > "$work/online.out" 2>&1 \
+  || fail "eval --config gp.json: $(cat "$work/online.out")"
+awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "lat_4s") c = i; next }
+  { lat[$2] = $c } END { if (c == 0 || lat["cs"] == "" || lat["cs"] != lat["gp-indirect-hold-psi"]) {
+    print "lat_4s cs " lat["cs"] " vs hold-psi " lat["gp-indirect-hold-psi"]; exit 1 } }' "$work/online/pe.csv" \
+  || fail "hold-psi lateral error: $(cat "$work/online/pe.csv")"
+"$BIN" fit-gp --data "$work/data" --out "$work/gp2.json" --backend sparse > /dev/null 2>&1
+[ $? -eq 1 ] || fail "fit-gp --backend sparse should exit 1"
+"$BIN" fit-gp --data "$work/data" --out "$work/gp2.json" --history 5000 > "$work/fit2.out" 2>&1
+[ $? -eq 1 ] && grep -q "no train windows" "$work/fit2.out" || fail "fit-gp without windows: $(cat "$work/fit2.out")"
 "$BIN" plot-losses --in "$work/hpn.pt.losses.csv:w2,$work/hpn1.pt.losses.csv:w1" --out "$work/losses.png" \
   > /dev/null 2>&1 && [ -s "$work/losses.png" ] || fail "plot-losses"
 "$BIN" chain-strip --data "$work/data" --model "$work/hpn.pt" --out "$work/strip.png" --steps 2 > "$work/cs.out" 2>&1 \

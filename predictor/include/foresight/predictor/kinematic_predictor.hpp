@@ -1,7 +1,8 @@
 // The family of kinematic predictors (one vehicle's future t, x, y, v, psi from its observed
 // track) behind one interface, and the factory keyed by the method names the paper's comparison
 // uses: cs, ca, gp-direct, gp-indirect (here) and lstm-direct, lstm-indirect, ae-direct,
-// ae-indirect (need the libtorch predictor, not built yet).
+// ae-indirect (libtorch, trained models: sequence_predictors.hpp, whose make_any_kinematic_predictor
+// makes all eight).
 #pragma once
 
 #include "foresight/predictor/gp_fit.hpp"
@@ -15,7 +16,7 @@
 
 namespace foresight::predictor {
 
-/// A method that exists in the comparison but is not built yet.
+/// A method that exists in the comparison but cannot be made here (the libtorch ones need a model).
 class NotImplementedError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

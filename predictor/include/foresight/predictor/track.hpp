@@ -59,4 +59,11 @@ struct TrackWindow {
 /// future < 1 or stride < 1.
 std::vector<TrackWindow> make_track_windows(const std::vector<Track>& tracks, int history, int future, int stride);
 
+/// Indirect rows: speed v[k] [m/s] and heading psi[k] [rad] at times[k] as given, positions by
+/// forward Euler from `last` (the last observation): x_k = x_{k-1} + v_{k-1} cos(psi_{k-1}) (t_k - t_{k-1}),
+/// y likewise, with row -1 = `last` (the update highway-env's vehicles use). Shared by GP-indirect,
+/// the LSTM/AE indirect nets and eval's diagnostic variants.
+Track integrate_forward_euler(const KinematicState& last, const std::vector<double>& times, const double* v,
+                              const double* psi);
+
 }  // namespace foresight::predictor

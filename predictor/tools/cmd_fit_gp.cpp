@@ -1,0 +1,124 @@
+// foresight-predict fit-gp: the offline half of the GP predictors' online mode. One shared
+// hyperparameter set per series kind (speed, heading for GP-indirect; x, y for GP-direct) fitted
+// by maximising the summed LML of many windows of the datasets' train-split tracks
+// (MultiSeriesLml + fit_shared; each window normalised and time-centred on its own, as a
+// per-vehicle fit would see it). Writes a predictor config {"history": H, "fixed": {...}} that
+// `kinematics --config` and `eval --config` read, so that a prediction is one conditioning per
+// series with no optimisation.
+#include "foresight/predictor/dataset.hpp"
+#include "foresight/predictor/gp_fit.hpp"
+#include "foresight/predictor/gp_predictor.hpp"
+
+#include "cli_options.hpp"
+#include "commands.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace foresight::predictor {
+
+namespace {
+
+nlohmann::json to_json(const GpHyperparameters& h) {
+  return {{"linear_variance", h.linear_variance},
+          {"signal_variance", h.signal_variance},
+          {"length_scale", h.length_scale},
+          {"noise_variance", h.noise_variance}};
+}
+
+}  // namespace
+
+int fit_gp_main(int argc, char** argv) {
+  using namespace cli;
+  auto opt = parse_options(argc, argv,
+                           {"--data", "--out", "--history", "--stride", "--max-windows", "--restarts", "--backend",
+                            "--vehicles"},
+                           {"--data", "--out"});
+  const std::vector<std::string> dirs = split_list(opt["--data"]);
+  if (dirs.empty()) throw std::invalid_argument("--data needs at least one dataset directory");
+  const int history = static_cast<int>(parse_int(opt, "--history", 11, 3, 10000));
+  const int stride = static_cast<int>(parse_int(opt, "--stride", 5, 1, 10000));
+  const long long max_windows = parse_int(opt, "--max-windows", 2000, 1, 1LL << 40);
+  FitOptions fit;
+  fit.restarts = static_cast<int>(parse_int(opt, "--restarts", 4, 0, 100));
+  const std::string backend_arg = opt.count("--backend") ? opt["--backend"] : "dense";
+  if (backend_arg != "dense" && backend_arg != "cholmod") {
+    throw std::invalid_argument("--backend must be dense or cholmod, got '" + backend_arg + "'");
+  }
+  const LmlBackend backend = backend_arg == "dense" ? LmlBackend::kDenseBlocks : LmlBackend::kCholmod;
+  const std::string vehicles = opt.count("--vehicles") ? opt["--vehicles"] : "hv";
+  if (vehicles != "hv" && vehicles != "av" && vehicles != "all") {
+    throw std::invalid_argument("--vehicles must be hv, av or all, got '" + vehicles + "'");
+  }
+
+  // Windows of `history` samples every `stride` samples, spread over all datasets' tracks.
+  std::vector<Series> kinds[4];  // speed, heading, x, y
+  long long windows = 0;
+  for (const std::string& dir : dirs) {
+    for (const VehicleTrack& v : load_kinematic_tracks(dir, "train")) {
+      if ((vehicles == "hv" && v.is_av) || (vehicles == "av" && !v.is_av)) continue;
+      const Track& tr = v.track;
+      for (size_t s = 0; s + static_cast<size_t>(history) <= tr.size(); s += static_cast<size_t>(stride)) {
+        Series a[4];
+        for (Series& x : a) {
+          x.t.resize(history);
+          x.y.resize(history);
+        }
+        for (int i = 0; i < history; ++i) {
+          const KinematicState& k = tr[s + static_cast<size_t>(i)];
+          for (Series& x : a) x.t[i] = k.t;
+          a[0].y[i] = k.v;
+          a[1].y[i] = k.psi;
+          a[2].y[i] = k.x;
+          a[3].y[i] = k.y;
+        }
+        unwrap_angles(a[1].y);  // as GP-indirect sees its heading series
+        for (int j = 0; j < 4; ++j) kinds[j].push_back(std::move(a[j]));
+        ++windows;
+      }
+    }
+  }
+  if (windows == 0) {
+    throw std::invalid_argument(opt["--data"] + ": no train windows of " + std::to_string(history) +
+                                " samples (record more episodes, or a smaller --history)");
+  }
+  // Keep an evenly spread subset: the fit's cost is linear in the windows.
+  if (windows > max_windows) {
+    for (std::vector<Series>& k : kinds) {
+      std::vector<Series> kept;
+      kept.reserve(static_cast<size_t>(max_windows));
+      for (long long i = 0; i < max_windows; ++i) kept.push_back(std::move(k[static_cast<size_t>(i * windows / max_windows)]));
+      k = std::move(kept);
+    }
+  }
+  std::printf("fit-gp: %zu windows of %d samples (%lld available, %s vehicles), %s backend, %d starts per kind\n",
+              kinds[0].size(), history, windows, vehicles.c_str(), backend_name(backend), fit.restarts + 1);
+  const char* names[4] = {"speed", "heading", "x", "y"};
+  nlohmann::json fixed;
+  for (int j = 0; j < 4; ++j) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto lml = make_multi_series_lml(kinds[j], backend);
+    const FitResult r = fit_shared(*lml, fit);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const GpHyperparameters& h = r.hyperparameters;
+    std::printf("  %-7s sigma_l^2 %.4g  sigma_f^2 %.4g  l %.4g s  sigma_n^2 %.4g  (LML %.1f nats, %d evaluations, %.1f s)\n",
+                names[j], h.linear_variance, h.signal_variance, h.length_scale, h.noise_variance,
+                r.log_marginal_likelihood, r.evaluations, secs);
+    std::fflush(stdout);
+    fixed[names[j]] = to_json(h);
+  }
+  const nlohmann::json out = {{"history", history}, {"fixed", fixed}};
+  std::ofstream f(opt["--out"]);
+  f << out.dump(1) << "\n";
+  if (!f) throw std::runtime_error(opt["--out"] + ": cannot write");
+  std::printf("wrote %s (use as --config of kinematics or eval)\n", opt["--out"].c_str());
+  return 0;
+}
+
+}  // namespace foresight::predictor
