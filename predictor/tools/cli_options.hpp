@@ -68,4 +68,20 @@ inline std::vector<std::string> split_list(const std::string& s) {
   return out;
 }
 
+/// --vehicles hv|av|all (default hv): which recorded vehicles a command uses (human drivers, AVs,
+/// both).
+inline std::string parse_vehicles(const std::map<std::string, std::string>& opt) {
+  auto it = opt.find("--vehicles");
+  const std::string v = it == opt.end() ? "hv" : it->second;
+  if (v != "hv" && v != "av" && v != "all") {
+    throw std::invalid_argument("--vehicles must be hv, av or all, got '" + v + "'");
+  }
+  return v;
+}
+
+/// Whether a vehicle (an AV or not) belongs to the parse_vehicles() selection.
+inline bool vehicle_selected(const std::string& vehicles, bool is_av) {
+  return vehicles == "all" || (vehicles == "av") == is_av;
+}
+
 }  // namespace foresight::predictor::cli

@@ -27,6 +27,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -112,7 +113,7 @@ ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std
   const int seconds = static_cast<int>(std::floor(horizon + 1e-9));
   std::vector<Track> tracks;
   for (VehicleTrack& v : load_kinematic_tracks(dir, "test")) {
-    if ((vehicles == "hv" && v.is_av) || (vehicles == "av" && !v.is_av)) continue;
+    if (!cli::vehicle_selected(vehicles, v.is_av)) continue;
     tracks.push_back(std::move(v.track));
   }
   r.tracks = static_cast<int>(tracks.size());
@@ -133,8 +134,7 @@ ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std
     m.lon = m.lat = m.lon_bias = m.pe;
     std::unique_ptr<KinematicPredictor> predictor;
     const std::string model = model_path_for(models, r.scenario, method);
-    const bool learned = method.rfind("lstm", 0) == 0 || method.rfind("ae", 0) == 0;
-    if (learned && model.empty()) {
+    if (is_sequence_method(method) && model.empty()) {
       m.skipped = "no trained model under --models (" + (models.empty() ? std::string("not given") : models) + ")";
       std::printf("  %-20s skipped: %s\n", method.c_str(), m.skipped.c_str());
       r.methods.push_back(m);
@@ -247,83 +247,75 @@ struct PreRow {
   double k_mse = 0;                 ///< first step
 };
 
-/// Adds the first step's squared errors per channel of `pred` against `truth` to row->channel_mse.
-void add_channel_errors(const float* pred, const float* truth, int channels, size_t ff, PreRow* row) {
-  const size_t per = ff / static_cast<size_t>(channels);
-  row->channel_mse.resize(static_cast<size_t>(channels), 0.0);
-  for (int c = 0; c < channels; ++c) {
-    double e = 0;
-    for (size_t i = static_cast<size_t>(c) * per; i < static_cast<size_t>(c + 1) * per; ++i) {
-      e += (pred[i] - truth[i]) * (pred[i] - truth[i]);
-    }
-    row->channel_mse[static_cast<size_t>(c)] += e / static_cast<double>(per);
-  }
+double mean_squared_error(const float* a, const float* b, size_t n) {
+  double e = 0;
+  for (size_t i = 0; i < n; ++i) e += (static_cast<double>(a[i]) - b[i]) * (static_cast<double>(a[i]) - b[i]);
+  return e / static_cast<double>(n);
 }
 
-/// VM MSE per chain step (1..steps) of `net` on every test sample that has `steps` frames after
-/// it; the model's window is gathered from the dataset as in training.
-PreRow evaluate_pre(const Dataset& data, HybridPredictiveNetwork* net, int steps) {
+/// What a PRE row scores for one sample: the predicted VM of each chain step and the first step's K.
+struct PrePrediction {
+  std::vector<const float*> vm;  ///< `steps` frames
+  const float* k = nullptr;
+};
+using PrePredictor = std::function<PrePrediction(const SampleRef&, const AgentSequence&)>;
+
+/// PRE of `predict` on every sample of `data` that has `steps` recorded frames after it: VM MSE
+/// per chain step against frames t+1..t+steps, the first step's MSE per VM channel and its K MSE.
+PreRow score_pre(const Dataset& data, int steps, const PrePredictor& predict) {
   PreRow row;
-  const HpnShape& shape = net->shape();
   const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
+  const size_t channels = static_cast<size_t>(data.shape.channels), per = ff / channels;
   row.vm_mse.assign(static_cast<size_t>(steps), 0.0);
-  SampleSet buf;
+  row.channel_mse.assign(channels, 0.0);
   for (const SampleRef& ref : sample_refs(data)) {
     const AgentSequence& q = data.sequences[static_cast<size_t>(ref.sequence)];
     if (ref.t + steps >= q.frames) continue;
-    gather_samples(data, shape.window, &ref, 1, &buf);
-    const ChainResult c = net->predict_chain(buf.vm_in.data(), buf.k_in.data(), steps);
+    const PrePrediction p = predict(ref, q);
     for (int m = 0; m < steps; ++m) {
       const float* truth = q.vm.data() + static_cast<size_t>(ref.t + 1 + m) * ff;
-      double e = 0;
-      for (size_t i = 0; i < ff; ++i) {
-        const double d = c.vm[static_cast<size_t>(m) * ff + i] - truth[i];
-        e += d * d;
-      }
-      row.vm_mse[static_cast<size_t>(m)] += e / static_cast<double>(ff);
+      row.vm_mse[static_cast<size_t>(m)] += mean_squared_error(p.vm[static_cast<size_t>(m)], truth, ff);
     }
-    add_channel_errors(c.vm.data(), q.vm.data() + static_cast<size_t>(ref.t + 1) * ff, data.shape.channels, ff, &row);
-    const float* k_truth = q.k.data() + static_cast<size_t>(ref.t + 1) * kf;
-    double ek = 0;
-    for (size_t i = 0; i < kf; ++i) ek += (c.k[i] - k_truth[i]) * (c.k[i] - k_truth[i]);
-    row.k_mse += ek / static_cast<double>(kf);
+    const float* next = q.vm.data() + static_cast<size_t>(ref.t + 1) * ff;
+    for (size_t c = 0; c < channels; ++c) row.channel_mse[c] += mean_squared_error(p.vm[0] + c * per, next + c * per, per);
+    row.k_mse += mean_squared_error(p.k, q.k.data() + static_cast<size_t>(ref.t + 1) * kf, kf);
     ++row.samples;
   }
-  for (double& e : row.vm_mse) e /= std::max(1, row.samples);
-  for (double& e : row.channel_mse) e /= std::max(1, row.samples);
+  for (std::vector<double>* v : {&row.vm_mse, &row.channel_mse}) {
+    for (double& e : *v) e /= std::max(1, row.samples);
+  }
   row.k_mse /= std::max(1, row.samples);
   return row;
+}
+
+/// The HPN's chain of `steps` steps from each sample's window, gathered from the dataset as in
+/// training.
+PreRow evaluate_pre(const Dataset& data, HybridPredictiveNetwork* net, int steps) {
+  const size_t ff = data.shape.frame_floats();
+  SampleSet buf;
+  ChainResult chain;
+  return score_pre(data, steps, [&](const SampleRef& ref, const AgentSequence&) {
+    gather_samples(data, net->shape().window, &ref, 1, &buf);
+    chain = net->predict_chain(buf.vm_in.data(), buf.k_in.data(), steps);
+    PrePrediction p;
+    for (int m = 0; m < steps; ++m) p.vm.push_back(chain.vm.data() + static_cast<size_t>(m) * ff);
+    p.k = chain.k.data();
+    return p;
+  });
 }
 
 /// The baselines on the same samples: persistence (every predicted frame is the current one) or,
 /// with `blank`, an empty VM (all zero: how far a prediction that draws nothing is off).
 PreRow baseline_pre(const Dataset& data, int steps, bool blank) {
-  PreRow row;
-  row.model = blank ? "blank (all-zero VM and K)" : "persistence (next = current)";
-  const std::vector<float> zeros(std::max(data.shape.frame_floats(), data.shape.k_floats()), 0.0f);
   const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
-  row.vm_mse.assign(static_cast<size_t>(steps), 0.0);
-  for (const SampleRef& ref : sample_refs(data)) {
-    const AgentSequence& q = data.sequences[static_cast<size_t>(ref.sequence)];
-    if (ref.t + steps >= q.frames) continue;
-    const float* now = blank ? zeros.data() : q.vm.data() + static_cast<size_t>(ref.t) * ff;
-    for (int m = 0; m < steps; ++m) {
-      const float* truth = q.vm.data() + static_cast<size_t>(ref.t + 1 + m) * ff;
-      double e = 0;
-      for (size_t i = 0; i < ff; ++i) e += (now[i] - truth[i]) * (now[i] - truth[i]);
-      row.vm_mse[static_cast<size_t>(m)] += e / static_cast<double>(ff);
-    }
-    add_channel_errors(now, q.vm.data() + static_cast<size_t>(ref.t + 1) * ff, data.shape.channels, ff, &row);
-    const float* k_now = blank ? zeros.data() : q.k.data() + static_cast<size_t>(ref.t) * kf;
-    const float* k_truth = q.k.data() + static_cast<size_t>(ref.t + 1) * kf;
-    double ek = 0;
-    for (size_t i = 0; i < kf; ++i) ek += (k_now[i] - k_truth[i]) * (k_now[i] - k_truth[i]);
-    row.k_mse += ek / static_cast<double>(kf);
-    ++row.samples;
-  }
-  for (double& e : row.vm_mse) e /= std::max(1, row.samples);
-  for (double& e : row.channel_mse) e /= std::max(1, row.samples);
-  row.k_mse /= std::max(1, row.samples);
+  const std::vector<float> zeros(std::max(ff, kf), 0.0f);
+  PreRow row = score_pre(data, steps, [&](const SampleRef& ref, const AgentSequence& q) {
+    PrePrediction p;
+    p.vm.assign(static_cast<size_t>(steps), blank ? zeros.data() : q.vm.data() + static_cast<size_t>(ref.t) * ff);
+    p.k = blank ? zeros.data() : q.k.data() + static_cast<size_t>(ref.t) * kf;
+    return p;
+  });
+  row.model = blank ? "blank (all-zero VM and K)" : "persistence (next = current)";
   return row;
 }
 
@@ -387,10 +379,7 @@ int eval_main(int argc, char** argv) {
   const int stride = static_cast<int>(parse_int(opt, "--stride", 5, 1, 10000));
   const long long max_windows = parse_int(opt, "--max-windows", 0, 0, 1LL << 40);
   const int chain_steps = static_cast<int>(parse_int(opt, "--chain-steps", 4, 1, 64));
-  const std::string vehicles = opt.count("--vehicles") ? opt["--vehicles"] : "hv";
-  if (vehicles != "hv" && vehicles != "av" && vehicles != "all") {
-    throw std::invalid_argument("--vehicles must be hv, av or all, got '" + vehicles + "'");
-  }
+  const std::string vehicles = parse_vehicles(opt);
   if (opt.count("--hpn") != opt.count("--hpn-current")) {
     throw std::invalid_argument("--hpn and --hpn-current go together (the model with history and the one without)");
   }
@@ -417,9 +406,10 @@ int eval_main(int argc, char** argv) {
               std::chrono::duration<double>(Clock::now() - t0).count());
   if (hpn) {
     std::vector<PreRow> rows;
-    for (const std::string& dir : dirs) {
+    for (size_t d = 0; d < dirs.size(); ++d) {
+      const std::string& dir = dirs[d];
+      const std::string& scenario = results[d].scenario;
       const Dataset test = load_dataset(dir, "test");
-      const std::string scenario = load_json_file((fs::path(dir) / "index.json").string()).at("scenario").get<std::string>();
       for (HybridPredictiveNetwork* net : {hpn.get(), hpn_current.get()}) {
         const HpnShape& s = net->shape();
         if (s.channels != test.shape.channels || s.height != test.shape.height || s.width != test.shape.width ||

@@ -52,17 +52,14 @@ int fit_gp_main(int argc, char** argv) {
     throw std::invalid_argument("--backend must be dense or cholmod, got '" + backend_arg + "'");
   }
   const LmlBackend backend = backend_arg == "dense" ? LmlBackend::kDenseBlocks : LmlBackend::kCholmod;
-  const std::string vehicles = opt.count("--vehicles") ? opt["--vehicles"] : "hv";
-  if (vehicles != "hv" && vehicles != "av" && vehicles != "all") {
-    throw std::invalid_argument("--vehicles must be hv, av or all, got '" + vehicles + "'");
-  }
+  const std::string vehicles = parse_vehicles(opt);
 
   // Windows of `history` samples every `stride` samples, spread over all datasets' tracks.
   std::vector<Series> kinds[4];  // speed, heading, x, y
   long long windows = 0;
   for (const std::string& dir : dirs) {
     for (const VehicleTrack& v : load_kinematic_tracks(dir, "train")) {
-      if ((vehicles == "hv" && v.is_av) || (vehicles == "av" && !v.is_av)) continue;
+      if (!vehicle_selected(vehicles, v.is_av)) continue;
       const Track& tr = v.track;
       for (size_t s = 0; s + static_cast<size_t>(history) <= tr.size(); s += static_cast<size_t>(stride)) {
         Series a[4];
