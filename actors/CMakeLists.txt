@@ -31,7 +31,12 @@ target_link_libraries(foresight-curve PRIVATE ${OpenCV_LIBS})
 target_include_directories(foresight-curve SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
+# Its parts are a library so that unit tests use the product's code.
+add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor/weights_inbox.cpp
+                                    src/actor/policy_runner.cpp src/actor/step_recorder.cpp src/actor/actor_reporter.cpp)
+target_include_directories(foresight_actor_process PUBLIC src/actor)
+target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_nets foresight_dds foresight_idl)
 add_executable(foresight-actor src/actor/actor_main.cpp)
-target_link_libraries(foresight-actor PRIVATE foresight_env foresight_nets foresight_dds foresight_idl)
+target_link_libraries(foresight-actor PRIVATE foresight_actor_process foresight_fleet_config)
 add_executable(foresight-eval tools/eval.cpp)
-target_link_libraries(foresight-eval PRIVATE foresight_env foresight_learn)
+target_link_libraries(foresight-eval PRIVATE foresight_env foresight_nets)

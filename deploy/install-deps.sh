@@ -13,6 +13,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools default-jre-headless   # DDS transport, IDL generation
   libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower
+  libcli11-dev             # command-line parsing (common/include/foresight/common/cli.hpp)
+  libxxhash-dev            # XXH3-64 checksums (weight blobs, chunks, checkpoints)
   libhdf5-dev              # dataset files
   python3                  # test and launcher scripts (JSON checks, progress lines)
   psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use

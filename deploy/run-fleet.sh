@@ -10,13 +10,16 @@ CONFIG=${1:-deploy/config/local.json}
 BUILD=${2:-build}
 BIN=$BUILD
 [ -f "$CONFIG" ] || { echo "run-fleet: no config '$CONFIG'" >&2; exit 1; }
+[ -x "$BIN/learner/foresight-learner" ] || { echo "run-fleet: no $BIN/learner/foresight-learner (build first)" >&2; exit 1; }
+# The whole file is validated by the one fleet config reader before any process starts: a typo in
+# any section is one error naming the file, the key and what is allowed.
+launch=$("$BIN/learner/foresight-learner" --config "$CONFIG" --check-config) ||
+  { echo "run-fleet: $CONFIG is not a valid fleet config; nothing started" >&2; exit 2; }
 read -r ACTORS DURATION RUN_DIR < <(python3 -c '
-import json, os, sys
-c = json.load(open(sys.argv[1]))
-f = c.get("fleet", {})
-ckpt = c.get("learner", {}).get("checkpoint_dir", "runs/local/checkpoints")
-print(int(f.get("actors", 2)), float(f.get("duration_s", 600)), os.path.dirname(ckpt.rstrip("/")) or ".")
-' "$CONFIG")
+import json, sys
+c = json.loads(sys.argv[1])
+print(c["actors"], c["duration_s"], c["run_dir"])
+' "$launch")
 mkdir -p "$RUN_DIR"
 export FORESIGHT_DOMAIN=${FORESIGHT_DOMAIN:-$(( (RANDOM % 200) + 10 ))}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
@@ -43,7 +46,7 @@ for i in $(seq 0 $((ACTORS - 1))); do
   pids+=("$!")
 done
 # progress: one line every 10 s from the monitor's JSON
-"$BIN/actors/foresight-monitor" --json 1 --period 10 --duration "$DURATION" 2>/dev/null | python3 -u -c '
+"$BIN/actors/foresight-monitor" --json --period 10 --duration "$DURATION" 2>/dev/null | python3 -u -c '
 import json, sys
 for line in sys.stdin:
     try:

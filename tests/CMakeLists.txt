@@ -10,18 +10,25 @@ if(FORESIGHT_BUILD_TESTS)
     unit/test_lane.cpp
     unit/test_fidelity.cpp
     unit/test_scenarios.cpp
-    unit/test_env.cpp)
+    unit/test_env.cpp
+    unit/test_cli.cpp
+    unit/test_frame_codec.cpp)
   target_link_libraries(foresight_unit_tests PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
   add_executable(foresight_dds_unit_tests unit/test_chunks.cpp)
   target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds GTest::gtest GTest::gtest_main)
+  add_executable(foresight_process_tests unit/test_process_parts.cpp)
+  target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_fleet_config GTest::gtest GTest::gtest_main)
+  target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(foresight_alloc_test DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_dds_unit_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(foresight_process_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
   gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
 
   # The CLI end to end: replay a reference scene, bad input, a video of each scenario.

@@ -4,11 +4,10 @@
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 #include "foresight/env/env.hpp"
-#include "foresight/learner/dqn_trainer.hpp"
-#include "foresight/learner/q_policy.hpp"
+#include "foresight/nets/checkpoint.hpp"
+#include "foresight/nets/q_policy.hpp"
 
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -24,32 +23,6 @@ const char* kUsage = R"(usage: foresight-eval --config FILE.json [--checkpoint-d
   the training scenario) from seed S (default 1000000, episode e uses S+e) and prints C (%), DT,
   mission success and mean return per scenario.
 )";
-
-/// The online weights of the newest valid checkpoint in `dir`, or of vfn-<updates>.json when
-/// `updates` >= 0 (copied alone into a scratch directory and loaded from there).
-bool read_checkpoint_weights(const learner::NetworkShape& shape, const std::string& dir, long updates,
-                             std::vector<uint8_t>* weights, nlohmann::json* meta) {
-  namespace fs = std::filesystem;
-  learner::DqnTrainer trainer(shape, learner::DqnConfig{}, learner::default_device(), 1);
-  std::string from = dir;
-  fs::path scratch;
-  if (updates >= 0) {
-    char name[64];
-    std::snprintf(name, sizeof name, "vfn-%012ld", updates);  // the trainer's file names
-    const fs::path json = fs::path(dir) / (std::string(name) + ".json");
-    const fs::path ckpt = fs::path(dir) / (std::string(name) + ".ckpt");
-    if (!fs::exists(json) || !fs::exists(ckpt)) return false;
-    scratch = fs::temp_directory_path() / ("foresight-eval-" + std::to_string(getpid()));
-    fs::create_directories(scratch);
-    fs::copy_file(json, scratch / json.filename(), fs::copy_options::overwrite_existing);
-    fs::copy_file(ckpt, scratch / ckpt.filename(), fs::copy_options::overwrite_existing);
-    from = scratch.string();
-  }
-  const bool ok = trainer.load_latest_checkpoint(from, meta);
-  if (!scratch.empty()) fs::remove_all(scratch);
-  if (ok) *weights = trainer.online_weights();
-  return ok;
-}
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -105,10 +78,10 @@ int run(int argc, char** argv) {
                                                    {"scenario", "actor", "learner", "fleet", "eval"});
     env::MultiAgentEnv en(ec);
     const auto& oc = ec.observation;
-    const learner::NetworkShape shape{oc.channels(), en.history_length(), oc.height, oc.width, sim::kActionCount};
-    learner::QPolicy q(shape, learner::default_device());
+    const nets::NetworkShape shape{oc.channels(), en.history_length(), oc.height, oc.width, sim::kActionCount};
+    nets::QPolicy q(shape, nets::default_device());
     if (policy == "checkpoint" && !loaded) {
-      if (!read_checkpoint_weights(shape, dir, updates, &weights, &meta)) {
+      if (!nets::load_checkpoint_weights(dir, updates, shape, &weights, &meta)) {
         throw std::runtime_error("no valid checkpoint" + (updates >= 0 ? " after " + std::to_string(updates) + " updates" : std::string()) +
                                  " in '" + dir + "'");
       }

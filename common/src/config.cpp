@@ -1,5 +1,6 @@
 #include "foresight/common/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -88,6 +89,22 @@ std::string ConfigSection::choice(const std::string& key, const std::string& def
     if (a == s) return s;
   }
   fail(key, "'" + s + "' is not one of {" + options + "}");
+}
+
+std::vector<std::string> ConfigSection::strings(const std::string& key, const std::vector<std::string>& def,
+                                               const std::vector<std::string>& allowed) {
+  const auto* v = get(key);
+  std::string options;
+  for (const auto& a : allowed) options += (options.empty() ? "" : ", ") + a;
+  if (!v) return def;
+  if (!v->is_array() || v->empty()) fail(key, "expected a non-empty array of names from {" + options + "}");
+  std::vector<std::string> out;
+  for (const auto& e : *v) {
+    if (!e.is_string() || std::find(allowed.begin(), allowed.end(), e.get<std::string>()) == allowed.end())
+      fail(key, e.dump() + " is not one of {" + options + "}");
+    out.push_back(e.get<std::string>());
+  }
+  return out;
 }
 
 std::vector<double> ConfigSection::numbers(const std::string& key, const std::vector<double>& def, double lo,

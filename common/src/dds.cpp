@@ -77,34 +77,4 @@ DataReader* Participant::reader(Topic* topic, const std::string& profile, DataRe
 }
 
 
-bool ChunkAssembler::add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_count, uint64_t total, uint64_t sum,
-                         const std::vector<uint8_t>& bytes, std::vector<uint8_t>* out) {
-  if (chunk_version <= completed_version || chunk_count == 0 || chunk >= chunk_count) return false;
-  if (chunk_version != version) {
-    if (chunk_version < version) return false;  // an older version's late chunk
-    version = chunk_version;
-    chunks = chunk_count;
-    total_bytes = total;
-    checksum = sum;
-    data.assign(total, 0);
-    have.assign(chunk_count, 0);
-    received = 0;
-  }
-  if (chunk_count != chunks || total != total_bytes || have[chunk]) return false;
-  const uint64_t chunk_size = (total_bytes + chunks - 1) / chunks;
-  const uint64_t offset = chunk * chunk_size;
-  if (offset + bytes.size() > total_bytes) return false;
-  std::memcpy(data.data() + offset, bytes.data(), bytes.size());
-  have[chunk] = 1;
-  if (++received < chunks) return false;
-  if (word_checksum64(data.data(), data.size()) != checksum) {
-    ++corrupt;
-    version = -1;
-    return false;
-  }
-  completed_version = version;
-  out->swap(data);
-  return true;
-}
-
 }  // namespace foresight::net

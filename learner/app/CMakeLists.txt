@@ -1,4 +1,10 @@
 # The learner process (transport edge: DDS types and participants live here, not in the core).
+# Its parts are a library so that unit tests and the DDS benchmark use the product's code.
+add_library(foresight_learner_process ingest.cpp weight_broadcaster.cpp checkpointer.cpp episode_log.cpp trainee.cpp
+                                      learner_status.cpp)
+target_include_directories(foresight_learner_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(foresight_learner_process PUBLIC foresight_learn foresight_fleet_config foresight_dds foresight_idl)
+
 add_executable(foresight-learner learner_main.cpp)
-target_link_libraries(foresight-learner PRIVATE foresight_learn foresight_env foresight_dds foresight_idl)
+target_link_libraries(foresight-learner PRIVATE foresight_learner_process)
 set_target_properties(foresight-learner PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/learner)

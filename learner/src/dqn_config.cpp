@@ -1,7 +1,6 @@
-#include "foresight/common/config.hpp"
-#include "foresight/learner/dqn_trainer.hpp"
-#include "foresight/learner/replay_buffer.hpp"
-#include "foresight/learner/weights.hpp"
+#include "foresight/learner/dqn_config.hpp"
+
+#include "foresight/common/checksum.hpp"
 
 namespace foresight::learner {
 
@@ -21,14 +20,6 @@ DqnConfig read_dqn_config(ConfigSection s) {
   return c;
 }
 
-ReplayConfig read_replay_config(ConfigSection s) {
-  ReplayConfig c;
-  c.capacity = s.integer("capacity", c.capacity, 1, 100000000);
-  c.frame_value_max = s.number("frame_value_max", c.frame_value_max, 1e-6, 1e6);
-  s.finish();
-  return c;
-}
-
 nlohmann::json to_json(const DqnConfig& c) {
   return nlohmann::json{{"learning_rate", c.learning_rate},
                         {"adam_epsilon", c.adam_epsilon},
@@ -42,7 +33,7 @@ nlohmann::json to_json(const DqnConfig& c) {
                         {"keep_checkpoints", c.keep_checkpoints}};
 }
 
-uint64_t config_hash(const DqnConfig& c, const NetworkShape& shape) {
+uint64_t config_hash(const DqnConfig& c, const nets::NetworkShape& shape) {
   nlohmann::json j = to_json(c);
   j.erase("keep_checkpoints");
   j["shape"] = {shape.channels, shape.frames, shape.height, shape.width, shape.actions};

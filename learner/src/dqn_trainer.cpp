@@ -2,7 +2,8 @@
 
 #include "foresight/common/log.hpp"
 #include "foresight/common/atomic_file.hpp"
-#include "foresight/learner/weights.hpp"
+#include "foresight/nets/checkpoint.hpp"
+#include "foresight/nets/weights.hpp"
 #include "vfn.hpp"
 
 #include <torch/nn/functional/loss.h>
@@ -31,15 +32,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr char kCheckpointMagic[8] = {'F', 'S', 'C', 'K', 'P', 'T', '0', '1'};
-constexpr int kCheckpointFormat = 1;
-
-/// A checkpoint made for another network: not corruption, a configuration error.
-class ShapeMismatch : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
 /// An update allocates and frees tens of MB of activations and gradients. glibc returns such
 /// blocks to the OS on free (mmap threshold, heap trimming), so every update page-faults them
 /// back in; on the VMs we run on that was 85% of a fast-shape update (trainer update 245 ms
@@ -55,88 +47,20 @@ void keep_freed_memory_in_heap() {
 #endif
 }
 
-std::string checkpoint_stem(int64_t updates) {
-  char name[40];
-  std::snprintf(name, sizeof(name), "vfn-%012lld", static_cast<long long>(updates));
-  return name;
-}
-
-/// Checkpoint metadata files in `dir`, newest (most updates) first.
-std::vector<std::pair<int64_t, fs::path>> list_checkpoints(const std::string& dir) {
-  std::vector<std::pair<int64_t, fs::path>> found;
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return found;
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    if (!entry.is_regular_file(ec)) continue;
-    const std::string name = entry.path().filename().string();
-    long long updates = -1;
-    char tail[8] = {0};
-    // vfn-<digits>.json exactly (temporary files have a .tmp.* suffix and do not match).
-    if (name.size() == 21 && std::sscanf(name.c_str(), "vfn-%12lld.%5s", &updates, tail) == 2 &&
-        std::strcmp(tail, "json") == 0 && updates >= 0)
-      found.emplace_back(updates, entry.path());
-  }
-  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  return found;
-}
-
-void put_block(std::vector<uint8_t>& out, const void* data, uint64_t size) {
-  uint8_t length[sizeof(uint64_t)];
-  std::memcpy(length, &size, sizeof(uint64_t));
-  out.insert(out.end(), length, length + sizeof(uint64_t));
-  const auto* p = static_cast<const uint8_t*>(data);
-  out.insert(out.end(), p, p + size);
-}
-
-struct Container {
-  std::vector<uint8_t> online, target;
-  std::string optimizer;
-};
-
-Container parse_container(const std::vector<uint8_t>& bytes) {
-  if (bytes.size() < sizeof(kCheckpointMagic) || std::memcmp(bytes.data(), kCheckpointMagic, 8) != 0)
-    throw std::runtime_error("not a checkpoint file (bad magic)");
-  size_t at = sizeof(kCheckpointMagic);
-  auto block = [&](const char* what) {
-    uint64_t n;
-    if (bytes.size() - at < sizeof(uint64_t)) throw std::runtime_error(std::string("checkpoint truncated at ") + what);
-    std::memcpy(&n, bytes.data() + at, sizeof(uint64_t));
-    at += sizeof(uint64_t);
-    if (n > bytes.size() - at) throw std::runtime_error(std::string("checkpoint truncated in ") + what);
-    const uint8_t* p = bytes.data() + at;
-    at += n;
-    return std::make_pair(p, static_cast<size_t>(n));
-  };
-  Container c;
-  auto [po, no] = block("online weights");
-  c.online.assign(po, po + no);
-  auto [pt, nt] = block("target weights");
-  c.target.assign(pt, pt + nt);
-  auto [pa, na] = block("optimizer state");
-  c.optimizer.assign(reinterpret_cast<const char*>(pa), na);
-  if (at != bytes.size()) throw std::runtime_error("checkpoint has trailing bytes");
-  return c;
-}
-
-nlohmann::json shape_json(const NetworkShape& s) {
-  return {{"channels", s.channels}, {"frames", s.frames}, {"height", s.height}, {"width", s.width},
-          {"actions", s.actions}};
-}
-
 }  // namespace
 
 struct DqnTrainer::Impl {
-  Impl(const NetworkShape& s, const DqnConfig& c, const std::string& dev, uint64_t seed)
-      : shape(s), config(c), device(parse_device(dev)) {
+  Impl(const nets::NetworkShape& s, const DqnConfig& c, const std::string& dev, uint64_t seed)
+      : shape(s), config(c), device(nets::parse_device(dev)) {
     if (c.target_update < 1 || c.batch_size < 1 || !(c.learning_rate > 0.0) || c.gamma < 0.0 || c.gamma > 1.0)
       throw std::invalid_argument("DqnTrainer: invalid config");
     keep_freed_memory_in_heap();
     torch::manual_seed(seed);
-    online = make_vfn(shape, &parameters);
-    target = make_vfn(shape);
+    online = nets::make_vfn(shape, &parameters);
+    target = nets::make_vfn(shape);
     online->to(device);
     target->to(device);
-    copy_weights(online, target);
+    nets::copy_weights(online, target);
     target->eval();
     for (auto& p : target->parameters()) p.set_requires_grad(false);
     adam = make_optimizer();
@@ -162,12 +86,12 @@ struct DqnTrainer::Impl {
     return torch::from_blob(const_cast<void*>(data), {n}, torch::TensorOptions().dtype(type)).to(device).clone();
   }
 
-  NetworkShape shape;
+  nets::NetworkShape shape;
   DqnConfig config;
   torch::Device device;
   int64_t parameters = 0;
-  Vfn online{nullptr};
-  Vfn target{nullptr};
+  nets::Vfn online{nullptr};
+  nets::Vfn target{nullptr};
   std::unique_ptr<torch::optim::Adam> adam;
   int64_t updates = 0;
   int64_t skipped = 0;
@@ -175,7 +99,7 @@ struct DqnTrainer::Impl {
   UpdateStats last;
 };
 
-DqnTrainer::DqnTrainer(const NetworkShape& shape, const DqnConfig& config, const std::string& device, uint64_t seed)
+DqnTrainer::DqnTrainer(const nets::NetworkShape& shape, const DqnConfig& config, const std::string& device, uint64_t seed)
     : impl_(std::make_unique<Impl>(shape, config, device, seed)) {}
 DqnTrainer::~DqnTrainer() = default;
 DqnTrainer::DqnTrainer(DqnTrainer&&) noexcept = default;
@@ -185,8 +109,8 @@ double DqnTrainer::update(const Batch& batch) {
   Impl& m = *impl_;
   m.check_batch(batch);
   const int64_t n = batch.size;
-  const torch::Tensor s = stacks_to_input(batch.states.data(), batch.size, m.shape, m.device);
-  const torch::Tensor s_next = stacks_to_input(batch.next_states.data(), batch.size, m.shape, m.device);
+  const torch::Tensor s = nets::stacks_to_input(batch.states.data(), batch.size, m.shape, m.device);
+  const torch::Tensor s_next = nets::stacks_to_input(batch.next_states.data(), batch.size, m.shape, m.device);
   const torch::Tensor a = m.vector_to_device(batch.actions.data(), n, torch::kInt64).unsqueeze(1);
   const torch::Tensor r = m.vector_to_device(batch.rewards.data(), n, torch::kFloat32);
   const torch::Tensor done = m.vector_to_device(batch.dones.data(), n, torch::kFloat32);
@@ -229,7 +153,7 @@ double DqnTrainer::update(const Batch& batch) {
   m.adam->step();
   ++m.updates;
   if (m.updates % m.config.target_update == 0) {
-    copy_weights(m.online, m.target);  // hard copy w- = w+
+    nets::copy_weights(m.online, m.target);  // hard copy w- = w+
     m.target_version = m.updates;
   }
   m.last.loss = loss_value;
@@ -243,116 +167,80 @@ const UpdateStats& DqnTrainer::last_update() const { return impl_->last; }
 void DqnTrainer::q_values(const float* stacks, int batch, float* out) {
   if (batch < 1 || stacks == nullptr || out == nullptr) throw std::invalid_argument("DqnTrainer::q_values: empty batch");
   torch::NoGradGuard no_grad;
-  torch::Tensor q = impl_->online->forward(stacks_to_input(stacks, batch, impl_->shape, impl_->device));
+  torch::Tensor q = impl_->online->forward(nets::stacks_to_input(stacks, batch, impl_->shape, impl_->device));
   q = q.to(torch::kCPU).contiguous();
   std::memcpy(out, q.data_ptr<float>(), sizeof(float) * static_cast<size_t>(batch) * impl_->shape.actions);
 }
 
-std::vector<uint8_t> DqnTrainer::online_weights() const { return serialize_weights(impl_->online, impl_->updates); }
+std::vector<uint8_t> DqnTrainer::online_weights() const { return nets::serialize_weights(impl_->online, impl_->updates); }
 std::vector<uint8_t> DqnTrainer::target_weights() const {
-  return serialize_weights(impl_->target, impl_->target_version);
+  return nets::serialize_weights(impl_->target, impl_->target_version);
 }
 
 void DqnTrainer::set_weights(const std::vector<uint8_t>& online, const std::vector<uint8_t>& target) {
-  const StagedWeights so = stage_weights(impl_->online, online);
-  const StagedWeights st = stage_weights(impl_->target, target);
-  apply_weights(impl_->online, so);
-  apply_weights(impl_->target, st);
+  const nets::StagedWeights so = nets::stage_weights(impl_->online, online);
+  const nets::StagedWeights st = nets::stage_weights(impl_->target, target);
+  nets::apply_weights(impl_->online, so);
+  nets::apply_weights(impl_->target, st);
   impl_->target_version = st.version;
 }
 
 int64_t DqnTrainer::updates() const { return impl_->updates; }
 int64_t DqnTrainer::skipped_updates() const { return impl_->skipped; }
 int64_t DqnTrainer::parameter_count() const { return impl_->parameters; }
-const NetworkShape& DqnTrainer::shape() const { return impl_->shape; }
+const nets::NetworkShape& DqnTrainer::shape() const { return impl_->shape; }
 const DqnConfig& DqnTrainer::config() const { return impl_->config; }
 std::string DqnTrainer::device() const { return impl_->device.str(); }
 
 std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::json& metadata) {
   Impl& m = *impl_;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw std::runtime_error("cannot create checkpoint directory " + dir + ": " + ec.message());
-
-  std::vector<uint8_t> bytes(kCheckpointMagic, kCheckpointMagic + sizeof(kCheckpointMagic));
-  {
-    const std::vector<uint8_t> online = online_weights();
-    put_block(bytes, online.data(), online.size());
-  }
-  {
-    const std::vector<uint8_t> target = target_weights();
-    put_block(bytes, target.data(), target.size());
-  }
+  nets::CheckpointContents contents;
+  contents.online = online_weights();
+  contents.target = target_weights();
   {
     torch::serialize::OutputArchive archive;
     m.adam->save(archive);
     std::ostringstream os;
     archive.save_to(os);
-    const std::string optimizer = os.str();
-    put_block(bytes, optimizer.data(), optimizer.size());
+    contents.optimizer = os.str();
   }
-
-  const std::string stem = checkpoint_stem(m.updates);
-  const fs::path ckpt = fs::path(dir) / (stem + ".ckpt");
-  const fs::path meta_path = fs::path(dir) / (stem + ".json");
-  nlohmann::json meta = {
-      {"format", kCheckpointFormat},
+  const nlohmann::json meta = {
+      {"format", nets::kCheckpointFormat},
       {"model", "vfn"},
       {"version", m.updates},
       {"updates", m.updates},
       {"target_version", m.target_version},
       {"skipped_updates", m.skipped},
-      {"shape", shape_json(m.shape)},
+      {"shape", nets::shape_json(m.shape)},
       {"config", to_json(m.config)},
-      {"config_hash", hex64(config_hash(m.config, m.shape))},
-      {"checkpoint_file", ckpt.filename().string()},
-      {"checkpoint_bytes", bytes.size()},
-      {"checkpoint_checksum", hex64(fnv1a64(bytes.data(), bytes.size()))},
-      {"checksum_algorithm", "fnv1a64"},
+      {"config_hash", nets::hex64(config_hash(m.config, m.shape))},
       {"created_unix", static_cast<int64_t>(std::time(nullptr))},
       {"metrics", metadata},
   };
-  // The data file first, then the metadata that names it: the .json is the commit record.
-  write_file_atomic(ckpt.string(), bytes.data(), bytes.size());
-  try {
-    const std::string text = meta.dump(2) + "\n";
-    write_file_atomic(meta_path.string(), text.data(), text.size());
-  } catch (...) {
-    fs::remove(ckpt, ec);
-    throw;
-  }
+  const std::string meta_path = nets::write_checkpoint(dir, m.updates, contents, meta);
 
   // Retention: drop the oldest beyond keep_checkpoints (metadata first, so a half-deleted one is
   // simply invisible).
-  const auto all = list_checkpoints(dir);
+  std::error_code ec;
+  const auto all = nets::list_checkpoints(dir);
   for (size_t i = static_cast<size_t>(m.config.keep_checkpoints); i < all.size(); ++i) {
     fs::remove(all[i].second, ec);
     fs::path data = all[i].second;
     data.replace_extension(".ckpt");
     fs::remove(data, ec);
   }
-  return meta_path.string();
+  return meta_path;
 }
 
 bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) {
   Impl& m = *impl_;
-  for (const auto& [updates, meta_path] : list_checkpoints(dir)) {
+  for (const auto& [updates, meta_path] : nets::list_checkpoints(dir)) {
     try {
-      const std::vector<uint8_t> meta_bytes = read_file(meta_path.string());
-      const nlohmann::json meta = nlohmann::json::parse(meta_bytes.begin(), meta_bytes.end());
-      if (meta.at("format").get<int>() != kCheckpointFormat)
-        throw std::runtime_error("unsupported checkpoint format " + meta.at("format").dump());
-      if (meta.at("shape") != shape_json(m.shape))
-        throw ShapeMismatch("checkpoint " + meta_path.string() + " is for network shape " + meta.at("shape").dump() +
-                            ", this trainer has " + shape_json(m.shape).dump());
-      const fs::path data_path = meta_path.parent_path() / meta.at("checkpoint_file").get<std::string>();
-      const std::vector<uint8_t> bytes = read_file(data_path.string());
-      if (bytes.size() != meta.at("checkpoint_bytes").get<uint64_t>() ||
-          hex64(fnv1a64(bytes.data(), bytes.size())) != meta.at("checkpoint_checksum").get<std::string>())
-        throw std::runtime_error("checksum mismatch in " + data_path.string());
-      const Container c = parse_container(bytes);
-      const StagedWeights online = stage_weights(m.online, c.online);
-      const StagedWeights target = stage_weights(m.target, c.target);
+      const nets::Checkpoint ck = nets::read_checkpoint(meta_path, m.shape);
+      const nlohmann::json& meta = ck.meta;
+      const nets::CheckpointContents& c = ck.contents;
+      const nets::StagedWeights online = nets::stage_weights(m.online, c.online);
+      const nets::StagedWeights target = nets::stage_weights(m.target, c.target);
       // A fresh optimizer over the same parameter tensors takes the saved moments; it replaces
       // the current one only once the whole checkpoint has loaded.
       std::unique_ptr<torch::optim::Adam> adam = m.make_optimizer();
@@ -362,23 +250,23 @@ bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* 
         archive.load_from(is, m.device);
         adam->load(archive);
       }
-      apply_weights(m.online, online);
-      apply_weights(m.target, target);
+      nets::apply_weights(m.online, online);
+      nets::apply_weights(m.target, target);
       m.adam = std::move(adam);
       m.updates = meta.at("updates").get<int64_t>();
       m.target_version = meta.at("target_version").get<int64_t>();
       m.skipped = meta.value("skipped_updates", int64_t{0});
-      const std::string hash = hex64(config_hash(m.config, m.shape));
+      const std::string hash = nets::hex64(config_hash(m.config, m.shape));
       if (meta.value("config_hash", std::string()) != hash)
-        log::warn("checkpoint ", meta_path.string(), " was written with another DQN config (hash ",
+        log::warn("checkpoint ", meta_path, " was written with another DQN config (hash ",
                   meta.value("config_hash", std::string("?")), ", now ", hash, "); resuming with the current one");
       if (metadata != nullptr) *metadata = meta;
-      log::info("resumed VFN trainer from ", meta_path.string(), " at update ", m.updates);
+      log::info("resumed VFN trainer from ", meta_path, " at update ", m.updates);
       return true;
-    } catch (const ShapeMismatch&) {
+    } catch (const nets::CheckpointShapeMismatch&) {
       throw;
     } catch (const std::exception& e) {
-      log::error("checkpoint ", meta_path.string(), " (update ", updates, ") is unusable: ", e.what(),
+      log::error("checkpoint ", meta_path, " (update ", updates, ") is unusable: ", e.what(),
                  "; trying the previous one");
     }
   }

@@ -18,12 +18,10 @@ const char* to_string(PushResult r) {
   return "?";
 }
 
-ReplayBuffer::ReplayBuffer(const NetworkShape& shape, const ReplayConfig& config)
-    : shape_(shape), config_(config) {
-  plan_vfn(shape);  // validates the shape
+ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& config)
+    : shape_(shape), config_(config), codec_(config.frame_value_max) {
+  nets::plan_vfn(shape);  // validates the shape
   if (config.capacity < 1) throw std::invalid_argument("replay capacity must be >= 1");
-  if (!(config.frame_value_max > 0.0) || !std::isfinite(config.frame_value_max))
-    throw std::invalid_argument("replay frame_value_max must be > 0");
   frame_bytes_ = static_cast<size_t>(shape.frame_floats());
   const size_t cap = static_cast<size_t>(config.capacity);
   // Default-initialised: pages are committed by the OS only as frames are written.
@@ -34,10 +32,9 @@ ReplayBuffer::ReplayBuffer(const NetworkShape& shape, const ReplayConfig& config
   while (leaves_ < cap) leaves_ <<= 1;
   tree_.assign(2 * leaves_, 0.0);
   streams_.reserve(cap);
-  for (int i = 0; i < 256; ++i) dequant_[i] = static_cast<float>(i * config.frame_value_max / 255.0);
 }
 
-size_t ReplayBuffer::bytes_for(const NetworkShape& shape, int capacity) {
+size_t ReplayBuffer::bytes_for(const nets::NetworkShape& shape, int capacity) {
   size_t leaves = 1;
   while (leaves < static_cast<size_t>(capacity)) leaves <<= 1;
   const size_t cap = static_cast<size_t>(capacity);
@@ -69,17 +66,38 @@ PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, int ac
 
 PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
                               float reward, bool done, bool unsafe) {
+  if (frame == nullptr || frame_floats != frame_bytes_) {
+    ++counters_.pushes;
+    ++counters_.rejected[static_cast<int>(PushResult::kBadFrameSize)];
+    return PushResult::kBadFrameSize;
+  }
+  return push_frame(stream, t, frame, nullptr, action, reward, done, unsafe);
+}
+
+PushResult ReplayBuffer::push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
+                                      float reward, bool done, bool unsafe) {
+  if (frame == nullptr || frame_bytes != frame_bytes_) {
+    ++counters_.pushes;
+    ++counters_.rejected[static_cast<int>(PushResult::kBadFrameSize)];
+    return PushResult::kBadFrameSize;
+  }
+  return push_frame(stream, t, nullptr, frame, action, reward, done, unsafe);
+}
+
+PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, const uint8_t* encoded, int action,
+                                    float reward, bool done, bool unsafe) {
   ++counters_.pushes;
   auto reject = [this](PushResult r) {
     ++counters_.rejected[static_cast<int>(r)];
     return r;
   };
-  if (frame == nullptr || frame_floats != frame_bytes_) return reject(PushResult::kBadFrameSize);
   if (action < 0 || action >= shape_.actions) return reject(PushResult::kBadAction);
   if (!std::isfinite(reward)) return reject(PushResult::kNonFinite);
   if (t < 0) return reject(PushResult::kBadStep);
-  for (size_t i = 0; i < frame_bytes_; ++i)
-    if (!std::isfinite(frame[i])) return reject(PushResult::kNonFinite);
+  if (frame != nullptr) {
+    for (size_t i = 0; i < frame_bytes_; ++i)
+      if (!std::isfinite(frame[i])) return reject(PushResult::kNonFinite);
+  }
 
   auto it = streams_.find(stream);
   if (it != streams_.end() && !frame_live(it->second.frame)) {  // its frames are gone: start afresh
@@ -94,7 +112,7 @@ PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t
   const TransitionInfo info{stream, t, action, reward, done, unsafe};
   const bool terminal = done || unsafe;
   if (it == streams_.end()) {
-    const Link f = store_frame(frame, Link{});
+    const Link f = store_frame(frame, encoded, Link{});
     const Link tr = store_transition(f, info, terminal);
     streams_.emplace(stream, StreamState{t, f, unsafe ? Link{} : tr, !unsafe});
   } else {
@@ -108,7 +126,7 @@ PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t
       }
     } else {
       const bool consecutive = t == st.last_t + 1;
-      const Link f = store_frame(frame, consecutive ? st.frame : Link{});
+      const Link f = store_frame(frame, encoded, consecutive ? st.frame : Link{});
       if (trans_live(st.pending) && !trans_[st.pending.slot].ready) {
         if (consecutive) {
           trans_[st.pending.slot].next = f;
@@ -125,7 +143,7 @@ PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t
   return PushResult::kStored;
 }
 
-ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, Link prev) {
+ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, const uint8_t* encoded, Link prev) {
   const uint32_t slot = static_cast<uint32_t>(frame_head_ % config_.capacity);
   FrameMeta& m = frames_[slot];
   if (m.gen != 0) {
@@ -139,15 +157,10 @@ ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, Link prev) {
   m.gen = ++frame_head_;
   m.prev = prev;
   uint8_t* px = pixels_.get() + static_cast<size_t>(slot) * frame_bytes_;
-  const float scale = static_cast<float>(255.0 / config_.frame_value_max);
-  const float vmax = static_cast<float>(config_.frame_value_max);
-  for (size_t i = 0; i < frame_bytes_; ++i) {
-    float v = frame[i];
-    if (v < 0.0f || v > vmax) {
-      ++counters_.clipped_values;
-      v = std::clamp(v, 0.0f, vmax);
-    }
-    px[i] = static_cast<uint8_t>(std::lround(v * scale));
+  if (encoded != nullptr) {
+    std::memcpy(px, encoded, frame_bytes_);
+  } else {
+    counters_.clipped_values += codec_.encode(frame, frame_bytes_, px);
   }
   return Link{slot, m.gen};
 }
@@ -234,7 +247,7 @@ void ReplayBuffer::write_stack(Link last, float* out) const {
   for (int k = 0; k < n; ++k) {
     const uint8_t* px = pixels_.get() + static_cast<size_t>(s[k]) * frame_bytes_;
     float* o = out + static_cast<size_t>(k) * frame_bytes_;
-    for (size_t i = 0; i < frame_bytes_; ++i) o[i] = dequant_[px[i]];
+    codec_.decode(px, frame_bytes_, o);
   }
 }
 

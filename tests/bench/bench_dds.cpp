@@ -136,7 +136,7 @@ int run(int argc, char** argv) {
     for (long v = 0; v < count; ++v) {
       const uint64_t t = now_ns();
       std::memcpy(blob.data(), &t, sizeof t);
-      const uint64_t sum = net::word_checksum64(blob.data(), blob.size());
+      const uint64_t sum = xxh3_64(blob.data(), blob.size());
       const uint32_t chunks = static_cast<uint32_t>((blob.size() + chunk - 1) / chunk);
       const size_t size = (blob.size() + chunks - 1) / chunks;
       for (uint32_t c = 0; c < chunks; ++c) {

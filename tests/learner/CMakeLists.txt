@@ -7,8 +7,9 @@ if(FORESIGHT_BUILD_TESTS)
     test_q_policy.cpp
     test_replay_buffer.cpp
     test_dqn_trainer.cpp
-    test_checkpoint.cpp)
-  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/src)
+    test_checkpoint.cpp
+    test_schedule.cpp)
+  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/nets/src)
   target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(foresight_learner_tests PRIVATE foresight_learn foresight_nets ${TORCH_LIBRARIES}
                                                         GTest::gtest GTest::gtest_main)

@@ -6,7 +6,7 @@
 // (4x3x32x128), 1 = paper (1x10x64x500, 2 iterations), 2 = fast raster with summed layers.
 #include "foresight/common/random.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
-#include "foresight/learner/q_policy.hpp"
+#include "foresight/nets/q_policy.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 
 #include <benchmark/benchmark.h>
@@ -18,7 +18,7 @@ using namespace foresight::learner;
 
 namespace {
 
-Batch random_batch(const NetworkShape& shape, int size, uint64_t seed) {
+Batch random_batch(const nets::NetworkShape& shape, int size, uint64_t seed) {
   RandomStream rng(seed, 1);
   Batch b;
   b.shape = shape;
@@ -35,11 +35,11 @@ Batch random_batch(const NetworkShape& shape, int size, uint64_t seed) {
   return b;
 }
 
-NetworkShape shape_arg(int64_t which) {
+nets::NetworkShape shape_arg(int64_t which) {
   switch (which) {
-    case 0: return fast_network_shape();                   // 4 x 3 x 32 x 128
-    case 1: return paper_network_shape();                  // 1 x 10 x 64 x 500
-    default: return NetworkShape{1, 3, 32, 128, 5};        // fast raster, layers summed
+    case 0: return nets::fast_network_shape();                   // 4 x 3 x 32 x 128
+    case 1: return nets::paper_network_shape();                  // 1 x 10 x 64 x 500
+    default: return nets::NetworkShape{1, 3, 32, 128, 5};        // fast raster, layers summed
   }
 }
 
@@ -52,7 +52,7 @@ const char* shape_label(int64_t which) {
 }
 
 void BM_DqnUpdate(benchmark::State& state) {
-  const NetworkShape shape = shape_arg(state.range(0));
+  const nets::NetworkShape shape = shape_arg(state.range(0));
   DqnTrainer trainer(shape, DqnConfig{}, "cpu", 1);
   const Batch batch = random_batch(shape, 64, 2);
   trainer.update(batch);  // warm-up: allocator, Adam state
@@ -66,8 +66,8 @@ BENCHMARK(BM_DqnUpdate)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealT
 BENCHMARK(BM_DqnUpdate)->Arg(1)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 void BM_QValuesBatch1(benchmark::State& state) {
-  const NetworkShape shape = shape_arg(state.range(0));
-  QPolicy policy(shape, "cpu");
+  const nets::NetworkShape shape = shape_arg(state.range(0));
+  nets::QPolicy policy(shape, "cpu");
   const Batch batch = random_batch(shape, 1, 3);
   float q[5];
   for (auto _ : state) {
@@ -80,7 +80,7 @@ void BM_QValuesBatch1(benchmark::State& state) {
 BENCHMARK(BM_QValuesBatch1)->Arg(0)->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 void BM_ReplaySample(benchmark::State& state) {
-  const NetworkShape shape = shape_arg(state.range(0));
+  const nets::NetworkShape shape = shape_arg(state.range(0));
   ReplayBuffer replay(shape, ReplayConfig{8000, 1.0});
   RandomStream rng(4);
   std::vector<float> frame(static_cast<size_t>(shape.frame_floats()));

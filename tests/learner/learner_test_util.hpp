@@ -2,7 +2,7 @@
 #pragma once
 
 #include "foresight/common/random.hpp"
-#include "foresight/learner/network_shape.hpp"
+#include "foresight/nets/network_shape.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 
 #include <unistd.h>
@@ -14,7 +14,7 @@
 namespace foresight::learner::testing {
 
 /// The smallest shape every layer can be planned for: conv1 spans 8x8, all later layers clamp.
-inline NetworkShape tiny_shape(int frames = 2) { return NetworkShape{1, frames, 8, 8, 5}; }
+inline nets::NetworkShape tiny_shape(int frames = 2) { return nets::NetworkShape{1, frames, 8, 8, 5}; }
 
 inline std::vector<float> random_floats(size_t n, RandomStream& rng) {
   std::vector<float> v(n);
@@ -23,7 +23,7 @@ inline std::vector<float> random_floats(size_t n, RandomStream& rng) {
 }
 
 /// A batch of random stacks in [0, 1] with random actions, rewards and dones.
-inline Batch random_batch(const NetworkShape& shape, int size, uint64_t seed) {
+inline Batch random_batch(const nets::NetworkShape& shape, int size, uint64_t seed) {
   RandomStream rng(seed, 1);
   Batch b;
   b.shape = shape;

@@ -2,7 +2,7 @@
 // schedule, non-finite losses, the config reader.
 #include "foresight/common/config.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
-#include "foresight/learner/q_policy.hpp"
+#include "foresight/nets/q_policy.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 #include "learner_test_util.hpp"
 
@@ -22,7 +22,7 @@ namespace {
 /// Q(0,1) = 0.95, Q(0,other) = -0.0975, Q(1,3) = 1, Q(1,other) = -0.05.
 struct ChainMdp {
   static constexpr float kFrameValue[2] = {0.2f, 0.8f};
-  NetworkShape shape = tiny_shape(2);
+  nets::NetworkShape shape = tiny_shape(2);
 
   std::vector<float> frame(int state) const { return std::vector<float>(shape.frame_floats(), kFrameValue[state]); }
   std::vector<float> stack(int previous, int state) const {
@@ -91,7 +91,7 @@ TEST(DqnTrainer, learnsTheOptimalActionsOfATwoStateChain) {
   const double last = std::accumulate(losses.end() - 50, losses.end(), 0.0) / 50;
   EXPECT_LT(last, 0.3 * first) << "first " << first << " last " << last;
   EXPECT_EQ(trainer.updates(), 500);
-  QPolicy policy(mdp.shape, "cpu");
+  nets::QPolicy policy(mdp.shape, "cpu");
   policy.load_weights(trainer.online_weights());
   EXPECT_EQ(policy.greedy(mdp.stack(0, 0).data()), 1);
   EXPECT_EQ(policy.greedy(mdp.stack(0, 1).data()), 3);
@@ -203,6 +203,4 @@ TEST(DqnConfig, readsValidatedKeysWithPaperDefaults) {
   EXPECT_THROW(read_dqn_config(ConfigSection(&range, "test.json", "dqn")), ConfigError);
   const nlohmann::json type = {{"loss", "l1"}};
   EXPECT_THROW(read_dqn_config(ConfigSection(&type, "test.json", "dqn")), ConfigError);
-  const nlohmann::json replay = {{"capacity", 100}};
-  EXPECT_EQ(read_replay_config(ConfigSection(&replay, "test.json", "replay")).capacity, 100);
 }

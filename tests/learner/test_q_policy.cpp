@@ -1,7 +1,7 @@
 // QPolicy: what an actor runs with the weights the trainer publishes.
 #include "foresight/learner/dqn_trainer.hpp"
-#include "foresight/learner/q_policy.hpp"
-#include "foresight/learner/weights.hpp"
+#include "foresight/nets/q_policy.hpp"
+#include "foresight/nets/weights.hpp"
 #include "learner_test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -16,7 +16,7 @@ using namespace foresight::learner::testing;
 
 namespace {
 
-std::vector<float> q_of(QPolicy& p, const std::vector<float>& stacks, int batch) {
+std::vector<float> q_of(nets::QPolicy& p, const std::vector<float>& stacks, int batch) {
   std::vector<float> q(static_cast<size_t>(batch) * p.shape().actions);
   p.q_values(stacks.data(), batch, q.data());
   return q;
@@ -26,11 +26,11 @@ std::vector<float> q_of(QPolicy& p, const std::vector<float>& stacks, int batch)
 
 TEST(QPolicy, givesTheTrainersOnlineQValuesAfterLoadingItsWeights) {
   // Generate: a trainer a few updates in, and a policy on another initialisation.
-  const NetworkShape shape = fast_network_shape();
+  const nets::NetworkShape shape = nets::fast_network_shape();
   DqnTrainer trainer(shape, DqnConfig{}, "cpu", 3);
   const Batch batch = random_batch(shape, 8, 1);
   for (int i = 0; i < 2; ++i) trainer.update(batch);
-  QPolicy policy(shape, "cpu");
+  nets::QPolicy policy(shape, "cpu");
   EXPECT_EQ(policy.version(), -1);
   RandomStream rng(9);
   const std::vector<float> stacks = random_floats(static_cast<size_t>(3 * shape.stack_floats()), rng);
@@ -45,8 +45,8 @@ TEST(QPolicy, givesTheTrainersOnlineQValuesAfterLoadingItsWeights) {
 }
 
 TEST(QPolicy, greedyIsTheArgmaxOfQValues) {
-  const NetworkShape shape = tiny_shape(3);
-  QPolicy policy(shape, "cpu");
+  const nets::NetworkShape shape = tiny_shape(3);
+  nets::QPolicy policy(shape, "cpu");
   RandomStream rng(5);
   for (int i = 0; i < 10; ++i) {
     const std::vector<float> stack = random_floats(static_cast<size_t>(shape.stack_floats()), rng);
@@ -58,9 +58,9 @@ TEST(QPolicy, greedyIsTheArgmaxOfQValues) {
 
 TEST(QPolicy, rejectsMalformedBlobsAndKeepsItsWeights) {
   // Generate
-  const NetworkShape shape = tiny_shape();
+  const nets::NetworkShape shape = tiny_shape();
   DqnTrainer trainer(shape, DqnConfig{}, "cpu", 1);
-  QPolicy policy(shape, "cpu");
+  nets::QPolicy policy(shape, "cpu");
   const std::vector<uint8_t> good = trainer.online_weights();
   policy.load_weights(good);
   RandomStream rng(2);
@@ -74,8 +74,8 @@ TEST(QPolicy, rejectsMalformedBlobsAndKeepsItsWeights) {
   bad.back()[good.size() / 3] ^= 0x01;  // one flipped bit
   bad.push_back(DqnTrainer(tiny_shape(4), DqnConfig{}, "cpu", 1).online_weights());  // other shape
   {  // well-formed, right shapes, but a NaN in the last parameter
-    const WeightsView v = parse_weights(good);
-    WeightsWriter w(99, static_cast<uint32_t>(v.parameters.size()));
+    const nets::WeightsView v = nets::parse_weights(good);
+    nets::WeightsWriter w(99, static_cast<uint32_t>(v.parameters.size()));
     for (const auto& p : v.parameters) {
       std::vector<float> data(static_cast<size_t>(p.numel));
       std::memcpy(data.data(), p.data, data.size() * sizeof(float));
@@ -93,14 +93,14 @@ TEST(QPolicy, rejectsMalformedBlobsAndKeepsItsWeights) {
 }
 
 TEST(QPolicy, deviceSelection) {
-  EXPECT_TRUE(default_device() == "cpu" || default_device() == "cuda");
-  EXPECT_THROW(QPolicy(tiny_shape(), "tpu-of-dreams"), std::invalid_argument);
-  EXPECT_THROW(QPolicy(tiny_shape(), ""), std::invalid_argument);
-  if (default_device() == "cpu") {
-    EXPECT_THROW(QPolicy(tiny_shape(), "cuda"), std::invalid_argument);
+  EXPECT_TRUE(nets::default_device() == "cpu" || nets::default_device() == "cuda");
+  EXPECT_THROW(nets::QPolicy(tiny_shape(), "tpu-of-dreams"), std::invalid_argument);
+  EXPECT_THROW(nets::QPolicy(tiny_shape(), ""), std::invalid_argument);
+  if (nets::default_device() == "cpu") {
+    EXPECT_THROW(nets::QPolicy(tiny_shape(), "cuda"), std::invalid_argument);
   } else {
-    QPolicy gpu(tiny_shape(), "cuda");
-    QPolicy cpu(tiny_shape(), "cpu");
+    nets::QPolicy gpu(tiny_shape(), "cuda");
+    nets::QPolicy cpu(tiny_shape(), "cpu");
     cpu.load_weights(DqnTrainer(tiny_shape(), DqnConfig{}, "cpu", 1).online_weights());
     gpu.load_weights(DqnTrainer(tiny_shape(), DqnConfig{}, "cpu", 1).online_weights());
     RandomStream rng(1);
@@ -108,8 +108,8 @@ TEST(QPolicy, deviceSelection) {
     const auto a = q_of(cpu, s, 1), b = q_of(gpu, s, 1);
     for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-4);
   }
-  EXPECT_THROW(QPolicy(NetworkShape{1, 0, 8, 8, 5}, "cpu"), std::invalid_argument);
-  QPolicy p(tiny_shape(), "cpu");
+  EXPECT_THROW(nets::QPolicy(nets::NetworkShape{1, 0, 8, 8, 5}, "cpu"), std::invalid_argument);
+  nets::QPolicy p(tiny_shape(), "cpu");
   float q[5];
   EXPECT_THROW(p.q_values(nullptr, 1, q), std::invalid_argument);
 }

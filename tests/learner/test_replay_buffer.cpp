@@ -14,7 +14,7 @@ using namespace foresight::learner;
 
 namespace {
 
-const NetworkShape kShape{2, 3, 4, 5, 5};  // 2 channels, 3 frames, 4 x 5 px
+const nets::NetworkShape kShape{2, 3, 4, 5, 5};  // 2 channels, 3 frames, 4 x 5 px
 
 /// A frame whose every value is code/255 (exact after 8-bit storage).
 std::vector<float> frame_of(int code) { return std::vector<float>(kShape.frame_floats(), code / 255.0f); }
@@ -55,7 +55,7 @@ TEST(ReplayBuffer, storesEachFrameOnce) {
 }
 
 TEST(ReplayBuffer, paperPresetFitsTheMemoryBudget) {
-  const NetworkShape paper_vm{4, 3, 64, 500, 5};  // the paper raster with 4 layers
+  const nets::NetworkShape paper_vm{4, 3, 64, 500, 5};  // the paper raster with 4 layers
   const size_t bytes = ReplayBuffer::bytes_for(paper_vm, 8000);
   EXPECT_GE(bytes, 8000u * 128000u);  // 1.024 GB of 8-bit frames
   EXPECT_LE(bytes, 2000000000u);

@@ -37,6 +37,9 @@ struct ObservationConfig {
 
   int channels() const { return summed ? 1 : kLayerCount; }
   size_t frame_floats() const { return static_cast<size_t>(channels()) * width * height; }
+  /// The largest value a VM pixel can take: 1 per layer (markings are 1, speeds are mapped to
+  /// [0, 1]); summed layers add up to kLayerCount. The frame codec's value_max.
+  double frame_value_max() const { return summed ? static_cast<double>(kLayerCount) : 1.0; }
   static constexpr int kColumns = 5;  ///< K columns: presence, x, y, v, psi
   int k_rows() const { return 1 + neighbours; }
 };

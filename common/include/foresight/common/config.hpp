@@ -33,6 +33,9 @@ class ConfigSection {
   std::string text(const std::string& key, const std::string& def);
   std::string choice(const std::string& key, const std::string& def, const std::vector<std::string>& allowed);
   std::vector<double> numbers(const std::string& key, const std::vector<double>& def, double lo, double hi);
+  /// A non-empty array of strings, each one of `allowed`.
+  std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& def,
+                                   const std::vector<std::string>& allowed);
   /// A nested section; an absent key gives an empty section (all defaults).
   ConfigSection section(const std::string& key);
   bool has(const std::string& key) const;
@@ -44,10 +47,11 @@ class ConfigSection {
 
   const std::string& file() const { return file_; }
   std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  /// Throws ConfigError "FILE: key 'PATH.KEY': what".
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
 
  private:
   const nlohmann::json* get(const std::string& key);
-  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
 
   const nlohmann::json* node_;
   std::string file_;

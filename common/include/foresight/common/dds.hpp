@@ -4,6 +4,7 @@
 #pragma once
 
 #include "foresight/common/checksum.hpp"
+#include "foresight/common/chunks.hpp"
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -54,25 +55,6 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::vector<eprosima::fastdds::dds::TypeSupport> types_;
-};
-
-using foresight::fnv1a64;  // common/checksum.hpp
-using foresight::word_checksum64;  // the checksum of weight blobs on the wire
-
-/// Splits a weights blob into chunks of at most chunk_bytes and reassembles them.
-struct ChunkAssembler {
-  int64_t version = -1;
-  uint32_t chunks = 0;
-  uint64_t total_bytes = 0, checksum = 0;
-  std::vector<uint8_t> data;
-  std::vector<uint8_t> have;
-  uint32_t received = 0;
-  int64_t completed_version = -1;
-  uint64_t corrupt = 0;  ///< complete versions whose checksum did not match
-
-  /// Feeds one chunk; returns true when `out` holds a complete, verified blob of a newer version.
-  bool add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_count, uint64_t total, uint64_t sum,
-           const std::vector<uint8_t>& bytes, std::vector<uint8_t>* out);
 };
 
 }  // namespace foresight::net

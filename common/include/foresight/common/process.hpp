@@ -34,6 +34,14 @@ inline double monotonic_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+/// Sleeps so that `done` steps started at `t0` take at least done / per_s seconds (per_s <= 0:
+/// no pacing); at most 1 s at a time.
+inline void pace(double per_s, double t0, long long done) {
+  if (per_s <= 0) return;
+  const double wait = t0 + static_cast<double>(done) / per_s - monotonic_seconds();
+  if (wait > 0) usleep(static_cast<useconds_t>((wait < 1.0 ? wait : 1.0) * 1e6));
+}
+
 inline std::string host_name() {
   char buf[256] = {0};
   if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";

@@ -3,8 +3,8 @@
 // atomic checkpoints that can be resumed. libtorch stays behind a pimpl.
 #pragma once
 
-#include "foresight/common/config.hpp"
-#include "foresight/learner/network_shape.hpp"
+#include "foresight/learner/dqn_config.hpp"
+#include "foresight/nets/network_shape.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 
 #include <nlohmann/json.hpp>
@@ -16,31 +16,6 @@
 #include <vector>
 
 namespace foresight::learner {
-
-enum class DqnLoss { kHuber, kMse };
-
-/// Defaults: paper Table "Simulation parameters" (Adam lr 5e-4, batch 64, gamma 0.95, target
-/// update 300); Huber loss and gradient clipping as in the DQN literature (the paper is silent).
-struct DqnConfig {
-  double learning_rate = 5e-4;  ///< Adam step size
-  double adam_epsilon = 1e-8;
-  int batch_size = 64;          ///< transitions per update (what the caller samples)
-  double gamma = 0.95;          ///< discount per policy step (1 s)
-  int target_update = 300;      ///< updates between hard copies w- = w+
-  DqnLoss loss = DqnLoss::kHuber;
-  double huber_delta = 1.0;     ///< Huber transition point (smooth L1 beta), in reward units
-  double grad_clip_norm = 10.0; ///< max global L2 norm of the gradient; 0 = no clipping
-  bool double_dqn = true;       ///< false: vanilla DQN target max_a Q_target(s', a)
-  int keep_checkpoints = 3;     ///< checkpoints kept in a directory (older ones deleted)
-};
-
-/// Reads a "dqn" section: learning_rate, adam_epsilon, batch_size, gamma, target_update,
-/// loss ("huber"|"mse"), huber_delta, grad_clip_norm, double_dqn, keep_checkpoints; unknown keys
-/// are a ConfigError (the section is finished here).
-DqnConfig read_dqn_config(ConfigSection section);
-nlohmann::json to_json(const DqnConfig& config);
-/// FNV-1a 64 of the training-relevant config and the shape (keep_checkpoints excluded).
-uint64_t config_hash(const DqnConfig& config, const NetworkShape& shape);
 
 /// Thrown by DqnTrainer::update when the loss or the gradient norm is NaN or infinite; the
 /// update was not applied.
@@ -59,7 +34,7 @@ class DqnTrainer {
  public:
   /// Seeds libtorch's global generator with `seed` before initialising w+ (w- = w+). Throws
   /// std::invalid_argument for an unknown/unavailable device or an invalid shape.
-  DqnTrainer(const NetworkShape& shape, const DqnConfig& config, const std::string& device,
+  DqnTrainer(const nets::NetworkShape& shape, const DqnConfig& config, const std::string& device,
              uint64_t seed);
   ~DqnTrainer();
   DqnTrainer(DqnTrainer&&) noexcept;
@@ -75,7 +50,7 @@ class DqnTrainer {
   /// Q-values of the online network, same layout as QPolicy::q_values.
   void q_values(const float* stacks, int batch, float* out);
 
-  /// Weight blobs (foresight/learner/weights.hpp) with version = updates() for w+ and the
+  /// Weight blobs (foresight/nets/weights.hpp) with version = updates() for w+ and the
   /// update count of the last hard copy for w-.
   std::vector<uint8_t> online_weights() const;
   std::vector<uint8_t> target_weights() const;
@@ -86,7 +61,7 @@ class DqnTrainer {
   int64_t updates() const;
   int64_t skipped_updates() const;  ///< updates refused for a non-finite loss
   int64_t parameter_count() const;
-  const NetworkShape& shape() const;
+  const nets::NetworkShape& shape() const;
   const DqnConfig& config() const;
   std::string device() const;
 

@@ -5,8 +5,9 @@
 // Not thread-safe: the learner process serialises pushes and samples.
 #pragma once
 
+#include "foresight/common/frame_codec.hpp"
 #include "foresight/common/random.hpp"
-#include "foresight/learner/network_shape.hpp"
+#include "foresight/nets/network_shape.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -24,11 +25,8 @@ namespace foresight::learner {
 
 struct ReplayConfig {
   int capacity = 8000;            ///< transitions (and frame slots) kept; paper default 8,000
-  double frame_value_max = 1.0;   ///< frame value stored as 255; values are clipped to [0, max]
+  double frame_value_max = 1.0;   ///< the frame codec's value_max (ObservationConfig::frame_value_max)
 };
-
-/// Reads a "replay" section (capacity, frame_value_max); unknown keys are a ConfigError.
-ReplayConfig read_replay_config(ConfigSection section);
 
 /// What a sampling-weight function sees of a transition.
 struct TransitionInfo {
@@ -43,7 +41,7 @@ struct TransitionInfo {
 /// A sampled minibatch, row-major. states/next_states: size x frames x [C][H][W] (the layout
 /// QPolicy::q_values and DqnTrainer take); next_states rows of terminal transitions are zeros.
 struct Batch {
-  NetworkShape shape{0, 0, 0, 0, 0};
+  nets::NetworkShape shape{0, 0, 0, 0, 0};
   int size = 0;
   std::vector<float> states;
   std::vector<float> next_states;
@@ -72,7 +70,7 @@ struct ReplayStats {
 class ReplayBuffer {
  public:
   /// Throws std::invalid_argument for an invalid shape, capacity < 1 or frame_value_max <= 0.
-  ReplayBuffer(const NetworkShape& shape, const ReplayConfig& config = {});
+  ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& config = {});
 
   /// Stores the observation s_t of `stream` with the action taken and the reward received at
   /// s_t. Transition t becomes sampleable when frame t+1 of the same stream arrives, or at once
@@ -84,6 +82,11 @@ class ReplayBuffer {
   /// Same, checking that the frame has `frame_floats` = C*H*W floats.
   PushResult push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
                   float reward, bool done, bool unsafe);
+  /// Same with a frame already encoded by codec() (the actor's bytes, as they arrive): stored as
+  /// it is, `frame_bytes` must be C*H*W.
+  PushResult push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
+                          float reward, bool done, bool unsafe);
+  const FrameCodec& codec() const { return codec_; }
 
   /// Draws `batch` transitions with replacement, with probability proportional to the sampling
   /// weight (uniform by default). Returns false (and leaves `out` empty) when nothing is
@@ -98,11 +101,11 @@ class ReplayBuffer {
   size_t size() const { return live_transitions_; }
   size_t sampleable() const { return sampleable_; }
   int capacity() const { return config_.capacity; }
-  const NetworkShape& shape() const { return shape_; }
+  const nets::NetworkShape& shape() const { return shape_; }
   uint64_t rejected() const;
   ReplayStats stats() const;
   /// Memory reserved for `capacity` transitions of `shape`: frames (1 byte per value) + metadata.
-  static size_t bytes_for(const NetworkShape& shape, int capacity);
+  static size_t bytes_for(const nets::NetworkShape& shape, int capacity);
 
  private:
   static constexpr uint32_t kNone = 0xffffffffu;
@@ -131,7 +134,9 @@ class ReplayBuffer {
 
   bool frame_live(const Link& l) const { return l.gen != 0 && frames_[l.slot].gen == l.gen; }
   bool trans_live(const Link& l) const { return l.gen != 0 && trans_[l.slot].gen == l.gen; }
-  Link store_frame(const float* frame, Link prev);
+  PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, int action, float reward,
+                        bool done, bool unsafe);
+  Link store_frame(const float* f32, const uint8_t* u8, Link prev);
   Link store_transition(Link frame, const TransitionInfo& info, bool ready);
   void make_ready(uint32_t slot);
   void invalidate(uint32_t slot);
@@ -140,7 +145,7 @@ class ReplayBuffer {
   void write_stack(Link last, float* out) const;
   void prune_streams();
 
-  NetworkShape shape_;
+  nets::NetworkShape shape_;
   ReplayConfig config_;
   size_t frame_bytes_;
   std::unique_ptr<uint8_t[]> pixels_;  // capacity x frame_bytes_, touched only as filled
@@ -155,7 +160,7 @@ class ReplayBuffer {
   size_t sampleable_ = 0;
   std::unordered_map<uint64_t, StreamState> streams_;
   std::function<double(const TransitionInfo&)> weight_;
-  float dequant_[256];
+  FrameCodec codec_;
   ReplayStats counters_;
 };
 

@@ -1,6 +1,6 @@
 #include "vfn.hpp"
 
-#include "foresight/learner/weights.hpp"
+#include "foresight/nets/weights.hpp"
 
 #include <torch/cuda.h>
 #include <torch/nn/functional/activation.h>
@@ -9,7 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace foresight::learner {
+namespace foresight::nets {
 namespace {
 
 torch::nn::Conv3dOptions conv_options(const Conv3dPlan& c) {
@@ -163,4 +163,4 @@ void copy_weights(Vfn& from, Vfn& to) {
   for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
 }
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

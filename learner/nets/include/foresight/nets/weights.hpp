@@ -2,9 +2,9 @@
 // QPolicy: a small self-describing little-endian format with a trailing checksum, so that a
 // truncated or corrupted blob is rejected before it touches a network.
 //
-//   u32 magic 'FSWB' (0x42575346)   u32 format version (1)   i64 policy version   u32 count
+//   u32 magic 'FSWB' (0x42575346)   u32 format version (2)   i64 policy version   u32 count
 //   count x { u32 name length, name bytes, u32 ndim, i64 dims[ndim], f32 data[prod(dims)] }
-//   u64 FNV-1a 64 of every byte before it
+//   u64 XXH3-64 of every byte before it (format 1, still read: FNV-1a 64)
 #pragma once
 
 #include "foresight/common/checksum.hpp"
@@ -14,11 +14,12 @@
 #include <string>
 #include <vector>
 
-namespace foresight::learner {
+namespace foresight::nets {
 
 constexpr uint32_t kWeightsMagic = 0x42575346u;  // "FSWB" read as little-endian bytes
-constexpr uint32_t kWeightsFormatVersion = 1;
-using foresight::fnv1a64;  // common/checksum.hpp: FNV-1a 64, chainable over chunks
+constexpr uint32_t kWeightsFormatVersion = 2;  ///< what WeightsWriter writes (XXH3-64 trailer)
+constexpr uint32_t kWeightsFormatFnv1a = 1;    ///< older blobs (FNV-1a 64 trailer), still parsed
+using foresight::xxh3_64;                      // common/checksum.hpp
 /// 16 lower-case hex digits.
 std::string hex64(uint64_t value);
 
@@ -56,4 +57,4 @@ inline WeightsView parse_weights(const std::vector<uint8_t>& bytes) {
   return parse_weights(bytes.data(), bytes.size());
 }
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

@@ -1,9 +1,9 @@
-#include "foresight/learner/network_shape.hpp"
+#include "foresight/nets/network_shape.hpp"
 
 #include <sstream>
 #include <stdexcept>
 
-namespace foresight::learner {
+namespace foresight::nets {
 namespace {
 
 constexpr int kHidden = 512;
@@ -79,4 +79,4 @@ std::string describe(const VfnPlan& plan) {
   return s.str();
 }
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

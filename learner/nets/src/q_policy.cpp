@@ -1,4 +1,4 @@
-#include "foresight/learner/q_policy.hpp"
+#include "foresight/nets/q_policy.hpp"
 
 #include "vfn.hpp"
 
@@ -10,7 +10,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace foresight::learner {
+namespace foresight::nets {
 
 std::string default_device() { return torch::cuda::is_available() ? "cuda" : "cpu"; }
 
@@ -68,4 +68,4 @@ const NetworkShape& QPolicy::shape() const { return impl_->shape; }
 std::string QPolicy::device() const { return impl_->device.str(); }
 int64_t QPolicy::parameter_count() const { return impl_->parameters; }
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

@@ -2,14 +2,14 @@
 // learner. libtorch stays behind a pimpl so that actor code compiles without its headers.
 #pragma once
 
-#include "foresight/learner/network_shape.hpp"
+#include "foresight/nets/network_shape.hpp"
 
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
-namespace foresight::learner {
+namespace foresight::nets {
 
 /// "cuda" when libtorch sees a CUDA device, else "cpu".
 std::string default_device();
@@ -46,4 +46,4 @@ class QPolicy {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

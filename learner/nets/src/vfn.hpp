@@ -2,7 +2,7 @@
 // it. Included only by learner sources and tests (torch headers stay out of public headers).
 #pragma once
 
-#include "foresight/learner/network_shape.hpp"
+#include "foresight/nets/network_shape.hpp"
 
 #include <torch/nn/module.h>
 #include <torch/nn/modules/conv.h>
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace foresight::learner {
+namespace foresight::nets {
 
 /// The authors' ConvNet3D (Conv3D+DQN / VFN): input (B, C, frames, H, W) float, output (B, actions).
 struct VfnImpl : torch::nn::Module {
@@ -56,4 +56,4 @@ void apply_weights(Vfn& net, const StagedWeights& staged);
 /// w_to = w_from (same shape).
 void copy_weights(Vfn& from, Vfn& to);
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

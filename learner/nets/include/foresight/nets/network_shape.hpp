@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <string>
 
-namespace foresight::learner {
+namespace foresight::nets {
 
 /// What the VFN sees: a stack of `frames` VelocityMap frames of `channels` x `height` x `width`
 /// pixels, and how many Q-values it returns (5 meta-actions: LANE_LEFT, IDLE, LANE_RIGHT,
@@ -66,4 +66,4 @@ VfnPlan plan_vfn(const NetworkShape& shape);
 /// A one-line description ("conv1 4->32 k(1,8,8) s(1,4,4) out(3,7,31); ...").
 std::string describe(const VfnPlan& plan);
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

@@ -1,10 +1,10 @@
-#include "foresight/learner/weights.hpp"
+#include "foresight/nets/weights.hpp"
 
 #include <cstring>
 #include <limits>
 #include <stdexcept>
 
-namespace foresight::learner {
+namespace foresight::nets {
 namespace {
 
 // The format is little-endian; so is every machine we build for (x86-64, aarch64).
@@ -87,7 +87,7 @@ void WeightsWriter::add(const std::string& name, const std::vector<int64_t>& sha
 
 std::vector<uint8_t> WeightsWriter::finish() {
   if (added_ != count_) throw std::logic_error("WeightsWriter: fewer parameters than announced");
-  put(bytes_, fnv1a64(bytes_.data(), bytes_.size()));
+  put(bytes_, xxh3_64(bytes_.data(), bytes_.size()));
   return std::move(bytes_);
 }
 
@@ -97,11 +97,15 @@ WeightsView parse_weights(const uint8_t* bytes, size_t size) {
   uint64_t stored;
   std::memcpy(&stored, bytes + size - sizeof(uint64_t), sizeof(uint64_t));
   const size_t body = size - sizeof(uint64_t);
-  if (fnv1a64(bytes, body) != stored) throw std::runtime_error("weights blob checksum mismatch");
+  uint32_t format;
+  std::memcpy(&format, bytes + sizeof(uint32_t), sizeof(uint32_t));
+  // Format 1 (checkpoints written before XXH3) carries FNV-1a 64; the layout is the same.
+  const uint64_t computed = format == kWeightsFormatFnv1a ? fnv1a64(bytes, body) : xxh3_64(bytes, body);
+  if (computed != stored) throw std::runtime_error("weights blob checksum mismatch");
   Reader r(bytes, body);
   if (r.get<uint32_t>("magic") != kWeightsMagic) throw std::runtime_error("not a weights blob (bad magic)");
-  const uint32_t format = r.get<uint32_t>("format version");
-  if (format != kWeightsFormatVersion)
+  r.get<uint32_t>("format version");
+  if (format != kWeightsFormatVersion && format != kWeightsFormatFnv1a)
     throw std::runtime_error("unsupported weights format version " + std::to_string(format));
   WeightsView view;
   view.version = r.get<int64_t>("version");
@@ -131,4 +135,4 @@ WeightsView parse_weights(const uint8_t* bytes, size_t size) {
   return view;
 }
 
-}  // namespace foresight::learner
+}  // namespace foresight::nets

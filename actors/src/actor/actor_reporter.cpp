@@ -1,0 +1,84 @@
+#include "actor_reporter.hpp"
+
+#include "foresight/common/atomic_file.hpp"
+#include "foresight/common/log.hpp"
+#include "foresight/common/process.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <nlohmann/json.hpp>
+
+namespace foresight::actor {
+
+ActorReporter::ActorReporter(uint32_t actor_id, double status_period_s, eprosima::fastdds::dds::DataWriter* episodes,
+                             eprosima::fastdds::dds::DataWriter* status)
+    : actor_(actor_id), period_s_(status_period_s), episodes_writer_(episodes), status_writer_(status) {}
+
+void ActorReporter::episode_done(const env::EpisodeMetrics& m, uint64_t episode, int64_t policy_version) {
+  msg::EpisodeSummary es;
+  es.actor(actor_);
+  es.episode(episode);
+  es.scenario(m.scenario);
+  es.behaviour(m.behaviour);
+  es.crashed(m.crashed);
+  es.dt_av(static_cast<float>(m.dt_av));
+  double ret = 0;
+  for (double r : m.returns) ret += r;
+  es.mean_return(static_cast<float>(m.returns.empty() ? 0 : ret / m.returns.size()));
+  es.length(static_cast<uint32_t>(m.steps));
+  es.mission(m.mission);
+  es.policy_version(policy_version);
+  episodes_writer_->write(&es);
+  ++episodes_;
+  recent_.add(m.crashed, m.dt_av);
+}
+
+void ActorReporter::maybe_publish_status(double now, double uptime, double epsilon, const PolicyRunner& policy,
+                                         const TransitionPublisher& out) {
+  if (last_ < 0) last_ = now - period_s_;  // the first status at once
+  if (now - last_ < period_s_) return;
+  const double dt = now - last_;
+  msg::ProcessStatus st;
+  st.role("actor");
+  st.host(host_name());
+  st.pid(static_cast<uint32_t>(getpid()));
+  st.actor(actor_);
+  st.time(uptime);
+  st.env_steps_per_s(static_cast<double>(policy_steps_ - last_policy_steps_) / dt);
+  st.transitions_per_s(static_cast<double>(agent_steps_ - last_agent_steps_) / dt);
+  st.transitions_total(out.sent_steps());
+  st.epsilon(epsilon);
+  st.version(policy.online_version());
+  st.buffered(out.held());
+  st.dropped(out.dropped());
+  st.recent_crash_percent(recent_.crash_percent());
+  st.recent_dt(recent_.mean_dt());
+  st.episodes(episodes_);
+  status_writer_->write(&st);
+  last_ = now;
+  last_policy_steps_ = policy_steps_;
+  last_agent_steps_ = agent_steps_;
+}
+
+void ActorReporter::write_stats(const std::string& path, const PolicyRunner& policy, const TransitionPublisher& out,
+                                WeightsInbox& inbox) const {
+  log::info("actor ", actor_, ": sent ", out.sent_batches(), " batches, ", out.sent_steps(), " steps, ", episodes_,
+            " episodes; dropped ", out.dropped(), ", still held ", out.held());
+  if (path.empty()) return;
+  const nlohmann::json stats{{"actor", actor_},
+                             {"batches", out.sent_batches()},
+                             {"steps", out.sent_steps()},
+                             {"episodes", episodes_},
+                             {"dropped", out.dropped()},
+                             {"held", out.held()},
+                             {"online_version", policy.online_version()},
+                             {"frozen_version", policy.frozen_version()},
+                             {"policy_steps", policy_steps_},
+                             {"corrupt_weights", inbox.corrupt()},
+                             {"versions_received", inbox.completed(1)}};
+  const std::string text = stats.dump(2) + "\n";
+  write_file_atomic(path, text.data(), text.size());
+}
+
+}  // namespace foresight::actor

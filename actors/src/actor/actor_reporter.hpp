@@ -1,0 +1,46 @@
+// What an actor tells others besides transitions: one EpisodeSummary per finished episode, its
+// ProcessStatus every status_period_s, and the --stats JSON at exit.
+#pragma once
+
+#include "policy_runner.hpp"
+#include "transition_publisher.hpp"
+
+#include "foresight/common/recent_episodes.hpp"
+#include "foresight/env/env.hpp"
+
+#include <cstdint>
+#include <string>
+
+namespace eprosima::fastdds::dds {
+class DataWriter;
+}
+
+namespace foresight::actor {
+
+class ActorReporter {
+ public:
+  ActorReporter(uint32_t actor_id, double status_period_s, eprosima::fastdds::dds::DataWriter* episodes,
+                eprosima::fastdds::dds::DataWriter* status);
+  void episode_done(const env::EpisodeMetrics& m, uint64_t episode, int64_t policy_version);
+  /// Counts one policy step of one env with `agent_steps` AV steps.
+  void count_step(uint64_t agent_steps) {
+    ++policy_steps_;
+    agent_steps_ += agent_steps;
+  }
+  void maybe_publish_status(double now, double uptime, double epsilon, const PolicyRunner& policy,
+                            const TransitionPublisher& out);
+  void write_stats(const std::string& path, const PolicyRunner& policy, const TransitionPublisher& out,
+                   WeightsInbox& inbox) const;
+  uint64_t episodes() const { return episodes_; }
+
+ private:
+  uint32_t actor_;
+  double period_s_;
+  eprosima::fastdds::dds::DataWriter* episodes_writer_;
+  eprosima::fastdds::dds::DataWriter* status_writer_;
+  RecentEpisodes recent_{20};
+  uint64_t episodes_ = 0, policy_steps_ = 0, agent_steps_ = 0, last_policy_steps_ = 0, last_agent_steps_ = 0;
+  double last_ = -1;
+};
+
+}  // namespace foresight::actor

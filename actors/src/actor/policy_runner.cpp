@@ -1,0 +1,65 @@
+#include "policy_runner.hpp"
+
+#include "foresight/common/log.hpp"
+
+#include <algorithm>
+
+namespace foresight::actor {
+
+bool acts_online(int slot, uint32_t training_slot, int agents, bool have_frozen) {
+  return !have_frozen || static_cast<uint32_t>(slot) == training_slot % static_cast<uint32_t>(agents);
+}
+
+PolicyRunner::PolicyRunner(const nets::NetworkShape& shape, const std::string& device, uint32_t actor_id)
+    : shape_(shape), actor_id_(actor_id), online_(shape, device), frozen_(shape, device) {}
+
+void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
+  auto load = [&](int model, nets::QPolicy& policy, int64_t* version) {
+    const int64_t v = inbox.take_weights(model, &blob_);
+    if (v < 0) return;
+    try {
+      policy.load_weights(blob_);
+      *version = v;
+    } catch (const std::exception& e) {
+      log::warn("actor ", actor_id_, ": rejected ", model == 1 ? "online" : "frozen", " weights v", v, ": ", e.what());
+    }
+  };
+  load(1, online_, &online_version_);
+  load(2, frozen_, &frozen_version_);
+}
+
+void PolicyRunner::choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsilon, RandomStream& rng,
+                          std::vector<sim::MetaAction>* actions, std::vector<int>* online) {
+  const int n = env.agent_count();
+  actions->resize(n);
+  online->assign(n, 0);
+  std::vector<int> with_online, with_frozen;
+  for (int k = 0; k < n; ++k) {
+    (*online)[k] = acts_online(k, training_slot, n, frozen_version_ >= 0);
+    ((*online)[k] ? with_online : with_frozen).push_back(k);
+  }
+  act(online_, online_version_, with_online, env, epsilon, rng, actions);
+  act(frozen_, frozen_version_, with_frozen, env, epsilon, rng, actions);
+}
+
+void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector<int>& slots, env::MultiAgentEnv& env,
+                       double epsilon, RandomStream& rng, std::vector<sim::MetaAction>* actions) {
+  if (slots.empty()) return;
+  const size_t stack = static_cast<size_t>(shape_.stack_floats());
+  stacks_.resize(stack * slots.size());
+  q_.resize(static_cast<size_t>(shape_.actions) * slots.size());
+  for (size_t j = 0; j < slots.size(); ++j) env.copy_vm_stack(slots[j], stacks_.data() + j * stack);
+  if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
+  for (size_t j = 0; j < slots.size(); ++j) {
+    int a;
+    if (version < 0 || rng.uniform() < epsilon) {
+      a = rng.integer(sim::kActionCount);
+    } else {
+      const float* qs = q_.data() + j * shape_.actions;
+      a = static_cast<int>(std::max_element(qs, qs + shape_.actions) - qs);
+    }
+    (*actions)[slots[j]] = static_cast<sim::MetaAction>(a);
+  }
+}
+
+}  // namespace foresight::actor

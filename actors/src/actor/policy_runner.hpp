@@ -1,0 +1,44 @@
+// Which AV acts how (paper Algorithm 4, the actor's side): the slot in training acts with the
+// online weights w+, every other slot with the frozen copy w- (with w+ until a frozen copy has
+// arrived); each acts epsilon-greedily, uniformly at random until it has weights at all.
+#pragma once
+
+#include "weights_inbox.hpp"
+
+#include "foresight/common/random.hpp"
+#include "foresight/env/env.hpp"
+#include "foresight/nets/q_policy.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace foresight::actor {
+
+/// True when AV `slot` of an environment with `agents` AVs acts with w+.
+bool acts_online(int slot, uint32_t training_slot, int agents, bool have_frozen);
+
+class PolicyRunner {
+ public:
+  PolicyRunner(const nets::NetworkShape& shape, const std::string& device, uint32_t actor_id);
+  /// Loads whatever new weights the inbox holds (a bad blob is logged and the old weights kept).
+  void load_new_weights(WeightsInbox& inbox);
+  /// Fills actions[k] and online[k] (1: acted with w+) for every AV of `env`.
+  void choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsilon, RandomStream& rng,
+              std::vector<sim::MetaAction>* actions, std::vector<int>* online);
+
+  int64_t online_version() const { return online_version_; }
+  int64_t frozen_version() const { return frozen_version_; }
+
+ private:
+  void act(nets::QPolicy& policy, int64_t version, const std::vector<int>& slots, env::MultiAgentEnv& env,
+           double epsilon, RandomStream& rng, std::vector<sim::MetaAction>* actions);
+
+  nets::NetworkShape shape_;
+  uint32_t actor_id_;
+  nets::QPolicy online_, frozen_;
+  int64_t online_version_ = -1, frozen_version_ = -1;
+  std::vector<float> stacks_, q_;
+  std::vector<uint8_t> blob_;
+};
+
+}  // namespace foresight::actor

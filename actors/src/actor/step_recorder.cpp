@@ -1,0 +1,46 @@
+#include "step_recorder.hpp"
+
+namespace foresight::actor {
+
+uint64_t stream_key(uint32_t actor, int env, int agent, uint64_t episode) {
+  return (static_cast<uint64_t>(actor) << 44) ^ (static_cast<uint64_t>(env) << 36) ^
+         (static_cast<uint64_t>(agent) << 30) ^ (episode & ((1ULL << 30) - 1));
+}
+
+void StepRecorder::before(const env::MultiAgentEnv& env, int env_index, uint64_t episode,
+                          const std::vector<sim::MetaAction>& actions) {
+  const int n = env.agent_count();
+  const size_t frame = env.config().observation.frame_floats();
+  steps_.resize(n);
+  live_.assign(n, 0);
+  for (int k = 0; k < n; ++k) {
+    if (env.agent(k).done) continue;
+    live_[k] = 1;
+    msg::AgentStep& s = steps_[k];
+    s.stream(stream_key(actor_, env_index, k, episode));
+    s.t(static_cast<uint32_t>(env.simulation().steps()));
+    s.agent(static_cast<uint8_t>(k));
+    s.action(static_cast<uint8_t>(actions[k]));
+    s.frame().resize(frame);
+    codec_.encode(env.vm_frame(k, 0), frame, s.frame().data());
+  }
+}
+
+uint64_t StepRecorder::after(const env::MultiAgentEnv& env, const std::vector<int>& online, const PolicyRunner& policy,
+                             TransitionPublisher* out) {
+  uint64_t n = 0;
+  for (size_t k = 0; k < steps_.size(); ++k) {
+    if (!live_[k]) continue;
+    msg::AgentStep& s = steps_[k];
+    s.reward(static_cast<float>(env.agent(static_cast<int>(k)).reward));
+    s.done(env.agent(static_cast<int>(k)).done);
+    s.unsafe(false);  // the safety prioritizer (masked actions) is not built yet
+    s.policy_version(online[k] ? policy.online_version() : policy.frozen_version());
+    out->add(std::move(s));
+    s = msg::AgentStep{};
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace foresight::actor

@@ -1,0 +1,38 @@
+// Turns one policy step of one environment into AgentStep messages: s_t (the newest VM frame, in
+// the frame code) and the action before the step, the reward, done flag and policy version after
+// it. AVs that were already done before the step send nothing.
+#pragma once
+
+#include "policy_runner.hpp"
+#include "transition_publisher.hpp"
+
+#include "foresight/common/frame_codec.hpp"
+#include "foresight/env/env.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace foresight::actor {
+
+/// The replay's stream id of (actor, env, AV slot, episode): unique per actor process.
+uint64_t stream_key(uint32_t actor, int env, int agent, uint64_t episode);
+
+class StepRecorder {
+ public:
+  StepRecorder(uint32_t actor, const FrameCodec& codec) : actor_(actor), codec_(codec) {}
+  /// Before env.step(): records s_t and a_t of every AV still driving.
+  void before(const env::MultiAgentEnv& env, int env_index, uint64_t episode, const std::vector<sim::MetaAction>& actions);
+  /// After env.step(): completes the recorded steps and hands them to `out`; returns how many.
+  uint64_t after(const env::MultiAgentEnv& env, const std::vector<int>& online, const PolicyRunner& policy,
+                 TransitionPublisher* out);
+
+ private:
+  uint32_t actor_;
+  const FrameCodec& codec_;
+  std::vector<foresight::msg::AgentStep> steps_;
+  std::vector<int> live_;
+};
+
+}  // namespace foresight::actor

@@ -1,0 +1,70 @@
+#include "transition_publisher.hpp"
+
+#include "foresight/common/log.hpp"
+#include "foresight/common/process.hpp"
+
+#include <unistd.h>
+
+namespace foresight::actor {
+
+TransitionPublisher::TransitionPublisher(const PublisherConfig& config, TransitionSink sink)
+    : config_(config), sink_(std::move(sink)) {
+  batch_.actor(config.actor);
+  batch_.channels(config.channels);
+  batch_.height(config.height);
+  batch_.width(config.width);
+  batch_.frame_value_max(config.frame_value_max);
+}
+
+void TransitionPublisher::add(msg::AgentStep&& step) {
+  batch_frame_bytes_ += step.frame().size();
+  batch_.steps().push_back(std::move(step));
+  if (batch_frame_bytes_ >= config_.batch_bytes) close_batch();
+}
+
+void TransitionPublisher::close_batch() {
+  if (batch_.steps().empty()) return;
+  batch_.sequence_number(next_sequence_++);
+  held_.push_back(batch_);
+  if (held_.size() > config_.buffer_batches) {
+    held_.pop_front();
+    ++dropped_;
+    if (dropped_ == 1 || dropped_ % 100 == 0)
+      log::warn("actor ", config_.actor, ": buffer full, dropped ", dropped_, " batch(es)");
+  }
+  batch_.steps().clear();
+  batch_frame_bytes_ = 0;
+  flush();
+}
+
+void TransitionPublisher::flush() {
+  if (!sink_.matched()) {
+    if (!away_reported_ && !held_.empty()) {
+      log::warn("actor ", config_.actor, ": no learner matched: holding ", held_.size(), " batch(es), at most ",
+                config_.buffer_batches);
+      away_reported_ = true;
+    }
+    return;
+  }
+  if (away_reported_) {
+    log::info("actor ", config_.actor, ": learner matched: sending ", held_.size(), " held batch(es)");
+    away_reported_ = false;
+  }
+  while (!held_.empty()) {
+    if (!sink_.write(held_.front())) return;  // history full past max_blocking_time: retry later
+    sent_steps_ += held_.front().steps().size();
+    ++sent_batches_;
+    held_.pop_front();
+  }
+}
+
+void TransitionPublisher::drain(double timeout_s) {
+  close_batch();
+  const double until = monotonic_seconds() + timeout_s;
+  while (!held_.empty() && monotonic_seconds() < until) {
+    flush();
+    if (!held_.empty()) usleep(50000);
+  }
+}
+
+}  // namespace foresight::actor

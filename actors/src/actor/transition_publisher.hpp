@@ -1,0 +1,57 @@
+// The actor's outgoing transitions: steps are batched until their frames reach batch_bytes, then
+// the batch is closed (numbered per actor) and queued; queued batches go to the writer while a
+// learner is matched, and are held (at most buffer_batches, oldest dropped first) while none is.
+// The sink is two functions so that the queue is testable without DDS.
+#pragma once
+
+#include "foresightPubSubTypes.h"
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <functional>
+
+namespace foresight::actor {
+
+struct PublisherConfig {
+  uint32_t actor = 0;
+  uint16_t channels = 0, height = 0, width = 0;
+  float frame_value_max = 1.0f;  ///< the frame code of every batch (common/frame_codec.hpp)
+  size_t batch_bytes = 100000;   ///< close a batch once its frames reach this size [bytes]
+  size_t buffer_batches = 512;   ///< batches held while no learner is matched
+};
+
+struct TransitionSink {
+  std::function<bool()> matched;                                         ///< a learner is there
+  std::function<bool(const foresight::msg::TransitionBatch&)> write;     ///< false: try again later
+};
+
+class TransitionPublisher {
+ public:
+  TransitionPublisher(const PublisherConfig& config, TransitionSink sink);
+  /// Appends a step; closes the batch when its frames reach batch_bytes.
+  void add(foresight::msg::AgentStep&& step);
+  /// Closes the open batch (if it has steps) and flushes.
+  void close_batch();
+  /// Sends held batches while a learner is matched and the writer takes them.
+  void flush();
+  /// close_batch(), then flushes until nothing is held or `timeout_s` has passed.
+  void drain(double timeout_s);
+
+  uint64_t sent_batches() const { return sent_batches_; }
+  uint64_t sent_steps() const { return sent_steps_; }
+  uint64_t dropped() const { return dropped_; }
+  size_t held() const { return held_.size(); }
+
+ private:
+  PublisherConfig config_;
+  TransitionSink sink_;
+  foresight::msg::TransitionBatch batch_;
+  size_t batch_frame_bytes_ = 0;
+  uint64_t next_sequence_ = 0;
+  std::deque<foresight::msg::TransitionBatch> held_;
+  bool away_reported_ = false;
+  uint64_t sent_batches_ = 0, sent_steps_ = 0, dropped_ = 0;
+};
+
+}  // namespace foresight::actor

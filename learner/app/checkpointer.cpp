@@ -1,0 +1,51 @@
+#include "checkpointer.hpp"
+
+#include "foresight/common/log.hpp"
+#include "foresight/common/process.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+
+namespace foresight::learner_app {
+
+Checkpointer::Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
+                           uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements)
+    : trainer_(trainer), dir_(std::move(dir)), every_s_(every_s), scenario_(std::move(scenario)),
+      config_hash_(config_hash), announcements_(announcements) {}
+
+bool Checkpointer::resume(RunProgress* p) {
+  nlohmann::json meta;
+  if (!trainer_.load_latest_checkpoint(dir_, &meta)) return false;
+  const auto& m = meta.contains("metrics") ? meta["metrics"] : meta;
+  p->version = m.value("version", int64_t{0});
+  p->phase = m.value("phase", uint64_t{0});
+  p->transitions = m.value("transitions", uint64_t{0});
+  log::info("learner: resumed from checkpoint version ", p->version, " (", trainer_.updates(), " updates) in ", dir_);
+  return true;
+}
+
+void Checkpointer::maybe_save(double now, const RunProgress& p) {
+  if (last_ < 0) last_ = now;
+  if (now - last_ < every_s_) return;
+  save("periodic", p);
+  last_ = now;
+}
+
+void Checkpointer::save(const char* why, const RunProgress& p) {
+  const nlohmann::json m{{"version", p.version},         {"phase", p.phase},
+                         {"updates", trainer_.updates()}, {"transitions", p.transitions},
+                         {"scenario", scenario_},         {"recent_crash_percent", p.recent_crash_percent},
+                         {"recent_dt", p.recent_dt},      {"config_hash", config_hash_}};
+  const std::string where = trainer_.save_checkpoint(dir_, m);
+  msg::CheckpointAnnouncement a;
+  a.version(p.version);
+  a.updates(static_cast<uint64_t>(trainer_.updates()));
+  a.path(where);
+  a.crash_percent(p.recent_crash_percent);
+  a.dt(p.recent_dt);
+  announcements_->write(&a);
+  log::info("learner: checkpoint v", p.version, " (", why, ") -> ", where);
+}
+
+}  // namespace foresight::learner_app

@@ -1,0 +1,49 @@
+// The learner's checkpoints: periodic and final, with the run's progress (version, phase,
+// transitions, recent crash rate and DT, config hash) in the record, announced on the checkpoints
+// topic. The files themselves are DqnTrainer::save_checkpoint's (atomic, nets/checkpoint.hpp).
+#pragma once
+
+#include "foresight/learner/dqn_trainer.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <string>
+
+namespace eprosima::fastdds::dds {
+class DataWriter;
+}
+
+namespace foresight::learner_app {
+
+/// What a checkpoint records of the run beside the networks.
+struct RunProgress {
+  int64_t version = 0;
+  uint64_t phase = 0;
+  uint64_t transitions = 0;
+  double recent_crash_percent = 0, recent_dt = 0;
+};
+
+class Checkpointer {
+ public:
+  Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
+               uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements);
+  /// Resumes the trainer from the newest valid checkpoint; its progress goes to `progress`.
+  bool resume(RunProgress* progress);
+  /// Saves when every_s has passed since the last save (or the start).
+  void maybe_save(double now, const RunProgress& p);
+  /// Saves now; `why` goes to the log ("periodic", "final").
+  void save(const char* why, const RunProgress& p);
+  const std::string& dir() const { return dir_; }
+
+ private:
+  learner::DqnTrainer& trainer_;
+  std::string dir_;
+  double every_s_;
+  double last_ = -1;
+  std::string scenario_;
+  uint64_t config_hash_;
+  eprosima::fastdds::dds::DataWriter* announcements_;
+};
+
+}  // namespace foresight::learner_app

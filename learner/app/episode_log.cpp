@@ -1,0 +1,32 @@
+#include "episode_log.hpp"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+namespace foresight::learner_app {
+
+EpisodeLog::EpisodeLog(const std::string& csv_path, size_t window) : path_(csv_path), recent_(window) {
+  if (csv_path.empty()) return;
+  const bool fresh = !std::ifstream(csv_path).good();
+  file_ = std::fopen(csv_path.c_str(), "a");
+  if (!file_) throw std::runtime_error("cannot open '" + csv_path + "' for appending: " + std::strerror(errno));
+  if (fresh) std::fprintf(file_, "time_s,version,updates,actor,episode,crashed,dt_av,mean_return,length\n");
+}
+
+EpisodeLog::~EpisodeLog() {
+  if (file_) std::fclose(file_);
+}
+
+void EpisodeLog::add(const msg::EpisodeSummary& e, double time_s, int64_t version, int64_t updates) {
+  recent_.add(e.crashed(), e.dt_av());
+  if (!file_) return;
+  const int n = std::fprintf(file_, "%.3f,%lld,%lld,%u,%llu,%d,%.2f,%.4f,%u\n", time_s, static_cast<long long>(version),
+                             static_cast<long long>(updates), e.actor(), static_cast<unsigned long long>(e.episode()),
+                             e.crashed() ? 1 : 0, e.dt_av(), e.mean_return(), e.length());
+  if (n < 0 || std::fflush(file_) != 0)
+    throw std::runtime_error("cannot write the episode log '" + path_ + "': " + std::strerror(errno));
+}
+
+}  // namespace foresight::learner_app

@@ -1,0 +1,34 @@
+// Episode summaries on the learner side: the window behind the status line and the checkpoint
+// record, and the CSV that the learning curve is drawn from (--episodes-log, appended, one line
+// per episode, flushed as it goes; a write that fails is an error, not a silent gap).
+#pragma once
+
+#include "foresight/common/recent_episodes.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+namespace foresight::learner_app {
+
+class EpisodeLog {
+ public:
+  /// `csv_path` empty: no file. Throws std::runtime_error if the file cannot be opened.
+  explicit EpisodeLog(const std::string& csv_path, size_t window = 50);
+  ~EpisodeLog();
+  EpisodeLog(const EpisodeLog&) = delete;
+  EpisodeLog& operator=(const EpisodeLog&) = delete;
+
+  /// Throws std::runtime_error when the CSV line cannot be written.
+  void add(const foresight::msg::EpisodeSummary& e, double time_s, int64_t version, int64_t updates);
+  const RecentEpisodes& recent() const { return recent_; }
+
+ private:
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  RecentEpisodes recent_;
+};
+
+}  // namespace foresight::learner_app

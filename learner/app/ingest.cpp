@@ -1,0 +1,82 @@
+#include "ingest.hpp"
+
+#include "foresight/common/dds.hpp"
+#include "foresight/common/log.hpp"
+
+#include <cmath>
+
+using namespace eprosima::fastdds::dds;
+
+namespace foresight::learner_app {
+
+void Ingest::on_data_available(DataReader* reader) {
+  const std::string topic = reader->get_topicdescription()->get_name();
+  SampleInfo info;
+  if (topic == net::kTransitionsTopic) {
+    msg::TransitionBatch b;
+    while (reader->take_next_sample(&b, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) accept(b);
+    }
+  } else if (topic == net::kEpisodesTopic) {
+    msg::EpisodeSummary e;
+    while (reader->take_next_sample(&e, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu_);
+      episodes_.push_back(e);
+      ++episodes_total_;
+    }
+  }
+}
+
+void Ingest::reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& what) {
+  const bool first_of_actor = a.rejected == 0;
+  rejected_ += steps;
+  a.rejected += steps;
+  if (first_of_actor || rejected_ % 1000 < steps)
+    log::warn("learner: rejected ", what, " (actor ", actor, ": ", a.rejected, ", all: ", rejected_, " so far)");
+}
+
+void Ingest::accept(const msg::TransitionBatch& b) {
+  const size_t frame = static_cast<size_t>(spec_.channels) * spec_.height * spec_.width;
+  std::lock_guard<std::mutex> lock(mu_);
+  auto& a = actors_[b.actor()];
+  ++a.batches;
+  if (b.sequence_number() > a.next_sequence) a.gaps += b.sequence_number() - a.next_sequence;
+  a.next_sequence = b.sequence_number() + 1;
+  if (b.channels() != spec_.channels || b.height() != spec_.height || b.width() != spec_.width ||
+      b.frame_value_max() != static_cast<float>(spec_.value_max)) {
+    reject(a, b.actor(), b.steps().size(),
+           "a batch with frames " + std::to_string(b.channels()) + "x" + std::to_string(b.height()) + "x" +
+               std::to_string(b.width()) + " coded to " + std::to_string(b.frame_value_max()) + " (the learner's: " +
+               std::to_string(spec_.channels) + "x" + std::to_string(spec_.height) + "x" + std::to_string(spec_.width) +
+               " coded to " + std::to_string(spec_.value_max) + "): is the actor's observation config the learner's?");
+    return;
+  }
+  for (const auto& s : b.steps()) {
+    if (s.frame().size() != frame || s.action() >= spec_.actions || !std::isfinite(s.reward())) {
+      reject(a, b.actor(), 1,
+             "a step with frame bytes " + std::to_string(s.frame().size()) + " (want " + std::to_string(frame) +
+                 "), action " + std::to_string(s.action()) + ", reward " + std::to_string(s.reward()));
+      continue;
+    }
+    queue_.push_back(s);
+    ++a.steps;
+    ++steps_total_;
+  }
+}
+
+nlohmann::json Ingest::stats() {
+  std::lock_guard<std::mutex> lock(mu_);
+  nlohmann::json per_actor = nlohmann::json::object();
+  for (const auto& [id, a] : actors_) {
+    per_actor[std::to_string(id)] = {{"batches", a.batches}, {"steps", a.steps}, {"gaps", a.gaps}, {"rejected", a.rejected}};
+  }
+  return {{"actors", per_actor}, {"steps", steps_total_}, {"rejected", rejected_}, {"episodes", episodes_total_}};
+}
+
+uint64_t Ingest::rejected() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return rejected_;
+}
+
+}  // namespace foresight::learner_app

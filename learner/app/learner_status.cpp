@@ -1,0 +1,103 @@
+#include "learner_status.hpp"
+
+#include "foresight/common/atomic_file.hpp"
+#include "foresight/common/checksum.hpp"
+#include "foresight/common/log.hpp"
+#include "foresight/common/process.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+
+#include <chrono>
+#include <cstdio>
+
+namespace foresight::learner_app {
+
+learner::ScheduleConfig schedule_config(const fleet::FleetConfig& c) {
+  learner::ScheduleConfig s;
+  s.slots = c.env.scenario.n_avs;
+  s.phase_updates = c.learner.phase_updates;
+  s.publish_every = c.learner.publish_every;
+  s.epsilon_start = c.learner.epsilon_start;
+  s.epsilon_end = c.learner.epsilon_end;
+  s.epsilon_decay_updates = c.learner.epsilon_decay_updates;
+  return s;
+}
+
+StatusReporter::StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status)
+    : schedule_(schedule), status_(status) {
+  const auto wall = std::chrono::system_clock::now().time_since_epoch().count();
+  instance_ = fnv1a64(&wall, sizeof wall, static_cast<uint64_t>(getpid()));
+}
+
+void StatusReporter::publish_schedule(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version) {
+  msg::Schedule m;
+  m.phase(s.phase());
+  m.training_slot(s.training_slot());
+  m.epsilon(static_cast<float>(s.epsilon(updates)));
+  m.learner_version(version);
+  m.learner_instance(instance_);
+  schedule_->write(&m);
+}
+
+void StatusReporter::phase_changed(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version) {
+  publish_schedule(s, updates, version);
+  log::info("learner: phase ", s.phase(), ": slot ", s.training_slot(), " trains, w- = w+ (v", version, ")");
+}
+
+void StatusReporter::maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s,
+                                   const Trainee& t, const RunProgress& p, uint64_t rejected) {
+  if (last_ < 0) {
+    last_ = now;
+    last_updates_ = t.trainer.updates();
+    return;
+  }
+  if (now - last_ < 1.0) return;
+  const double dt = now - last_;
+  msg::ProcessStatus st;
+  st.role("learner");
+  st.host(host_name());
+  st.pid(static_cast<uint32_t>(getpid()));
+  st.time(uptime);
+  st.updates_per_s(static_cast<double>(t.trainer.updates() - last_updates_) / dt);
+  st.transitions_per_s(static_cast<double>(t.received - last_received_) / dt);
+  st.transitions_total(t.received);
+  st.replay_size(t.replay.size());
+  st.replay_capacity(static_cast<uint64_t>(t.replay.capacity()));
+  st.loss(t.loss);
+  st.epsilon(s.epsilon(t.trainer.updates()));
+  st.version(p.version);
+  st.rejected(rejected + t.replay.rejected());
+  st.recent_crash_percent(p.recent_crash_percent);
+  st.recent_dt(p.recent_dt);
+  status_->write(&st);
+  publish_schedule(s, t.trainer.updates(), p.version);
+  last_ = now;
+  last_updates_ = t.trainer.updates();
+  last_received_ = t.received;
+}
+
+int print_launch_values(const fleet::FleetConfig& c) {
+  const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s}, {"run_dir", c.run_dir()},
+                         {"scenario", c.scenario}};
+  std::printf("%s\n", j.dump().c_str());
+  return 0;
+}
+
+int write_learner_stats(const std::string& path, nlohmann::json stats, const Trainee& t, const RunProgress& p) {
+  stats["updates"] = t.trainer.updates();
+  stats["version"] = p.version;
+  stats["replay_size"] = t.replay.size();
+  stats["replay_bytes"] = t.replay.stats().bytes;
+  stats["replay_rejected"] = t.replay.rejected();
+  stats["replay_clipped_values"] = t.replay.stats().clipped_values;
+  log::info("learner: ", t.trainer.updates(), " updates, version ", p.version, ", received ",
+            stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>());
+  if (path.empty()) return 0;
+  const std::string text = stats.dump(2) + "\n";
+  write_file_atomic(path, text.data(), text.size());
+  return 0;
+}
+
+}  // namespace foresight::learner_app

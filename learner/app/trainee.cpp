@@ -1,0 +1,67 @@
+#include "trainee.hpp"
+
+#include "foresight/common/log.hpp"
+#include "foresight/nets/q_policy.hpp"
+
+#include <cmath>
+
+namespace foresight::learner_app {
+namespace {
+
+nets::NetworkShape shape_of(const fleet::FleetConfig& c) {
+  const auto& oc = c.env.observation;
+  const int frames = 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency));
+  return nets::NetworkShape{oc.channels(), frames, oc.height, oc.width, sim::kActionCount};
+}
+
+std::string device_of(const fleet::FleetConfig& c) {
+  return c.learner.device == "auto" ? nets::default_device() : c.learner.device;
+}
+
+learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
+  learner::ReplayConfig r;
+  r.capacity = c.learner.replay_capacity;
+  r.frame_value_max = c.env.observation.frame_value_max();
+  return r;
+}
+
+}  // namespace
+
+Trainee::Trainee(const fleet::FleetConfig& c)
+    : shape(shape_of(c)),
+      trainer(shape, c.learner.dqn, device_of(c), 12345),
+      replay(shape, replay_of(c)),
+      prefill_(c.learner.prefill),
+      batch_size_(c.learner.dqn.batch_size),
+      max_replay_ratio_(c.learner.max_replay_ratio),
+      device_(device_of(c)) {}
+
+void Trainee::push(const msg::AgentStep& s) {
+  replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
+                      s.done(), s.unsafe());
+  ++received;
+}
+
+bool Trainee::train_once() {
+  const bool ready = replay.sampleable() >= static_cast<size_t>(prefill_) &&
+                     static_cast<double>(sampled) < max_replay_ratio_ * static_cast<double>(received);
+  if (!ready || !replay.sample(batch_size_, rng_, &batch_)) return false;
+  try {
+    loss = trainer.update(batch_);
+  } catch (const learner::NonFiniteLossError& e) {
+    log::warn("learner: skipped an update: ", e.what());
+  }
+  sampled += static_cast<uint64_t>(batch_size_);
+  return true;
+}
+
+FrameSpec Trainee::frame_spec() const {
+  return FrameSpec{shape.channels, shape.height, shape.width, replay.codec().value_max(), shape.actions};
+}
+
+void Trainee::log_start(const fleet::FleetConfig& c) const {
+  log::info("learner: shape ", shape.channels, "x", shape.frames, "x", shape.height, "x", shape.width, ", replay ",
+            c.learner.replay_capacity, ", device ", device_, ", ", c.env.scenario.n_avs, " AV slot(s)");
+}
+
+}  // namespace foresight::learner_app

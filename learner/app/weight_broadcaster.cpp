@@ -1,0 +1,31 @@
+#include "weight_broadcaster.hpp"
+
+#include "foresight/common/chunks.hpp"
+
+#include "foresightPubSubTypes.h"
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+
+namespace foresight::learner_app {
+
+WeightBroadcaster::WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes)
+    : writer_(writer), chunk_bytes_(chunk_bytes) {}
+
+uint32_t WeightBroadcaster::publish(Model model, int64_t version, const std::vector<uint8_t>& blob) {
+  const net::ChunkSplitter split(blob, chunk_bytes_);
+  msg::WeightsChunk m;
+  m.model(static_cast<uint8_t>(model));
+  m.version(version);
+  m.chunks(split.chunks());
+  m.total_bytes(split.total_bytes());
+  m.checksum(split.checksum());
+  for (uint32_t c = 0; c < split.chunks(); ++c) {
+    const auto [p, n] = split.chunk(c);
+    m.chunk(c);
+    m.bytes().assign(p, p + n);
+    writer_->write(&m);
+  }
+  return split.chunks();
+}
+
+}  // namespace foresight::learner_app

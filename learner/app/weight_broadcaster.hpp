@@ -1,0 +1,30 @@
+// Sends weight blobs on the weights topic as chunks (common/chunks.hpp: ChunkSplitter, the
+// counterpart of the actors' ChunkAssembler). Used by the learner and by the DDS benchmark, which
+// thereby measures the product's code.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace eprosima::fastdds::dds {
+class DataWriter;
+}
+
+namespace foresight::learner_app {
+
+/// Model ids on the weights topic (idl/foresight.idl WeightsChunk.model).
+enum class Model : uint8_t { kHpn = 0, kOnline = 1, kFrozen = 2 };
+
+class WeightBroadcaster {
+ public:
+  WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes);
+  /// Writes every chunk of `blob` as version `version` of `model`; returns the chunk count.
+  uint32_t publish(Model model, int64_t version, const std::vector<uint8_t>& blob);
+
+ private:
+  eprosima::fastdds::dds::DataWriter* writer_;
+  size_t chunk_bytes_;
+};
+
+}  // namespace foresight::learner_app

@@ -1,0 +1,86 @@
+// The fleet config file: one reader owns the whole file. Every process of a fleet (learner,
+// actors, evaluator) and the launcher read the same file through read_fleet_config(), so a typo
+// anywhere (`fleet.actorz`, `learner.prefil`) is one ConfigError naming the file, the key and what
+// is allowed, before anything starts.
+//
+// Sections: "scenario" (training scenario name), one section per scenario ("highway", "merge",
+// "exit", "intersection", "roundabout"), "observation", "reward" (actors/README.md,
+// docs/observations.md), "actor", "learner" (with "dqn"), "fleet", "eval" (below).
+// Units: a key that holds a time ends in `_s` (seconds), a rate in `_per_s`, a size in `_bytes`,
+// a count of updates in `_updates`; docs/distributed.md has the table of every key.
+#pragma once
+
+#include "foresight/env/env.hpp"
+#include "foresight/learner/dqn_config.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace foresight::fleet {
+
+/// "actor": one actor process.
+struct ActorConfig {
+  int envs = 2;                   ///< environments stepped in turn
+  int batch_bytes = 100000;       ///< publish a batch once its frames reach this size [bytes]
+  int buffer_batches = 512;       ///< batches held while no learner is matched
+  double status_period_s = 1.0;   ///< [s] between status samples
+  double epsilon = 1.0;           ///< exploration until the learner's schedule arrives
+  double max_steps_per_s = 0;     ///< policy steps per second per env; 0 = as fast as possible
+  std::string device = "cpu";     ///< cpu | cuda | auto
+};
+
+/// "learner": the learner process (its "dqn" subsection is learner::DqnConfig).
+struct LearnerConfig {
+  int replay_capacity = 8000;            ///< transitions kept (paper: 8,000)
+  int prefill = 500;                     ///< transitions before the first update (paper's E_ini)
+  double max_replay_ratio = 4.0;         ///< sampled per received transition, at most
+  int publish_every = 20;                ///< updates between weight broadcasts
+  int phase_updates = 500;               ///< updates per semi-sequential phase
+  double epsilon_start = 1.0, epsilon_end = 0.05;
+  double epsilon_decay_updates = 2000;   ///< updates over which epsilon falls linearly
+  double checkpoint_every_s = 60;        ///< [s] between periodic checkpoints
+  std::string checkpoint_dir = "runs/local/checkpoints";
+  int chunk_bytes = 1 << 20;             ///< weight chunk size on the wire [bytes]
+  std::string device = "auto";
+  learner::DqnConfig dqn;
+};
+
+/// "fleet": what deploy/run-fleet.sh starts.
+struct FleetSection {
+  int actors = 2;            ///< actor processes
+  double duration_s = 600;   ///< [s] of training
+};
+
+/// "eval": foresight-eval's defaults.
+struct EvalConfig {
+  int episodes = 20;                    ///< per scenario
+  std::vector<std::string> scenarios;   ///< default: the training scenario
+};
+
+struct FleetConfig {
+  std::string path;       ///< the file it was read from
+  nlohmann::json root;    ///< its contents (for hashes and the checkpoint record)
+  std::string scenario = "highway";
+  env::EnvConfig env;     ///< of the training scenario
+  ActorConfig actor;
+  LearnerConfig learner;
+  FleetSection fleet;
+  EvalConfig eval;
+
+  /// The environment of another scenario with the same observation and reward sections.
+  env::EnvConfig env_for(const std::string& scenario_name) const;
+  /// The run directory: the parent of learner.checkpoint_dir ("." if it has none).
+  std::string run_dir() const;
+  /// FNV-1a 64 of the file's JSON (keys sorted): which config a checkpoint was trained with.
+  uint64_t hash() const;
+};
+
+/// Reads and validates every section of `path`. Throws ConfigError (file, key, what is allowed).
+FleetConfig read_fleet_config(const std::string& path);
+/// Same for a document already parsed (`path` only names it in messages).
+FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& path);
+
+}  // namespace foresight::fleet

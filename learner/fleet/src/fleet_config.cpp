@@ -1,0 +1,108 @@
+#include "foresight/fleet/fleet_config.hpp"
+
+#include "foresight/common/checksum.hpp"
+#include "foresight/common/log.hpp"
+#include "foresight/sim/scenario.hpp"
+
+#include <filesystem>
+
+namespace foresight::fleet {
+namespace {
+
+/// The sections read here; read_env_config reads the scenario, observation and reward ones.
+const std::vector<std::string> kProcessSections{"scenario", "actor", "learner", "fleet", "eval"};
+
+/// A key renamed to the unit convention: the old spelling is still read, with a warning.
+double seconds(ConfigSection& s, const std::string& key, const std::string& old_key, double def, double lo, double hi) {
+  if (s.has(old_key) && !s.has(key)) {
+    log::warn(s.file(), ": key '", s.key_path(old_key), "' is now '", s.key_path(key), "' (seconds); reading it");
+    return s.number(old_key, def, lo, hi);
+  }
+  if (s.has(old_key)) s.fail(old_key, "given together with its new name '" + key + "': keep only '" + key + "'");
+  return s.number(key, def, lo, hi);
+}
+
+ActorConfig read_actor(ConfigSection s) {
+  ActorConfig c;
+  c.envs = s.integer("envs", c.envs, 1, 64);
+  c.batch_bytes = s.integer("batch_bytes", c.batch_bytes, 1, 64 << 20);
+  c.buffer_batches = s.integer("buffer_batches", c.buffer_batches, 1, 1 << 20);
+  c.status_period_s = seconds(s, "status_period_s", "status_period", c.status_period_s, 0.05, 60);
+  c.epsilon = s.number("epsilon", c.epsilon, 0, 1);
+  c.max_steps_per_s = s.number("max_steps_per_s", c.max_steps_per_s, 0, 1e6);
+  c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
+  s.finish();
+  return c;
+}
+
+LearnerConfig read_learner(ConfigSection s) {
+  LearnerConfig c;
+  c.replay_capacity = s.integer("replay_capacity", c.replay_capacity, 64, 10000000);
+  c.prefill = s.integer("prefill", c.prefill, 1, 10000000);
+  c.max_replay_ratio = s.number("max_replay_ratio", c.max_replay_ratio, 0.01, 1000);
+  c.publish_every = s.integer("publish_every", c.publish_every, 1, 1000000);
+  c.phase_updates = s.integer("phase_updates", c.phase_updates, 1, 100000000);
+  c.epsilon_start = s.number("epsilon_start", c.epsilon_start, 0, 1);
+  c.epsilon_end = s.number("epsilon_end", c.epsilon_end, 0, 1);
+  c.epsilon_decay_updates = s.number("epsilon_decay_updates", c.epsilon_decay_updates, 1, 1e12);
+  c.checkpoint_every_s = seconds(s, "checkpoint_every_s", "checkpoint_every", c.checkpoint_every_s, 0.1, 1e9);
+  c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
+  c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
+  c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
+  c.dqn = learner::read_dqn_config(s.section("dqn"));
+  s.finish();
+  return c;
+}
+
+FleetSection read_fleet(ConfigSection s) {
+  FleetSection c;
+  c.actors = s.integer("actors", c.actors, 1, 256);
+  c.duration_s = s.number("duration_s", c.duration_s, 1, 1e9);
+  s.finish();
+  return c;
+}
+
+EvalConfig read_eval(ConfigSection s) {
+  EvalConfig c;
+  c.episodes = s.integer("episodes", c.episodes, 1, 1000000);
+  c.scenarios = s.strings("scenarios", c.scenarios, sim::scenario_names());
+  s.finish();
+  return c;
+}
+
+}  // namespace
+
+FleetConfig read_fleet_config(const std::string& path) { return read_fleet_config(load_json_file(path), path); }
+
+FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& path) {
+  FleetConfig c;
+  c.path = path;
+  c.root = root;
+  ConfigSection top(&c.root, path);
+  c.scenario = top.choice("scenario", c.scenario, sim::scenario_names());
+  c.actor = read_actor(top.section("actor"));
+  c.learner = read_learner(top.section("learner"));
+  c.fleet = read_fleet(top.section("fleet"));
+  c.eval = read_eval(top.section("eval"));
+  // every other top-level key belongs to the environment reader, which rejects unknown ones
+  c.env = env::read_env_config(c.root, path, sim::scenario_kind(c.scenario), kProcessSections);
+  return c;
+}
+
+env::EnvConfig FleetConfig::env_for(const std::string& scenario_name) const {
+  return env::read_env_config(root, path, sim::scenario_kind(scenario_name), kProcessSections);
+}
+
+std::string FleetConfig::run_dir() const {
+  std::string dir = learner.checkpoint_dir;
+  while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
+  const std::string parent = std::filesystem::path(dir).parent_path().string();
+  return parent.empty() ? "." : parent;
+}
+
+uint64_t FleetConfig::hash() const {
+  const std::string text = root.dump();
+  return fnv1a64(text.data(), text.size());
+}
+
+}  // namespace foresight::fleet

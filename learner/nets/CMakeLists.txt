@@ -1,0 +1,14 @@
+# foresight_nets: the networks that actors and the learner share (foresight::nets) — the VFN,
+# QPolicy, the weight-blob format and the checkpoint reader. An actor links this and nothing of the
+# learner's replay, optimizer or DDS code. libtorch is PRIVATE with SYSTEM includes: no public
+# header includes a torch header.
+find_package(Torch REQUIRED)
+add_library(foresight_nets
+  src/network_shape.cpp
+  src/weights.cpp
+  src/vfn.cpp
+  src/q_policy.cpp
+  src/checkpoint.cpp)
+target_include_directories(foresight_nets PUBLIC include PRIVATE src)
+target_include_directories(foresight_nets SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(foresight_nets PUBLIC foresight_common PRIVATE ${TORCH_LIBRARIES})

@@ -1,0 +1,72 @@
+// The VFN checkpoint on disk, for everyone who reads or writes one: the learner's trainer writes
+// and resumes it, the evaluator and any other reader take its weights without building a trainer.
+//
+//   <dir>/vfn-<updates, 12 digits>.ckpt   "FSCKPT01", then three blocks (u64 length + bytes):
+//                                          online weights blob, target weights blob, Adam state
+//   <dir>/vfn-<updates, 12 digits>.json   the commit record: format, shape, updates, versions,
+//                                          checkpoint_file, checkpoint_bytes, checkpoint_checksum
+//                                          (hex) and checksum_algorithm ("xxh3_64"; "fnv1a64" for
+//                                          checkpoints written before XXH3, still read), metrics
+//
+// The .ckpt is written first and the .json that names it last, each renamed into place, so a
+// reader sees a whole checkpoint or none.
+#pragma once
+
+#include "foresight/nets/network_shape.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace foresight::nets {
+
+constexpr int kCheckpointFormat = 1;
+
+struct CheckpointContents {
+  std::vector<uint8_t> online, target;  ///< weight blobs (weights.hpp)
+  std::string optimizer;                ///< the trainer's optimizer state, opaque here
+};
+
+/// A checkpoint written for another network: a configuration error, not corruption.
+class CheckpointShapeMismatch : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// "vfn-000000001234"
+std::string checkpoint_stem(int64_t updates);
+/// Metadata files (vfn-<digits>.json exactly) in `dir`, newest (most updates) first.
+std::vector<std::pair<int64_t, std::string>> list_checkpoints(const std::string& dir);
+nlohmann::json shape_json(const NetworkShape& shape);
+
+std::vector<uint8_t> encode_checkpoint(const CheckpointContents& contents);
+/// Throws std::runtime_error on a bad magic, a truncated block or trailing bytes.
+CheckpointContents decode_checkpoint(const std::vector<uint8_t>& bytes);
+
+/// Writes <stem>.ckpt then <stem>.json (the given metadata plus checkpoint_file, checkpoint_bytes,
+/// checkpoint_checksum, checksum_algorithm), each atomically; creates `dir`. Returns the .json
+/// path. Throws std::runtime_error (after removing what it wrote).
+std::string write_checkpoint(const std::string& dir, int64_t updates, const CheckpointContents& contents,
+                             nlohmann::json metadata);
+
+struct Checkpoint {
+  std::string json_path;
+  nlohmann::json meta;
+  CheckpointContents contents;
+};
+/// Reads and verifies one checkpoint (format, shape, size and checksum of the data file, the
+/// container). Throws CheckpointShapeMismatch for another shape, std::runtime_error otherwise.
+Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& shape);
+
+/// The online weights of the newest valid checkpoint in `dir` (updates < 0), or of the one written
+/// after `updates` updates. Unusable checkpoints are logged and skipped (newest-first search);
+/// false when none is usable (or the named one is missing or unusable). Throws
+/// CheckpointShapeMismatch when a checkpoint is for another network. `metadata` may be null.
+bool load_checkpoint_weights(const std::string& dir, int64_t updates, const NetworkShape& shape,
+                             std::vector<uint8_t>* online_weights, nlohmann::json* metadata);
+
+}  // namespace foresight::nets

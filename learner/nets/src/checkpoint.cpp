@@ -1,0 +1,174 @@
+#include "foresight/nets/checkpoint.hpp"
+
+#include "foresight/common/atomic_file.hpp"
+#include "foresight/common/checksum.hpp"
+#include "foresight/common/log.hpp"
+#include "foresight/nets/weights.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+namespace foresight::nets {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr char kCheckpointMagic[8] = {'F', 'S', 'C', 'K', 'P', 'T', '0', '1'};
+
+void put_block(std::vector<uint8_t>& out, const void* data, uint64_t size) {
+  uint8_t length[sizeof(uint64_t)];
+  std::memcpy(length, &size, sizeof(uint64_t));
+  out.insert(out.end(), length, length + sizeof(uint64_t));
+  const auto* p = static_cast<const uint8_t*>(data);
+  out.insert(out.end(), p, p + size);
+}
+
+std::vector<uint8_t> read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open " + path);
+  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+/// The checksum of a data file with the algorithm its metadata names.
+std::string file_checksum(const std::string& algorithm, const std::vector<uint8_t>& bytes) {
+  if (algorithm == "xxh3_64") return hex64(xxh3_64(bytes.data(), bytes.size()));
+  if (algorithm == "fnv1a64") return hex64(fnv1a64(bytes.data(), bytes.size()));
+  throw std::runtime_error("unknown checksum_algorithm '" + algorithm + "'");
+}
+
+}  // namespace
+
+std::string checkpoint_stem(int64_t updates) {
+  char name[40];
+  std::snprintf(name, sizeof(name), "vfn-%012lld", static_cast<long long>(updates));
+  return name;
+}
+
+std::vector<std::pair<int64_t, std::string>> list_checkpoints(const std::string& dir) {
+  std::vector<std::pair<int64_t, std::string>> found;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return found;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    if (!entry.is_regular_file(ec)) continue;
+    const std::string name = entry.path().filename().string();
+    long long updates = -1;
+    char tail[8] = {0};
+    // vfn-<digits>.json exactly (temporary files have a .tmp.* suffix and do not match).
+    if (name.size() == 21 && std::sscanf(name.c_str(), "vfn-%12lld.%5s", &updates, tail) == 2 &&
+        std::strcmp(tail, "json") == 0 && updates >= 0)
+      found.emplace_back(updates, entry.path().string());
+  }
+  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  return found;
+}
+
+nlohmann::json shape_json(const NetworkShape& s) {
+  return {{"channels", s.channels}, {"frames", s.frames}, {"height", s.height}, {"width", s.width},
+          {"actions", s.actions}};
+}
+
+std::vector<uint8_t> encode_checkpoint(const CheckpointContents& c) {
+  std::vector<uint8_t> bytes(kCheckpointMagic, kCheckpointMagic + sizeof(kCheckpointMagic));
+  bytes.reserve(bytes.size() + 3 * sizeof(uint64_t) + c.online.size() + c.target.size() + c.optimizer.size());
+  put_block(bytes, c.online.data(), c.online.size());
+  put_block(bytes, c.target.data(), c.target.size());
+  put_block(bytes, c.optimizer.data(), c.optimizer.size());
+  return bytes;
+}
+
+CheckpointContents decode_checkpoint(const std::vector<uint8_t>& bytes) {
+  if (bytes.size() < sizeof(kCheckpointMagic) || std::memcmp(bytes.data(), kCheckpointMagic, 8) != 0)
+    throw std::runtime_error("not a checkpoint file (bad magic)");
+  size_t at = sizeof(kCheckpointMagic);
+  auto block = [&](const char* what) {
+    uint64_t n;
+    if (bytes.size() - at < sizeof(uint64_t)) throw std::runtime_error(std::string("checkpoint truncated at ") + what);
+    std::memcpy(&n, bytes.data() + at, sizeof(uint64_t));
+    at += sizeof(uint64_t);
+    if (n > bytes.size() - at) throw std::runtime_error(std::string("checkpoint truncated in ") + what);
+    const uint8_t* p = bytes.data() + at;
+    at += n;
+    return std::make_pair(p, static_cast<size_t>(n));
+  };
+  CheckpointContents c;
+  auto [po, no] = block("online weights");
+  c.online.assign(po, po + no);
+  auto [pt, nt] = block("target weights");
+  c.target.assign(pt, pt + nt);
+  auto [pa, na] = block("optimizer state");
+  c.optimizer.assign(reinterpret_cast<const char*>(pa), na);
+  if (at != bytes.size()) throw std::runtime_error("checkpoint has trailing bytes");
+  return c;
+}
+
+std::string write_checkpoint(const std::string& dir, int64_t updates, const CheckpointContents& contents,
+                             nlohmann::json meta) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("cannot create checkpoint directory " + dir + ": " + ec.message());
+  const std::vector<uint8_t> bytes = encode_checkpoint(contents);
+  const std::string stem = checkpoint_stem(updates);
+  const fs::path ckpt = fs::path(dir) / (stem + ".ckpt");
+  const fs::path meta_path = fs::path(dir) / (stem + ".json");
+  meta["checkpoint_file"] = ckpt.filename().string();
+  meta["checkpoint_bytes"] = bytes.size();
+  meta["checkpoint_checksum"] = hex64(xxh3_64(bytes.data(), bytes.size()));
+  meta["checksum_algorithm"] = "xxh3_64";
+  // The data file first, then the metadata that names it: the .json is the commit record.
+  write_file_atomic(ckpt.string(), bytes.data(), bytes.size());
+  try {
+    const std::string text = meta.dump(2) + "\n";
+    write_file_atomic(meta_path.string(), text.data(), text.size());
+  } catch (...) {
+    fs::remove(ckpt, ec);
+    throw;
+  }
+  return meta_path.string();
+}
+
+Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& shape) {
+  Checkpoint c;
+  c.json_path = json_path;
+  const std::vector<uint8_t> meta_bytes = read_file(json_path);
+  c.meta = nlohmann::json::parse(meta_bytes.begin(), meta_bytes.end());
+  const nlohmann::json& meta = c.meta;
+  if (meta.at("format").get<int>() != kCheckpointFormat)
+    throw std::runtime_error("unsupported checkpoint format " + meta.at("format").dump());
+  if (meta.at("shape") != shape_json(shape))
+    throw CheckpointShapeMismatch("checkpoint " + json_path + " is for network shape " + meta.at("shape").dump() +
+                                  ", this network has " + shape_json(shape).dump());
+  const fs::path data_path = fs::path(json_path).parent_path() / meta.at("checkpoint_file").get<std::string>();
+  const std::vector<uint8_t> bytes = read_file(data_path.string());
+  const std::string algorithm = meta.value("checksum_algorithm", std::string("fnv1a64"));
+  if (bytes.size() != meta.at("checkpoint_bytes").get<uint64_t>() ||
+      file_checksum(algorithm, bytes) != meta.at("checkpoint_checksum").get<std::string>())
+    throw std::runtime_error("checksum mismatch in " + data_path.string());
+  c.contents = decode_checkpoint(bytes);
+  return c;
+}
+
+bool load_checkpoint_weights(const std::string& dir, int64_t updates, const NetworkShape& shape,
+                             std::vector<uint8_t>* online_weights, nlohmann::json* metadata) {
+  for (const auto& [u, json_path] : list_checkpoints(dir)) {
+    if (updates >= 0 && u != updates) continue;
+    try {
+      Checkpoint c = read_checkpoint(json_path, shape);
+      parse_weights(c.contents.online);  // a whole, checksummed blob or an error here
+      *online_weights = std::move(c.contents.online);
+      if (metadata != nullptr) *metadata = std::move(c.meta);
+      return true;
+    } catch (const CheckpointShapeMismatch&) {
+      throw;
+    } catch (const std::exception& e) {
+      log::error("checkpoint ", json_path, " is unusable: ", e.what(),
+                 updates >= 0 ? "" : "; trying the previous one");
+    }
+  }
+  return false;
+}
+
+}  // namespace foresight::nets
