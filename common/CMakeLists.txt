@@ -1,6 +1,7 @@
 add_library(foresight_common src/config.cpp src/log.cpp src/atomic_file.cpp)
 target_include_directories(foresight_common PUBLIC include)
-target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json)
+# CLI11 (header-only) for foresight/common/cli.hpp, the command-line conventions of every program.
+target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11)
 
 # DDS participant and QoS helpers: only the processes at the transport edge link this.
 add_library(foresight_dds src/dds.cpp)

@@ -10,6 +10,7 @@ PACKAGES=(
   libsuitesparse-dev       # sparse Cholesky for block-diagonal GP fits
   nlohmann-json3-dev       # JSON config and fixtures
   libyaml-cpp-dev          # YAML config
+  libcli11-dev             # command-line parsing (common/include/foresight/common/cli.hpp)
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools default-jre-headless   # DDS transport, IDL generation
   libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower
