@@ -1,8 +1,8 @@
 // foresight-sim: replays highway-env scenes and runs the five scenarios with simple policies,
 // printing per-episode events and optionally writing a top-down video.
 #include "foresight/common/atomic_file.hpp"
+#include "foresight/common/cli.hpp"
 #include "foresight/common/config.hpp"
-#include "foresight/common/process.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/sim/fixture.hpp"
@@ -22,32 +22,44 @@ using namespace foresight::sim;
 
 namespace {
 
-const char* kUsage = R"(usage:
-  foresight-sim replay FIXTURE.json [--steps K] [--out OUT.json]
-      Runs a scene in the shared/reference/highway_env format for K steps (default: the file's
-      n_steps) and writes {"steps": [[{x, y, speed, heading, lane, target_lane, crashed}, ...], ...]}
-      with steps[0] the initial state. Without --out, prints a one-line summary.
-  foresight-sim run --scenario NAME [--seed S] [--episodes E] [--policy idle|random]
-                    [--config FILE.json] [--video FILE.avi|FILE.mp4]
-      Runs E episodes (default 1) of highway|merge|exit|intersection|roundabout from seed S
-      (default 0; episode e uses seed S+e) and prints each episode's events. FILE.json holds
-      {"<scenario>": {key: value, ...}} overrides of the defaults in actors/README.md.
-  foresight-sim observe --scenario NAME [--seed S] [--step K] [--agent A] [--config FILE.json] --out DIR
-      Runs K policy steps (default 0) with idle AVs and writes what AV A (default 0) sees: one PNG
-      per VelocityMap layer (vm_road.png, vm_av.png, vm_hv.png, vm_mission.png, or vm_summed.png),
-      a colour composite vm.png, the raw floats vm.npy ([C][H][W] float32, NumPy format) and K as
-      k.csv. FILE.json may also hold "observation" and "reward" sections.
-  foresight-sim snapshot --scenario NAME [--seed S] [--time T] [--config FILE.json] --out FILE.png
-      Runs one episode with idle AVs for T seconds (default 0) and writes a top-down picture.
-)";
+/// The options of every subcommand (each subcommand reads the ones it registers).
+struct Args {
+  std::string fixture;
+  int steps = 0;
+  std::string out;
+  std::string scenario;
+  std::string config;
+  long seed = 0;
+  long episodes = 1;
+  std::string policy = "idle";
+  std::string video;
+  long step = 0;
+  long agent = 0;
+  long time = 0;
+  CLI::Option* steps_opt = nullptr;
+};
 
-int cmd_replay(int argc, char** argv) {
-  const Options a(argc, argv, {"--steps", "--out"}, 2);
-  a.expect_positional(1, "exactly one FIXTURE.json");
-  Fixture f = load_fixture_file(a.positional()[0]);
-  const int steps = static_cast<int>(a.integer("--steps", f.n_steps, 0, 10000000));
+// Seeds are plain integers; a billion keeps them readable and far above any sweep's count.
+constexpr long kMaxSeed = 1000000000;
+
+void add_scenario_options(CLI::App& c, Args& a) {
+  c.add_option("--scenario", a.scenario, "scenario (" + [] {
+    std::string list;
+    for (const auto& n : scenario_names()) list += (list.empty() ? "" : "|") + n;
+    return list;
+  }() + ")")
+      ->required()
+      ->type_name("NAME")
+      ->check(cli::one_of(scenario_names()));
+  cli::add_integer(c, "--seed", a.seed, 0, kMaxSeed, "random seed");
+  cli::add_config(c, a.config, false, "{\"<scenario>\": {key: value}} overrides of the defaults in actors/README.md");
+}
+
+int cmd_replay(const Args& a) {
+  Fixture f = load_fixture_file(a.fixture);
+  const int steps = a.steps_opt->count() ? a.steps : f.n_steps;
   Road& road = *f.road;
-  const bool record = a.has("--out") > 0;
+  const bool record = !a.out.empty();
   nlohmann::json out_steps = nlohmann::json::array();
   auto snapshot = [&] {
     nlohmann::json frame = nlohmann::json::array();
@@ -64,7 +76,7 @@ int cmd_replay(int argc, char** argv) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (record) {
     const std::string text = nlohmann::json{{"steps", out_steps}}.dump() + "\n";
-    write_file_atomic(a.get("--out"), text.data(), text.size());
+    write_file_atomic(a.out, text.data(), text.size());
   } else {
     int crashed = 0;
     for (const auto& v : road.vehicles()) crashed += v.crashed;
@@ -100,29 +112,28 @@ View view_for(const Simulation& sim) {
 }
 
 /// The environment of --scenario with the overrides of --config (every section validated).
-env::EnvConfig env_from_args(const Options& a) {
-  if (!a.has("--scenario")) throw std::invalid_argument("needs --scenario NAME");
-  const ScenarioKind kind = scenario_kind(a.get("--scenario"));
-  if (!a.has("--config")) return env::default_env_config(kind);
-  const std::string path = a.get("--config");
-  return env::read_env_config(load_json_file(path), path, kind);
+env::EnvConfig env_from_args(const Args& a) {
+  const ScenarioKind kind = scenario_kind(a.scenario);
+  if (a.config.empty()) return env::default_env_config(kind);
+  return env::read_env_config(cli::load_config(a.config), a.config, kind);
 }
 
-ScenarioConfig scenario_from_args(const Options& a) { return env_from_args(a).scenario; }
+ScenarioConfig scenario_from_args(const Args& a) { return env_from_args(a).scenario; }
 
-int cmd_observe(int argc, char** argv) {
-  const Options a(argc, argv, {"--scenario", "--seed", "--step", "--agent", "--config", "--out"}, 2);
-  a.expect_positional(0, "");
-  if (!a.has("--out")) throw std::invalid_argument("observe needs --out DIR");
+int cmd_observe(const Args& a) {
   env::MultiAgentEnv e(env_from_args(a));
-  const long seed = a.integer("--seed", 0, 0, 1L << 40);
-  const long steps = a.integer("--step", 0, 0, 10000);
+  const long seed = a.seed;
+  const long steps = a.step;
   e.reset(static_cast<uint64_t>(seed));
-  const long agent = a.integer("--agent", 0, 0, e.agent_count() - 1);
+  const long agent = a.agent;
+  if (agent >= e.agent_count()) {
+    throw cli::UsageError("--agent: must be " + cli::integer_range(0, e.agent_count() - 1) + " in " + a.scenario +
+                          ", got '" + std::to_string(agent) + "'");
+  }
   std::vector<MetaAction> idle(e.agent_count(), MetaAction::kIdle);
   for (long k = 0; k < steps && !e.episode_done(); ++k) e.step(idle.data());
   const auto& oc = e.config().observation;
-  const std::string dir = a.get("--out");
+  const std::string& dir = a.out;
   const int scale = oc.width <= 200 ? 4 : 2;
   const float* vm = e.vm_frame(static_cast<int>(agent), 0);
   const size_t plane = static_cast<size_t>(oc.width) * oc.height;
@@ -152,13 +163,10 @@ int cmd_observe(int argc, char** argv) {
   return 0;
 }
 
-int cmd_snapshot(int argc, char** argv) {
-  const Options a(argc, argv, {"--scenario", "--seed", "--time", "--config", "--out"}, 2);
-  a.expect_positional(0, "");
-  if (!a.has("--out")) throw std::invalid_argument("snapshot needs --out FILE.png");
+int cmd_snapshot(const Args& a) {
   const ScenarioConfig cfg = scenario_from_args(a);
-  const long seed = a.integer("--seed", 0, 0, 1L << 40);
-  const long t = a.integer("--time", 0, 0, 600);
+  const long seed = a.seed;
+  const long t = a.time;
   Simulation sim(cfg);
   sim.reset(static_cast<uint64_t>(seed));
   std::vector<MetaAction> idle(sim.av_count(), MetaAction::kIdle);
@@ -168,30 +176,27 @@ int cmd_snapshot(int argc, char** argv) {
   char line[160];
   std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed, sim.time());
   render_top_down(sim.road(), view, &frame, {line});
-  write_png(a.get("--out"), frame, view.width, view.height);
+  write_png(a.out, frame, view.width, view.height);
   return 0;
 }
 
-int cmd_run(int argc, char** argv) {
-  const Options a(argc, argv, {"--scenario", "--seed", "--episodes", "--policy", "--video", "--config"}, 2);
-  a.expect_positional(0, "");
+int cmd_run(const Args& a) {
   const env::EnvConfig env_cfg = env_from_args(a);
   const ScenarioConfig& cfg = env_cfg.scenario;
   const auto& oc = env_cfg.observation;
   std::vector<float> vm(oc.frame_floats());
   std::vector<unsigned char> visible;
   std::vector<int> av_list;
-  const long seed = a.integer("--seed", 0, 0, 1L << 40);
-  const long episodes = a.integer("--episodes", 1, 1, 1000000);
-  const std::string policy = a.get("--policy", "idle");
-  if (policy != "idle" && policy != "random") throw std::invalid_argument("--policy must be idle or random");
+  const long seed = a.seed;
+  const long episodes = a.episodes;
+  const std::string& policy = a.policy;
   Simulation sim(cfg);
   std::unique_ptr<VideoWriter> video;
   std::vector<unsigned char> frame;
   long episode = 0;
-  if (a.has("--video")) {
+  if (!a.video.empty()) {
     const View v0 = view_for(sim);
-    video = std::make_unique<VideoWriter>(a.get("--video"), v0.width, v0.height, cfg.simulation_frequency);
+    video = std::make_unique<VideoWriter>(a.video, v0.width, v0.height, cfg.simulation_frequency);
     sim.set_frame_callback([&](const Road& road) {
       char line[160];
       std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed + episode, sim.time());
@@ -257,27 +262,55 @@ int cmd_run(int argc, char** argv) {
     if (sim.mission_id() >= 0) std::printf(" mission=%s", success ? "success" : "not reached");
     std::printf("\n");
   }
-  if (video) std::printf("video: %s (%d frames)\n", a.get("--video").c_str(), video->frames());
+  if (video) std::printf("video: %s (%d frames)\n", a.video.c_str(), video->frames());
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
-    std::fputs(kUsage, argc < 2 ? stderr : stdout);
-    return argc < 2 ? 2 : 0;
-  }
-  const std::string cmd = argv[1];
-  try {
-    if (cmd == "replay") return cmd_replay(argc, argv);
-    if (cmd == "run") return cmd_run(argc, argv);
-    if (cmd == "snapshot") return cmd_snapshot(argc, argv);
-    if (cmd == "observe") return cmd_observe(argc, argv);
-    std::fprintf(stderr, "foresight-sim: unknown command '%s'\n%s", cmd.c_str(), kUsage);
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "foresight-sim: error: %s\n", e.what());
-    return 1;
-  }
+  CLI::App app{"Replays highway-env scenes and runs the five scenarios with simple policies.", "foresight-sim"};
+  app.require_subcommand(1);
+  Args a;
+
+  auto* replay = app.add_subcommand("replay", "replay a highway-env reference scene");
+  replay->footer(
+      "Runs a scene in the shared/reference/highway_env format for K steps and writes\n"
+      "{\"steps\": [[{x, y, speed, heading, lane, target_lane, crashed}, ...], ...]} with steps[0] the\n"
+      "initial state. Without --out, prints a one-line summary.");
+  replay->add_option("fixture", a.fixture, "scene file")->required()->type_name("FIXTURE.json");
+  a.steps_opt = cli::add_integer_opt(*replay, "--steps", a.steps, 0, 10000000, "steps to run, default: the file's n_steps");
+  replay->add_option("--out", a.out, "where to write the states")->type_name("OUT.json");
+
+  auto* run = app.add_subcommand("run", "run episodes of a scenario with a simple policy");
+  run->footer("Runs E episodes of a scenario from seed S (episode e uses seed S+e) and prints each\n"
+                                 "episode's events.");
+  add_scenario_options(*run, a);
+  cli::add_integer(*run, "--episodes", a.episodes, 1, 1000000, "episodes to run");
+  cli::add_choice(*run, "--policy", a.policy, {"idle", "random"}, "AV policy");
+  run->add_option("--video", a.video, "top-down video of every episode")->type_name("FILE.avi|FILE.mp4");
+
+  auto* observe = app.add_subcommand("observe", "write what one AV observes");
+  observe->footer(
+      "Runs K policy steps with idle AVs and writes what AV A sees: one PNG per VelocityMap layer\n"
+      "(vm_road.png, vm_av.png, vm_hv.png, vm_mission.png, or vm_summed.png), a colour composite vm.png,\n"
+      "the raw floats vm.npy ([C][H][W] float32, NumPy format) and K as k.csv. The config may also hold\n"
+      "\"observation\" and \"reward\" sections.");
+  add_scenario_options(*observe, a);
+  cli::add_integer(*observe, "--step", a.step, 0, 10000, "policy steps before the observation");
+  cli::add_integer(*observe, "--agent", a.agent, 0, 1000, "AV index (below the scenario's AV count)");
+  observe->add_option("--out", a.out, "output folder")->required()->type_name("DIR");
+
+  auto* snapshot = app.add_subcommand("snapshot", "write a top-down picture");
+  snapshot->footer("Runs one episode with idle AVs for T seconds and writes a top-down picture.");
+  add_scenario_options(*snapshot, a);
+  cli::add_integer(*snapshot, "--time", a.time, 0, 600, "seconds to run [s]");
+  snapshot->add_option("--out", a.out, "picture")->required()->type_name("FILE.png");
+
+  return cli::run_cli("foresight-sim", app, argc, argv, [&] {
+    if (replay->parsed()) return cmd_replay(a);
+    if (run->parsed()) return cmd_run(a);
+    if (observe->parsed()) return cmd_observe(a);
+    return cmd_snapshot(a);
+  });
 }

@@ -8,6 +8,13 @@ DATA=$3
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
+# expect CODE CMD...: runs CMD with stderr in $work/err and fails unless it exits with CODE.
+expect() {
+  local want=$1 rc=0
+  shift
+  "$@" > "$work/out" 2> "$work/err" || rc=$?
+  [ "$rc" -eq "$want" ] || fail "exit $rc, not $want: $* ($(cat "$work/err"))"
+}
 
 # replay writes steps[0..K] for every vehicle, and agrees with the recording
 "$SIM" replay "$REF/s1_free_4lane_16veh.json" --steps 20 --out "$work/out.json"
@@ -27,17 +34,42 @@ PY
 
 # malformed inputs: non-zero exit, a message naming the problem, no crash
 echo '{"dt": 0.1, "lanes": 2, "initial": [{"x": 0}]}' > "$work/bad.json"
-if "$SIM" replay "$work/bad.json" 2> "$work/err"; then fail "malformed fixture accepted"; fi
+expect 1 "$SIM" replay "$work/bad.json"
 grep -q "initial\[0\]: missing 'y'" "$work/err" || fail "unclear fixture error: $(cat "$work/err")"
 echo '{"dt": 0.1,' > "$work/trunc.json"
-if "$SIM" replay "$work/trunc.json" 2> "$work/err"; then fail "truncated JSON accepted"; fi
+expect 1 "$SIM" replay "$work/trunc.json"
 grep -q "malformed JSON" "$work/err" || fail "unclear JSON error"
 echo '{"highway": {"lanes": 99}}' > "$work/cfg.json"
-if "$SIM" run --scenario highway --config "$work/cfg.json" 2> "$work/err"; then fail "bad config accepted"; fi
+expect 1 "$SIM" run --scenario highway --config "$work/cfg.json"
 grep -q "highway.lanes" "$work/err" || fail "unclear config error: $(cat "$work/err")"
-if "$SIM" run --scenario motorway 2> "$work/err"; then fail "unknown scenario accepted"; fi
-grep -q "unknown scenario" "$work/err" || fail "unclear scenario error"
-if "$SIM" run --scenario highway --seed x 2> "$work/err"; then fail "bad seed accepted"; fi
+
+# usage errors (exit 2): the message names the option and states the allowed values in plain numbers
+expect 2 "$SIM" run --scenario motorway
+grep -q -- "--scenario: must be highway, merge, exit, intersection or roundabout, got 'motorway'" "$work/err" ||
+  fail "unclear scenario error: $(cat "$work/err")"
+expect 2 "$SIM" run --scenario highway --seed x
+grep -q -- "--seed: must be an integer in \[0, 1000000000\], got 'x'" "$work/err" || fail "unclear seed error: $(cat "$work/err")"
+grep -q "Run with --help for more information." "$work/err" || fail "no --help hint: $(cat "$work/err")"
+expect 2 "$SIM" snapshot --scenario highway --time 601 --out "$work/x.png"
+grep -q -- "--time: must be an integer in \[0, 600\], got '601'" "$work/err" || fail "unclear range error: $(cat "$work/err")"
+expect 2 "$SIM" replay "$REF/s1_free_4lane_16veh.json" --bogus 1
+grep -q "^foresight-sim: error: .*--bogus" "$work/err" || fail "unclear unknown-option error: $(cat "$work/err")"
+expect 2 "$SIM" observe --scenario highway
+grep -q -- "--out is required" "$work/err" || fail "unclear missing-option error: $(cat "$work/err")"
+expect 2 "$SIM" frobnicate
+expect 2 "$SIM"
+# --help of the program and of each subcommand exits 0 and names the options
+expect 0 "$SIM" --help
+for c in replay run observe snapshot; do grep -q "^  $c " "$work/out" || fail "--help does not list $c"; done
+expect 0 "$SIM" replay --help
+grep -q -- "--steps INT" "$work/out" && grep -q -- "--out" "$work/out" || fail "replay --help: $(cat "$work/out")"
+expect 0 "$SIM" run --help
+for o in --scenario --seed --episodes --policy --video --config; do grep -q -- "$o" "$work/out" || fail "run --help lacks $o"; done
+grep -q "an integer in \[1, 1000000\]; default 1" "$work/out" || fail "run --help lacks the --episodes range"
+expect 0 "$SIM" observe --help
+for o in --scenario --step --agent --out; do grep -q -- "$o" "$work/out" || fail "observe --help lacks $o"; done
+expect 0 "$SIM" snapshot --help
+grep -q -- "--time" "$work/out" || fail "snapshot --help lacks --time"
 
 # every scenario runs and writes a non-empty video
 for s in highway merge exit intersection roundabout; do
@@ -63,10 +95,10 @@ rows = open(sys.argv[1] + "/k.csv").read().split()
 assert rows[0] == "presence,x,y,v,psi" and len(rows) == 10, rows
 assert rows[1].startswith("1,0,0,")
 PY
-if "$SIM" observe --scenario highway --agent 9 --out "$work/obs" 2> "$work/err"; then fail "bad agent accepted"; fi
-grep -q -- "--agent must be an integer in \[0, 5\]" "$work/err" || fail "unclear agent error: $(cat "$work/err")"
+expect 2 "$SIM" observe --scenario highway --agent 9 --out "$work/obs"
+grep -q -- "--agent: must be an integer in \[0, 5\]" "$work/err" || fail "unclear agent error: $(cat "$work/err")"
 echo '{"observation": {"preset": "tiny"}}' > "$work/cfg2.json"
-if "$SIM" observe --scenario highway --config "$work/cfg2.json" --out "$work/obs" 2> "$work/err"; then fail "bad preset accepted"; fi
+expect 1 "$SIM" observe --scenario highway --config "$work/cfg2.json" --out "$work/obs"
 grep -q "observation.preset" "$work/err" || fail "unclear preset error: $(cat "$work/err")"
 
 echo "cli_sim: all checks passed"
