@@ -39,9 +39,6 @@ struct Args {
   CLI::Option* steps_opt = nullptr;
 };
 
-// Seeds are plain integers; a billion keeps them readable and far above any sweep's count.
-constexpr long kMaxSeed = 1000000000;
-
 void add_scenario_options(CLI::App& c, Args& a) {
   c.add_option("--scenario", a.scenario, "scenario (" + [] {
     std::string list;
@@ -51,7 +48,7 @@ void add_scenario_options(CLI::App& c, Args& a) {
       ->required()
       ->type_name("NAME")
       ->check(cli::one_of(scenario_names()));
-  cli::add_integer(c, "--seed", a.seed, 0, kMaxSeed, "random seed");
+  cli::add_integer(c, "--seed", a.seed, 0, cli::kMaxSeed, "random seed");
   cli::add_config(c, a.config, false, "{\"<scenario>\": {key: value}} overrides of the defaults in actors/README.md");
 }
 

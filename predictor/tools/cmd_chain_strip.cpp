@@ -5,7 +5,6 @@
 #include "commands.hpp"
 
 #include "foresight/common/config.hpp"
-#include "foresight/common/process.hpp"
 #include "foresight/predictor/dataset.hpp"
 #include "foresight/predictor/hpn.hpp"
 #include "foresight/sim/render.hpp"
@@ -22,15 +21,17 @@ namespace foresight::predictor {
 
 namespace {
 
-const char* kChainStripUsage = R"(usage:
-  foresight-predict chain-strip --data DIR --model MODEL --out STRIP.png [--split test] [--sample N]
-                                [--steps M] [--frame T] [--scale S]
-      Runs the HPN chain of MODEL (written by `train`) for M steps (default 4) from the window of W
-      frames ending at frame T (default W-1, the first full window) of the N-th sequence (default
-      0, in index order) of DIR's split (default test) that has at least T+M+1 frames, and writes
-      STRIP.png: the true VMs t, t+1..t+M above the predicted t+1..t+M, each pixel S x S (default
-      3). Prints the per-step VM and K mean squared errors.
-)";
+const char* kChainStripHelp =
+    "Runs the HPN chain of MODEL (written by `train`) for M steps from the window of W frames ending\n"
+    "at frame T (default W-1, the first full window) of the N-th sequence (in index order) of DIR's\n"
+    "split that has at least T+M+1 frames, and writes STRIP.png: the true VMs t, t+1..t+M above the\n"
+    "predicted t+1..t+M, each pixel S x S. Prints the per-step VM and K mean squared errors.";
+
+struct ChainStripArgs {
+  std::string data, model, out, split = "test";
+  int sample = 0, steps = 4, frame = 0, scale = 3;
+  CLI::Option* frame_opt = nullptr;
+};
 
 double mse(const float* a, const float* b, size_t n) {
   double s = 0;
@@ -51,31 +52,21 @@ std::string step_label(int m, double interval) {
   return buf;
 }
 
-}  // namespace
+int chain_strip(const ChainStripArgs& a) {
+  const std::string& data_dir = a.data;
+  const std::string& split = a.split;
+  const int sample = a.sample;
+  const int steps = a.steps;
+  const int scale = a.scale;
 
-int chain_strip_main(int argc, char** argv) {
-  const Options opt(argc, argv, {"--data", "--model", "--out", "--split", "--sample", "--steps", "--frame", "--scale"},
-                    2);
-  if (opt.help()) {
-    std::cout << kChainStripUsage;
-    return 0;
-  }
-  opt.expect_positional(0, "no positional arguments");
-  for (const char* required : {"--data", "--model", "--out"}) {
-    if (!opt.has(required)) throw std::invalid_argument(std::string("chain-strip: missing ") + required + " (see --help)");
-  }
-  const std::string data_dir = opt.get("--data"), split = opt.get("--split", "test");
-  if (split != "train" && split != "validation" && split != "test" && split != "all") {
-    throw std::invalid_argument("--split must be train, validation, test or all, got '" + split + "'");
-  }
-  const int sample = static_cast<int>(opt.integer("--sample", 0, 0, 1000000));
-  const int steps = static_cast<int>(opt.integer("--steps", 4, 1, 1000));
-  const int scale = static_cast<int>(opt.integer("--scale", 3, 1, 16));
-
-  const auto net = HybridPredictiveNetwork::load(opt.get("--model"));
+  const auto net = HybridPredictiveNetwork::load(a.model);
   const HpnShape& s = net->shape();
   const int window = s.window;
-  const int t = static_cast<int>(opt.integer("--frame", window - 1, window - 1, 1000000));
+  const int t = a.frame_opt->count() ? a.frame : window - 1;
+  if (t < window - 1) {
+    throw cli::UsageError("--frame: must be " + cli::integer_range(window - 1, 1000000) + " for this window-" +
+                          std::to_string(window) + " model, got '" + std::to_string(t) + "'");
+  }
   const Dataset data = load_dataset(data_dir, split);
   if (data.shape.channels != s.channels || data.shape.height != s.height || data.shape.width != s.width ||
       data.shape.k_rows != s.k_rows) {
@@ -150,9 +141,26 @@ int chain_strip_main(int argc, char** argv) {
   }
   put_text(&img, "true", 8, top + ph / 2 + 5);
   put_text(&img, "predicted", 8, top + ph + gap + ph / 2 + 5);
-  sim::write_png(opt.get("--out"), canvas, width, height);
-  std::printf("wrote %s (%d x %d)\n", opt.get("--out").c_str(), width, height);
+  sim::write_png(a.out, canvas, width, height);
+  std::printf("wrote %s (%d x %d)\n", a.out.c_str(), width, height);
   return 0;
+}
+
+}  // namespace
+
+CommandRun add_chain_strip(CLI::App& app) {
+  auto a = std::make_shared<ChainStripArgs>();
+  auto* c = app.add_subcommand("chain-strip", "draw the true and predicted VMs of one prediction chain");
+  c->footer(kChainStripHelp);
+  add_data_option(*c, a->data, false);
+  c->add_option("--model", a->model, "HPN model (train)")->required()->type_name("MODEL");
+  c->add_option("--out", a->out, "picture")->required()->type_name("STRIP.png");
+  cli::add_choice(*c, "--split", a->split, {"train", "validation", "test", "all"}, "dataset split");
+  cli::add_integer(*c, "--sample", a->sample, 0, 1000000, "sequence N of the split");
+  cli::add_integer(*c, "--steps", a->steps, 1, 1000, "chain steps M");
+  a->frame_opt = cli::add_integer_opt(*c, "--frame", a->frame, 0, 1000000, "last frame T of the input window, default W-1");
+  cli::add_integer(*c, "--scale", a->scale, 1, 16, "pixels per VM cell S");
+  return [a] { return chain_strip(*a); };
 }
 
 }  // namespace foresight::predictor

@@ -17,7 +17,6 @@
 #include "foresight/predictor/predictor_config.hpp"
 #include "foresight/predictor/sequence_predictors.hpp"
 
-#include "cli_options.hpp"
 #include "commands.hpp"
 #include "plot.hpp"
 
@@ -113,7 +112,7 @@ ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std
   const int seconds = static_cast<int>(std::floor(horizon + 1e-9));
   std::vector<Track> tracks;
   for (VehicleTrack& v : load_kinematic_tracks(dir, "test")) {
-    if (!cli::vehicle_selected(vehicles, v.is_av)) continue;
+    if (!vehicle_selected(vehicles, v.is_av)) continue;
     tracks.push_back(std::move(v.track));
   }
   r.tracks = static_cast<int>(tracks.size());
@@ -356,53 +355,53 @@ void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, 
   if (!csv || !md) throw std::runtime_error(out + ": writing pre.csv / pre.md failed");
 }
 
-}  // namespace
+struct EvalArgs {
+  std::string data, out, models, methods, vehicles, config, hpn, hpn_current;
+  int history = 11, stride = 5, chain_steps = 4;
+  double horizon = 4.0;
+  long long max_windows = 0;
+};
 
-int eval_main(int argc, char** argv) {
-  using namespace cli;
-  auto opt = parse_options(argc, argv,
-                           {"--data", "--out", "--models", "--methods", "--history", "--horizon", "--stride",
-                            "--vehicles", "--max-windows", "--config", "--hpn", "--hpn-current", "--chain-steps"},
-                           {"--data", "--out"});
-  const std::vector<std::string> dirs = split_list(opt["--data"]);
-  if (dirs.empty()) throw std::invalid_argument("--data needs at least one dataset directory");
-  std::vector<std::string> methods = opt.count("--methods") ? split_list(opt["--methods"]) : kinematic_method_names();
+int eval(const EvalArgs& a) {
+  const std::vector<std::string> dirs = cli::split_list(a.data);
+  if (dirs.empty()) throw cli::UsageError("--data needs at least one dataset directory");
+  std::vector<std::string> methods = !a.methods.empty() ? cli::split_list(a.methods) : kinematic_method_names();
   for (const std::string& m : methods) {
     const auto& k = kinematic_method_names();
     const auto& d = diagnostic_method_names();
     if (std::find(k.begin(), k.end(), m) == k.end() && std::find(d.begin(), d.end(), m) == d.end()) {
-      throw std::invalid_argument("--methods: unknown method '" + m + "'");
+      throw cli::UsageError("--methods: unknown method '" + m + "'");
     }
   }
-  const int history = static_cast<int>(parse_int(opt, "--history", 11, 2, 10000));
-  const double horizon = parse_double(opt, "--horizon", 4.0);
-  const int stride = static_cast<int>(parse_int(opt, "--stride", 5, 1, 10000));
-  const long long max_windows = parse_int(opt, "--max-windows", 0, 0, 1LL << 40);
-  const int chain_steps = static_cast<int>(parse_int(opt, "--chain-steps", 4, 1, 64));
-  const std::string vehicles = parse_vehicles(opt);
-  if (opt.count("--hpn") != opt.count("--hpn-current")) {
-    throw std::invalid_argument("--hpn and --hpn-current go together (the model with history and the one without)");
+  const int history = a.history;
+  const double horizon = a.horizon;
+  const int stride = a.stride;
+  const long long max_windows = a.max_windows;
+  const int chain_steps = a.chain_steps;
+  const std::string& vehicles = a.vehicles;
+  if (a.hpn.empty() != a.hpn_current.empty()) {
+    throw cli::UsageError("--hpn and --hpn-current go together (the model with history and the one without)");
   }
   PredictorOptions options;
-  if (opt.count("--config")) {
-    const nlohmann::json cfg = load_json_file(opt["--config"]);
-    options = read_predictor_options(ConfigSection(&cfg, opt["--config"]));
+  if (!a.config.empty()) {
+    const nlohmann::json cfg = cli::load_config(a.config);
+    options = read_predictor_options(ConfigSection(&cfg, a.config));
   }
   // Load the HPNs before the long kinematic part: a bad path fails at once.
   std::unique_ptr<HybridPredictiveNetwork> hpn, hpn_current;
-  if (opt.count("--hpn")) {
-    hpn = HybridPredictiveNetwork::load(opt["--hpn"]);
-    hpn_current = HybridPredictiveNetwork::load(opt["--hpn-current"]);
+  if (!a.hpn.empty()) {
+    hpn = HybridPredictiveNetwork::load(a.hpn);
+    hpn_current = HybridPredictiveNetwork::load(a.hpn_current);
   }
-  fs::create_directories(opt["--out"]);
-  const std::string models = opt.count("--models") ? opt["--models"] : "";
+  fs::create_directories(a.out);
+  const std::string& models = a.models;
   const auto t0 = Clock::now();
   std::vector<ScenarioResult> results;
   for (const std::string& dir : dirs) {
     results.push_back(evaluate_kinematics(dir, methods, options, models, history, horizon, stride, vehicles, max_windows));
   }
-  write_kinematic_reports(opt["--out"], results, history, horizon, stride, vehicles);
-  std::printf("wrote %s/pe.csv, pe.md, pe.png (%.1f s)\n", opt["--out"].c_str(),
+  write_kinematic_reports(a.out, results, history, horizon, stride, vehicles);
+  std::printf("wrote %s/pe.csv, pe.md, pe.png (%.1f s)\n", a.out.c_str(),
               std::chrono::duration<double>(Clock::now() - t0).count());
   if (hpn) {
     std::vector<PreRow> rows;
@@ -423,10 +422,10 @@ int eval_main(int argc, char** argv) {
       blank.scenario = scenario;
       PreRow with = evaluate_pre(test, hpn.get(), chain_steps);
       with.scenario = scenario;
-      with.model = "HPN window " + std::to_string(hpn->shape().window) + " (" + opt["--hpn"] + ")";
+      with.model = "HPN window " + std::to_string(hpn->shape().window) + " (" + a.hpn + ")";
       PreRow current = evaluate_pre(test, hpn_current.get(), chain_steps);
       current.scenario = scenario;
-      current.model = "HPN window " + std::to_string(hpn_current->shape().window) + " (" + opt["--hpn-current"] + ")";
+      current.model = "HPN window " + std::to_string(hpn_current->shape().window) + " (" + a.hpn_current + ")";
       std::printf("%s PRE step 1: history %.6f, current only %.6f (%+.1f %%), persistence %.6f; %d samples\n",
                   scenario.c_str(), with.vm_mse[0], current.vm_mse[0],
                   100.0 * (with.vm_mse[0] - current.vm_mse[0]) / current.vm_mse[0], base.vm_mse[0], with.samples);
@@ -435,10 +434,39 @@ int eval_main(int argc, char** argv) {
       rows.push_back(with);
       rows.push_back(current);
     }
-    write_pre_reports(opt["--out"], rows, chain_steps);
-    std::printf("wrote %s/pre.csv, pre.md\n", opt["--out"].c_str());
+    write_pre_reports(a.out, rows, chain_steps);
+    std::printf("wrote %s/pre.csv, pre.md\n", a.out.c_str());
   }
   return 0;
+}
+
+}  // namespace
+
+CommandRun add_eval(CLI::App& app) {
+  auto a = std::make_shared<EvalArgs>();
+  auto* c = app.add_subcommand("eval", "position error PE of the kinematic methods, PRE of the HPN chain");
+  c->footer(
+      "Position error PE [m] at each whole second up to SECONDS of the eight kinematic methods on each\n"
+      "dataset's test split (windows of H samples every S), with its longitudinal and lateral parts:\n"
+      "OUTDIR/pe.csv, pe.md, pe.png. Diagnostic methods (only when named): gp-indirect-hold-psi,\n"
+      "gp-indirect-hold-v. lstm/ae models are looked up as MODELS/SCENARIO/METHOD, then MODELS/METHOD\n"
+      "(skipped when absent). With --hpn (a window > 1 model) and --hpn-current (window 1): the VM\n"
+      "prediction error PRE along a chain of M steps against the persistence and blank (all-zero)\n"
+      "baselines, with the first step's error per VM layer: OUTDIR/pre.csv, pre.md.");
+  add_data_option(*c, a->data, true);
+  c->add_option("--out", a->out, "report folder")->required()->type_name("OUTDIR");
+  c->add_option("--models", a->models, "folder of lstm/ae models (train-kinematic)")->type_name("MODELS");
+  c->add_option("--methods", a->methods, "methods to evaluate, default: the eight kinematic ones")->type_name("M1,M2,...");
+  cli::add_integer(*c, "--history", a->history, 2, 10000, "observed samples per window H");
+  cli::add_number(*c, "--horizon", a->horizon, 0.1, 60, "prediction horizon [s]");
+  cli::add_integer(*c, "--stride", a->stride, 1, 10000, "samples between windows S");
+  add_vehicles_option(*c, a->vehicles);
+  cli::add_integer(*c, "--max-windows", a->max_windows, 0, 1000000000, "windows per dataset, 0: all");
+  cli::add_config(*c, a->config, false, "GP options (JSON), e.g. from fit-gp");
+  c->add_option("--hpn", a->hpn, "HPN with a window > 1 (train)")->type_name("MODEL");
+  c->add_option("--hpn-current", a->hpn_current, "HPN with window 1 (train)")->type_name("MODEL");
+  cli::add_integer(*c, "--chain-steps", a->chain_steps, 1, 64, "PRE chain steps M");
+  return [a] { return eval(*a); };
 }
 
 }  // namespace foresight::predictor

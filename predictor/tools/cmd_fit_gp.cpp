@@ -9,7 +9,6 @@
 #include "foresight/predictor/gp_fit.hpp"
 #include "foresight/predictor/gp_predictor.hpp"
 
-#include "cli_options.hpp"
 #include "commands.hpp"
 
 #include <nlohmann/json.hpp>
@@ -32,27 +31,22 @@ nlohmann::json to_json(const GpHyperparameters& h) {
           {"noise_variance", h.noise_variance}};
 }
 
-}  // namespace
+struct FitGpArgs {
+  std::string data, out, backend = "dense", vehicles;
+  int history = 11, stride = 5, restarts = 4;
+  long long max_windows = 2000;
+};
 
-int fit_gp_main(int argc, char** argv) {
-  using namespace cli;
-  auto opt = parse_options(argc, argv,
-                           {"--data", "--out", "--history", "--stride", "--max-windows", "--restarts", "--backend",
-                            "--vehicles"},
-                           {"--data", "--out"});
-  const std::vector<std::string> dirs = split_list(opt["--data"]);
-  if (dirs.empty()) throw std::invalid_argument("--data needs at least one dataset directory");
-  const int history = static_cast<int>(parse_int(opt, "--history", 11, 3, 10000));
-  const int stride = static_cast<int>(parse_int(opt, "--stride", 5, 1, 10000));
-  const long long max_windows = parse_int(opt, "--max-windows", 2000, 1, 1LL << 40);
+int fit_gp(const FitGpArgs& args) {
+  const std::vector<std::string> dirs = cli::split_list(args.data);
+  if (dirs.empty()) throw cli::UsageError("--data needs at least one dataset directory");
+  const int history = args.history;
+  const int stride = args.stride;
+  const long long max_windows = args.max_windows;
   FitOptions fit;
-  fit.restarts = static_cast<int>(parse_int(opt, "--restarts", 4, 0, 100));
-  const std::string backend_arg = opt.count("--backend") ? opt["--backend"] : "dense";
-  if (backend_arg != "dense" && backend_arg != "cholmod") {
-    throw std::invalid_argument("--backend must be dense or cholmod, got '" + backend_arg + "'");
-  }
-  const LmlBackend backend = backend_arg == "dense" ? LmlBackend::kDenseBlocks : LmlBackend::kCholmod;
-  const std::string vehicles = parse_vehicles(opt);
+  fit.restarts = args.restarts;
+  const LmlBackend backend = args.backend == "dense" ? LmlBackend::kDenseBlocks : LmlBackend::kCholmod;
+  const std::string& vehicles = args.vehicles;
 
   // Windows of `history` samples every `stride` samples, spread over all datasets' tracks.
   std::vector<Series> kinds[4];  // speed, heading, x, y
@@ -82,7 +76,7 @@ int fit_gp_main(int argc, char** argv) {
     }
   }
   if (windows == 0) {
-    throw std::invalid_argument(opt["--data"] + ": no train windows of " + std::to_string(history) +
+    throw std::invalid_argument(args.data + ": no train windows of " + std::to_string(history) +
                                 " samples (record more episodes, or a smaller --history)");
   }
   // Keep an evenly spread subset: the fit's cost is linear in the windows.
@@ -111,11 +105,32 @@ int fit_gp_main(int argc, char** argv) {
     fixed[names[j]] = to_json(h);
   }
   const nlohmann::json out = {{"history", history}, {"fixed", fixed}};
-  std::ofstream f(opt["--out"]);
+  std::ofstream f(args.out);
   f << out.dump(1) << "\n";
-  if (!f) throw std::runtime_error(opt["--out"] + ": cannot write");
-  std::printf("wrote %s (use as --config of kinematics or eval)\n", opt["--out"].c_str());
+  if (!f) throw std::runtime_error(args.out + ": cannot write");
+  std::printf("wrote %s (use as --config of kinematics or eval)\n", args.out.c_str());
   return 0;
+}
+
+}  // namespace
+
+CommandRun add_fit_gp(CLI::App& app) {
+  auto a = std::make_shared<FitGpArgs>();
+  auto* c = app.add_subcommand("fit-gp", "fit shared GP hyperparameters for the online GP predictors");
+  c->footer(
+      "Fits one shared GP hyperparameter set per series (speed, heading, x, y) over windows of H samples\n"
+      "of the train splits' tracks (at most N, evenly spread; R + 1 starts) and writes\n"
+      "{\"history\": H, \"fixed\": {...}}: the --config of kinematics and eval for online conditioning (no\n"
+      "per-vehicle fit).");
+  add_data_option(*c, a->data, true);
+  c->add_option("--out", a->out, "predictor config")->required()->type_name("GP.json");
+  cli::add_integer(*c, "--history", a->history, 3, 10000, "samples per window H");
+  cli::add_integer(*c, "--stride", a->stride, 1, 10000, "samples between windows");
+  cli::add_integer(*c, "--max-windows", a->max_windows, 1, 1000000000, "windows fitted at most N");
+  cli::add_integer(*c, "--restarts", a->restarts, 0, 100, "extra random starts R");
+  cli::add_choice(*c, "--backend", a->backend, {"dense", "cholmod"}, "LML solver");
+  add_vehicles_option(*c, a->vehicles);
+  return [a] { return fit_gp(*a); };
 }
 
 }  // namespace foresight::predictor

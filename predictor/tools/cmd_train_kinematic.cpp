@@ -1,7 +1,6 @@
 // foresight-predict train-kinematic: trains one of the LSTM/AE kinematic baselines
 // (sequence_predictors.hpp) on the per-vehicle 5 Hz tracks of recorded datasets.
 #include "commands.hpp"
-#include "cli_options.hpp"
 
 #include "foresight/common/random.hpp"
 #include "foresight/predictor/baselines.hpp"
@@ -19,18 +18,20 @@ namespace foresight::predictor {
 
 namespace {
 
-const char* kTrainKinematicUsage = R"(usage:
-  foresight-predict train-kinematic --data DIR[,DIR...] --method METHOD --out MODEL [--epochs N]
-                                    [--history H] [--future F] [--stride S] [--seed S]
-                                    [--max-windows N] [--batch B] [--lr LR]
-      Trains METHOD (lstm-direct | lstm-indirect | ae-direct | ae-indirect) on every vehicle's
-      kinematic track (DIR/index.json kinematic_rate, 5 Hz by default) of the train splits of the
-      DIRs, validating on their validation splits: windows of H observed samples (default 11) and
-      F predicted ones (default 20) every S samples (default 2); N epochs (default 20), batch B
-      (64), Adam lr LR (1e-3), seed S (0). --max-windows N keeps a random N of the train windows
-      and of the validation windows (0: all). Prints per epoch the train and validation loss and
-      the validation displacement errors; writes MODEL (torch archive) and MODEL.json.
-)";
+const char* kTrainKinematicHelp =
+    "Trains METHOD on every vehicle's kinematic track (DIR/index.json kinematic_rate, 5 Hz by default)\n"
+    "of the train splits of the DIRs, validating on their validation splits: windows of H observed\n"
+    "samples and F predicted ones every S samples. --max-windows N keeps a random N of the train\n"
+    "windows and of the validation windows (0: all). Prints per epoch the train and validation loss\n"
+    "and the validation displacement errors; writes MODEL (torch archive) and MODEL.json.";
+
+struct TrainKinematicArgs {
+  std::string data, out;
+  SequenceNetOptions net;
+  SequenceTrainOptions train;
+  int stride = 2;
+  long long max_windows = 0;
+};
 
 /// The track cut wherever an interval differs from dt by more than 1e-6 relative (a vehicle
 /// that left and re-entered, or a recording hiccup): windows must be uniformly sampled.
@@ -69,36 +70,13 @@ double baseline_final_error(KinematicPredictor& p, const std::vector<TrackWindow
   return displacement_errors(windows, predicted).final_error;
 }
 
-}  // namespace
-
-int train_kinematic_main(int argc, char** argv) {
-  for (int i = 2; i < argc; ++i) {
-    if (std::string(argv[i]) == "--help") {
-      std::cout << kTrainKinematicUsage;
-      return 0;
-    }
-  }
-  auto opt = cli::parse_options(argc, argv,
-                                {"--data", "--method", "--out", "--epochs", "--history", "--future", "--stride",
-                                 "--seed", "--max-windows", "--batch", "--lr"},
-                                {"--data", "--method", "--out"});
-  SequenceNetOptions net_options;
-  net_options.method = opt["--method"];
-  if (!is_sequence_method(net_options.method)) {
-    throw std::invalid_argument("--method must be lstm-direct, lstm-indirect, ae-direct or ae-indirect, got '" +
-                                net_options.method + "'");
-  }
-  net_options.history = static_cast<int>(cli::parse_int(opt, "--history", 11, 2, 1000));
-  net_options.future = static_cast<int>(cli::parse_int(opt, "--future", 20, 1, 1000));
-  const int stride = static_cast<int>(cli::parse_int(opt, "--stride", 2, 1, 1000000));
-  const long long max_windows = cli::parse_int(opt, "--max-windows", 0, 0, 1LL << 40);
-  SequenceTrainOptions train_options;
-  train_options.epochs = static_cast<int>(cli::parse_int(opt, "--epochs", 20, 1, 1000000));
-  train_options.batch = static_cast<int>(cli::parse_int(opt, "--batch", 64, 1, 1 << 20));
-  train_options.learning_rate = cli::parse_double(opt, "--lr", 1e-3);
-  train_options.seed = static_cast<uint64_t>(cli::parse_int(opt, "--seed", 0, 0, 1LL << 62));
-  const std::vector<std::string> dirs = cli::split_list(opt["--data"]);
-  if (dirs.empty()) throw std::invalid_argument("--data needs at least one dataset directory");
+int train_kinematic(const TrainKinematicArgs& a) {
+  SequenceNetOptions net_options = a.net;
+  const int stride = a.stride;
+  const long long max_windows = a.max_windows;
+  const SequenceTrainOptions& train_options = a.train;
+  const std::vector<std::string> dirs = cli::split_list(a.data);
+  if (dirs.empty()) throw cli::UsageError("--data needs at least one dataset directory");
 
   const auto t0 = std::chrono::steady_clock::now();
   // One sampling interval for all datasets: a model is trained for one dt.
@@ -125,7 +103,7 @@ int train_kinematic_main(int argc, char** argv) {
   std::vector<TrackWindow> train = make_track_windows(train_tracks, net_options.history, net_options.future, stride);
   std::vector<TrackWindow> validation = make_track_windows(val_tracks, net_options.history, net_options.future, stride);
   if (train.empty()) {
-    throw std::invalid_argument(opt["--data"] + ": no training windows (" + std::to_string(train_tracks.size()) +
+    throw std::invalid_argument(a.data + ": no training windows (" + std::to_string(train_tracks.size()) +
                                 " train tracks, none with history + future = " +
                                 std::to_string(net_options.history + net_options.future) + " samples)");
   }
@@ -159,12 +137,34 @@ int train_kinematic_main(int argc, char** argv) {
     }
     std::fflush(stdout);
   });
-  net.save(opt["--out"]);
+  net.save(a.out);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("trained %s in %.1f s on %zu train / %zu validation windows; wrote %s and %s.json\n",
-              net_options.method.c_str(), secs, train.size(), validation.size(), opt["--out"].c_str(),
-              opt["--out"].c_str());
+              net_options.method.c_str(), secs, train.size(), validation.size(), a.out.c_str(), a.out.c_str());
   return 0;
+}
+
+}  // namespace
+
+CommandRun add_train_kinematic(CLI::App& app) {
+  auto a = std::make_shared<TrainKinematicArgs>();
+  auto* c = app.add_subcommand("train-kinematic", "train an LSTM or AE kinematic predictor on recorded tracks");
+  c->footer(kTrainKinematicHelp);
+  add_data_option(*c, a->data, true);
+  c->add_option("--method", a->net.method, "network (lstm-direct|lstm-indirect|ae-direct|ae-indirect)")
+      ->required()
+      ->type_name("METHOD")
+      ->check(cli::one_of({"lstm-direct", "lstm-indirect", "ae-direct", "ae-indirect"}));
+  c->add_option("--out", a->out, "model file")->required()->type_name("MODEL");
+  cli::add_integer(*c, "--epochs", a->train.epochs, 1, 1000000, "epochs");
+  cli::add_integer(*c, "--history", a->net.history, 2, 1000, "observed samples per window H");
+  cli::add_integer(*c, "--future", a->net.future, 1, 1000, "predicted samples per window F");
+  cli::add_integer(*c, "--stride", a->stride, 1, 1000000, "samples between windows S");
+  cli::add_integer(*c, "--seed", a->train.seed, 0, cli::kMaxSeed, "random seed");
+  cli::add_integer(*c, "--max-windows", a->max_windows, 0, 1000000000, "windows kept per split, 0: all");
+  cli::add_integer(*c, "--batch", a->train.batch, 1, 1000000, "batch size");
+  cli::add_number(*c, "--lr", a->train.learning_rate, 0.000001, 1, "Adam learning rate");
+  return [a] { return train_kinematic(*a); };
 }
 
 }  // namespace foresight::predictor

@@ -9,7 +9,6 @@
 #include "foresight/predictor/predictor_config.hpp"
 #include "foresight/predictor/sequence_predictors.hpp"
 #include "foresight/predictor/track.hpp"
-#include "cli_options.hpp"
 #include "commands.hpp"
 #include "plot.hpp"
 
@@ -28,122 +27,100 @@
 
 using namespace foresight;
 using namespace foresight::predictor;
-using namespace foresight::predictor::cli;
 
 namespace {
 
 namespace fs = std::filesystem;
 
-const char* kUsage = R"(usage:
-  foresight-predict kinematics --method METHOD --in TRACK.csv --horizon SECONDS --out PRED.csv
-                               [--config FILE.json] [--model MODEL]
-      Predicts one vehicle's future from TRACK.csv (header t,x,y,v,psi; one row per sample,
-      uniformly sampled, at least 3 rows, SI units: s, m, m, m/s, rad) and writes PRED.csv with the
-      same columns at the track's sampling interval after its last row, up to SECONDS.
-      METHOD: gp-indirect | gp-direct | cs | ca | lstm-direct | lstm-indirect | ae-direct | ae-indirect
-      (lstm and ae need MODEL, written by train-kinematic, at the track's sampling interval).
-      FILE.json overrides the GP defaults: {"gp": {...}, "fit": {...}, "history": N, "fixed": {...}}
-      (keys in predictor/README.md).
-  foresight-predict record --scenario NAME --episodes E --seed S --out DIR [--config FILE.json]
-                           [--policy idle|random] [--max-steps N]
-      Runs E MultiAgentEnv episodes (seeds S..S+E-1) with idle or random AV actions and writes
-      per AV the VelocityMap frames (uint8) and K matrices, plus every vehicle's track per policy
-      step and at the kinematic rate, as .npy files under DIR/{train,validation,test}/episode_SEED/
-      (split by seed % 10: 0-7, 8, 9) with DIR/index.json (layout in predictor/README.md).
-      FILE.json: as foresight-sim's --config (e.g. {"highway": {"behaviour": "mixed"}}).
-  foresight-predict train --data DIR --epochs N --out MODEL [--window W] [--batch B] [--lr LR]
-                          [--seed S] [--max-samples N] [--keep best|last]
-      Trains the HPN on DIR's train split (window W frames, default 3; 1 = current observation
-      only) with Adam on MSE(VM) + MSE(K), printing train and validation loss per epoch; writes
-      MODEL (torch archive), MODEL.json (shape) and MODEL.losses.csv (losses per epoch). MODEL
-      holds the epoch of lowest validation loss (--keep best, the default; the last epoch without
-      validation samples) or the last epoch (--keep last).
-  foresight-predict train-kinematic --data DIR[,DIR...] --method lstm-direct|lstm-indirect|ae-direct|ae-indirect
-                          --out MODEL [--epochs N] [--history H] [--future F] [--stride S] [--seed S]
-                          [--max-windows N]
-      Trains an LSTM or AE kinematic predictor on the kinematic tracks of the datasets' train
-      splits (H observed and F predicted samples at the datasets' kinematic rate; defaults 11, 20,
-      20 epochs), validating on their validation splits; writes MODEL and MODEL.json.
-  foresight-predict eval --data DIR[,DIR...] --out OUTDIR [--models MODELS] [--methods M1,M2,...]
-                         [--history H] [--horizon SECONDS] [--stride S] [--vehicles hv|av|all]
-                         [--max-windows N] [--config FILE.json]
-                         [--hpn MODEL --hpn-current MODEL] [--chain-steps M]
-      Position error PE [m] at each whole second up to SECONDS (default 4) of the eight kinematic
-      methods on each dataset's test split (windows of H = 11 samples every S = 5, human drivers by
-      default), with its longitudinal and lateral parts: OUTDIR/pe.csv, pe.md, pe.png. Diagnostic
-      methods (only when named): gp-indirect-hold-psi, gp-indirect-hold-v. lstm/ae models are looked up as MODELS/SCENARIO/METHOD,
-      then MODELS/METHOD (skipped when absent). With --hpn (a window > 1 model) and --hpn-current
-      (window 1): the VM prediction error PRE along a chain of M (default 4) steps against the
-      persistence and blank (all-zero) baselines, with the first step's error per VM layer:
-      OUTDIR/pre.csv, pre.md.
-  foresight-predict fit-gp --data DIR[,DIR...] --out GP.json [--history H] [--stride S] [--max-windows N]
-                          [--restarts R] [--backend dense|cholmod] [--vehicles hv|av|all]
-      Fits one shared GP hyperparameter set per series (speed, heading, x, y) over windows of H
-      (default 11) samples of the train splits' tracks (at most N, default 2000, evenly spread;
-      R + 1 starts, default 5) and writes {"history": H, "fixed": {...}}: the --config of
-      kinematics and eval for online conditioning (no per-vehicle fit).
-  foresight-predict chain-strip --data DIR --model MODEL --out STRIP.png [--split S] [--sample N] [--steps M]
-      Runs the prediction chain on one recorded window and draws the true and predicted VMs.
-  foresight-predict plot-losses --in A.losses.csv[:LABEL][,B.losses.csv[:LABEL]...] --out PLOT.png
-      Train and validation losses per epoch of `train` runs.
-  foresight-predict --help
-Exit codes: 0 success, 1 bad input.
-)";
+struct KinematicsArgs {
+  std::string method, in, out, config, model;
+  double horizon = 0;
+};
 
-int kinematics(int argc, char** argv) {
-  auto opt = parse_options(argc, argv, {"--method", "--in", "--horizon", "--out", "--config", "--model"},
-                           {"--method", "--in", "--horizon", "--out"});
-  const std::string& h = opt["--horizon"];
-  char* end = nullptr;
-  const double horizon = std::strtod(h.c_str(), &end);
-  if (h.empty() || end != h.c_str() + h.size() || !std::isfinite(horizon) || horizon <= 0.0) {
-    throw std::invalid_argument("--horizon must be a positive number of seconds, got '" + h + "'");
-  }
+int kinematics(const KinematicsArgs& a) {
   PredictorOptions options;
-  if (opt.count("--config")) {
-    const nlohmann::json cfg = load_json_file(opt["--config"]);
-    options = read_predictor_options(ConfigSection(&cfg, opt["--config"]));
+  if (!a.config.empty()) {
+    const nlohmann::json cfg = cli::load_config(a.config);
+    options = read_predictor_options(ConfigSection(&cfg, a.config));
   }
   // Build the predictor first: an unimplemented method fails before any file is touched.
-  std::unique_ptr<KinematicPredictor> predictor =
-      make_any_kinematic_predictor(opt["--method"], options, opt.count("--model") ? opt["--model"] : "");
-  const Track track = read_track_csv(opt["--in"]);
+  std::unique_ptr<KinematicPredictor> predictor = make_any_kinematic_predictor(a.method, options, a.model);
+  const Track track = read_track_csv(a.in);
   std::vector<double> times;
   try {
-    times = horizon_times(track, horizon);
+    times = horizon_times(track, a.horizon);
   } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(opt["--in"] + ": " + e.what());
+    throw std::invalid_argument(a.in + ": " + e.what());
   }
   const Track prediction = predictor->predict(track, times);
-  write_track_csv(opt["--out"], prediction);
+  write_track_csv(a.out, prediction);
   return 0;
 }
 
-int record(int argc, char** argv) {
-  auto opt = parse_options(argc, argv, {"--scenario", "--episodes", "--seed", "--out", "--config", "--policy", "--max-steps"},
-                           {"--scenario", "--episodes", "--seed", "--out"});
+CommandRun add_kinematics(CLI::App& app) {
+  auto a = std::make_shared<KinematicsArgs>();
+  auto* c = app.add_subcommand("kinematics", "predict one vehicle's track with a kinematic predictor");
+  c->footer(
+      "Predicts one vehicle's future from TRACK.csv (header t,x,y,v,psi; one row per sample, uniformly\n"
+      "sampled, at least 3 rows, SI units: s, m, m, m/s, rad) and writes PRED.csv with the same columns at\n"
+      "the track's sampling interval after its last row, up to SECONDS. lstm and ae methods need MODEL,\n"
+      "written by train-kinematic, at the track's sampling interval. The config overrides the GP\n"
+      "defaults: {\"gp\": {...}, \"fit\": {...}, \"history\": N, \"fixed\": {...}} (keys in predictor/README.md).");
+  c->add_option("--method", a->method, "predictor")
+      ->required()
+      ->type_name("METHOD")
+      ->check(cli::one_of(kinematic_method_names()));
+  c->add_option("--in", a->in, "observed track")->required()->type_name("TRACK.csv");
+  cli::add_number_opt(*c, "--horizon", a->horizon, 0.01, 3600, "prediction horizon [s]")->required()->type_name("SECONDS");
+  c->add_option("--out", a->out, "predicted track")->required()->type_name("PRED.csv");
+  cli::add_config(*c, a->config, false, "GP options (JSON)");
+  c->add_option("--model", a->model, "trained lstm/ae model")->type_name("MODEL");
+  return [a] { return kinematics(*a); };
+}
+
+struct RecordArgs {
   RecordOptions ro;
-  ro.scenario = opt["--scenario"];
-  ro.episodes = static_cast<int>(parse_int(opt, "--episodes", 1, 1, 1000000));
-  ro.seed = static_cast<uint64_t>(parse_int(opt, "--seed", 0, 0, (1LL << 62)));
-  ro.max_steps = static_cast<int>(parse_int(opt, "--max-steps", 0, 0, 1000000));
-  if (opt.count("--policy")) ro.policy = opt["--policy"];
-  if (ro.policy != "idle" && ro.policy != "random") {
-    throw std::invalid_argument("--policy must be idle or random, got '" + ro.policy + "'");
-  }
+  long long seed = 0;
+  std::string out, config;
+};
+
+int record(const RecordArgs& a) {
+  RecordOptions ro = a.ro;
+  ro.seed = static_cast<uint64_t>(a.seed);
   const sim::ScenarioKind kind = sim::scenario_kind(ro.scenario);
-  const env::EnvConfig ec = opt.count("--config")
-                                ? env::read_env_config(load_json_file(opt["--config"]), opt["--config"], kind)
-                                : env::default_env_config(kind);
+  const env::EnvConfig ec = !a.config.empty() ? env::read_env_config(cli::load_config(a.config), a.config, kind)
+                                              : env::default_env_config(kind);
   if (ec.observation.summed) ro.vm_max = 4.0;  // the summed VM is not clipped to 1
-  const nlohmann::json index = record_dataset(ec, ro, opt["--out"]);
+  const nlohmann::json index = record_dataset(ec, ro, a.out);
   size_t frames = 0;
   for (const auto& ep : index["episodes"]) {
     for (const auto& ag : ep["agents"]) frames += ag["frames"].get<size_t>();
   }
-  std::cout << "recorded " << index["episodes"].size() << " episodes, " << frames << " AV frames into " << opt["--out"]
+  std::cout << "recorded " << index["episodes"].size() << " episodes, " << frames << " AV frames into " << a.out
             << "\n";
   return 0;
+}
+
+CommandRun add_record(CLI::App& app) {
+  auto a = std::make_shared<RecordArgs>();
+  auto* c = app.add_subcommand("record", "record prediction datasets from the environment");
+  c->footer(
+      "Runs E MultiAgentEnv episodes (seeds S..S+E-1) with idle or random AV actions and writes per AV the\n"
+      "VelocityMap frames (uint8) and K matrices, plus every vehicle's track per policy step and at the\n"
+      "kinematic rate, as .npy files under DIR/{train,validation,test}/episode_SEED/ (split by seed % 10:\n"
+      "0-7, 8, 9) with DIR/index.json (layout in predictor/README.md). The config is as foresight-sim's\n"
+      "--config (e.g. {\"highway\": {\"behaviour\": \"mixed\"}}).");
+  c->add_option("--scenario", a->ro.scenario, "scenario")
+      ->required()
+      ->type_name("NAME")
+      ->check(cli::one_of(sim::scenario_names()));
+  cli::add_integer_opt(*c, "--episodes", a->ro.episodes, 1, 1000000, "episodes")->required();
+  cli::add_integer_opt(*c, "--seed", a->seed, 0, cli::kMaxSeed, "seed of the first episode")->required();
+  c->add_option("--out", a->out, "dataset folder")->required()->type_name("DIR");
+  cli::add_config(*c, a->config, false, "environment overrides (JSON)");
+  cli::add_choice(*c, "--policy", a->ro.policy, {"idle", "random"}, "AV actions");
+  cli::add_integer(*c, "--max-steps", a->ro.max_steps, 0, 1000000, "policy steps per episode, 0: to the end");
+  return [a] { return record(*a); };
 }
 
 HpnBatch batch_of(const Dataset& data, int window, const std::vector<SampleRef>& refs, const std::vector<int>& order,
@@ -154,23 +131,25 @@ HpnBatch batch_of(const Dataset& data, int window, const std::vector<SampleRef>&
   return HpnBatch{buf->count, buf->vm_in.data(), buf->k_in.data(), buf->vm_out.data(), buf->k_out.data()};
 }
 
-int train(int argc, char** argv) {
-  auto opt = parse_options(argc, argv,
-                           {"--data", "--epochs", "--out", "--window", "--batch", "--lr", "--seed", "--max-samples",
-                            "--keep"},
-                           {"--data", "--epochs", "--out"});
-  const std::string keep = opt.count("--keep") ? opt["--keep"] : "best";
-  if (keep != "best" && keep != "last") throw std::invalid_argument("--keep must be best or last, got '" + keep + "'");
-  const int epochs = static_cast<int>(parse_int(opt, "--epochs", 1, 1, 1000000));
-  const int window = static_cast<int>(parse_int(opt, "--window", 3, 1, 64));
-  const int batch = static_cast<int>(parse_int(opt, "--batch", 32, 1, 65536));
-  const long long max_samples = parse_int(opt, "--max-samples", 0, 0, 1LL << 40);
-  const double lr = parse_double(opt, "--lr", 1e-3);
-  const uint64_t seed = static_cast<uint64_t>(parse_int(opt, "--seed", 0, 0, 1LL << 62));
-  const Dataset train_data = load_dataset(opt["--data"], "train");
-  const Dataset val_data = load_dataset(opt["--data"], "validation");
+struct TrainArgs {
+  std::string data, out, keep = "best";
+  int epochs = 1, window = 3, batch = 32;
+  long long max_samples = 0, seed = 0;
+  double lr = 1e-3;
+};
+
+int train(const TrainArgs& a) {
+  const std::string& keep = a.keep;
+  const int epochs = a.epochs;
+  const int window = a.window;
+  const int batch = a.batch;
+  const long long max_samples = a.max_samples;
+  const double lr = a.lr;
+  const uint64_t seed = static_cast<uint64_t>(a.seed);
+  const Dataset train_data = load_dataset(a.data, "train");
+  const Dataset val_data = load_dataset(a.data, "validation");
   const std::vector<SampleRef> train_refs = sample_refs(train_data), val_refs = sample_refs(val_data);
-  if (train_refs.empty()) throw std::invalid_argument(opt["--data"] + ": no training samples (train split empty)");
+  if (train_refs.empty()) throw std::invalid_argument(a.data + ": no training samples (train split empty)");
   HpnShape shape;
   shape.channels = train_data.shape.channels;
   shape.height = train_data.shape.height;
@@ -210,7 +189,7 @@ int train(int argc, char** argv) {
   std::vector<int> val_order(val_refs.size());
   std::iota(val_order.begin(), val_order.end(), 0);
   // Per-epoch losses beside the model, written as they come (foresight-predict plot-losses draws them).
-  const std::string loss_path = opt["--out"] + ".losses.csv";
+  const std::string loss_path = a.out + ".losses.csv";
   std::ofstream losses(loss_path);
   if (!losses) throw std::invalid_argument(loss_path + ": cannot open for writing");
   losses << "epoch,train,train_vm,train_k,validation,validation_vm,validation_k,seconds\n";
@@ -253,25 +232,49 @@ int train(int argc, char** argv) {
     if (keep_best && va / nv < best_validation) {
       best_validation = va / nv;
       best_epoch = epoch;
-      net.save(opt["--out"]);
+      net.save(a.out);
     }
   }
-  if (!keep_best) net.save(opt["--out"]);
-  std::cout << "wrote " << opt["--out"] << ", " << opt["--out"] << ".json ("
+  if (!keep_best) net.save(a.out);
+  std::cout << "wrote " << a.out << ", " << a.out << ".json ("
             << (keep_best ? "epoch " + std::to_string(best_epoch) + " of lowest validation loss"
                           : "epoch " + std::to_string(epochs))
             << ") and " << loss_path << "\n";
   return 0;
 }
 
+CommandRun add_train(CLI::App& app) {
+  auto a = std::make_shared<TrainArgs>();
+  auto* c = app.add_subcommand("train", "train the HPN on a recorded dataset");
+  c->footer(
+      "Trains the HPN on DIR's train split (window W frames; 1 = current observation only) with Adam on\n"
+      "MSE(VM) + MSE(K), printing train and validation loss per epoch; writes MODEL (torch archive),\n"
+      "MODEL.json (shape) and MODEL.losses.csv (losses per epoch). MODEL holds the epoch of lowest\n"
+      "validation loss (--keep best; the last epoch without validation samples) or the last epoch\n"
+      "(--keep last).");
+  add_data_option(*c, a->data, false);
+  cli::add_integer_opt(*c, "--epochs", a->epochs, 1, 1000000, "epochs")->required();
+  c->add_option("--out", a->out, "model file")->required()->type_name("MODEL");
+  cli::add_integer(*c, "--window", a->window, 1, 64, "frames per input window");
+  cli::add_integer(*c, "--batch", a->batch, 1, 65536, "batch size");
+  cli::add_number(*c, "--lr", a->lr, 0.000001, 1, "Adam learning rate");
+  cli::add_integer(*c, "--seed", a->seed, 0, cli::kMaxSeed, "random seed");
+  cli::add_integer(*c, "--max-samples", a->max_samples, 0, 1000000000, "train samples per epoch, 0: all");
+  cli::add_choice(*c, "--keep", a->keep, {"best", "last"}, "which epoch the model holds");
+  return [a] { return train(*a); };
+}
+
 /// plot-losses --in A.losses.csv[:LABEL],B.losses.csv[:LABEL] --out PNG: train and validation
 /// loss per epoch (two panels: total loss, VM part) of one or more `train` runs.
-int plot_losses(int argc, char** argv) {
-  auto opt = parse_options(argc, argv, {"--in", "--out"}, {"--in", "--out"});
+struct PlotLossesArgs {
+  std::string in, out;
+};
+
+int plot_losses(const PlotLossesArgs& a) {
   plot::Panel total{"HPN loss (MSE VM + MSE K)", "epoch", "loss", {}, false};
   plot::Panel vm{"VM part (validation = PRE, 1 step)", "epoch", "MSE per pixel", {}, false};
   int colour = 0;
-  for (const std::string& item : split_list(opt["--in"])) {
+  for (const std::string& item : cli::split_list(a.in)) {
     const size_t colon = item.rfind(':');
     const std::string path = colon == std::string::npos ? item : item.substr(0, colon);
     const std::string label = colon == std::string::npos ? fs::path(path).stem().string() : item.substr(colon + 1);
@@ -289,7 +292,7 @@ int plot_losses(int argc, char** argv) {
       ++line_no;
       if (line.empty()) continue;
       std::vector<double> v;
-      for (const std::string& c : split_list(line)) v.push_back(std::strtod(c.c_str(), nullptr));
+      for (const std::string& c : cli::split_list(line)) v.push_back(std::strtod(c.c_str(), nullptr));
       if (v.size() != 8) throw std::invalid_argument(path + ":" + std::to_string(line_no) + ": expected 8 columns");
       tr.x.push_back(v[0]), tr.y.push_back(v[1]), va.x.push_back(v[0]), va.y.push_back(v[4]);
       trv.x.push_back(v[0]), trv.y.push_back(v[2]), vav.x.push_back(v[0]), vav.y.push_back(v[5]);
@@ -299,43 +302,33 @@ int plot_losses(int argc, char** argv) {
     vm.series.push_back(trv), vm.series.push_back(vav);
     ++colour;
   }
-  plot::write_png(opt["--out"], {total, vm}, 2);
-  std::cout << "wrote " << opt["--out"] << "\n";
+  plot::write_png(a.out, {total, vm}, 2);
+  std::cout << "wrote " << a.out << "\n";
   return 0;
+}
+
+CommandRun add_plot_losses(CLI::App& app) {
+  auto a = std::make_shared<PlotLossesArgs>();
+  auto* c = app.add_subcommand("plot-losses", "draw train and validation losses per epoch of train runs");
+  c->add_option("--in", a->in, "losses files written by train, each with an optional label")
+      ->required()
+      ->type_name("A.losses.csv[:LABEL][,B.losses.csv[:LABEL]...]");
+  c->add_option("--out", a->out, "plot")->required()->type_name("PLOT.png");
+  return [a] { return plot_losses(*a); };
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::cerr << kUsage;
-    return 1;
-  }
-  const std::string cmd = argv[1];
-  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
-    std::cout << kUsage;
-    return 0;
-  }
-  const std::map<std::string, int (*)(int, char**)> commands{
-      {"kinematics", kinematics},       {"record", record},
-      {"train", train},                 {"train-kinematic", train_kinematic_main},
-      {"eval", eval_main},              {"chain-strip", chain_strip_main},
-      {"plot-losses", plot_losses},     {"fit-gp", fit_gp_main}};
-  try {
-    const auto it = commands.find(cmd);
-    if (it == commands.end()) {
-      std::cerr << "foresight-predict: unknown command '" << cmd << "'\n" << kUsage;
-      return 1;
-    }
-    for (int i = 2; i < argc; ++i) {
-      if (std::string(argv[i]) == "--help") {
-        std::cout << kUsage;
-        return 0;
-      }
-    }
-    return it->second(argc, argv);
-  } catch (const std::exception& e) {
-    std::cerr << "foresight-predict: " << e.what() << "\n";
-    return 1;
-  }
+  CLI::App app{"Kinematic prediction of vehicle tracks; records prediction datasets, trains and evaluates the\n"
+               "HPN and the kinematic predictors.",
+               "foresight-predict"};
+  app.require_subcommand(1);
+  const std::map<std::string, CommandRun> commands{
+      {"kinematics", add_kinematics(app)},          {"record", add_record(app)},
+      {"train", add_train(app)},                    {"train-kinematic", add_train_kinematic(app)},
+      {"eval", add_eval(app)},                      {"fit-gp", add_fit_gp(app)},
+      {"chain-strip", add_chain_strip(app)},        {"plot-losses", add_plot_losses(app)}};
+  return cli::run_cli("foresight-predict", app, argc, argv,
+                      [&] { return commands.at(app.get_subcommands().at(0)->get_name())(); });
 }

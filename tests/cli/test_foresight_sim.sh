@@ -57,6 +57,7 @@ grep -q "^foresight-sim: error: .*--bogus" "$work/err" || fail "unclear unknown-
 expect 2 "$SIM" observe --scenario highway
 grep -q -- "--out is required" "$work/err" || fail "unclear missing-option error: $(cat "$work/err")"
 expect 2 "$SIM" frobnicate
+grep -q "unknown command .frobnicate. (commands: replay, run, observe, snapshot)" "$work/err" || fail "unclear command error: $(cat "$work/err")"
 expect 2 "$SIM"
 # --help of the program and of each subcommand exits 0 and names the options
 expect 0 "$SIM" --help

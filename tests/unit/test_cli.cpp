@@ -122,6 +122,13 @@ TEST(Cli, missingSubcommandOrPositionalIsUsageError) {
   EXPECT_EQ(run(q.app, {"replay"}, [] { return 0; }).code, kExitUsage);
 }
 
+TEST(Cli, unknownCommandIsNamed) {
+  Prog p;
+  const Outcome r = run(p.app, {"fly"}, [] { return 0; });
+  EXPECT_EQ(r.code, kExitUsage);
+  EXPECT_NE(r.err.find("unknown command 'fly' (commands: replay)"), std::string::npos) << r.err;
+}
+
 TEST(Cli, bodyErrorsMapToTheirCodes) {
   Prog p;
   Outcome r = run(p.app, {"replay", "f.json"}, []() -> int { throw std::runtime_error("bad file"); });

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end checks of foresight-predict: the output format of every implemented method, and a
-# clear error (file, line, problem) with exit code 1 for each kind of bad input, never a crash.
+# clear error (file, line, problem) with exit code 1 for each kind of bad input file, exit code 2
+# with the option and its allowed values for each bad argument, never a crash.
 set -uo pipefail
 BIN=$1
 work=$(mktemp -d)
@@ -31,9 +32,29 @@ for m in cs ca gp-direct gp-indirect; do
       print m ": last row " $0; exit 1 } }' "$work/pred_$m.csv" || fail "$m: wrong prediction"
 done
 
-"$BIN" --help > "$work/help.out" && grep -q "foresight-predict kinematics" "$work/help.out" || fail "--help"  # no pipe: grep -q would close it early (SIGPIPE under pipefail)
-"$BIN" kinematics --help > "$work/help.out" && grep -q -- "--horizon" "$work/help.out" || fail "kinematics --help"
-expect_error 1 "usage" 
+# --help of the program lists every subcommand; each subcommand's --help exits 0 and names its options.
+# (No pipes: grep -q would close them early, SIGPIPE under pipefail.)
+"$BIN" --help > "$work/help.out" || fail "--help exit $?"
+for c in kinematics record train train-kinematic fit-gp eval chain-strip plot-losses; do
+  grep -q "^  $c " "$work/help.out" || fail "--help does not list $c: $(cat "$work/help.out")"
+done
+help_names() {  # help_names COMMAND OPTION...
+  local c=$1
+  shift
+  "$BIN" "$c" --help > "$work/help.out" || fail "$c --help exit $?"
+  for o in "$@"; do grep -q -- "$o" "$work/help.out" || fail "$c --help lacks $o: $(cat "$work/help.out")"; done
+}
+help_names kinematics --method --in --horizon --out --config --model "a number in \[0.01, 3600\]"
+help_names record --scenario --episodes --seed --out --config --policy --max-steps
+help_names train --data --epochs --out --window --batch --lr --seed --max-samples --keep "an integer in \[1, 64\]; default 3"
+help_names train-kinematic --data --method --out --epochs --history --future --stride --seed --max-windows --batch --lr
+help_names fit-gp --data --out --history --stride --max-windows --restarts --backend --vehicles
+help_names eval --data --out --models --methods --history --horizon --stride --vehicles --max-windows --config --hpn \
+  --hpn-current --chain-steps
+help_names chain-strip --data --model --out --split --sample --steps --frame --scale
+help_names plot-losses --in --out
+expect_error 2 "A subcommand is required"
+expect_error 2 "Run with --help for more information."
 
 # the learned methods need a model (train-kinematic); eval needs data
 for m in lstm-direct lstm-indirect ae-direct ae-indirect; do
@@ -42,20 +63,29 @@ for m in lstm-direct lstm-indirect ae-direct ae-indirect; do
   expect_error 1 "nomodel.json" \
     kinematics --method "$m" --model "$work/nomodel" --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
 done
-expect_error 1 "missing --data" eval --out "$work/e"
+expect_error 2 "--data is required" eval --out "$work/e"
 expect_error 1 "index.json" eval --data "$work/nodata" --out "$work/e"
-expect_error 1 "unknown method 'kalman'" eval --data "$work/nodata" --out "$work/e" --methods cs,kalman
-expect_error 1 "--hpn and --hpn-current go together" eval --data "$work/nodata" --out "$work/e" --hpn "$work/m"
-expect_error 1 "unknown command 'fly'" fly
+expect_error 2 "unknown method 'kalman'" eval --data "$work/nodata" --out "$work/e" --methods cs,kalman
+expect_error 2 "--hpn and --hpn-current go together" eval --data "$work/nodata" --out "$work/e" --hpn "$work/m"
+expect_error 2 "--chain-steps: must be an integer in \[1, 64\], got '65'" eval --data "$work/nodata" --out "$work/e" \
+  --chain-steps 65
+expect_error 2 "--vehicles: must be hv, av or all, got 'cars'" eval --data "$work/nodata" --out "$work/e" --vehicles cars
+expect_error 2 "^foresight-predict: error: unknown command 'fly' (commands: kinematics, record" fly
 
-# bad arguments
-expect_error 1 "unknown method 'kalman'" kinematics --method kalman --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
-expect_error 1 "horizon must be a positive" kinematics --method cs --in "$work/track.csv" --horizon 0 --out "$work/p.csv"
-expect_error 1 "horizon must be a positive" kinematics --method cs --in "$work/track.csv" --horizon -2 --out "$work/p.csv"
-expect_error 1 "horizon must be a positive" kinematics --method cs --in "$work/track.csv" --horizon abc --out "$work/p.csv"
+# bad arguments: exit 2, naming the option and its allowed values
+expect_error 2 "--method: must be gp-direct, .* or ae-indirect, got 'kalman'" \
+  kinematics --method kalman --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
+expect_error 2 "--horizon: must be a number in \[0.01, 3600\], got '0'" \
+  kinematics --method cs --in "$work/track.csv" --horizon 0 --out "$work/p.csv"
+expect_error 2 "--horizon: must be a number in \[0.01, 3600\], got '-2'" \
+  kinematics --method cs --in "$work/track.csv" --horizon -2 --out "$work/p.csv"
+expect_error 2 "--horizon: must be a number in \[0.01, 3600\], got 'abc'" \
+  kinematics --method cs --in "$work/track.csv" --horizon abc --out "$work/p.csv"
 expect_error 1 "shorter than the sampling interval" kinematics --method cs --in "$work/track.csv" --horizon 0.05 --out "$work/p.csv"
-expect_error 1 "missing --out" kinematics --method cs --in "$work/track.csv" --horizon 4
-expect_error 1 "unknown argument '--speed'" kinematics --method cs --speed 3 --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
+expect_error 2 "--out is required" kinematics --method cs --in "$work/track.csv" --horizon 4
+expect_error 2 "Run with --help for more information." kinematics --method cs --in "$work/track.csv" --horizon 4
+expect_error 2 "not expected: .*--speed" kinematics --method cs --speed 3 --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
+expect_error 2 "--horizon: 1 required SECONDS missing" kinematics --method cs --in "$work/track.csv" --out "$work/p.csv" --horizon
 expect_error 1 "nope.csv: cannot open" kinematics --method cs --in "$work/nope.csv" --horizon 4 --out "$work/p.csv"
 expect_error 1 "cannot open for writing" kinematics --method cs --in "$work/track.csv" --horizon 4 --out "$work/no/dir/p.csv"
 

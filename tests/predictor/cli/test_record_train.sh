@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # foresight-predict end to end on a tiny dataset (seeds 7, 8, 9: train, validation, test):
 # record, train (HPN, two windows), train-kinematic, eval (PE and PRE reports), fit-gp and eval in
-# online mode, plot-losses, chain-strip; the files each writes; bad arguments are exit 1.
+# online mode, plot-losses, chain-strip; the files each writes; bad arguments are exit 2, bad or
+# missing input files exit 1.
 set -u
 BIN=$1
 work=$(mktemp -d)
@@ -17,8 +18,8 @@ fail() { echo "FAIL: $*"; exit 1; }
 grep -q "^epoch 2: train loss .* validation loss" "$work/train.out" || fail "no epoch lines: $(cat "$work/train.out")"
 [ -f "$work/hpn.pt" ] && [ -f "$work/hpn.pt.json" ] || fail "no model files"
 grep -q "epoch [12] of lowest validation loss" "$work/train.out" || fail "best epoch not reported: $(cat "$work/train.out")"
-"$BIN" train --data "$work/data" --epochs 1 --out "$work/x.pt" --keep first > /dev/null 2>&1
-[ $? -eq 1 ] || fail "--keep first should exit 1"
+"$BIN" train --data "$work/data" --epochs 1 --out "$work/x.pt" --keep first > /dev/null 2> "$work/err"
+[ $? -eq 2 ] && grep -q -- "--keep: must be best or last, got 'first'" "$work/err" || fail "--keep first: $(cat "$work/err")"
 [ "$(wc -l < "$work/hpn.pt.losses.csv")" -eq 3 ] || fail "losses.csv: $(cat "$work/hpn.pt.losses.csv")"
 "$BIN" train --data "$work/data" --epochs 1 --out "$work/hpn1.pt" --window 1 > "$work/train1.out" 2>&1 \
   || fail "train window 1: $(cat "$work/train1.out")"
@@ -52,7 +53,7 @@ awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "lat_4s") c = i; next }
     print "lat_4s cs " lat["cs"] " vs hold-psi " lat["gp-indirect-hold-psi"]; exit 1 } }' "$work/online/pe.csv" \
   || fail "hold-psi lateral error: $(cat "$work/online/pe.csv")"
 "$BIN" fit-gp --data "$work/data" --out "$work/gp2.json" --backend sparse > /dev/null 2>&1
-[ $? -eq 1 ] || fail "fit-gp --backend sparse should exit 1"
+[ $? -eq 2 ] || fail "fit-gp --backend sparse should exit 2"
 "$BIN" fit-gp --data "$work/data" --out "$work/gp2.json" --history 5000 > "$work/fit2.out" 2>&1
 [ $? -eq 1 ] && grep -q "no train windows" "$work/fit2.out" || fail "fit-gp without windows: $(cat "$work/fit2.out")"
 "$BIN" plot-losses --in "$work/hpn.pt.losses.csv:w2,$work/hpn1.pt.losses.csv:w1" --out "$work/losses.png" \
@@ -62,9 +63,12 @@ awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "lat_4s") c = i; next }
 "$BIN" plot-losses --in "$work/data/index.json" --out "$work/x.png" > /dev/null 2>&1
 [ $? -eq 1 ] || fail "plot-losses of a non-losses file should exit 1"
 "$BIN" record --scenario nowhere --episodes 1 --seed 0 --out "$work/x" > /dev/null 2>&1
-[ $? -eq 1 ] || fail "unknown scenario should exit 1"
+[ $? -eq 2 ] || fail "unknown scenario should exit 2"
 "$BIN" train --data "$work/missing" --epochs 1 --out "$work/m.pt" > /dev/null 2>&1
 [ $? -eq 1 ] || fail "missing data should exit 1"
-"$BIN" record --scenario highway --episodes 0 --seed 0 --out "$work/x" > /dev/null 2>&1
-[ $? -eq 1 ] || fail "--episodes 0 should exit 1"
+"$BIN" record --scenario highway --episodes 0 --seed 0 --out "$work/x" > /dev/null 2> "$work/err"
+[ $? -eq 2 ] && grep -q -- "--episodes: must be an integer in \[1, 1000000\], got '0'" "$work/err" ||
+  fail "--episodes 0: $(cat "$work/err")"
+"$BIN" chain-strip --data "$work/data" --model "$work/hpn.pt" --out "$work/s.png" --frame 0 > /dev/null 2> "$work/err"
+[ $? -eq 2 ] && grep -q -- "--frame: must be an integer in \[1, 1000000\]" "$work/err" || fail "--frame 0: $(cat "$work/err")"
 echo "ok"

@@ -25,6 +25,7 @@
 #include <functional>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -35,6 +36,9 @@ namespace foresight::cli {
 constexpr int kExitOk = 0;
 constexpr int kExitError = 1;
 constexpr int kExitUsage = 2;
+
+/// The largest --seed any program takes: a readable limit far above any sweep's seed count.
+constexpr long long kMaxSeed = 1000000000;
 
 /// A usage problem found after parsing (options that contradict each other, a value that is only
 /// wrong given another one): run_cli() reports it like a parse error, with exit code 2.
@@ -204,17 +208,34 @@ inline int usage_error(const char* name, const std::string& what) {
   return kExitUsage;
 }
 
-/// main() of a program: parses argv into `app` (--help prints the help of the program or of the
-/// chosen subcommand and returns 0), then runs `body`. A parse error or a cli::UsageError from the
-/// body returns 2, any other exception "NAME: error: what" and 1; otherwise body's own code.
-inline int run_cli(const char* name, CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+/// Help text on stdout, ending with a newline (CLI11 leaves none after a footer).
+inline void print_help(const std::string& text) {
+  std::cout << text;
+  if (!text.empty() && text.back() != '\n') std::cout << '\n';
+}
+
+/// Parses argv into `app`. Returns no value when the program should go on, otherwise its exit code:
+/// 0 after --help (the help of the program or of the chosen subcommand on stdout), 2 after a usage
+/// error (reported on stderr). For a main() that cannot hand its body to run_cli().
+inline std::optional<int> parse_args(const char* name, CLI::App& app, int argc, char** argv) {
+  // A program of subcommands: name an unknown first word (CLI11 would only say one is required).
+  const auto subcommands = app.get_subcommands([](const CLI::App*) { return true; });
+  if (!subcommands.empty() && argc > 1 && argv[1][0] != '-') {
+    std::string list;
+    bool known = false;
+    for (const CLI::App* c : subcommands) {
+      known |= c->get_name() == argv[1];
+      list += (list.empty() ? "" : ", ") + c->get_name();
+    }
+    if (!known) return usage_error(name, std::string("unknown command '") + argv[1] + "' (commands: " + list + ")");
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
-    std::cout << app.help();
+    print_help(app.help());
     return kExitOk;
   } catch (const CLI::CallForAllHelp&) {
-    std::cout << app.help("", CLI::AppFormatMode::All);
+    print_help(app.help("", CLI::AppFormatMode::All));
     return kExitOk;
   } catch (const CLI::CallForVersion& e) {
     std::cout << e.what() << "\n";
@@ -222,6 +243,13 @@ inline int run_cli(const char* name, CLI::App& app, int argc, char** argv, const
   } catch (const CLI::ParseError& e) {
     return usage_error(name, e.what());
   }
+  return std::nullopt;
+}
+
+/// main() of a program: parse_args(), then `body`. A cli::UsageError from the body returns 2, any
+/// other exception "NAME: error: what" and 1; otherwise body's own code.
+inline int run_cli(const char* name, CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+  if (const std::optional<int> code = parse_args(name, app, argc, argv)) return *code;
   try {
     return body();
   } catch (const UsageError& e) {
