@@ -43,7 +43,7 @@ for i in $(seq 0 $((ACTORS - 1))); do
   pids+=("$!")
 done
 # progress: one line every 10 s from the monitor's JSON
-"$BIN/actors/foresight-monitor" --json 1 --period 10 --duration "$DURATION" 2>/dev/null | python3 -u -c '
+"$BIN/actors/foresight-monitor" --json --period 10 --duration "$DURATION" 2>/dev/null | python3 -u -c '
 import json, sys
 for line in sys.stdin:
     try:

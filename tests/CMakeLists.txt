@@ -30,6 +30,11 @@ if(FORESIGHT_BUILD_TESTS)
            $<TARGET_FILE:foresight-sim> ${FORESIGHT_REFERENCE_DIR} ${FORESIGHT_TEST_DATA_DIR})
 endif()
 
+# The command-line conventions of the small programs: --help, exit codes, range messages.
+if(FORESIGHT_BUILD_TESTS)
+  add_test(NAME cli_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_tools_cli.sh ${CMAKE_BINARY_DIR})
+endif()
+
 # Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm
 add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)

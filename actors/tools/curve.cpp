@@ -1,5 +1,6 @@
 // foresight-curve: draws the learning curve from the learner's episode log (CSV written with
 // --episodes-log): mean return and C (%) per block of episodes, against training time.
+#include "foresight/common/cli.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -12,14 +13,18 @@
 #include <vector>
 
 int main(int argc, char** argv) {
-  if (argc < 3) {
-    std::fprintf(stderr, "usage: foresight-curve EPISODES.csv OUT.png [BLOCK]\n");
-    return 2;
-  }
-  const int block = argc > 3 ? std::max(1, std::atoi(argv[3])) : 50;
-  std::ifstream in(argv[1]);
+  CLI::App app{"Draws the learning curve (mean return and C (%) per block of episodes against training time)\n"
+               "from the learner's --episodes-log CSV.",
+               "foresight-curve"};
+  std::string csv_path, png_path;
+  int block = 50;
+  app.add_option("episodes", csv_path, "episode log of the learner")->required()->type_name("EPISODES.csv");
+  app.add_option("out", png_path, "picture")->required()->type_name("OUT.png");
+  foresight::cli::add_integer(app, "block", block, 1, 100000, "episodes per point");
+  if (const auto code = foresight::cli::parse_args("foresight-curve", app, argc, argv)) return *code;
+  std::ifstream in(csv_path);
   if (!in) {
-    std::fprintf(stderr, "foresight-curve: cannot open %s\n", argv[1]);
+    std::fprintf(stderr, "foresight-curve: error: cannot open %s\n", csv_path.c_str());
     return 1;
   }
   std::string line;
@@ -34,13 +39,13 @@ int main(int argc, char** argv) {
     std::vector<double> v;
     while (std::getline(ss, cell, ',')) v.push_back(std::atof(cell.c_str()));
     if (v.size() < 9) {
-      std::fprintf(stderr, "foresight-curve: %s:%d: expected 9 columns\n", argv[1], lineno);
+      std::fprintf(stderr, "foresight-curve: error: %s:%d: expected 9 columns\n", csv_path.c_str(), lineno);
       return 1;
     }
     rows.push_back({v[0], v[5], v[7], v[6]});
   }
   if (rows.size() < 2) {
-    std::fprintf(stderr, "foresight-curve: %s has fewer than 2 episodes\n", argv[1]);
+    std::fprintf(stderr, "foresight-curve: error: %s has fewer than 2 episodes\n", csv_path.c_str());
     return 1;
   }
   struct Point { double t, ret, crash, dt; int n; };
@@ -93,10 +98,10 @@ int main(int argc, char** argv) {
   char buf[96];
   std::snprintf(buf, sizeof buf, "training time [s] (0 .. %.0f), %zu episodes", tmax, rows.size());
   cv::putText(img, buf, {pad, H - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  if (!cv::imwrite(argv[2], img)) {
-    std::fprintf(stderr, "foresight-curve: cannot write %s\n", argv[2]);
+  if (!cv::imwrite(png_path, img)) {
+    std::fprintf(stderr, "foresight-curve: error: cannot write %s\n", png_path.c_str());
     return 1;
   }
-  std::printf("learning curve: %s (%zu blocks)\n", argv[2], pts.size());
+  std::printf("learning curve: %s (%zu blocks)\n", png_path.c_str(), pts.size());
   return 0;
 }

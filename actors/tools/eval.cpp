@@ -1,8 +1,8 @@
 // foresight-eval: loads the latest (or a named) checkpoint and runs E greedy episodes per scenario,
 // printing C (%) and DT per scenario as a table (and JSON with --json). --policy compares against
 // an untrained network, always-IDLE or uniformly random actions on the same seeds.
+#include "foresight/common/cli.hpp"
 #include "foresight/common/log.hpp"
-#include "foresight/common/process.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/learner/q_policy.hpp"
@@ -10,20 +10,22 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
 
 using namespace foresight;
 
 namespace {
 
-const char* kUsage = R"(usage: foresight-eval --config FILE.json [--checkpoint-dir DIR] [--updates N]
-                      [--episodes E] [--scenarios a,b,...] [--policy checkpoint|untrained|idle|random]
-                      [--seed S] [--json OUT.json]
-  Loads the newest valid checkpoint of DIR (default: the config's learner.checkpoint_dir), or the
-  one written after N updates (vfn-N.json), and runs E greedy episodes (default: the config's eval.episodes, else 20) of each scenario (default:
-  the training scenario) from seed S (default 1000000, episode e uses S+e) and prints C (%), DT,
-  mission success and mean return per scenario.
-)";
+struct Args {
+  std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json;
+  long updates = -1;
+  int episodes = 20;
+  long long seed = 1000000;
+  CLI::Option* episodes_opt = nullptr;
+};
 
 /// The online weights of the newest valid checkpoint in `dir`, or of vfn-<updates>.json when
 /// `updates` >= 0 (copied alone into a scratch directory and loaded from there).
@@ -51,25 +53,9 @@ bool read_checkpoint_weights(const learner::NetworkShape& shape, const std::stri
   return ok;
 }
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
-int run(int argc, char** argv) {
-  Options opt(argc, argv, {"--config", "--checkpoint-dir", "--updates", "--episodes", "--scenarios", "--policy",
-                           "--seed", "--json"});
-  if (opt.help()) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  std::string path;
-  const nlohmann::json root = required_config(opt, &path);
+int run(const Args& a) {
+  const std::string& path = a.config;
+  const nlohmann::json root = cli::load_config(path);
   ConfigSection top(&root, path);
   const std::string train_scenario = top.choice("scenario", "highway", sim::scenario_names());
   auto eval_sec = top.section("eval");
@@ -83,17 +69,24 @@ int run(int argc, char** argv) {
     eval_sec.mark_used("scenarios");
   }
   eval_sec.finish();
-  episodes = static_cast<int>(opt.integer("--episodes", episodes, 1, 1000000));
-  if (opt.has("--scenarios")) scenarios = split(opt.get("--scenarios"));
-  const std::string policy = opt.get("--policy", "checkpoint");
-  if (policy != "checkpoint" && policy != "untrained" && policy != "idle" && policy != "random") {
-    throw std::invalid_argument("--policy must be checkpoint, untrained, idle or random");
+  if (a.episodes_opt->count()) episodes = a.episodes;
+  if (!a.scenarios.empty()) {
+    scenarios = cli::split_list(a.scenarios);
+    for (const std::string& s : scenarios) {
+      try {
+        sim::scenario_kind(s);
+      } catch (const std::invalid_argument& e) {
+        throw cli::UsageError(std::string("--scenarios: ") + e.what());
+      }
+    }
   }
-  const uint64_t seed = static_cast<uint64_t>(opt.integer("--seed", 1000000, 0, 1L << 40));
-  const std::string dir = opt.get("--checkpoint-dir", root.contains("learner") && root["learner"].contains("checkpoint_dir")
-                                                          ? root["learner"]["checkpoint_dir"].get<std::string>()
-                                                          : "runs/local/checkpoints");
-  const long updates = opt.integer("--updates", -1, -1, 1L << 40);
+  const std::string& policy = a.policy;
+  const uint64_t seed = static_cast<uint64_t>(a.seed);
+  const std::string dir = !a.checkpoint_dir.empty() ? a.checkpoint_dir
+                          : root.contains("learner") && root["learner"].contains("checkpoint_dir")
+                              ? root["learner"]["checkpoint_dir"].get<std::string>()
+                              : "runs/local/checkpoints";
+  const long updates = a.updates;
 
   std::vector<uint8_t> weights;
   nlohmann::json meta;
@@ -138,8 +131,8 @@ int run(int argc, char** argv) {
   const std::string what = policy == "checkpoint" ? " (" + std::to_string(meta.value("updates", 0L)) + " updates)" : "";
   std::printf("policy: %s%s, %d episode(s) per scenario from seed %lu\n%s", policy.c_str(), what.c_str(), episodes,
               (unsigned long)seed, agg.table().c_str());
-  if (opt.has("--json")) {
-    std::ofstream f(opt.get("--json"));
+  if (!a.json.empty()) {
+    std::ofstream f(a.json);
     f << nlohmann::json{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"rows", agg.to_json()}}.dump(2) << "\n";
   }
   return 0;
@@ -147,4 +140,23 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return foresight::run_main("foresight-eval", run, argc, argv); }
+int main(int argc, char** argv) {
+  CLI::App app{"Runs greedy episodes of a checkpoint (or a baseline policy) per scenario and prints C (%), DT,\n"
+               "mission success and mean return per scenario.",
+               "foresight-eval"};
+  Args a;
+  cli::add_config(app, a.config, true, "experiment config (JSON) of the training run");
+  app.add_option("--checkpoint-dir", a.checkpoint_dir, "checkpoints, default: the config's learner.checkpoint_dir")
+      ->type_name("DIR");
+  cli::add_integer(app, "--updates", a.updates, -1, 1000000000,
+                   "the checkpoint written after N updates (vfn-N.json), -1: the newest valid one");
+  a.episodes_opt = cli::add_integer_opt(app, "--episodes", a.episodes, 1, 1000000,
+                                        "episodes per scenario, default: the config's eval.episodes, else 20");
+  app.add_option("--scenarios", a.scenarios, "scenarios, default: the config's eval.scenarios, else the training one")
+      ->type_name("a,b,...");
+  cli::add_choice(app, "--policy", a.policy, {"checkpoint", "untrained", "idle", "random"},
+                  "the checkpoint's greedy policy, an untrained network, always IDLE or uniform random actions");
+  cli::add_integer(app, "--seed", a.seed, 0, cli::kMaxSeed, "seed of episode 0 (episode e uses seed + e)");
+  app.add_option("--json", a.json, "also write the table as JSON")->type_name("OUT.json");
+  return cli::run_cli("foresight-eval", app, argc, argv, [&] { return run(a); });
+}

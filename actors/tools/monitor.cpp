@@ -2,6 +2,7 @@
 // transitions/s, the learner's updates/s, replay fill, loss, epsilon, policy lag (learner version
 // minus the version an actor acts with), recent C (%) and DT. --json prints one JSON object per
 // refresh for scripts.
+#include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/process.hpp"
 
@@ -9,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <mutex>
@@ -19,10 +21,12 @@ namespace msg = foresight::msg;
 
 namespace {
 
-const char* kUsage = R"(usage: foresight-monitor [--json 1] [--period SEC] [--duration SEC]
-  Shows every Foresight process on DDS domain $FORESIGHT_DOMAIN, refreshed every --period seconds
-  (default 1). With --json 1 it prints one JSON object per refresh instead of the table.
-)";
+struct Args {
+  bool json = false;
+  double period = 1.0;
+  double duration = 0;  ///< [s]; without --duration, until SIGINT/SIGTERM
+  CLI::Option* duration_opt = nullptr;
+};
 
 class Board : public DataReaderListener {
  public:
@@ -46,15 +50,10 @@ class Board : public DataReaderListener {
   std::map<std::string, std::pair<msg::ProcessStatus, double>> rows_;
 };
 
-int run(int argc, char** argv) {
-  Options opt(argc, argv, {"--json", "--period", "--duration"});
-  if (opt.help()) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  const bool json = opt.integer("--json", 0, 0, 1) == 1;
-  const double period = opt.number("--period", 1.0, 0.05, 3600);
-  const double duration = opt.number("--duration", 1e18, 0, 1e18);
+int run(const Args& a) {
+  const bool json = a.json;
+  const double period = a.period;
+  const double duration = a.duration_opt->count() ? a.duration : INFINITY;
   install_stop_handlers();
   net::Participant participant("foresight-monitor");
   Board board;
@@ -112,4 +111,12 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return foresight::run_main("foresight-monitor", run, argc, argv); }
+int main(int argc, char** argv) {
+  CLI::App app{"Shows every Foresight process on DDS domain $FORESIGHT_DOMAIN, refreshed every --period seconds.",
+               "foresight-monitor"};
+  Args a;
+  app.add_flag("--json", a.json, "print one JSON object per refresh instead of the table");
+  cli::add_number(app, "--period", a.period, 0.05, 3600, "refresh period [s]");
+  a.duration_opt = cli::add_number_opt(app, "--duration", a.duration, 0, 1000000, "stop after this long [s], default: on SIGINT/SIGTERM");
+  return cli::run_cli("foresight-monitor", app, argc, argv, [&] { return run(a); });
+}

@@ -5,6 +5,7 @@
 //               MB/s and losses (gaps in sequence numbers).
 //   weights:    a writer broadcasts a blob of M MB in chunks K times; the reader reports the
 //               latency from the first chunk's write to the verified blob (p50, p99).
+#include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/process.hpp"
 
@@ -86,16 +87,18 @@ class WeightsLatency : public DataReaderListener {
   std::vector<double> latencies_ms;
 };
 
-int run(int argc, char** argv) {
-  if (argc < 2) throw std::invalid_argument("usage: foresight_bench_dds throughput-pub|throughput-sub|weights-pub|weights-sub [options]");
-  const std::string role = argv[1];
-  Options opt(argc - 1, argv + 1, {"--samples", "--bytes", "--mb", "--count", "--chunk-bytes", "--timeout"});
-  const long samples = opt.integer("--samples", 20000, 1, 100000000);
-  const long bytes = opt.integer("--bytes", 100000, 1, 64 << 20);
-  const double mb = opt.number("--mb", 10, 0.001, 1000);
-  const long count = opt.integer("--count", 50, 1, 100000);
-  const long chunk = opt.integer("--chunk-bytes", 1 << 20, 1024, 64 << 20);
-  const double timeout = opt.number("--timeout", 120, 1, 3600);
+struct Args {
+  long samples = 20000, bytes = 100000, count = 50, chunk = 1 << 20;
+  double mb = 10, timeout = 120;
+};
+
+int run(const std::string& role, const Args& a) {
+  const long samples = a.samples;
+  const long bytes = a.bytes;
+  const double mb = a.mb;
+  const long count = a.count;
+  const long chunk = a.chunk;
+  const double timeout = a.timeout;
   net::Participant p("foresight-bench-" + role);
   if (role == "throughput-pub") {
     DataWriter* w = p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
@@ -127,7 +130,7 @@ int run(int argc, char** argv) {
                 (unsigned long)counter.samples.load(), samples, (unsigned long)counter.gaps,
                 (unsigned long)counter.duplicates, secs > 0 ? (counter.samples - 1) / secs : 0.0,
                 secs > 0 ? counter.bytes / secs / 1e6 : 0.0);
-    return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : 3;
+    return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : cli::kExitError;
   } else if (role == "weights-pub") {
     DataWriter* w = p.writer(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer");
     wait_matched(w, timeout);
@@ -181,4 +184,29 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return foresight::run_main("foresight_bench_dds", run, argc, argv); }
+int main(int argc, char** argv) {
+  CLI::App app{"DDS transport benchmarks between two processes on one host (run a -pub and its -sub).",
+               "foresight_bench_dds"};
+  app.require_subcommand(1);
+  Args a;
+  auto samples = [&](CLI::App* c) { cli::add_integer(*c, "--samples", a.samples, 1, 100000000, "transition batches"); };
+  auto count = [&](CLI::App* c) { cli::add_integer(*c, "--count", a.count, 1, 100000, "weight broadcasts"); };
+  auto timeout = [&](CLI::App* c) { cli::add_number(*c, "--timeout", a.timeout, 1, 3600, "give up after [s]"); };
+  auto* tp = app.add_subcommand("throughput-pub", "send transition batches as fast as the reliable writer takes them");
+  samples(tp);
+  cli::add_integer(*tp, "--bytes", a.bytes, 1, 64000000, "frame bytes per batch");
+  timeout(tp);
+  auto* ts = app.add_subcommand("throughput-sub", "count batches and bytes; exit 1 on a loss or duplicate");
+  samples(ts);
+  timeout(ts);
+  auto* wp = app.add_subcommand("weights-pub", "broadcast a weight blob in chunks");
+  cli::add_number(*wp, "--mb", a.mb, 0.001, 1000, "blob size [MB]");
+  count(wp);
+  cli::add_integer(*wp, "--chunk-bytes", a.chunk, 1024, 64000000, "bytes per chunk");
+  timeout(wp);
+  auto* ws = app.add_subcommand("weights-sub", "report the latency of each verified blob");
+  count(ws);
+  timeout(ws);
+  return cli::run_cli("foresight_bench_dds", app, argc, argv,
+                      [&] { return run(app.get_subcommands().at(0)->get_name(), a); });
+}

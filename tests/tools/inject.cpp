@@ -1,5 +1,6 @@
 // foresight-inject: publishes deliberately malformed transition batches, for the fault tests:
 // wrong frame size, NaN reward, action out of range, wrong frame dimensions.
+#include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/process.hpp"
 
@@ -14,17 +15,18 @@ using namespace foresight;
 using namespace eprosima::fastdds::dds;
 
 int main(int argc, char** argv) {
-  try {
-    Options opt(argc, argv, {"--kind", "--count", "--channels", "--height", "--width", "--wait"});
-    const std::string kind = opt.get("--kind", "wrong-size");
-    const long count = opt.integer("--count", 1, 1, 1000000);
-    const int c = static_cast<int>(opt.integer("--channels", 4, 1, 64));
-    const int h = static_cast<int>(opt.integer("--height", 32, 1, 4096));
-    const int w = static_cast<int>(opt.integer("--width", 128, 1, 4096));
-    const double wait = opt.number("--wait", 10, 0, 600);
-    if (kind != "wrong-size" && kind != "nan" && kind != "bad-action" && kind != "wrong-dims") {
-      throw std::invalid_argument("--kind must be wrong-size, nan, bad-action or wrong-dims");
-    }
+  CLI::App app{"Publishes deliberately malformed transition batches for the learner's fault tests.", "foresight-inject"};
+  std::string kind = "wrong-size";
+  long count = 1;
+  int c = 4, h = 32, w = 128;
+  double wait = 10;
+  cli::add_choice(app, "--kind", kind, {"wrong-size", "nan", "bad-action", "wrong-dims"}, "what is wrong");
+  cli::add_integer(app, "--count", count, 1, 1000000, "malformed steps in the batch");
+  cli::add_integer(app, "--channels", c, 1, 64, "VM channels of the frames");
+  cli::add_integer(app, "--height", h, 1, 4096, "VM height [px]");
+  cli::add_integer(app, "--width", w, 1, 4096, "VM width [px]");
+  cli::add_number(app, "--wait", wait, 0, 600, "how long to wait for a learner [s]");
+  return cli::run_cli("foresight-inject", app, argc, argv, [&] {
     net::Participant p("foresight-inject");
     DataWriter* wr = p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
     const double t0 = monotonic_seconds();
@@ -54,8 +56,5 @@ int main(int argc, char** argv) {
     wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
     std::printf("injected %ld malformed step(s) of kind %s\n", count, kind.c_str());
     return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "foresight-inject: error: %s\n", e.what());
-    return 1;
-  }
+  });
 }
