@@ -27,7 +27,7 @@ add_executable(foresight-monitor tools/monitor.cpp)
 target_link_libraries(foresight-monitor PRIVATE foresight_dds foresight_idl)
 
 add_executable(foresight-curve tools/curve.cpp)
-target_link_libraries(foresight-curve PRIVATE ${OpenCV_LIBS})
+target_link_libraries(foresight-curve PRIVATE foresight_common ${OpenCV_LIBS})
 target_include_directories(foresight-curve SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
@@ -39,4 +39,4 @@ target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_net
 add_executable(foresight-actor src/actor/actor_main.cpp)
 target_link_libraries(foresight-actor PRIVATE foresight_actor_process foresight_fleet_config)
 add_executable(foresight-eval tools/eval.cpp)
-target_link_libraries(foresight-eval PRIVATE foresight_env foresight_nets)
+target_link_libraries(foresight-eval PRIVATE foresight_env foresight_nets foresight_fleet_config)

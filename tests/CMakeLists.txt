@@ -36,6 +36,11 @@ if(FORESIGHT_BUILD_TESTS)
            $<TARGET_FILE:foresight-sim> ${FORESIGHT_REFERENCE_DIR} ${FORESIGHT_TEST_DATA_DIR})
 endif()
 
+# The command-line conventions of the small programs: --help, exit codes, range messages.
+if(FORESIGHT_BUILD_TESTS)
+  add_test(NAME cli_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_tools_cli.sh ${CMAKE_BINARY_DIR})
+endif()
+
 # Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm
 add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
@@ -48,7 +53,7 @@ target_link_libraries(foresight-inject PRIVATE foresight_dds foresight_idl)
 if(FORESIGHT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(foresight_bench_dds bench/bench_dds.cpp)
-  target_link_libraries(foresight_bench_dds PRIVATE foresight_dds foresight_idl)
+  target_link_libraries(foresight_bench_dds PRIVATE foresight_learner_process foresight_dds foresight_idl)
   add_executable(foresight_bench_sim bench/bench_sim.cpp)
   target_link_libraries(foresight_bench_sim PRIVATE foresight_env benchmark::benchmark)
   target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")

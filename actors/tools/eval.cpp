@@ -1,72 +1,48 @@
 // foresight-eval: loads the latest (or a named) checkpoint and runs E greedy episodes per scenario,
 // printing C (%) and DT per scenario as a table (and JSON with --json). --policy compares against
-// an untrained network, always-IDLE or uniformly random actions on the same seeds.
+// an untrained network, always-IDLE or uniformly random actions on the same seeds. The config is
+// the fleet's (learner/fleet), read and validated by the same reader as the learner's.
+#include "foresight/common/atomic_file.hpp"
+#include "foresight/common/cli.hpp"
 #include "foresight/common/log.hpp"
-#include "foresight/common/process.hpp"
 #include "foresight/env/env.hpp"
+#include "foresight/fleet/fleet_config.hpp"
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/q_policy.hpp"
 
 #include <cstdio>
-#include <fstream>
-#include <sstream>
+#include <string>
+#include <vector>
 
 using namespace foresight;
 
 namespace {
 
-const char* kUsage = R"(usage: foresight-eval --config FILE.json [--checkpoint-dir DIR] [--updates N]
-                      [--episodes E] [--scenarios a,b,...] [--policy checkpoint|untrained|idle|random]
-                      [--seed S] [--json OUT.json]
-  Loads the newest valid checkpoint of DIR (default: the config's learner.checkpoint_dir), or the
-  one written after N updates (vfn-N.json), and runs E greedy episodes (default: the config's eval.episodes, else 20) of each scenario (default:
-  the training scenario) from seed S (default 1000000, episode e uses S+e) and prints C (%), DT,
-  mission success and mean return per scenario.
-)";
+struct Args {
+  std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json;
+  long updates = -1;
+  int episodes = 20;
+  long long seed = 1000000;
+  CLI::Option* episodes_opt = nullptr;
+};
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (!item.empty()) out.push_back(item);
+int run(const Args& a) {
+  const fleet::FleetConfig fc = fleet::read_fleet_config(a.config);
+  std::vector<std::string> scenarios = fc.eval.scenarios.empty() ? std::vector<std::string>{fc.scenario} : fc.eval.scenarios;
+  const int episodes = a.episodes_opt->count() ? a.episodes : fc.eval.episodes;
+  if (!a.scenarios.empty()) {
+    scenarios = cli::split_list(a.scenarios);
+    for (const std::string& s : scenarios) {
+      try {
+        sim::scenario_kind(s);
+      } catch (const std::invalid_argument& e) {
+        throw cli::UsageError(std::string("--scenarios: ") + e.what());
+      }
+    }
   }
-  return out;
-}
-
-int run(int argc, char** argv) {
-  Options opt(argc, argv, {"--config", "--checkpoint-dir", "--updates", "--episodes", "--scenarios", "--policy",
-                           "--seed", "--json"});
-  if (opt.help()) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  std::string path;
-  const nlohmann::json root = required_config(opt, &path);
-  ConfigSection top(&root, path);
-  const std::string train_scenario = top.choice("scenario", "highway", sim::scenario_names());
-  auto eval_sec = top.section("eval");
-  int episodes = eval_sec.integer("episodes", 20, 1, 1000000);
-  std::vector<std::string> scenarios{train_scenario};
-  if (eval_sec.has("scenarios")) {
-    scenarios.clear();
-    const auto& arr = root.at("eval").at("scenarios");
-    if (!arr.is_array()) throw ConfigError(path + ": key 'eval.scenarios': expected an array of scenario names");
-    for (const auto& s : arr) scenarios.push_back(s.get<std::string>());
-    eval_sec.mark_used("scenarios");
-  }
-  eval_sec.finish();
-  episodes = static_cast<int>(opt.integer("--episodes", episodes, 1, 1000000));
-  if (opt.has("--scenarios")) scenarios = split(opt.get("--scenarios"));
-  const std::string policy = opt.get("--policy", "checkpoint");
-  if (policy != "checkpoint" && policy != "untrained" && policy != "idle" && policy != "random") {
-    throw std::invalid_argument("--policy must be checkpoint, untrained, idle or random");
-  }
-  const uint64_t seed = static_cast<uint64_t>(opt.integer("--seed", 1000000, 0, 1L << 40));
-  const std::string dir = opt.get("--checkpoint-dir", root.contains("learner") && root["learner"].contains("checkpoint_dir")
-                                                          ? root["learner"]["checkpoint_dir"].get<std::string>()
-                                                          : "runs/local/checkpoints");
-  const long updates = opt.integer("--updates", -1, -1, 1L << 40);
+  const std::string& policy = a.policy;
+  const uint64_t seed = static_cast<uint64_t>(a.seed);
+  const std::string dir = !a.checkpoint_dir.empty() ? a.checkpoint_dir : fc.learner.checkpoint_dir;
 
   std::vector<uint8_t> weights;
   nlohmann::json meta;
@@ -74,15 +50,13 @@ int run(int argc, char** argv) {
   env::MetricsAggregator agg;
   RandomStream rng(seed, 5);
   for (const auto& name : scenarios) {
-    const env::EnvConfig ec = env::read_env_config(root, path, sim::scenario_kind(name),
-                                                   {"scenario", "actor", "learner", "fleet", "eval"});
-    env::MultiAgentEnv en(ec);
-    const auto& oc = ec.observation;
+    env::MultiAgentEnv en(fc.env_for(name));
+    const auto& oc = en.config().observation;
     const nets::NetworkShape shape{oc.channels(), en.history_length(), oc.height, oc.width, sim::kActionCount};
     nets::QPolicy q(shape, nets::default_device());
     if (policy == "checkpoint" && !loaded) {
-      if (!nets::load_checkpoint_weights(dir, updates, shape, &weights, &meta)) {
-        throw std::runtime_error("no valid checkpoint" + (updates >= 0 ? " after " + std::to_string(updates) + " updates" : std::string()) +
+      if (!nets::load_checkpoint_weights(dir, a.updates, shape, &weights, &meta)) {
+        throw std::runtime_error("no valid checkpoint" + (a.updates >= 0 ? " after " + std::to_string(a.updates) + " updates" : std::string()) +
                                  " in '" + dir + "'");
       }
       loaded = true;
@@ -111,13 +85,34 @@ int run(int argc, char** argv) {
   const std::string what = policy == "checkpoint" ? " (" + std::to_string(meta.value("updates", 0L)) + " updates)" : "";
   std::printf("policy: %s%s, %d episode(s) per scenario from seed %lu\n%s", policy.c_str(), what.c_str(), episodes,
               (unsigned long)seed, agg.table().c_str());
-  if (opt.has("--json")) {
-    std::ofstream f(opt.get("--json"));
-    f << nlohmann::json{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"rows", agg.to_json()}}.dump(2) << "\n";
+  if (!a.json.empty()) {
+    // atomic and checked: a full disk or an unwritable path is an error, not a lost result
+    const std::string text =
+        nlohmann::json{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"rows", agg.to_json()}}.dump(2) + "\n";
+    write_file_atomic(a.json, text.data(), text.size());
   }
   return 0;
 }
 
 }  // namespace
 
-int main(int argc, char** argv) { return foresight::run_main("foresight-eval", run, argc, argv); }
+int main(int argc, char** argv) {
+  CLI::App app{"Runs greedy episodes of a checkpoint (or a baseline policy) per scenario and prints C (%), DT,\n"
+               "mission success and mean return per scenario.",
+               "foresight-eval"};
+  Args a;
+  cli::add_config(app, a.config, true, "fleet config (JSON) of the training run");
+  app.add_option("--checkpoint-dir", a.checkpoint_dir, "checkpoints, default: the config's learner.checkpoint_dir")
+      ->type_name("DIR");
+  cli::add_integer(app, "--updates", a.updates, -1, 1000000000,
+                   "the checkpoint written after N updates (vfn-N.json), -1: the newest valid one");
+  a.episodes_opt = cli::add_integer_opt(app, "--episodes", a.episodes, 1, 1000000,
+                                        "episodes per scenario, default: the config's eval.episodes, else 20");
+  app.add_option("--scenarios", a.scenarios, "scenarios, default: the config's eval.scenarios, else the training one")
+      ->type_name("a,b,...");
+  cli::add_choice(app, "--policy", a.policy, {"checkpoint", "untrained", "idle", "random"},
+                  "the checkpoint's greedy policy, an untrained network, always IDLE or uniform random actions");
+  cli::add_integer(app, "--seed", a.seed, 0, cli::kMaxSeed, "seed of episode 0 (episode e uses seed + e)");
+  app.add_option("--json", a.json, "also write the table as JSON")->type_name("OUT.json");
+  return cli::run_cli("foresight-eval", app, argc, argv, [&] { return run(a); });
+}

@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   double duration = 1e9;
   cli::add_config(app, config_path, true, "fleet config (JSON)");
   cli::add_integer(app, "--actor-id", actor_id, 0, 4095, "this actor's id");
-  cli::add_integer(app, "--seed", seed_opt, -1, 1000000000000LL, "first episode seed; -1: 1000003 x actor id");
+  cli::add_integer(app, "--seed", seed_opt, -1, cli::kMaxSeed, "first episode seed; -1: 1000003 x actor id");
   cli::add_number(app, "--duration", duration, 0, 1e9, "seconds to run");
   cli::add_integer(app, "--max-steps", max_steps, -1, 1000000000000LL, "policy steps per env; -1: no limit");
   app.add_option("--stats", stats_path, "writes what was sent (batches, steps, episodes) as JSON at exit")->type_name("OUT.json");
