@@ -23,7 +23,7 @@ add_executable(foresight-predict tools/foresight_predict.cpp)
 target_link_libraries(foresight-predict PRIVATE foresight_predictor)
 
 # Prediction datasets recorded from the multi-agent environment (.npy + JSON index).
-add_library(foresight_predict_data src/npy.cpp src/dataset.cpp)
+add_library(foresight_predict_data src/dataset.cpp)
 # The GP correction of the chain's K from kinematic predictions (k_correction.hpp).
 target_sources(foresight_predict_data PRIVATE src/k_correction.cpp)
 target_include_directories(foresight_predict_data PUBLIC include)

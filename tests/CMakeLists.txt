@@ -10,7 +10,8 @@ if(FORESIGHT_BUILD_TESTS)
     unit/test_lane.cpp
     unit/test_fidelity.cpp
     unit/test_scenarios.cpp
-    unit/test_env.cpp)
+    unit/test_env.cpp
+    unit/test_npy.cpp)
   target_link_libraries(foresight_unit_tests PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"

@@ -5,7 +5,6 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
-#include <cstdio>
 #include <stdexcept>
 
 namespace foresight::sim {
@@ -117,30 +116,6 @@ void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const
       }
     }
   }
-}
-
-void write_npy(const std::string& path, const float* data, const std::vector<int>& shape) {
-  std::string dims;
-  size_t count = 1;
-  for (size_t k = 0; k < shape.size(); ++k) {
-    dims += (k ? ", " : "") + std::to_string(shape[k]);
-    count *= static_cast<size_t>(shape[k]);
-  }
-  if (shape.size() == 1) dims += ",";  // a one-element tuple
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + dims + "), }";
-  const size_t total = 10 + header.size() + 1;
-  header.append((64 - total % 64) % 64, ' ');
-  header += '\n';
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw std::runtime_error("cannot write '" + path + "'");
-  const unsigned char magic[8] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0};
-  const uint16_t len = static_cast<uint16_t>(header.size());
-  const unsigned char len_le[2] = {static_cast<unsigned char>(len & 0xff), static_cast<unsigned char>(len >> 8)};
-  bool ok = std::fwrite(magic, 1, 8, f) == 8 && std::fwrite(len_le, 1, 2, f) == 2 &&
-            std::fwrite(header.data(), 1, header.size(), f) == header.size() &&
-            std::fwrite(data, sizeof(float), count, f) == count;
-  ok &= std::fclose(f) == 0;
-  if (!ok) throw std::runtime_error("failed writing '" + path + "'");
 }
 
 struct VideoWriter::Impl {

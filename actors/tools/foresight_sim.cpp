@@ -2,6 +2,7 @@
 // printing per-episode events and optionally writing a top-down video.
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/config.hpp"
+#include "foresight/common/npy.hpp"
 #include "foresight/common/process.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"

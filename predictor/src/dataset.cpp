@@ -1,8 +1,8 @@
 #include "foresight/predictor/dataset.hpp"
 
 #include "foresight/common/config.hpp"
+#include "foresight/common/npy.hpp"
 #include "foresight/common/random.hpp"
-#include "foresight/predictor/npy.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -110,16 +110,16 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
     for (int k = 0; k < n; ++k) {
       const std::string vm_name = rel + "/agent" + std::to_string(k) + "_vm.npy";
       const std::string k_name = rel + "/agent" + std::to_string(k) + "_k.npy";
-      write_npy_u8((fs::path(dir) / vm_name).string(), vm[k].data(), {frames[k], C, H, W});
-      write_npy_f32((fs::path(dir) / k_name).string(), km[k].data(), {frames[k], R, env::ObservationConfig::kColumns});
+      write_npy((fs::path(dir) / vm_name).string(), vm[k].data(), {frames[k], C, H, W});
+      write_npy((fs::path(dir) / k_name).string(), km[k].data(), {frames[k], R, env::ObservationConfig::kColumns});
       entry["agents"].push_back({{"agent", k}, {"vehicle_id", e.agent(k).vehicle_id}, {"frames", frames[k]},
                                  {"vm", vm_name}, {"k", k_name}});
     }
     const std::string tr_name = rel + "/tracks.npy";
-    write_npy_f64((fs::path(dir) / tr_name).string(), track.data(), {static_cast<int64_t>(track.size() / 6), 6});
+    write_npy((fs::path(dir) / tr_name).string(), track.data(), {static_cast<int64_t>(track.size() / 6), 6});
     entry["tracks"] = tr_name;
     const std::string kin_name = rel + "/kinematics.npy";
-    write_npy_f64((fs::path(dir) / kin_name).string(), kin.data(), {static_cast<int64_t>(kin.size() / 7), 7});
+    write_npy((fs::path(dir) / kin_name).string(), kin.data(), {static_cast<int64_t>(kin.size() / 7), 7});
     entry["kinematics"] = kin_name;
     index["episodes"].push_back(entry);
   }

@@ -1,9 +1,9 @@
 // Recorder round trip: two short episodes written and read back match what the environment
 // produced (shapes, quantised VM values, K, tracks, split by seed).
 #include "foresight/common/config.hpp"
+#include "foresight/common/npy.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/predictor/dataset.hpp"
-#include "foresight/predictor/npy.hpp"
 
 #include <gtest/gtest.h>
 
@@ -31,23 +31,6 @@ TEST(PredictorDataset, SplitBySeed) {
   EXPECT_EQ(split_of_seed(7), "train");
   EXPECT_EQ(split_of_seed(18), "validation");
   EXPECT_EQ(split_of_seed(29), "test");
-}
-
-TEST(PredictorDataset, NpyRoundTrip) {
-  const fs::path d = temp_dir("npy");
-  fs::create_directories(d);
-  const std::vector<float> f{1.5f, -2.f, 3.25f, 0.f, 7.f, 8.f};
-  write_npy_f32((d / "a.npy").string(), f.data(), {2, 3});
-  const NpyArray a = read_npy((d / "a.npy").string());
-  EXPECT_EQ(a.dtype, "<f4");
-  EXPECT_EQ(a.shape, (std::vector<int64_t>{2, 3}));
-  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(a.f32()[i], f[i]);
-  const std::vector<uint8_t> u{0, 255, 7};
-  write_npy_u8((d / "b.npy").string(), u.data(), {3});
-  const NpyArray b = read_npy((d / "b.npy").string());
-  EXPECT_EQ(b.shape, (std::vector<int64_t>{3}));
-  EXPECT_EQ(b.u8()[1], 255);
-  fs::remove_all(d);
 }
 
 TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {

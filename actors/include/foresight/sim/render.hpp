@@ -32,8 +32,6 @@ void write_plane_png(const std::string& path, const float* plane, int width, int
 /// Pastes a BGR picture into a larger BGR image at (x0, y0), with a one-pixel white frame.
 void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const std::vector<unsigned char>& src,
            int src_width, int src_height, int x0, int y0);
-/// Writes a float32 array as a NumPy .npy file (format 1.0, C order).
-void write_npy(const std::string& path, const float* data, const std::vector<int>& shape);
 
 /// Writes frames to a video file (.avi with MJPG, .mp4 with mp4v).
 class VideoWriter {

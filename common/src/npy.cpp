@@ -1,10 +1,10 @@
-#include "foresight/predictor/npy.hpp"
+#include "foresight/common/npy.hpp"
 
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
 
-namespace foresight::predictor {
+namespace foresight {
 
 int64_t NpyArray::elements() const {
   int64_t n = 1;
@@ -14,15 +14,16 @@ int64_t NpyArray::elements() const {
 
 namespace {
 
-void write_npy(const std::string& path, const char* dtype, size_t item, const void* data,
-               const std::vector<int64_t>& shape) {
+void write_npy_raw(const std::string& path, const char* dtype, size_t item, const void* data,
+                   const std::vector<int64_t>& shape) {
+  // As NumPy writes the tuple: "(4, 32, 128)", "(3,)", "()".
   std::string dims;
   int64_t n = 1;
-  for (int64_t d : shape) {
-    dims += std::to_string(d) + ",";
-    n *= d;
+  for (size_t k = 0; k < shape.size(); ++k) {
+    dims += (k ? ", " : "") + std::to_string(shape[k]);
+    n *= shape[k];
   }
-  if (shape.size() > 1) dims.pop_back();
+  if (shape.size() == 1) dims += ",";
   std::string header = std::string("{'descr': '") + dtype + "', 'fortran_order': False, 'shape': (" + dims + "), }";
   const size_t unpadded = 10 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');
@@ -36,19 +37,20 @@ void write_npy(const std::string& path, const char* dtype, size_t item, const vo
   out.write(len_bytes, 2);
   out.write(header.data(), static_cast<std::streamsize>(header.size()));
   out.write(static_cast<const char*>(data), static_cast<std::streamsize>(static_cast<size_t>(n) * item));
+  out.close();
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 
 }  // namespace
 
-void write_npy_u8(const std::string& path, const uint8_t* data, const std::vector<int64_t>& shape) {
-  write_npy(path, "|u1", 1, data, shape);
+void write_npy(const std::string& path, const uint8_t* data, const std::vector<int64_t>& shape) {
+  write_npy_raw(path, "|u1", 1, data, shape);
 }
-void write_npy_f32(const std::string& path, const float* data, const std::vector<int64_t>& shape) {
-  write_npy(path, "<f4", 4, data, shape);
+void write_npy(const std::string& path, const float* data, const std::vector<int64_t>& shape) {
+  write_npy_raw(path, "<f4", 4, data, shape);
 }
-void write_npy_f64(const std::string& path, const double* data, const std::vector<int64_t>& shape) {
-  write_npy(path, "<f8", 8, data, shape);
+void write_npy(const std::string& path, const double* data, const std::vector<int64_t>& shape) {
+  write_npy_raw(path, "<f8", 8, data, shape);
 }
 
 NpyArray read_npy(const std::string& path) {
@@ -91,4 +93,4 @@ NpyArray read_npy(const std::string& path) {
   return a;
 }
 
-}  // namespace foresight::predictor
+}  // namespace foresight
