@@ -27,8 +27,7 @@ add_executable(foresight-monitor tools/monitor.cpp)
 target_link_libraries(foresight-monitor PRIVATE foresight_dds foresight_idl)
 
 add_executable(foresight-curve tools/curve.cpp)
-target_link_libraries(foresight-curve PRIVATE ${OpenCV_LIBS})
-target_include_directories(foresight-curve SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(foresight-curve PRIVATE foresight_plot)
 
 # The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
 add_executable(foresight-actor src/actor/actor_main.cpp)

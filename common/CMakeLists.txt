@@ -2,6 +2,12 @@ add_library(foresight_common src/config.cpp src/log.cpp src/atomic_file.cpp src/
 target_include_directories(foresight_common PUBLIC include)
 target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json)
 
+# Line plots as PNG (plot.hpp): OpenCV stays out of foresight_common and of the header.
+add_library(foresight_plot src/plot.cpp)
+target_include_directories(foresight_plot PUBLIC include)
+target_link_libraries(foresight_plot PRIVATE ${OpenCV_LIBS})
+target_include_directories(foresight_plot SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
 # DDS participant and QoS helpers: only the processes at the transport edge link this.
 add_library(foresight_dds src/dds.cpp)
 target_include_directories(foresight_dds PUBLIC include)

@@ -43,7 +43,8 @@ target_sources(foresight-predict PRIVATE tools/cmd_train_kinematic.cpp)
 target_sources(foresight-predict PRIVATE tools/cmd_chain_strip.cpp)
 target_link_libraries(foresight-predict PRIVATE foresight_render ${OpenCV_LIBS})
 target_include_directories(foresight-predict SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-# eval (PE / PRE reports) and the line plots of eval and plot-losses (OpenCV).
-target_sources(foresight-predict PRIVATE tools/cmd_eval.cpp tools/plot.cpp)
+# eval (PE / PRE reports); eval and plot-losses draw with foresight_plot (common/plot.hpp).
+target_sources(foresight-predict PRIVATE tools/cmd_eval.cpp)
+target_link_libraries(foresight-predict PRIVATE foresight_plot)
 # fit-gp: offline shared GP hyperparameters over a dataset (the online mode's config).
 target_sources(foresight-predict PRIVATE tools/cmd_fit_gp.cpp)

@@ -11,8 +11,9 @@ if(FORESIGHT_BUILD_TESTS)
     unit/test_fidelity.cpp
     unit/test_scenarios.cpp
     unit/test_env.cpp
-    unit/test_npy.cpp)
-  target_link_libraries(foresight_unit_tests PRIVATE foresight_env GTest::gtest GTest::gtest_main)
+    unit/test_npy.cpp
+    unit/test_plot.cpp)
+  target_link_libraries(foresight_unit_tests PRIVATE foresight_env foresight_plot GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")

@@ -1,11 +1,11 @@
 // foresight-curve: draws the learning curve from the learner's episode log (CSV written with
 // --episodes-log): mean return and C (%) per block of episodes, against training time.
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+#include "foresight/common/plot.hpp"
 
 #include <algorithm>
 #include <cstdio>
+#include <stdexcept>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -60,41 +60,26 @@ int main(int argc, char** argv) {
     p.dt /= p.n;
     pts.push_back(p);
   }
-  const int W = 900, H = 600, pad = 70;
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  double rmin = pts[0].ret, rmax = pts[0].ret, tmax = pts.back().t;
+  // Time in the unit that keeps the tick labels short.
+  const double tmax = pts.back().t;
+  const double unit = tmax >= 3 * 3600 ? 3600 : tmax >= 180 ? 60 : 1;
+  const char* unit_name = unit == 3600 ? "h" : unit == 60 ? "min" : "s";
+  foresight::plot::Series ret{"", {}, {}, false, 4}, crash{"", {}, {}, false, 5};  // one series: no legend
   for (const auto& p : pts) {
-    rmin = std::min(rmin, p.ret);
-    rmax = std::max(rmax, p.ret);
+    ret.x.push_back(p.t / unit), ret.y.push_back(p.ret);
+    crash.x.push_back(p.t / unit), crash.y.push_back(p.crash);
   }
-  if (rmax - rmin < 1e-9) rmax = rmin + 1;
-  auto panel = [&](int top, int height, auto value, double lo, double hi, cv::Scalar colour, const std::string& label) {
-    cv::rectangle(img, {pad, top}, {W - 20, top + height}, cv::Scalar(0, 0, 0), 1);
-    cv::putText(img, label, {pad, top - 8}, cv::FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv::LINE_AA);
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.1f", hi);
-    cv::putText(img, buf, {5, top + 12}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    std::snprintf(buf, sizeof buf, "%.1f", lo);
-    cv::putText(img, buf, {5, top + height}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    std::vector<cv::Point> poly;
-    for (const auto& p : pts) {
-      const double x = pad + (W - 20 - pad) * (tmax > 0 ? p.t / tmax : 0);
-      const double y = top + height - height * (value(p) - lo) / (hi - lo);
-      poly.emplace_back(static_cast<int>(x), static_cast<int>(y));
-      cv::circle(img, poly.back(), 3, colour, -1, cv::LINE_AA);
-    }
-    cv::polylines(img, poly, false, colour, 2, cv::LINE_AA);
-  };
-  const int ph = (H - 2 * pad) / 2 - 10;
-  panel(pad / 2 + 10, ph, [](const Point& p) { return p.ret; }, rmin, rmax, cv::Scalar(180, 80, 0),
-        "mean return per episode (block of " + std::to_string(b) + " episodes)");
-  panel(pad / 2 + ph + 45, ph, [](const Point& p) { return p.crash; }, 0, 100, cv::Scalar(40, 40, 220),
-        "C (%): episodes with a crash, per block");
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "training time [s] (0 .. %.0f), %zu episodes", tmax, rows.size());
-  cv::putText(img, buf, {pad, H - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  if (!cv::imwrite(argv[2], img)) {
-    std::fprintf(stderr, "foresight-curve: cannot write %s\n", argv[2]);
+  const std::string time_label = std::string("training time [") + unit_name + "], " + std::to_string(rows.size()) +
+                                 " episodes";
+  foresight::plot::Panel top{"mean return per episode (blocks of " + std::to_string(b) + " episodes)", time_label,
+                             "return", {ret}, false};
+  foresight::plot::Panel bottom{"C: episodes with a crash, per block", time_label, "C [%]", {crash}, true};
+  bottom.y_min = 0, bottom.y_max = 100;
+  top.x_from_zero = bottom.x_from_zero = true;
+  try {
+    foresight::plot::write_png(argv[2], {top, bottom}, 1, 900, 300);
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "foresight-curve: %s\n", e.what());
     return 1;
   }
   std::printf("learning curve: %s (%zu blocks)\n", argv[2], pts.size());
