@@ -22,12 +22,16 @@ target_link_libraries(foresight_predictor PUBLIC foresight_common Eigen3::Eigen 
 add_executable(foresight-predict tools/foresight_predict.cpp)
 target_link_libraries(foresight-predict PRIVATE foresight_predictor)
 
-# Prediction datasets recorded from the multi-agent environment (.npy + JSON index).
-add_library(foresight_predict_data src/dataset.cpp)
+# Prediction datasets recorded from the multi-agent environment (one HDF5 file per split + JSON
+# index). Debian's libhdf5-dev through pkg-config (FindHDF5 needs the C language enabled).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET GLOBAL hdf5)
+add_library(foresight_predict_data src/dataset.cpp src/h5_file.cpp)
 # The GP correction of the chain's K from kinematic predictions (k_correction.hpp).
 target_sources(foresight_predict_data PRIVATE src/k_correction.cpp)
 target_include_directories(foresight_predict_data PUBLIC include)
-target_link_libraries(foresight_predict_data PUBLIC foresight_predictor foresight_env foresight_common nlohmann_json::nlohmann_json)
+target_link_libraries(foresight_predict_data PUBLIC foresight_predictor foresight_env foresight_common nlohmann_json::nlohmann_json
+                                             PRIVATE PkgConfig::HDF5)
 
 # The HPN and the prediction chain. libtorch is PRIVATE with SYSTEM includes (as in learner/):
 # no public header includes a torch header.

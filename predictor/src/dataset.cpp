@@ -3,16 +3,87 @@
 #include "foresight/common/config.hpp"
 #include "foresight/common/npy.hpp"
 #include "foresight/common/random.hpp"
+#include "foresight/predictor/h5_file.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <stdexcept>
 
 namespace foresight::predictor {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// Storage (predictor/README.md "Dataset files"): frames one per chunk so that a minibatch read
+// decompresses only its frames; deflate level 1 (level 4 saves 7 % more at twice the CPU).
+constexpr int kDeflate = 1;
+constexpr int64_t kKChunkFrames = 64;      // K frames are 180 bytes: 64 per chunk
+constexpr int64_t kTrackChunkRows = 4096;  // tracks and kinematics are read whole
+
+// The HDF5 files of one read, each opened once.
+class FileCache {
+ public:
+  explicit FileCache(std::string dir) : dir_(std::move(dir)) {}
+  const H5File& get(const std::string& name) {
+    auto it = files_.find(name);
+    if (it == files_.end()) it = files_.emplace(name, H5File::open((fs::path(dir_) / name).string())).first;
+    return it->second;
+  }
+
+ private:
+  std::string dir_;
+  std::map<std::string, H5File> files_;
+};
+
+// Rows [first, first + rows) (rows < 0: all) of array `key` of an index episode entry: a dataset
+// in the episode's split file, or (datasets of version 1) a .npy file under dir.
+NpyArray read_entry(const std::string& dir, const nlohmann::json& episode, const nlohmann::json& entry,
+                    const std::string& key, FileCache* files, int64_t first = 0, int64_t rows = -1) {
+  const std::string name = entry.at(key).get<std::string>();
+  if (episode.contains("file")) return files->get(episode.at("file").get<std::string>()).read(name, first, rows);
+  NpyArray a = read_npy((fs::path(dir) / name).string());
+  if (first == 0 && rows < 0) return a;
+  const int64_t total = a.shape.empty() ? 0 : a.shape[0];
+  if (rows < 0) rows = total - first;
+  if (first < 0 || rows < 0 || first + rows > total) throw std::runtime_error(name + ": rows out of range");
+  const size_t row_bytes = a.bytes.size() / static_cast<size_t>(std::max<int64_t>(1, total));
+  a.bytes.erase(a.bytes.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(first + rows) * row_bytes),
+                a.bytes.end());
+  a.bytes.erase(a.bytes.begin(), a.bytes.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(first) * row_bytes));
+  a.shape[0] = rows;
+  return a;
+}
+
+// VM (dequantised) and K of frames [first, first + count) of one agent entry, checked against the
+// index's shapes.
+void read_agent(const std::string& dir, const nlohmann::json& episode, const nlohmann::json& agent,
+                const DatasetShape& shape, float vm_scale, int first, int count, FileCache* files, AgentSequence* s) {
+  const NpyArray vm = read_entry(dir, episode, agent, "vm", files, first, count);
+  const NpyArray k = read_entry(dir, episode, agent, "k", files, first, count);
+  const std::vector<int64_t> want_vm{count, shape.channels, shape.height, shape.width};
+  const std::vector<int64_t> want_k{count, shape.k_rows, 5};
+  if (vm.dtype != "|u1" || vm.shape != want_vm || k.dtype != "<f4" || k.shape != want_k) {
+    throw std::runtime_error(agent.at("vm").get<std::string>() + ": shape or dtype does not match the index");
+  }
+  s->vm.resize(static_cast<size_t>(vm.elements()));
+  for (size_t i = 0; i < s->vm.size(); ++i) s->vm[i] = static_cast<float>(vm.u8()[i]) * vm_scale;
+  s->k.assign(k.f32(), k.f32() + k.elements());
+}
+
+DatasetShape shape_of(const nlohmann::json& index) {
+  DatasetShape d;
+  d.channels = index.at("vm_shape").at(0).get<int>();
+  d.height = index.at("vm_shape").at(1).get<int>();
+  d.width = index.at("vm_shape").at(2).get<int>();
+  d.k_rows = index.at("k_shape").at(0).get<int>();
+  return d;
+}
+
+}  // namespace
 
 std::string split_of_seed(uint64_t seed) {
   const uint64_t r = seed % 10;
@@ -33,7 +104,8 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
 
   nlohmann::json index;
   index["format"] = "foresight-prediction-dataset";
-  index["version"] = 1;
+  index["version"] = 2;  // 1: .npy files per agent (still read)
+  index["storage"] = "hdf5";
   index["scenario"] = o.scenario;
   index["policy"] = o.policy;
   index["vm_shape"] = {C, H, W};
@@ -42,6 +114,7 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
   index["policy_frequency"] = config.scenario.policy_frequency;
   index["kinematic_rate"] = oc.kinematic_rate;
   index["episodes"] = nlohmann::json::array();
+  std::map<std::string, H5File> files;  // split -> DIR/<split>.h5, created at its first episode
 
   for (int ep = 0; ep < o.episodes; ++ep) {
     const uint64_t seed = o.seed + static_cast<uint64_t>(ep);
@@ -103,26 +176,35 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
       observe();
     }
     const std::string split = split_of_seed(seed);
-    const std::string rel = split + "/episode_" + std::to_string(seed);
-    fs::create_directories(fs::path(dir) / rel);
-    nlohmann::json entry{{"seed", seed}, {"split", split}, {"path", rel}, {"steps", steps}};
+    auto file = files.find(split);
+    if (file == files.end()) {
+      file = files.emplace(split, H5File::create((fs::path(dir) / (split + ".h5")).string())).first;
+      file->second.set_attribute("/", "vm_scale", o.vm_max / 255.0);
+      file->second.set_attribute("/", "policy_frequency", config.scenario.policy_frequency);
+      file->second.set_attribute("/", "kinematic_rate", oc.kinematic_rate);
+    }
+    H5File& h5 = file->second;
+    const std::string group = "/episode_" + std::to_string(seed);
+    nlohmann::json entry{{"seed", seed}, {"split", split}, {"file", split + ".h5"}, {"path", group}, {"steps", steps}};
     entry["agents"] = nlohmann::json::array();
     for (int k = 0; k < n; ++k) {
-      const std::string vm_name = rel + "/agent" + std::to_string(k) + "_vm.npy";
-      const std::string k_name = rel + "/agent" + std::to_string(k) + "_k.npy";
-      write_npy((fs::path(dir) / vm_name).string(), vm[k].data(), {frames[k], C, H, W});
-      write_npy((fs::path(dir) / k_name).string(), km[k].data(), {frames[k], R, env::ObservationConfig::kColumns});
+      const std::string vm_name = group + "/agent" + std::to_string(k) + "/vm";
+      const std::string k_name = group + "/agent" + std::to_string(k) + "/k";
+      h5.write(vm_name, vm[k].data(), {frames[k], C, H, W}, 1, kDeflate);
+      h5.write(k_name, km[k].data(), {frames[k], R, env::ObservationConfig::kColumns}, kKChunkFrames, kDeflate);
       entry["agents"].push_back({{"agent", k}, {"vehicle_id", e.agent(k).vehicle_id}, {"frames", frames[k]},
                                  {"vm", vm_name}, {"k", k_name}});
     }
-    const std::string tr_name = rel + "/tracks.npy";
-    write_npy((fs::path(dir) / tr_name).string(), track.data(), {static_cast<int64_t>(track.size() / 6), 6});
+    h5.set_attribute(group, "steps", steps);
+    const std::string tr_name = group + "/tracks";
+    h5.write(tr_name, track.data(), {static_cast<int64_t>(track.size() / 6), 6}, kTrackChunkRows, kDeflate);
     entry["tracks"] = tr_name;
-    const std::string kin_name = rel + "/kinematics.npy";
-    write_npy((fs::path(dir) / kin_name).string(), kin.data(), {static_cast<int64_t>(kin.size() / 7), 7});
+    const std::string kin_name = group + "/kinematics";
+    h5.write(kin_name, kin.data(), {static_cast<int64_t>(kin.size() / 7), 7}, kTrackChunkRows, kDeflate);
     entry["kinematics"] = kin_name;
     index["episodes"].push_back(entry);
   }
+  files.clear();  // closes the .h5 files before the index names them
   std::ofstream out(fs::path(dir) / "index.json");
   out << index.dump(1) << "\n";
   if (!out) throw std::runtime_error(dir + "/index.json: write failed");
@@ -133,11 +215,9 @@ Dataset load_dataset(const std::string& dir, const std::string& split) {
   const std::string index_path = (fs::path(dir) / "index.json").string();
   const nlohmann::json index = load_json_file(index_path);
   Dataset d;
+  FileCache files(dir);
   try {
-    d.shape.channels = index.at("vm_shape").at(0).get<int>();
-    d.shape.height = index.at("vm_shape").at(1).get<int>();
-    d.shape.width = index.at("vm_shape").at(2).get<int>();
-    d.shape.k_rows = index.at("k_shape").at(0).get<int>();
+    d.shape = shape_of(index);
     const float scale = index.at("vm_scale").get<float>();
     for (const auto& ep : index.at("episodes")) {
       if (split != "all" && ep.at("split").get<std::string>() != split) continue;
@@ -145,16 +225,7 @@ Dataset load_dataset(const std::string& dir, const std::string& split) {
         AgentSequence s;
         s.vehicle_id = ag.at("vehicle_id").get<int>();
         s.frames = ag.at("frames").get<int>();
-        const NpyArray vm = read_npy((fs::path(dir) / ag.at("vm").get<std::string>()).string());
-        const NpyArray k = read_npy((fs::path(dir) / ag.at("k").get<std::string>()).string());
-        const std::vector<int64_t> want_vm{s.frames, d.shape.channels, d.shape.height, d.shape.width};
-        const std::vector<int64_t> want_k{s.frames, d.shape.k_rows, 5};
-        if (vm.dtype != "|u1" || vm.shape != want_vm || k.dtype != "<f4" || k.shape != want_k) {
-          throw std::runtime_error(ag.at("vm").get<std::string>() + ": shape or dtype does not match the index");
-        }
-        s.vm.resize(static_cast<size_t>(vm.elements()));
-        for (size_t i = 0; i < s.vm.size(); ++i) s.vm[i] = static_cast<float>(vm.u8()[i]) * scale;
-        s.k.assign(k.f32(), k.f32() + k.elements());
+        read_agent(dir, ep, ag, d.shape, scale, 0, s.frames, &files, &s);
         d.sequences.push_back(std::move(s));
       }
     }
@@ -168,7 +239,7 @@ double dataset_kinematic_rate(const std::string& dir) {
   const std::string index_path = (fs::path(dir) / "index.json").string();
   const nlohmann::json index = load_json_file(index_path);
   if (!index.contains("kinematic_rate")) {
-    throw std::runtime_error(index_path + ": no 'kinematic_rate' (recorded before kinematics.npy existed; record again)");
+    throw std::runtime_error(index_path + ": no 'kinematic_rate' (recorded before the kinematic tracks existed; record again)");
   }
   return index.at("kinematic_rate").get<double>();
 }
@@ -177,15 +248,16 @@ std::vector<VehicleTrack> load_kinematic_tracks(const std::string& dir, const st
   const std::string index_path = (fs::path(dir) / "index.json").string();
   const nlohmann::json index = load_json_file(index_path);
   std::vector<VehicleTrack> out;
+  FileCache files(dir);
   try {
     for (const auto& ep : index.at("episodes")) {
       if (split != "all" && ep.at("split").get<std::string>() != split) continue;
       if (!ep.contains("kinematics")) {
         throw std::runtime_error(index_path + ": episode " + std::to_string(ep.at("seed").get<uint64_t>()) +
-                                 " has no kinematics.npy (recorded by an older version; record again)");
+                                 " has no kinematics (recorded by an older version; record again)");
       }
       const std::string name = ep.at("kinematics").get<std::string>();
-      const NpyArray a = read_npy((fs::path(dir) / name).string());
+      const NpyArray a = read_entry(dir, ep, ep, "kinematics", &files);
       if (a.dtype != "<f8" || a.shape.size() != 2 || a.shape[1] != 7) {
         throw std::runtime_error(name + ": expected float64 [N][7] (id, t, x, y, v, psi, is_av)");
       }
@@ -213,6 +285,29 @@ std::vector<VehicleTrack> load_kinematic_tracks(const std::string& dir, const st
     throw std::runtime_error(index_path + ": " + e.what());
   }
   return out;
+}
+
+NpyArray read_entry_array(const std::string& dir, const nlohmann::json& episode, const nlohmann::json& entry,
+                          const std::string& key) {
+  FileCache files(dir);
+  return read_entry(dir, episode, entry, key, &files);
+}
+
+AgentSequence read_agent_frames(const std::string& dir, size_t episode, int agent, int first, int count) {
+  const std::string index_path = (fs::path(dir) / "index.json").string();
+  const nlohmann::json index = load_json_file(index_path);
+  FileCache files(dir);
+  AgentSequence s;
+  try {
+    const nlohmann::json& ep = index.at("episodes").at(episode);
+    const nlohmann::json& ag = ep.at("agents").at(static_cast<size_t>(agent));
+    s.vehicle_id = ag.at("vehicle_id").get<int>();
+    s.frames = count;
+    read_agent(dir, ep, ag, shape_of(index), index.at("vm_scale").get<float>(), first, count, &files, &s);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(index_path + ": " + e.what());
+  }
+  return s;
 }
 
 std::vector<SampleRef> sample_refs(const Dataset& data) {

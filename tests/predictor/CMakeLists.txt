@@ -43,3 +43,9 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   target_link_libraries(foresight_bench_hpn PRIVATE foresight_hpn foresight_predict_data benchmark::benchmark
                                                     ${TORCH_LIBRARIES})
 endif()
+
+# .npy against HDF5 for the recorded datasets (the figures in predictor/README.md "Dataset files").
+if(FORESIGHT_BUILD_BENCHMARKS)
+  add_executable(foresight_bench_dataset_io bench_dataset_io.cpp)
+  target_link_libraries(foresight_bench_dataset_io PRIVATE foresight_predict_data)
+endif()

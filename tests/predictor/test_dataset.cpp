@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include <unistd.h>
 
@@ -97,7 +98,7 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
     }
     for (int k = 0; k < n; ++k) EXPECT_EQ(all.sequences[seq + static_cast<size_t>(k)].frames, t[k]);
     // Tracks: (steps + 1) samples per vehicle present, columns id, t, x, y, v, psi.
-    const NpyArray tr = read_npy((d / index["episodes"][ep]["tracks"].get<std::string>()).string());
+    const NpyArray tr = read_entry_array(d.string(), index["episodes"][ep], index["episodes"][ep], "tracks");
     ASSERT_EQ(tr.shape.size(), 2u);
     EXPECT_EQ(tr.shape[1], 6);
     const auto& vehicles = e.simulation().road().vehicles();
@@ -145,8 +146,73 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
   fs::remove_all(d);
 }
 
-// kinematics.npy: every vehicle at the kinematic rate (5 Hz), uniform, AV flags set, and at the
-// policy instants the same states as tracks.npy.
+// One HDF5 file per split; a partial read of frames equals the same frames of the whole read; a
+// dataset of .npy files (version 1, from before HDF5) reads the same as the HDF5 one.
+TEST(PredictorDataset, SplitFilesPartialReadsAndNpyDatasets) {
+  // Generate
+  const fs::path d = temp_dir("h5");
+  env::EnvConfig cfg = env::default_env_config(sim::scenario_kind("highway"));
+  RecordOptions o;
+  o.episodes = 2;
+  o.seed = 17;  // train, validation
+  o.max_steps = 5;
+  const nlohmann::json index = record_dataset(cfg, o, d.string());
+  // Check
+  EXPECT_TRUE(fs::exists(d / "train.h5"));
+  EXPECT_TRUE(fs::exists(d / "validation.h5"));
+  EXPECT_FALSE(fs::exists(d / "test.h5"));
+  const Dataset all = load_dataset(d.string(), "all");
+  const size_t ff = all.shape.frame_floats(), kf = all.shape.k_floats();
+  const AgentSequence part = read_agent_frames(d.string(), 1, 0, 2, 3);
+  ASSERT_EQ(part.frames, 3);
+  const AgentSequence& whole = all.sequences[index["episodes"][0]["agents"].size()];  // episode 1, agent 0
+  EXPECT_EQ(part.vehicle_id, whole.vehicle_id);
+  for (size_t i = 0; i < 3 * ff; ++i) ASSERT_EQ(part.vm[i], whole.vm[2 * ff + i]);
+  for (size_t i = 0; i < 3 * kf; ++i) ASSERT_EQ(part.k[i], whole.k[2 * kf + i]);
+  EXPECT_THROW(read_agent_frames(d.string(), 1, 0, whole.frames - 1, 2), std::runtime_error);
+
+  // The same recording as .npy files with a version 1 index.
+  const fs::path v1 = temp_dir("npy_v1");
+  nlohmann::json old = index;
+  old["version"] = 1;
+  old.erase("storage");
+  for (auto& ep : old["episodes"]) {
+    const std::string rel = ep["split"].get<std::string>() + "/episode_" + std::to_string(ep["seed"].get<uint64_t>());
+    fs::create_directories(v1 / rel);
+    for (const char* key : {"tracks", "kinematics"}) {
+      const NpyArray a = read_entry_array(d.string(), ep, ep, key);
+      write_npy((v1 / rel / (std::string(key) + ".npy")).string(), a.f64(), a.shape);
+      ep[key] = rel + "/" + key + ".npy";
+    }
+    for (auto& ag : ep["agents"]) {
+      const std::string stem = rel + "/agent" + std::to_string(ag["agent"].get<int>());
+      const NpyArray vm = read_entry_array(d.string(), ep, ag, "vm"), k = read_entry_array(d.string(), ep, ag, "k");
+      write_npy((v1 / (stem + "_vm.npy")).string(), vm.u8(), vm.shape);
+      write_npy((v1 / (stem + "_k.npy")).string(), k.f32(), k.shape);
+      ag["vm"] = stem + "_vm.npy", ag["k"] = stem + "_k.npy";
+    }
+    ep.erase("file");
+    ep["path"] = rel;
+  }
+  std::ofstream(v1 / "index.json") << old.dump(1);
+  const Dataset from_npy = load_dataset(v1.string(), "all");
+  ASSERT_EQ(from_npy.sequences.size(), all.sequences.size());
+  for (size_t q = 0; q < all.sequences.size(); ++q) {
+    EXPECT_EQ(from_npy.sequences[q].vm, all.sequences[q].vm);
+    EXPECT_EQ(from_npy.sequences[q].k, all.sequences[q].k);
+  }
+  const AgentSequence part_npy = read_agent_frames(v1.string(), 1, 0, 2, 3);
+  EXPECT_EQ(part_npy.vm, part.vm);
+  const std::vector<VehicleTrack> tracks = load_kinematic_tracks(d.string(), "all");
+  const std::vector<VehicleTrack> tracks_npy = load_kinematic_tracks(v1.string(), "all");
+  ASSERT_EQ(tracks_npy.size(), tracks.size());
+  for (size_t i = 0; i < tracks.size(); ++i) EXPECT_EQ(tracks_npy[i].track.size(), tracks[i].track.size());
+  fs::remove_all(d);
+  fs::remove_all(v1);
+}
+
+// Kinematics: every vehicle at the kinematic rate (5 Hz), uniform, AV flags set, and at the
+// policy instants the same states as the tracks.
 TEST(PredictorDataset, KinematicTracksAtTheKinematicRate) {
   const fs::path d = temp_dir("kinematics");
   env::EnvConfig cfg = env::default_env_config(sim::scenario_kind("highway"));
@@ -174,7 +240,7 @@ TEST(PredictorDataset, KinematicTracksAtTheKinematicRate) {
   EXPECT_EQ(longest, static_cast<size_t>(std::lround(o.max_steps * cfg.observation.kinematic_rate)) + 1);
 
   const nlohmann::json index = load_json_file((d / "index.json").string());
-  const NpyArray tr = read_npy((d / index["episodes"][0]["tracks"].get<std::string>()).string());
+  const NpyArray tr = read_entry_array(d.string(), index["episodes"][0], index["episodes"][0], "tracks");
   int matched = 0;
   for (int64_t r = 0; r < tr.shape[0]; ++r) {
     const double* row = tr.f64() + r * 6;

@@ -10,8 +10,8 @@ fail() { echo "FAIL: $*"; exit 1; }
 "$BIN" record --scenario highway --episodes 3 --seed 7 --out "$work/data" --policy random --max-steps 8 \
   > "$work/rec.out" 2>&1 || fail "record: $(cat "$work/rec.out")"
 [ -f "$work/data/index.json" ] || fail "no index.json"
-[ -f "$work/data/train/episode_7/agent0_vm.npy" ] || fail "no train episode"
-[ -f "$work/data/validation/episode_8/tracks.npy" ] || fail "no validation tracks"
+[ -f "$work/data/train.h5" ] || fail "no train split file"
+[ -f "$work/data/validation.h5" ] || fail "no validation split file"
 "$BIN" train --data "$work/data" --epochs 2 --out "$work/hpn.pt" --window 2 > "$work/train.out" 2>&1 \
   || fail "train: $(cat "$work/train.out")"
 grep -q "^epoch 2: train loss .* validation loss" "$work/train.out" || fail "no epoch lines: $(cat "$work/train.out")"

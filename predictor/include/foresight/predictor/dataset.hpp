@@ -1,8 +1,10 @@
 // Prediction datasets: MultiAgentEnv episodes recorded as per-AV VelocityMap and K sequences plus
-// every vehicle's kinematic track, as .npy arrays with a JSON index (layout in predictor/README.md),
-// and the (window, next frame) samples the HPN trains on.
+// every vehicle's kinematic track, in one HDF5 file per split with a JSON index (layout in
+// predictor/README.md; datasets of .npy files from before are still read), and the
+// (window, next frame) samples the HPN trains on.
 #pragma once
 
+#include "foresight/common/npy.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/predictor/track.hpp"
 
@@ -24,7 +26,7 @@ struct RecordOptions {
 /// "train" (seed % 10 in 0..7), "validation" (8) or "test" (9).
 std::string split_of_seed(uint64_t seed);
 
-/// Records `options.episodes` episodes into `dir` (created) and writes dir/index.json.
+/// Records `options.episodes` episodes into `dir` (created): dir/<split>.h5 and dir/index.json.
 /// Returns the index written.
 nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions& options, const std::string& dir);
 
@@ -60,11 +62,21 @@ struct VehicleTrack {
 };
 
 /// Every vehicle track of the episodes of `split` ("train", "validation", "test" or "all") from
-/// DIR/<episode>/kinematics.npy. Throws std::runtime_error for a dataset without kinematics
+/// each episode's kinematics array. Throws std::runtime_error for a dataset without kinematics
 /// (recorded before they were added) or a malformed file.
 std::vector<VehicleTrack> load_kinematic_tracks(const std::string& dir, const std::string& split);
 /// The kinematic sampling rate [Hz] of a dataset (index.json `kinematic_rate`).
 double dataset_kinematic_rate(const std::string& dir);
+
+/// Frames [first, first + count) of agent `agent` of the `episode`-th episode of dir/index.json: a
+/// partial read (HDF5 decompresses only those frames' chunks). Throws std::runtime_error for
+/// frames or entries that do not exist.
+AgentSequence read_agent_frames(const std::string& dir, size_t episode, int agent, int first, int count);
+/// Array `key` of `entry`, whole, in its stored dtype: `entry` is an index.json episode (keys
+/// "tracks": rows id, t, x, y, v, psi; "kinematics": the same and is_av) or one of its agents
+/// (keys "vm": uint8 frames, "k": float32 frames).
+NpyArray read_entry_array(const std::string& dir, const nlohmann::json& episode, const nlohmann::json& entry,
+                          const std::string& key);
 
 /// Training samples: inputs are the `window` frames ending at t (oldest first, the first frame
 /// repeated before the sequence start, as the environment pads), targets frame t + 1.
