@@ -4,12 +4,14 @@
 #include "foresight/common/npy.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/predictor/dataset.hpp"
+#include "foresight/predictor/h5_file.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include <unistd.h>
 
@@ -143,6 +145,59 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
   for (size_t i = 0; i < kf; ++i) ASSERT_EQ(g.k_out[kf + i], s.k_out[kf + i]);
   const SampleRef bad{0, all.sequences[0].frames - 1};  // no next frame
   EXPECT_THROW(gather_samples(all, 3, &bad, 1, &g), std::out_of_range);
+  fs::remove_all(d);
+}
+
+// H5File: the three dtypes whole and by rows, attributes, and errors that name the file.
+TEST(PredictorH5File, RoundTripsRowsAndAttributes) {
+  const fs::path d = temp_dir("h5file");
+  fs::create_directories(d);
+  const std::string path = (d / "a.h5").string();
+  // Generate
+  std::vector<uint8_t> u(5 * 2 * 3);
+  for (size_t i = 0; i < u.size(); ++i) u[i] = static_cast<uint8_t>(i * 7);
+  const std::vector<float> f{1.5f, -2.f, 3.25f, 0.f};
+  const std::vector<double> g{1e-300, -4.5, 2.0};
+  {
+    H5File h = H5File::create(path);
+    h.write("/g/u", u.data(), {5, 2, 3}, 1, 1);
+    h.write("/g/f", f.data(), {2, 2}, 64, 1);
+    h.write("/d", g.data(), {3}, 2, 0);
+    h.write("/empty", g.data(), {0, 7}, 16, 1);
+    h.set_attribute("/", "rate", 5.0);
+    h.set_attribute("/g/u", "scale", 0.25);
+  }
+  // Check
+  const H5File h = H5File::open(path);
+  const NpyArray all = h.read("/g/u");
+  EXPECT_EQ(all.dtype, "|u1");
+  EXPECT_EQ(all.shape, (std::vector<int64_t>{5, 2, 3}));
+  EXPECT_EQ(all.bytes, u);
+  const NpyArray rows = h.read("/g/u", 3, 2);
+  EXPECT_EQ(rows.shape, (std::vector<int64_t>{2, 2, 3}));
+  EXPECT_EQ(std::vector<uint8_t>(rows.bytes.begin(), rows.bytes.end()), std::vector<uint8_t>(u.begin() + 18, u.end()));
+  const NpyArray fa = h.read("/g/f");
+  EXPECT_EQ(fa.dtype, "<f4");
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(fa.f32()[i], f[i]);
+  const NpyArray da = h.read("/d", 1);
+  EXPECT_EQ(da.dtype, "<f8");
+  ASSERT_EQ(da.shape, (std::vector<int64_t>{2}));
+  EXPECT_EQ(da.f64()[0], -4.5);
+  EXPECT_EQ(h.read("/empty").shape, (std::vector<int64_t>{0, 7}));
+  EXPECT_EQ(h.shape("/g/f"), (std::vector<int64_t>{2, 2}));
+  EXPECT_EQ(h.attribute("/", "rate"), 5.0);
+  EXPECT_EQ(h.attribute("/g/u", "scale"), 0.25);
+  auto message = [](const std::function<void()>& run) {
+    try {
+      run();
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  EXPECT_NE(message([&] { h.read("/g/u", 4, 2); }).find("a.h5: /g/u: rows [4, 6) outside [0, 5)"), std::string::npos);
+  EXPECT_NE(message([&] { h.read("/nope"); }).find("no dataset /nope"), std::string::npos);
+  EXPECT_NE(message([&] { H5File::open((d / "missing.h5").string()); }).find("missing.h5"), std::string::npos);
   fs::remove_all(d);
 }
 
