@@ -3,6 +3,7 @@
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/config.hpp"
+#include "foresight/common/npy.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/sim/fixture.hpp"

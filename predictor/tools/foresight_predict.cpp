@@ -90,7 +90,7 @@ int record(const RecordArgs& a) {
   const sim::ScenarioKind kind = sim::scenario_kind(ro.scenario);
   const env::EnvConfig ec = !a.config.empty() ? env::read_env_config(cli::load_config(a.config), a.config, kind)
                                               : env::default_env_config(kind);
-  if (ec.observation.summed) ro.vm_max = 4.0;  // the summed VM is not clipped to 1
+  ro.vm_max = ec.observation.frame_value_max();  // the observation's frame code (4 for summed layers)
   const nlohmann::json index = record_dataset(ec, ro, a.out);
   size_t frames = 0;
   for (const auto& ep : index["episodes"]) {

@@ -1,14 +1,17 @@
 // Recorder round trip: two short episodes written and read back match what the environment
 // produced (shapes, quantised VM values, K, tracks, split by seed).
 #include "foresight/common/config.hpp"
+#include "foresight/common/npy.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/predictor/dataset.hpp"
-#include "foresight/predictor/npy.hpp"
+#include "foresight/predictor/h5_file.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <functional>
 
 #include <unistd.h>
 
@@ -31,23 +34,6 @@ TEST(PredictorDataset, SplitBySeed) {
   EXPECT_EQ(split_of_seed(7), "train");
   EXPECT_EQ(split_of_seed(18), "validation");
   EXPECT_EQ(split_of_seed(29), "test");
-}
-
-TEST(PredictorDataset, NpyRoundTrip) {
-  const fs::path d = temp_dir("npy");
-  fs::create_directories(d);
-  const std::vector<float> f{1.5f, -2.f, 3.25f, 0.f, 7.f, 8.f};
-  write_npy_f32((d / "a.npy").string(), f.data(), {2, 3});
-  const NpyArray a = read_npy((d / "a.npy").string());
-  EXPECT_EQ(a.dtype, "<f4");
-  EXPECT_EQ(a.shape, (std::vector<int64_t>{2, 3}));
-  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(a.f32()[i], f[i]);
-  const std::vector<uint8_t> u{0, 255, 7};
-  write_npy_u8((d / "b.npy").string(), u.data(), {3});
-  const NpyArray b = read_npy((d / "b.npy").string());
-  EXPECT_EQ(b.shape, (std::vector<int64_t>{3}));
-  EXPECT_EQ(b.u8()[1], 255);
-  fs::remove_all(d);
 }
 
 TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
@@ -114,7 +100,7 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
     }
     for (int k = 0; k < n; ++k) EXPECT_EQ(all.sequences[seq + static_cast<size_t>(k)].frames, t[k]);
     // Tracks: (steps + 1) samples per vehicle present, columns id, t, x, y, v, psi.
-    const NpyArray tr = read_npy((d / index["episodes"][ep]["tracks"].get<std::string>()).string());
+    const NpyArray tr = read_entry_array(d.string(), index["episodes"][ep], index["episodes"][ep], "tracks");
     ASSERT_EQ(tr.shape.size(), 2u);
     EXPECT_EQ(tr.shape[1], 6);
     const auto& vehicles = e.simulation().road().vehicles();
@@ -162,8 +148,126 @@ TEST(PredictorDataset, RecordTwoEpisodesAndReadBack) {
   fs::remove_all(d);
 }
 
-// kinematics.npy: every vehicle at the kinematic rate (5 Hz), uniform, AV flags set, and at the
-// policy instants the same states as tracks.npy.
+// H5File: the three dtypes whole and by rows, attributes, and errors that name the file.
+TEST(PredictorH5File, RoundTripsRowsAndAttributes) {
+  const fs::path d = temp_dir("h5file");
+  fs::create_directories(d);
+  const std::string path = (d / "a.h5").string();
+  // Generate
+  std::vector<uint8_t> u(5 * 2 * 3);
+  for (size_t i = 0; i < u.size(); ++i) u[i] = static_cast<uint8_t>(i * 7);
+  const std::vector<float> f{1.5f, -2.f, 3.25f, 0.f};
+  const std::vector<double> g{1e-300, -4.5, 2.0};
+  {
+    H5File h = H5File::create(path);
+    h.write("/g/u", u.data(), {5, 2, 3}, 1, 1);
+    h.write("/g/f", f.data(), {2, 2}, 64, 1);
+    h.write("/d", g.data(), {3}, 2, 0);
+    h.write("/empty", g.data(), {0, 7}, 16, 1);
+    h.set_attribute("/", "rate", 5.0);
+    h.set_attribute("/g/u", "scale", 0.25);
+  }
+  // Check
+  const H5File h = H5File::open(path);
+  const NpyArray all = h.read("/g/u");
+  EXPECT_EQ(all.dtype, "|u1");
+  EXPECT_EQ(all.shape, (std::vector<int64_t>{5, 2, 3}));
+  EXPECT_EQ(all.bytes, u);
+  const NpyArray rows = h.read("/g/u", 3, 2);
+  EXPECT_EQ(rows.shape, (std::vector<int64_t>{2, 2, 3}));
+  EXPECT_EQ(std::vector<uint8_t>(rows.bytes.begin(), rows.bytes.end()), std::vector<uint8_t>(u.begin() + 18, u.end()));
+  const NpyArray fa = h.read("/g/f");
+  EXPECT_EQ(fa.dtype, "<f4");
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_EQ(fa.f32()[i], f[i]);
+  const NpyArray da = h.read("/d", 1);
+  EXPECT_EQ(da.dtype, "<f8");
+  ASSERT_EQ(da.shape, (std::vector<int64_t>{2}));
+  EXPECT_EQ(da.f64()[0], -4.5);
+  EXPECT_EQ(h.read("/empty").shape, (std::vector<int64_t>{0, 7}));
+  EXPECT_EQ(h.shape("/g/f"), (std::vector<int64_t>{2, 2}));
+  EXPECT_EQ(h.attribute("/", "rate"), 5.0);
+  EXPECT_EQ(h.attribute("/g/u", "scale"), 0.25);
+  auto message = [](const std::function<void()>& run) {
+    try {
+      run();
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  EXPECT_NE(message([&] { h.read("/g/u", 4, 2); }).find("a.h5: /g/u: rows [4, 6) outside [0, 5)"), std::string::npos);
+  EXPECT_NE(message([&] { h.read("/nope"); }).find("no dataset /nope"), std::string::npos);
+  EXPECT_NE(message([&] { H5File::open((d / "missing.h5").string()); }).find("missing.h5"), std::string::npos);
+  fs::remove_all(d);
+}
+
+// One HDF5 file per split; a partial read of frames equals the same frames of the whole read; a
+// dataset of .npy files (version 1, from before HDF5) reads the same as the HDF5 one.
+TEST(PredictorDataset, SplitFilesPartialReadsAndNpyDatasets) {
+  // Generate
+  const fs::path d = temp_dir("h5");
+  env::EnvConfig cfg = env::default_env_config(sim::scenario_kind("highway"));
+  RecordOptions o;
+  o.episodes = 2;
+  o.seed = 17;  // train, validation
+  o.max_steps = 5;
+  const nlohmann::json index = record_dataset(cfg, o, d.string());
+  // Check
+  EXPECT_TRUE(fs::exists(d / "train.h5"));
+  EXPECT_TRUE(fs::exists(d / "validation.h5"));
+  EXPECT_FALSE(fs::exists(d / "test.h5"));
+  const Dataset all = load_dataset(d.string(), "all");
+  const size_t ff = all.shape.frame_floats(), kf = all.shape.k_floats();
+  const AgentSequence part = read_agent_frames(d.string(), 1, 0, 2, 3);
+  ASSERT_EQ(part.frames, 3);
+  const AgentSequence& whole = all.sequences[index["episodes"][0]["agents"].size()];  // episode 1, agent 0
+  EXPECT_EQ(part.vehicle_id, whole.vehicle_id);
+  for (size_t i = 0; i < 3 * ff; ++i) ASSERT_EQ(part.vm[i], whole.vm[2 * ff + i]);
+  for (size_t i = 0; i < 3 * kf; ++i) ASSERT_EQ(part.k[i], whole.k[2 * kf + i]);
+  EXPECT_THROW(read_agent_frames(d.string(), 1, 0, whole.frames - 1, 2), std::runtime_error);
+
+  // The same recording as .npy files with a version 1 index.
+  const fs::path v1 = temp_dir("npy_v1");
+  nlohmann::json old = index;
+  old["version"] = 1;
+  old.erase("storage");
+  for (auto& ep : old["episodes"]) {
+    const std::string rel = ep["split"].get<std::string>() + "/episode_" + std::to_string(ep["seed"].get<uint64_t>());
+    fs::create_directories(v1 / rel);
+    for (const char* key : {"tracks", "kinematics"}) {
+      const NpyArray a = read_entry_array(d.string(), ep, ep, key);
+      write_npy((v1 / rel / (std::string(key) + ".npy")).string(), a.f64(), a.shape);
+      ep[key] = rel + "/" + key + ".npy";
+    }
+    for (auto& ag : ep["agents"]) {
+      const std::string stem = rel + "/agent" + std::to_string(ag["agent"].get<int>());
+      const NpyArray vm = read_entry_array(d.string(), ep, ag, "vm"), k = read_entry_array(d.string(), ep, ag, "k");
+      write_npy((v1 / (stem + "_vm.npy")).string(), vm.u8(), vm.shape);
+      write_npy((v1 / (stem + "_k.npy")).string(), k.f32(), k.shape);
+      ag["vm"] = stem + "_vm.npy", ag["k"] = stem + "_k.npy";
+    }
+    ep.erase("file");
+    ep["path"] = rel;
+  }
+  std::ofstream(v1 / "index.json") << old.dump(1);
+  const Dataset from_npy = load_dataset(v1.string(), "all");
+  ASSERT_EQ(from_npy.sequences.size(), all.sequences.size());
+  for (size_t q = 0; q < all.sequences.size(); ++q) {
+    EXPECT_EQ(from_npy.sequences[q].vm, all.sequences[q].vm);
+    EXPECT_EQ(from_npy.sequences[q].k, all.sequences[q].k);
+  }
+  const AgentSequence part_npy = read_agent_frames(v1.string(), 1, 0, 2, 3);
+  EXPECT_EQ(part_npy.vm, part.vm);
+  const std::vector<VehicleTrack> tracks = load_kinematic_tracks(d.string(), "all");
+  const std::vector<VehicleTrack> tracks_npy = load_kinematic_tracks(v1.string(), "all");
+  ASSERT_EQ(tracks_npy.size(), tracks.size());
+  for (size_t i = 0; i < tracks.size(); ++i) EXPECT_EQ(tracks_npy[i].track.size(), tracks[i].track.size());
+  fs::remove_all(d);
+  fs::remove_all(v1);
+}
+
+// Kinematics: every vehicle at the kinematic rate (5 Hz), uniform, AV flags set, and at the
+// policy instants the same states as the tracks.
 TEST(PredictorDataset, KinematicTracksAtTheKinematicRate) {
   const fs::path d = temp_dir("kinematics");
   env::EnvConfig cfg = env::default_env_config(sim::scenario_kind("highway"));
@@ -191,7 +295,7 @@ TEST(PredictorDataset, KinematicTracksAtTheKinematicRate) {
   EXPECT_EQ(longest, static_cast<size_t>(std::lround(o.max_steps * cfg.observation.kinematic_rate)) + 1);
 
   const nlohmann::json index = load_json_file((d / "index.json").string());
-  const NpyArray tr = read_npy((d / index["episodes"][0]["tracks"].get<std::string>()).string());
+  const NpyArray tr = read_entry_array(d.string(), index["episodes"][0], index["episodes"][0], "tracks");
   int matched = 0;
   for (int64_t r = 0; r < tr.shape[0]; ++r) {
     const double* row = tr.f64() + r * 6;
