@@ -8,6 +8,7 @@ PACKAGES=(
   libeigen3-dev            # linear algebra (GP, geometry)
   libopencv-dev            # VelocityMap rendering, videos
   libsuitesparse-dev       # sparse Cholesky for block-diagonal GP fits
+  liblbfgspp-dev           # bounded L-BFGS (LBFGS++, header-only) for the GP hyperparameter fits
   nlohmann-json3-dev       # JSON config and fixtures
   libyaml-cpp-dev          # YAML config
   libgtest-dev libgmock-dev libbenchmark-dev

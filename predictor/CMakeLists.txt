@@ -3,6 +3,7 @@
 
 # SuiteSparse ships no CMake config on Debian 12: find CHOLMOD's header and library directly.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_path(LBFGSPP_INCLUDE_DIR LBFGSB.h REQUIRED)  # liblbfgspp-dev (header-only)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 
 add_library(foresight_predictor
@@ -16,7 +17,7 @@ add_library(foresight_predictor
   src/kinematic_predictor.cpp
   src/predictor_config.cpp)
 target_include_directories(foresight_predictor PUBLIC include)
-target_include_directories(foresight_predictor SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
+target_include_directories(foresight_predictor SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR} ${LBFGSPP_INCLUDE_DIR})
 target_link_libraries(foresight_predictor PUBLIC foresight_common Eigen3::Eigen PRIVATE ${CHOLMOD_LIBRARY})
 
 add_executable(foresight-predict tools/foresight_predict.cpp)

@@ -63,7 +63,9 @@ void GaussianProcess::set_data(const Eigen::Ref<const Eigen::VectorXd>& t, const
   if (t.size() == 0) throw GpError("GaussianProcess: no training samples");
   if (!t.allFinite() || !y.allFinite()) throw GpError("GaussianProcess: non-finite training sample");
   const Eigen::Index n = t.size();
-  t_offset_ = options_.center_time ? t.mean() : 0.0;
+  t_offset_ = options_.time_origin == TimeOrigin::kFirst  ? t.minCoeff()
+              : options_.time_origin == TimeOrigin::kMean ? t.mean()
+                                                          : 0.0;
   t_ = t.array() - t_offset_;
   y_mean_ = options_.normalization == Normalization::kNone ? 0.0 : y.mean();
   y_scale_ = 1.0;

@@ -35,6 +35,7 @@ FitResult maximise(Lml&& lml, const FitOptions& options) {
     if (-r.value > best.log_marginal_likelihood) {
       best.log_marginal_likelihood = -r.value;
       best.converged = r.converged;
+      best.status = r.status;
       best_x = r.x;
     }
   }

@@ -33,7 +33,7 @@ FitResult fit_or_condition(GaussianProcess& gp, const std::optional<GpHyperparam
     if (!std::isfinite(gp.condition(*fixed))) {
       throw GpError(std::string(method) + ": the " + series + " kernel matrix is not positive definite");
     }
-    return {*fixed, gp.log_marginal_likelihood(), 1, 1, true};
+    return {*fixed, gp.log_marginal_likelihood(), 1, 1, true, LbfgsStatus::kConverged};
   }
   return fit_series(gp, fit);
 }

@@ -1,135 +1,135 @@
 #include "foresight/predictor/lbfgs.hpp"
 
+#include <LBFGSB.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <vector>
+#include <stdexcept>
 
 namespace foresight::predictor {
 
 namespace {
 
-Eigen::VectorXd project(const Eigen::VectorXd& x, const Eigen::VectorXd& lo, const Eigen::VectorXd& hi) {
-  return x.cwiseMax(lo).cwiseMin(hi);
-}
+/// The objective as LBFGS++ sees it: counts calls, keeps the best finite point, answers a repeated
+/// point from a one-entry cache (the line search below probes the point More-Thuente evaluates
+/// first), and turns a non-finite value or gradient into +infinity with a zero gradient.
+class GuardedObjective {
+ public:
+  GuardedObjective(const Objective& f, LbfgsResult& best) : f_(f), best_(best) {}
 
-/// A variable is held when it sits on a bound and the gradient pushes it outwards.
-void free_mask(const Eigen::VectorXd& x, const Eigen::VectorXd& g, const Eigen::VectorXd& lo,
-               const Eigen::VectorXd& hi, Eigen::VectorXd& mask) {
-  for (Eigen::Index i = 0; i < x.size(); ++i) {
-    const bool held = (x[i] <= lo[i] && g[i] > 0.0) || (x[i] >= hi[i] && g[i] < 0.0);
-    mask[i] = held ? 0.0 : 1.0;
+  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& gradient) {
+    if (cached_ && x == last_x_) {
+      gradient = last_gradient_;
+      return last_value_;
+    }
+    ++best_.evaluations;
+    double value = std::numeric_limits<double>::infinity();
+    gradient.setZero(x.size());
+    if (x.allFinite()) value = f_(x, gradient);
+    if (!std::isfinite(value) || !gradient.allFinite()) {
+      value = std::numeric_limits<double>::infinity();
+      gradient.setZero(x.size());
+    } else if (value < best_.value) {
+      best_.value = value;
+      best_.x = x;
+    }
+    last_x_ = x;
+    last_gradient_ = gradient;
+    last_value_ = value;
+    cached_ = true;
+    return value;
   }
-}
+
+ private:
+  const Objective& f_;
+  LbfgsResult& best_;
+  Eigen::VectorXd last_x_, last_gradient_;
+  double last_value_ = 0.0;
+  bool cached_ = false;
+};
+
+/// LBFGS++'s More-Thuente line search, preceded by halving the first trial step until the
+/// objective is finite there; that step then caps the search, so it does not extrapolate into the
+/// undefined region (More-Thuente's interpolation cannot handle infinite values).
+template <typename Scalar>
+class GuardedLineSearch {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+
+  template <typename Foo>
+  static void LineSearch(Foo& f, Scalar& fx, Vector& x, Vector& grad, Scalar& step, const Scalar& step_max,
+                         const Vector& drt, const Vector& xp, const LBFGSpp::LBFGSBParam<Scalar>& param) {
+    Vector g(grad.size());
+    Scalar cap = step_max;
+    for (int i = 0;; ++i) {
+      x.noalias() = xp + step * drt;
+      if (std::isfinite(f(x, g))) break;
+      if (i >= param.max_linesearch) throw std::runtime_error("no finite objective value along the search direction");
+      step *= Scalar(0.5);
+      cap = step;
+    }
+    LBFGSpp::LineSearchMoreThuente<Scalar>::LineSearch(f, fx, x, grad, step, cap, drt, xp, param);
+  }
+};
 
 }  // namespace
 
+const char* status_name(LbfgsStatus status) {
+  switch (status) {
+    case LbfgsStatus::kConverged: return "converged";
+    case LbfgsStatus::kMaxIterations: return "max-iterations";
+    case LbfgsStatus::kLineSearchFailed: return "line-search-failed";
+    case LbfgsStatus::kNonFiniteStart: return "non-finite-start";
+  }
+  return "?";
+}
+
 LbfgsResult minimize_bounded_lbfgs(const Objective& f, const Eigen::VectorXd& x0, const Eigen::VectorXd& lower,
                                    const Eigen::VectorXd& upper, const LbfgsOptions& options) {
-  const Eigen::Index n = x0.size();
+  if (lower.size() != x0.size() || upper.size() != x0.size()) {
+    throw std::invalid_argument("minimize_bounded_lbfgs: x0, lower and upper differ in size");
+  }
+  LBFGSpp::LBFGSBParam<double> param;
+  param.m = options.memory;
+  param.epsilon = options.gradient_tolerance;
+  param.epsilon_rel = 0.0;  // scipy's pgtol is absolute
+  param.past = options.function_tolerance > 0.0 ? 1 : 0;
+  param.delta = options.function_tolerance;
+  param.max_iterations = options.max_iterations;
+  param.max_linesearch = options.max_line_search_steps;
+  param.ftol = options.armijo;
+  param.wolfe = options.wolfe;
+  LBFGSpp::LBFGSBSolver<double, GuardedLineSearch> solver(param);  // throws std::invalid_argument on bad options
+
   LbfgsResult r;
-  r.x = project(x0, lower, upper);
-  Eigen::VectorXd g(n), g_new(n), x_new(n), d(n), mask(n), q(n);
-  r.value = f(r.x, g);
-  r.evaluations = 1;
+  r.x = x0.cwiseMax(lower).cwiseMin(upper);
+  r.value = std::numeric_limits<double>::infinity();
+  GuardedObjective guarded(f, r);
+  {
+    Eigen::VectorXd g(x0.size());
+    guarded(r.x, g);  // the start: is there anything to optimise?
+  }
   if (!std::isfinite(r.value)) return r;
 
-  const int m = std::max(1, options.memory);
-  std::vector<Eigen::VectorXd> s_hist, y_hist;
-  std::vector<double> rho;
-  std::vector<double> a(static_cast<size_t>(m));
-
-  for (r.iterations = 0; r.iterations < options.max_iterations; ++r.iterations) {
-    free_mask(r.x, g, lower, upper, mask);
-    const Eigen::VectorXd pg = g.cwiseProduct(mask);
-    if (pg.lpNorm<Eigen::Infinity>() <= options.gradient_tolerance) {
-      r.converged = true;
-      return r;
+  Eigen::VectorXd x = r.x;
+  double fx = 0.0;
+  try {
+    r.iterations = solver.minimize(guarded, x, fx, lower, upper);
+    if (!std::isfinite(fx)) {  // ended on an undefined point (zero gradient there looks converged)
+      r.status = LbfgsStatus::kLineSearchFailed;
+      r.message = "the line search ended where the objective is not finite";
+    } else {
+      r.status = r.iterations < options.max_iterations ? LbfgsStatus::kConverged : LbfgsStatus::kMaxIterations;
     }
-    // Two-loop recursion on the free subspace; pairs without positive curvature there are skipped.
-    q = pg;
-    const int k = static_cast<int>(s_hist.size());
-    int newest = -1;
-    for (int i = k - 1; i >= 0; --i) {
-      const size_t u = static_cast<size_t>(i);
-      const double sy = s_hist[u].cwiseProduct(mask).dot(y_hist[u]);
-      rho[u] = sy > 1e-10 * y_hist[u].cwiseProduct(mask).squaredNorm() && sy > 0.0 ? 1.0 / sy : 0.0;
-      if (rho[u] == 0.0) continue;
-      if (newest < 0) newest = i;
-      a[u] = rho[u] * s_hist[u].cwiseProduct(mask).dot(q);
-      q -= a[u] * y_hist[u].cwiseProduct(mask);
-    }
-    if (newest >= 0) {
-      const size_t u = static_cast<size_t>(newest);
-      q *= 1.0 / (rho[u] * y_hist[u].cwiseProduct(mask).squaredNorm());
-    }
-    for (int i = 0; i < k; ++i) {
-      const size_t u = static_cast<size_t>(i);
-      if (rho[u] == 0.0) continue;
-      const double b = rho[u] * y_hist[u].cwiseProduct(mask).dot(q);
-      q += (a[u] - b) * s_hist[u].cwiseProduct(mask);
-    }
-    d = -q.cwiseProduct(mask);
-    if (!(d.dot(g) < 0.0) || !d.allFinite()) {  // not a descent direction: forget the curvature
-      s_hist.clear();
-      y_hist.clear();
-      rho.clear();
-      d = -pg;
-    }
-    double step = 1.0;
-    if (s_hist.empty()) {
-      const double dmax = d.lpNorm<Eigen::Infinity>();
-      if (dmax > options.max_first_step) step = options.max_first_step / dmax;
-    }
-
-    // Armijo backtracking along the projected path P(x + step d).
-    bool accepted = false;
-    double f_new = 0.0;
-    for (int ls = 0; ls < options.max_line_search_steps; ++ls, step *= 0.5) {
-      x_new = project(r.x + step * d, lower, upper);
-      const double decrease = g.dot(x_new - r.x);
-      if (!(decrease < 0.0)) break;  // the projection killed the step
-      f_new = f(x_new, g_new);
-      ++r.evaluations;
-      if (std::isfinite(f_new) && f_new <= r.value + options.armijo * decrease) {
-        accepted = true;
-        break;
-      }
-    }
-    if (!accepted) {
-      if (!s_hist.empty()) {  // retry once along the steepest descent before giving up
-        s_hist.clear();
-        y_hist.clear();
-        rho.clear();
-        continue;
-      }
-      return r;
-    }
-
-    Eigen::VectorXd s = x_new - r.x;
-    Eigen::VectorXd y = g_new - g;
-    const double sy = s.dot(y);
-    if (sy > 1e-10 * y.squaredNorm()) {
-      if (static_cast<int>(s_hist.size()) == m) {
-        s_hist.erase(s_hist.begin());
-        y_hist.erase(y_hist.begin());
-        rho.erase(rho.begin());
-      }
-      s_hist.push_back(std::move(s));
-      y_hist.push_back(std::move(y));
-      rho.push_back(0.0);
-    }
-    const double f_old = r.value;
-    r.x = x_new;
-    r.value = f_new;
-    g = g_new;
-    const double scale = std::max({std::abs(f_old), std::abs(f_new), 1.0});
-    if ((f_old - f_new) / scale <= options.function_tolerance) {
-      r.converged = true;
-      ++r.iterations;
-      return r;
-    }
+  } catch (const std::logic_error& e) {  // "the moving direction does not decrease the objective"
+    r.status = LbfgsStatus::kLineSearchFailed;
+    r.message = e.what();
+  } catch (const std::runtime_error& e) {  // line-search step limits, too many trials
+    r.status = LbfgsStatus::kLineSearchFailed;
+    r.message = e.what();
   }
+  r.converged = r.status == LbfgsStatus::kConverged;
   return r;
 }
 

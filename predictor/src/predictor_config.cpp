@@ -24,7 +24,10 @@ PredictorOptions read_predictor_options(ConfigSection section) {
     o.gp.normalization = norm == "none" ? Normalization::kNone
                          : norm == "mean" ? Normalization::kMean
                                           : Normalization::kMeanStd;
-    o.gp.center_time = gp.boolean("center_time", o.gp.center_time);
+    const std::string origin = gp.choice("time_origin", "first", {"first", "mean", "absolute"});
+    o.gp.time_origin = origin == "first" ? TimeOrigin::kFirst
+                       : origin == "mean" ? TimeOrigin::kMean
+                                          : TimeOrigin::kAbsolute;
     o.gp.alpha = gp.number("alpha", o.gp.alpha, 0.0, 1.0);
     o.gp.jitter_initial = gp.number("jitter_initial", o.gp.jitter_initial, 1e-16, 1.0);
     o.gp.jitter_max = gp.number("jitter_max", o.gp.jitter_max, o.gp.jitter_initial, 1.0);

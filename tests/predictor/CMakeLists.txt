@@ -30,6 +30,10 @@ if(FORESIGHT_BUILD_TESTS)
   add_executable(foresight_predictor_accuracy accuracy_predictor.cpp)
   target_link_libraries(foresight_predictor_accuracy PRIVATE foresight_predictor)
   add_test(NAME predictor.accuracy_smoke COMMAND foresight_predictor_accuracy --quick ${FORESIGHT_PREDICTOR_SCENES})
+
+  # Many windows in one process, for tests/bench/gp_sklearn_compare.py (GP-indirect vs scikit-learn).
+  add_executable(foresight_predictor_windows predict_windows.cpp)
+  target_link_libraries(foresight_predictor_windows PRIVATE foresight_predictor)
 endif()
 
 if(FORESIGHT_BUILD_BENCHMARKS)

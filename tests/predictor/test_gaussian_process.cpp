@@ -38,6 +38,7 @@ void expect_gradient_matches(GaussianProcess& gp, const GpHyperparameters& h) {
 TEST(GaussianProcess, lmlMatchesHandComputedTwoPointCase) {
   // Generate: t = {0, 2} (centred to {-1, 1}), y = {1, 3}, no normalisation or alpha.
   GpOptions o;
+  o.time_origin = TimeOrigin::kMean;
   o.normalization = Normalization::kNone;
   o.alpha = 0.0;
   GaussianProcess gp(o);
@@ -59,21 +60,28 @@ TEST(GaussianProcess, lmlGradientMatchesCentralDifferencesForAllHyperparameters)
   const Eigen::VectorXd t = Eigen::VectorXd::LinSpaced(20, 0.0, 1.9);
   Eigen::VectorXd y(20);
   for (int i = 0; i < 20; ++i) y[i] = 25.0 + 0.8 * t[i] + 0.3 * std::sin(3.0 * t[i]) + 0.01 * std::cos(17.0 * i);
-  for (Normalization n : {Normalization::kNone, Normalization::kMean, Normalization::kMeanStd}) {
-    GpOptions o;
-    o.normalization = n;
-    GaussianProcess gp(o);
-    gp.set_data(t, y);
-    expect_gradient_matches(gp, {1.0, 1.0, 1.0, 1.0});
-    expect_gradient_matches(gp, {0.3, 2.5, 0.4, 0.02});
-    expect_gradient_matches(gp, {5.0, 0.1, 3.0, 1e-3});
+  for (TimeOrigin origin : {TimeOrigin::kFirst, TimeOrigin::kMean, TimeOrigin::kAbsolute}) {
+    for (Normalization n : {Normalization::kNone, Normalization::kMean, Normalization::kMeanStd}) {
+      GpOptions o;
+      o.normalization = n;
+      o.time_origin = origin;
+      SCOPED_TRACE("time origin " + std::to_string(static_cast<int>(origin)) + ", normalisation " +
+                   std::to_string(static_cast<int>(n)));
+      GaussianProcess gp(o);
+      gp.set_data(t.array() - 0.5, y);  // t0 = -0.5, 0.45 and 0: the three origins differ
+      expect_gradient_matches(gp, {1.0, 1.0, 1.0, 1.0});
+      expect_gradient_matches(gp, {0.3, 2.5, 0.4, 0.02});
+      expect_gradient_matches(gp, {5.0, 0.1, 3.0, 1e-3});
+    }
   }
 }
 
 TEST(GaussianProcess, posteriorInterpolatesTrainingPointsWithSmallNoise) {
   const Eigen::VectorXd t = Eigen::VectorXd::LinSpaced(10, 0.0, 0.9);
   const Eigen::VectorXd y = (t.array() * 2.0).sin();
-  GaussianProcess gp;
+  GpOptions o;
+  o.time_origin = TimeOrigin::kMean;  // the set-up this test had before the default origin changed
+  GaussianProcess gp(o);
   gp.set_data(t, y);
   gp.condition({0.1, 1.0, 0.5, 1e-8});
   const GpPrediction p = gp.predict(t);

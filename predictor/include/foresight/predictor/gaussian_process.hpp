@@ -29,11 +29,18 @@ enum class Normalization {
   kMeanStd,  ///< scikit-learn's normalize_y: subtract the mean, divide by the (population) std
 };
 
+/// Where the linear term's origin t = 0 sits: sigma_l^2 (t - t0) (t' - t0). The term is a line
+/// through the normalised mean at t0, so t0 decides how far the window's trend is extrapolated
+/// (docs/predictor.md, "GP-indirect against scikit-learn").
+enum class TimeOrigin {
+  kFirst,     ///< t0 = the first (earliest) training time: a trend pinned to the window's start
+  kMean,      ///< t0 = the mean training time: any straight line exactly representable
+  kAbsolute,  ///< t0 = 0 of the caller's clock (scikit-learn's DotProduct on raw times)
+};
+
 struct GpOptions {
   Normalization normalization = Normalization::kMeanStd;
-  /// Subtract the mean training time from every input, so the linear term's origin sits at the
-  /// window centre (with a constant mean this makes any straight line exactly representable).
-  bool center_time = true;
+  TimeOrigin time_origin = TimeOrigin::kFirst;
   double alpha = 1e-10;          ///< always added to K's diagonal, as scikit-learn's alpha [y_n^2]
   double jitter_initial = 1e-12; ///< first extra diagonal on a failed Cholesky, x mean(diag K) [-]
   double jitter_max = 1e-4;      ///< last one tried (x10 each time) before giving up [-]
@@ -69,7 +76,7 @@ class GaussianProcess {
   double jitter() const { return jitter_; }                ///< extra diagonal used last [y_n^2]
   double y_mean() const { return y_mean_; }                ///< normalisation offset [y]
   double y_scale() const { return y_scale_; }              ///< normalisation scale [y]
-  double time_offset() const { return t_offset_; }         ///< subtracted from inputs [s]
+  double time_offset() const { return t_offset_; }         ///< t0, subtracted from inputs [s]
   const GpHyperparameters& hyperparameters() const { return h_; }
   const Eigen::VectorXd& centered_times() const { return t_; }       ///< inputs minus time_offset() [s]
   const Eigen::VectorXd& normalized_targets() const { return y_; }   ///< (y - y_mean) / y_scale [-]
@@ -80,7 +87,7 @@ class GaussianProcess {
   void fill_lag_table(double inv_2l2, Eigen::Index count) const;
 
   GpOptions options_;
-  Eigen::VectorXd t_;       // centred inputs [s]
+  Eigen::VectorXd t_;       // inputs minus t0 [s]
   Eigen::VectorXd y_;       // normalised targets [-]
   Eigen::MatrixXd d2_;      // (t_i - t_j)^2 [s^2], only for non-uniform inputs
   Eigen::MatrixXd rbf_;     // RBF part of K without sigma_f^2, lower triangle [-]

@@ -26,7 +26,7 @@ struct FitOptions {
   GpBounds bounds;
   /// Region the restart points are drawn from (inside `bounds`).
   GpBounds restart_box{{1e-2, 1e-2, 0.1, 1e-4}, {1e2, 1e1, 10.0, 1e-1}};
-  int restarts = 2;           ///< extra starts after `initial` [-]
+  int restarts = 0;           ///< extra starts after `initial` [-] (scikit-learn's default)
   uint64_t seed = 0;          ///< stream seed of the restart points
   LbfgsOptions lbfgs;
 };
@@ -37,6 +37,7 @@ struct FitResult {
   int starts = 0;                        ///< starts that produced a finite LML
   int evaluations = 0;                   ///< LML + gradient evaluations over all starts
   bool converged = false;                ///< the best start met a tolerance
+  LbfgsStatus status = LbfgsStatus::kNonFiniteStart;  ///< how the best start's optimisation ended
 };
 
 /// The log-space starting points a fit uses: `initial`, then `restarts` seeded draws.
