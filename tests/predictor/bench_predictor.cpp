@@ -149,7 +149,7 @@ BENCHMARK_CAPTURE(BM_MultiTrackSetup, dense, LmlBackend::kDenseBlocks)
 BENCHMARK_CAPTURE(BM_MultiTrackSetup, cholmod, LmlBackend::kCholmod)
     ->ArgName("tracks")->Arg(200)->Unit(benchmark::kMicrosecond);
 
-// A whole offline fit (2 restarts) over 200 tracks with each backend.
+// A whole offline fit (default FitOptions: one start) over 200 tracks with each backend.
 void BM_MultiTrackFit(benchmark::State& state, LmlBackend backend) {
   auto lml = make_multi_series_lml(offline_tracks(static_cast<int>(state.range(0))), backend);
   int evaluations = 0;
