@@ -16,6 +16,7 @@ PACKAGES=(
   libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower
   libhdf5-dev              # dataset files
   python3                  # test and launcher scripts (JSON checks, progress lines)
+  python3-sklearn python3-numpy   # predictor.gp_sklearn_compare: GP-indirect against scikit-learn
   psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use
 )
 

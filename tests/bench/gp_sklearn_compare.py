@@ -22,10 +22,12 @@ Run with Debian's interpreter (python3-sklearn) from the repository root, after
       tests/data/highway_env_extra/d1_dense_51veh.json --record highway
 """
 import argparse
+import atexit
 import glob
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -224,6 +226,7 @@ def main():
         sets.append(("highway-env v1.7.1 scenes", windows_of(tracks, args.history, args.future, args.stride)))
     if args.record:
         d = tempfile.mkdtemp(prefix="gp_compare_")
+        atexit.register(shutil.rmtree, d, ignore_errors=True)
         subprocess.run([args.cli, "record", "--scenario", args.record, "--episodes", str(args.episodes), "--seed",
                         "9", "--out", d, "--max-steps", str(args.max_steps)], check=True, stdout=subprocess.DEVNULL)
         sets.append((f"foresight-sim '{args.record}', seeds 9..{8 + args.episodes}",
@@ -237,7 +240,10 @@ def main():
             return 1
         rows = compare(name, w, args)
         if args.assert_ratio > 0 and "ours" in rows and "sklearn" in rows:
-            ok &= rows["ours"] <= args.assert_ratio * rows["sklearn"]
+            if rows["ours"] > args.assert_ratio * rows["sklearn"]:
+                print(f"FAIL {name}: ours {rows['ours']:.3f} m > {args.assert_ratio} x scikit-learn's "
+                      f"{rows['sklearn']:.3f} m", file=sys.stderr)
+                ok = False
     return 0 if ok else 1
 
 

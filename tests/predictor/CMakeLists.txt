@@ -34,6 +34,20 @@ if(FORESIGHT_BUILD_TESTS)
   # Many windows in one process, for tests/bench/gp_sklearn_compare.py (GP-indirect vs scikit-learn).
   add_executable(foresight_predictor_windows predict_windows.cpp)
   target_link_libraries(foresight_predictor_windows PRIVATE foresight_predictor)
+  # GP-indirect at most 1.1x scikit-learn's 4 s error on one window per vehicle of the three scenes
+  # (~10 s; the full side-by-side is in docs/predictor.md). Needs Debian's python3-sklearn.
+  execute_process(COMMAND /usr/bin/python3 -c "import sklearn, numpy" RESULT_VARIABLE FORESIGHT_NO_SKLEARN
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(FORESIGHT_NO_SKLEARN EQUAL 0)
+    add_test(NAME predictor.gp_sklearn_compare
+             COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/bench/gp_sklearn_compare.py
+                     --cli $<TARGET_FILE:foresight-predict> --windows-tool $<TARGET_FILE:foresight_predictor_windows>
+                     --scenes ${FORESIGHT_PREDICTOR_SCENES} --stride 30 --cli-windows 2 --assert-ratio 1.1)
+    set_tests_properties(predictor.gp_sklearn_compare PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1"
+                         TIMEOUT 120)
+  else()
+    message(STATUS "predictor.gp_sklearn_compare not added: /usr/bin/python3 lacks sklearn (python3-sklearn)")
+  endif()
 endif()
 
 if(FORESIGHT_BUILD_BENCHMARKS)
