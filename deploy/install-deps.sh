@@ -8,16 +8,17 @@ PACKAGES=(
   libeigen3-dev            # linear algebra (GP, geometry)
   libopencv-dev            # VelocityMap rendering, videos
   libsuitesparse-dev       # sparse Cholesky for block-diagonal GP fits
+  liblbfgspp-dev           # bounded L-BFGS (LBFGS++, header-only) for the GP hyperparameter fits
   nlohmann-json3-dev       # JSON config and fixtures
   libyaml-cpp-dev          # YAML config
   libcli11-dev             # command-line parsing (common/include/foresight/common/cli.hpp)
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools default-jre-headless   # DDS transport, IDL generation
   libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower
-  libcli11-dev             # command-line parsing (common/include/foresight/common/cli.hpp)
   libxxhash-dev            # XXH3-64 checksums (weight blobs, chunks, checkpoints)
   libhdf5-dev              # dataset files
   python3                  # test and launcher scripts (JSON checks, progress lines)
+  python3-sklearn python3-numpy   # predictor.gp_sklearn_compare: GP-indirect against scikit-learn
   psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use
 )
 
