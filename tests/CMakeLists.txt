@@ -22,7 +22,8 @@ if(FORESIGHT_BUILD_TESTS)
   add_executable(foresight_dds_unit_tests unit/test_chunks.cpp)
   target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds GTest::gtest GTest::gtest_main)
   add_executable(foresight_process_tests unit/test_process_parts.cpp)
-  target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_fleet_config GTest::gtest GTest::gtest_main)
+  target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
+                                                      GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
@@ -63,3 +64,7 @@ endif()
 
 add_subdirectory(learner)
 add_subdirectory(predictor)
+
+# The launcher refuses a fleet config with a misspelt key before starting anything.
+add_test(NAME fleet_config_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet_config.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})

@@ -1,14 +1,20 @@
 // The named parts of the actor and learner processes that need no DDS participant: the
-// transition publisher's batching and held queue, the policy runner's w+/w- rule, and the one
-// fleet config reader (every section validated, renamed keys, defaults).
-#include "transition_publisher.hpp"
+// transition publisher's batching and held queue, the policy runner's w+/w- rule, the one fleet
+// config reader (every section validated, renamed keys, defaults), and the frame code end to end.
+#include "ingest.hpp"
 #include "policy_runner.hpp"
+#include "step_recorder.hpp"
+#include "trainee.hpp"
+#include "transition_publisher.hpp"
+
+#include "foresight/common/frame_codec.hpp"
 
 #include "foresight/common/config.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <vector>
 
 using namespace foresight;
@@ -163,4 +169,62 @@ TEST(FleetConfig, theShippedConfigsAreValid) {
   for (const char* f : {FORESIGHT_SOURCE_DIR "/deploy/config/local.json", FORESIGHT_SOURCE_DIR "/tests/data/fleet_test.json"}) {
     EXPECT_NO_THROW(fleet::read_fleet_config(f)) << f;
   }
+}
+
+// Summed VelocityMap layers go above 1 where a vehicle is drawn over a lane marking. From the
+// actor's step recorder through its publisher, the learner's ingest and its replay, nothing above 1
+// may be lost: every sampled s_t equals the environment's frame within the code's resolution.
+TEST(FrameCodecEndToEnd, summedLayersReachTheReplayWhole) {
+  // Generate
+  const nlohmann::json root = {{"observation", {{"preset", "fast"}, {"layers", "summed"}}},
+                               {"highway", {{"n_avs", 2}, {"n_hvs", 6}}},
+                               {"learner", {{"prefill", 1}, {"replay_capacity", 64}}}};
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "summed.json");
+  env::MultiAgentEnv env(fc.env);
+  env.reset(3);
+  const FrameCodec codec(fc.env.observation.frame_value_max());
+  const auto& oc = fc.env.observation;
+  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
+  actor::PolicyRunner policy(shape, "cpu", 0);
+  actor::StepRecorder recorder(0, codec);
+  std::vector<msg::TransitionBatch> wire;
+  actor::TransitionPublisher out({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
+                                  static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
+                                 {[] { return true; }, [&](const msg::TransitionBatch& b) { wire.push_back(b); return true; }});
+  learner_app::Trainee trainee(fc);
+  learner_app::Ingest ingest(trainee.frame_spec());
+  std::map<std::pair<uint64_t, uint32_t>, std::vector<float>> sent;  // (stream, t) -> s_t as floats
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kLaneLeft);
+  std::vector<int> online(env.agent_count(), 1);
+  for (int step = 0; step < 8 && !env.episode_done(); ++step) {
+    for (int k = 0; k < env.agent_count(); ++k) {
+      const float* f = env.vm_frame(k, 0);
+      sent[{actor::stream_key(0, 0, k, 0), static_cast<uint32_t>(env.simulation().steps())}].assign(f, f + oc.frame_floats());
+    }
+    recorder.before(env, 0, 0, actions);
+    env.step(actions.data());
+    recorder.after(env, online, policy, &out);
+  }
+  out.close_batch();
+  for (const auto& b : wire) ingest.accept(b);
+  std::vector<msg::EpisodeSummary> episodes;
+  ingest.drain([&](const msg::AgentStep& s) { trainee.push(s); }, &episodes);
+  // Check
+  ASSERT_EQ(ingest.rejected(), 0u);
+  ASSERT_GT(trainee.replay.sampleable(), 0u);
+  EXPECT_EQ(trainee.replay.stats().clipped_values, 0u);
+  learner::Batch batch;
+  RandomStream rng(1);
+  ASSERT_TRUE(trainee.replay.sample(256, rng, &batch));
+  const size_t ff = oc.frame_floats();
+  size_t above_one = 0;
+  for (int i = 0; i < batch.size; ++i) {
+    const auto& want = sent.at({batch.info[i].stream, static_cast<uint32_t>(batch.info[i].t)});
+    const float* got = batch.states.data() + (static_cast<size_t>(i) * shape.frames + shape.frames - 1) * ff;
+    for (size_t j = 0; j < ff; ++j) {
+      above_one += want[j] > 1.0f;
+      ASSERT_NEAR(got[j], want[j], codec.value_max() / 510 + 1e-6) << "sample " << i << " pixel " << j;
+    }
+  }
+  EXPECT_GT(above_one, 0u) << "no sampled frame had a value above 1";
 }

@@ -16,8 +16,6 @@
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 
-#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
-
 using namespace foresight;
 using namespace foresight::actor;
 using eprosima::fastdds::dds::DataWriter;
@@ -43,8 +41,7 @@ int main(int argc, char** argv) {
     install_stop_handlers();
     std::vector<std::unique_ptr<env::MultiAgentEnv>> envs;
     std::vector<uint64_t> episode(static_cast<size_t>(fc.actor.envs), 0);
-    for (int e = 0; e < fc.actor.envs; ++e) envs.push_back(std::make_unique<env::MultiAgentEnv>(fc.env));
-    for (int e = 0; e < fc.actor.envs; ++e) envs[e]->reset(seed + static_cast<uint64_t>(e) * 7919);
+    for (int e = 0; e < fc.actor.envs; ++e) envs.push_back(std::make_unique<env::MultiAgentEnv>(fc.env)), envs[e]->reset(seed + e * 7919ULL);
     const auto& oc = fc.env.observation;
     const nets::NetworkShape shape{oc.channels(), envs[0]->history_length(), oc.height, oc.width, sim::kActionCount};
     const std::string device = fc.actor.device == "auto" ? nets::default_device() : fc.actor.device;
@@ -52,15 +49,10 @@ int main(int argc, char** argv) {
 
     net::Participant participant("foresight-actor-" + std::to_string(actor_id));
     DataWriter* w_transitions = participant.writer(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
-    TransitionSink sink{[w_transitions] {
-                          eprosima::fastdds::dds::PublicationMatchedStatus st;
-                          w_transitions->get_publication_matched_status(st);
-                          return st.current_count > 0;
-                        },
-                        [w_transitions](const msg::TransitionBatch& b) { return w_transitions->write(const_cast<msg::TransitionBatch*>(&b)); }};
     TransitionPublisher out({static_cast<uint32_t>(actor_id), static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
-                             static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)}, sink);
+                             static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)},
+                            dds_sink(w_transitions));
     DataWriter* w_episodes = participant.writer(participant.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer");
     ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, w_episodes,
                          participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));

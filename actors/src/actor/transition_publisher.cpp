@@ -3,9 +3,21 @@
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+
 #include <unistd.h>
 
 namespace foresight::actor {
+
+TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* writer) {
+  return {[writer] {
+            eprosima::fastdds::dds::PublicationMatchedStatus st;
+            writer->get_publication_matched_status(st);
+            return st.current_count > 0;
+          },
+          [writer](const msg::TransitionBatch& b) { return writer->write(const_cast<msg::TransitionBatch*>(&b)); }};
+}
 
 TransitionPublisher::TransitionPublisher(const PublisherConfig& config, TransitionSink sink)
     : config_(config), sink_(std::move(sink)) {

@@ -11,6 +11,10 @@
 #include <deque>
 #include <functional>
 
+namespace eprosima::fastdds::dds {
+class DataWriter;
+}
+
 namespace foresight::actor {
 
 struct PublisherConfig {
@@ -25,6 +29,9 @@ struct TransitionSink {
   std::function<bool()> matched;                                         ///< a learner is there
   std::function<bool(const foresight::msg::TransitionBatch&)> write;     ///< false: try again later
 };
+
+/// The sink of a DDS writer: matched = a reader (the learner) is matched, write = DataWriter::write.
+TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* writer);
 
 class TransitionPublisher {
  public:
