@@ -51,7 +51,8 @@ for s in $SCENARIOS; do
 done
 wait
 
-if [ ! -f "$OUT/models/gp_shared.json" ]; then
+# a fit from before the time origin was recorded holds for another origin: fit again
+if [ ! -f "$OUT/models/gp_shared.json" ] || ! grep -q time_origin "$OUT/models/gp_shared.json"; then
   stamp "fitting shared GP hyperparameters (all train windows of all scenarios)"
   "$P" fit-gp --data "$dirs" --out "$OUT/models/gp_shared.json" --max-windows 1000000 | tee "$OUT/log/fit_gp.log"
 fi

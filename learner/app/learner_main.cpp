@@ -77,9 +77,11 @@ int main(int argc, char** argv) {
       take_queued();
       if (t.train_once()) {
         const learner::ScheduleStep step = schedule.after_update(t.trainer.updates());
-        if (step.publish_online) ++progress.version;
-        if (step.publish_online) weights.publish(Model::kOnline, progress.version, t.trainer.online_weights());
-        if (step.publish_frozen) weights.publish(Model::kFrozen, progress.version, t.trainer.online_weights());  // w- = w+
+        if (step.publish_online) {
+          const std::vector<uint8_t> w = t.trainer.online_weights();
+          weights.publish(Model::kOnline, ++progress.version, w);
+          if (step.publish_frozen) weights.publish(Model::kFrozen, progress.version, w);  // w- = w+
+        }
         progress.phase = schedule.phase();
         if (step.phase_changed) status.phase_changed(schedule, t.trainer.updates(), progress.version);
       } else {

@@ -18,7 +18,7 @@
 #include "foresight/predictor/sequence_predictors.hpp"
 
 #include "commands.hpp"
-#include "plot.hpp"
+#include "foresight/common/plot.hpp"
 
 #include <algorithm>
 #include <chrono>

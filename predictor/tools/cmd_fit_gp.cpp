@@ -63,7 +63,8 @@ int fit_gp(const FitGpArgs& args) {
         }
         for (int i = 0; i < history; ++i) {
           const KinematicState& k = tr[s + static_cast<size_t>(i)];
-          for (Series& x : a) x.t[i] = k.t;
+          // times from the window's first sample: the origin the online GP conditions with
+          for (Series& x : a) x.t[i] = k.t - tr[s].t;
           a[0].y[i] = k.v;
           a[1].y[i] = k.psi;
           a[2].y[i] = k.x;
@@ -104,7 +105,8 @@ int fit_gp(const FitGpArgs& args) {
     std::fflush(stdout);
     fixed[names[j]] = to_json(h);
   }
-  const nlohmann::json out = {{"history", history}, {"fixed", fixed}};
+  // The fixed hyperparameters hold for this time origin only (the linear kernel sees t): say so.
+  const nlohmann::json out = {{"gp", {{"time_origin", "first"}}}, {"history", history}, {"fixed", fixed}};
   std::ofstream f(args.out);
   f << out.dump(1) << "\n";
   if (!f) throw std::runtime_error(args.out + ": cannot write");

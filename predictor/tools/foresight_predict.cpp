@@ -1,6 +1,8 @@
 // foresight-predict: kinematic prediction of one vehicle's track from a CSV file with any of the
-// paper's kinematic predictors; `record` writes prediction datasets from the environment, `train`
-// fits the HPN on them; eval is a placeholder for a later part.
+// paper's kinematic predictors; `record` writes prediction datasets (one HDF5 file per split) from
+// the environment, `train` fits the HPN on them, `train-kinematic` the LSTM/AE baselines,
+// `fit-gp` shared GP hyperparameters, `eval` reports PE and PRE, `chain-strip` and `plot-losses`
+// draw pictures.
 #include "foresight/common/config.hpp"
 #include "foresight/common/random.hpp"
 #include "foresight/predictor/dataset.hpp"
@@ -10,7 +12,7 @@
 #include "foresight/predictor/sequence_predictors.hpp"
 #include "foresight/predictor/track.hpp"
 #include "commands.hpp"
-#include "plot.hpp"
+#include "foresight/common/plot.hpp"
 
 #include <cmath>
 #include <cstdlib>
@@ -107,8 +109,8 @@ CommandRun add_record(CLI::App& app) {
   c->footer(
       "Runs E MultiAgentEnv episodes (seeds S..S+E-1) with idle or random AV actions and writes per AV the\n"
       "VelocityMap frames (uint8) and K matrices, plus every vehicle's track per policy step and at the\n"
-      "kinematic rate, as .npy files under DIR/{train,validation,test}/episode_SEED/ (split by seed % 10:\n"
-      "0-7, 8, 9) with DIR/index.json (layout in predictor/README.md). The config is as foresight-sim's\n"
+      "kinematic rate, in one HDF5 file per split, DIR/{train,validation,test}.h5 (split by seed % 10:\n"
+      "0-7, 8, 9), with DIR/index.json (layout in predictor/README.md). The config is as foresight-sim's\n"
       "--config (e.g. {\"highway\": {\"behaviour\": \"mixed\"}}).");
   c->add_option("--scenario", a->ro.scenario, "scenario")
       ->required()

@@ -1,6 +1,8 @@
 // Checkpoints: round trip with optimizer state, atomic writes, corruption and fallback.
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
+#include "foresight/nets/checkpoint.hpp"
+#include "foresight/nets/weights.hpp"
 #include "learner_test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -8,6 +10,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 using namespace foresight;
 using namespace foresight::learner;
@@ -162,4 +165,55 @@ TEST(Checkpoint, keepsOnlyTheNewestCheckpoints) {
   std::sort(names.begin(), names.end());
   EXPECT_EQ(names, (std::vector<std::string>{"vfn-000000000003.ckpt", "vfn-000000000003.json",
                                              "vfn-000000000004.ckpt", "vfn-000000000004.json"}));
+}
+
+TEST(CheckpointWeights, anEvaluatorTakesTheNewestOrANamedCheckpointWithoutATrainer) {
+  // Generate: checkpoints after 2 and 4 updates
+  TempDir dir("weights");
+  DqnTrainer t = trained(2);
+  const std::vector<uint8_t> at2 = t.online_weights();
+  t.save_checkpoint(dir.str(), {{"note", "two"}});
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int i = 0; i < 2; ++i) t.update(batch);
+  t.save_checkpoint(dir.str(), {});
+  // Check
+  std::vector<uint8_t> w;
+  nlohmann::json meta;
+  ASSERT_TRUE(nets::load_checkpoint_weights(dir.str(), -1, tiny_shape(), &w, &meta));
+  EXPECT_EQ(w, t.online_weights());
+  EXPECT_EQ(meta["updates"], 4);
+  ASSERT_TRUE(nets::load_checkpoint_weights(dir.str(), 2, tiny_shape(), &w, &meta));
+  EXPECT_EQ(w, at2);
+  EXPECT_EQ(meta["metrics"]["note"], "two");
+  EXPECT_FALSE(nets::load_checkpoint_weights(dir.str(), 3, tiny_shape(), &w, nullptr));
+  EXPECT_THROW(nets::load_checkpoint_weights(dir.str(), -1, tiny_shape(3), &w, nullptr), nets::CheckpointShapeMismatch);
+  // a corrupt newest one: the previous one is taken; named, it is an error (false)
+  flip_byte(dir.path() / "vfn-000000000004.ckpt", 200);
+  ASSERT_TRUE(nets::load_checkpoint_weights(dir.str(), -1, tiny_shape(), &w, &meta));
+  EXPECT_EQ(meta["updates"], 2);
+  EXPECT_FALSE(nets::load_checkpoint_weights(dir.str(), 4, tiny_shape(), &w, nullptr));
+}
+
+TEST(CheckpointWeights, checkpointsWrittenWithFnv1aChecksumsAreStillRead) {
+  // Generate: a checkpoint whose record names the checksum of the older format
+  TempDir dir("fnv");
+  DqnTrainer t = trained(1);
+  t.save_checkpoint(dir.str(), {});
+  const auto json_path = dir.path() / "vfn-000000000001.json";
+  nlohmann::json meta = nlohmann::json::parse(std::ifstream(json_path));
+  std::ifstream data(dir.path() / "vfn-000000000001.ckpt", std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(data)), std::istreambuf_iterator<char>());
+  meta["checksum_algorithm"] = "fnv1a64";
+  meta["checkpoint_checksum"] = nets::hex64(fnv1a64(bytes.data(), bytes.size()));
+  std::ofstream(json_path) << meta.dump(2);
+  // Check: the trainer resumes from it, the evaluator reads it
+  DqnTrainer fresh(tiny_shape(), DqnConfig{}, "cpu", 7);
+  ASSERT_TRUE(fresh.load_latest_checkpoint(dir.str(), nullptr));
+  EXPECT_EQ(fresh.online_weights(), t.online_weights());
+  std::vector<uint8_t> w;
+  EXPECT_TRUE(nets::load_checkpoint_weights(dir.str(), -1, tiny_shape(), &w, nullptr));
+  // an unknown algorithm is unusable, not silently accepted
+  meta["checksum_algorithm"] = "md5";
+  std::ofstream(json_path) << meta.dump(2);
+  EXPECT_FALSE(nets::load_checkpoint_weights(dir.str(), -1, tiny_shape(), &w, nullptr));
 }

@@ -9,14 +9,18 @@
 
 using namespace foresight::predictor;
 
+namespace {
+// Rosenbrock's valley: minimum 0 at (1, 1).
+const Objective rosenbrock = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+  const double a = 1.0 - x[0], b = x[1] - x[0] * x[0];
+  g.resize(2);
+  g[0] = -2.0 * a - 400.0 * x[0] * b;
+  g[1] = 200.0 * b;
+  return a * a + 100.0 * b * b;
+};
+}  // namespace
+
 TEST(BoundedLbfgs, minimizesRosenbrockInsideWideBounds) {
-  const Objective rosenbrock = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const double a = 1.0 - x[0], b = x[1] - x[0] * x[0];
-    g.resize(2);
-    g[0] = -2.0 * a - 400.0 * x[0] * b;
-    g[1] = 200.0 * b;
-    return a * a + 100.0 * b * b;
-  };
   LbfgsOptions o;
   o.function_tolerance = 0.0;
   o.gradient_tolerance = 1e-8;
@@ -95,13 +99,6 @@ TEST(BoundedLbfgs, anUndefinedStartIsReportedNotOptimised) {
 }
 
 TEST(BoundedLbfgs, theIterationLimitIsAStatusToo) {
-  const Objective rosenbrock = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const double a = 1.0 - x[0], b = x[1] - x[0] * x[0];
-    g.resize(2);
-    g[0] = -2.0 * a - 400.0 * x[0] * b;
-    g[1] = 200.0 * b;
-    return a * a + 100.0 * b * b;
-  };
   LbfgsOptions o;
   o.max_iterations = 3;
   o.function_tolerance = 0.0;

@@ -1,15 +1,17 @@
 // The named parts of the actor and learner processes that need no DDS participant: the
-// transition publisher's batching and held queue, the policy runner's w+/w- rule, the one fleet
-// config reader (every section validated, renamed keys, defaults), and the frame code end to end.
+// transition publisher's batching and held queue, the policy runner's w+/w- rule, the weights
+// inbox, the one fleet config reader (every section validated, renamed keys, defaults), and the
+// frame code end to end.
 #include "ingest.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
 #include "trainee.hpp"
 #include "transition_publisher.hpp"
+#include "weights_inbox.hpp"
 
-#include "foresight/common/frame_codec.hpp"
-
+#include "foresight/common/chunks.hpp"
 #include "foresight/common/config.hpp"
+#include "foresight/common/frame_codec.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 
 #include <gtest/gtest.h>
@@ -227,4 +229,60 @@ TEST(FrameCodecEndToEnd, summedLayersReachTheReplayWhole) {
     }
   }
   EXPECT_GT(above_one, 0u) << "no sampled frame had a value above 1";
+}
+
+namespace {
+/// The chunks of `blob` as the learner's broadcaster writes them.
+std::vector<msg::WeightsChunk> chunks_of(const std::vector<uint8_t>& blob, uint8_t model, int64_t version) {
+  const net::ChunkSplitter split(blob, 100);
+  std::vector<msg::WeightsChunk> out;
+  for (uint32_t c = 0; c < split.chunks(); ++c) {
+    msg::WeightsChunk m;
+    m.model(model);
+    m.version(version);
+    m.chunk(c);
+    m.chunks(split.chunks());
+    m.total_bytes(split.total_bytes());
+    m.checksum(split.checksum());
+    const auto [p, n] = split.chunk(c);
+    m.bytes().assign(p, p + n);
+    out.push_back(m);
+  }
+  return out;
+}
+msg::Schedule schedule_of(uint64_t instance) {
+  msg::Schedule s;
+  s.learner_instance(instance);
+  return s;
+}
+}  // namespace
+
+TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
+  actor::WeightsInbox inbox;
+  std::vector<uint8_t> a(350, 1), b(120, 2), out;
+  inbox.add_schedule(schedule_of(11));
+  for (const auto& c : chunks_of(a, 1, 40)) inbox.add_chunk(c);
+  for (const auto& c : chunks_of(b, 2, 40)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), 40);
+  EXPECT_EQ(out, a);
+  EXPECT_EQ(inbox.take_weights(2, &out), 40);
+  EXPECT_EQ(out, b);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);  // nothing new
+  // an older version of the same learner is stale
+  for (const auto& c : chunks_of(b, 1, 39)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);
+  // a restarted learner (new instance) numbers from its checkpoint: accepted
+  inbox.add_schedule(schedule_of(12));
+  for (const auto& c : chunks_of(b, 1, 3)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), 3);
+  EXPECT_EQ(out, b);
+  // a corrupted chunk is counted, not delivered; HPN (model 0) is not run by actors yet
+  auto bad = chunks_of(a, 1, 4);
+  bad[1].bytes()[5] ^= 1;
+  for (const auto& c : bad) inbox.add_chunk(c);
+  for (const auto& c : chunks_of(a, 0, 5)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);
+  EXPECT_EQ(inbox.take_weights(0, &out), -1);
+  EXPECT_EQ(inbox.corrupt(), 1u);
+  EXPECT_EQ(inbox.completed(1), 2u);
 }
