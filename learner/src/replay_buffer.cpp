@@ -66,31 +66,22 @@ PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, int ac
 
 PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
                               float reward, bool done, bool unsafe) {
-  if (frame == nullptr || frame_floats != frame_bytes_) {
-    ++counters_.pushes;
-    ++counters_.rejected[static_cast<int>(PushResult::kBadFrameSize)];
-    return PushResult::kBadFrameSize;
-  }
-  return push_frame(stream, t, frame, nullptr, action, reward, done, unsafe);
+  return push_frame(stream, t, frame, nullptr, frame_floats, action, reward, done, unsafe);
 }
 
 PushResult ReplayBuffer::push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
                                       float reward, bool done, bool unsafe) {
-  if (frame == nullptr || frame_bytes != frame_bytes_) {
-    ++counters_.pushes;
-    ++counters_.rejected[static_cast<int>(PushResult::kBadFrameSize)];
-    return PushResult::kBadFrameSize;
-  }
-  return push_frame(stream, t, nullptr, frame, action, reward, done, unsafe);
+  return push_frame(stream, t, nullptr, frame, frame_bytes, action, reward, done, unsafe);
 }
 
-PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, const uint8_t* encoded, int action,
-                                    float reward, bool done, bool unsafe) {
+PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, const uint8_t* encoded, size_t size,
+                                    int action, float reward, bool done, bool unsafe) {
   ++counters_.pushes;
   auto reject = [this](PushResult r) {
     ++counters_.rejected[static_cast<int>(r)];
     return r;
   };
+  if ((frame == nullptr && encoded == nullptr) || size != frame_bytes_) return reject(PushResult::kBadFrameSize);
   if (action < 0 || action >= shape_.actions) return reject(PushResult::kBadAction);
   if (!std::isfinite(reward)) return reject(PushResult::kNonFinite);
   if (t < 0) return reject(PushResult::kBadStep);

@@ -220,6 +220,25 @@ TEST(ReplayBuffer, quantisesAndClipsToTheConfiguredRange) {
   EXPECT_EQ(r.stats().clipped_values, 2u);
 }
 
+TEST(ReplayBuffer, storesEncodedFramesAsTheyArrive) {
+  // Generate: bytes in the code of value_max 4 (summed layers), as an actor sends them
+  ReplayBuffer r(kShape, ReplayConfig{8, 4.0});
+  std::vector<uint8_t> q(static_cast<size_t>(kShape.frame_floats()));
+  for (size_t i = 0; i < q.size(); ++i) q[i] = static_cast<uint8_t>(i * 7);
+  ASSERT_EQ(r.push_encoded(1, 0, q.data(), q.size(), 1, 0.5f, true, false), PushResult::kStored);
+  EXPECT_EQ(r.push_encoded(2, 0, q.data(), q.size() - 1, 1, 0.5f, true, false), PushResult::kBadFrameSize);
+  EXPECT_EQ(r.push_encoded(3, 0, nullptr, q.size(), 1, 0.5f, true, false), PushResult::kBadFrameSize);
+  // Check: each byte comes back as byte * 4 / 255, exactly the codec's value
+  RandomStream rng(5);
+  Batch b;
+  ASSERT_TRUE(r.sample(1, rng, &b));
+  const float* s_t = b.states.data() + 2 * kShape.frame_floats();
+  for (size_t i = 0; i < q.size(); ++i) EXPECT_EQ(s_t[i], r.codec().decode(q[i])) << i;
+  EXPECT_FLOAT_EQ(r.codec().decode(255), 4.0f);
+  EXPECT_EQ(r.stats().clipped_values, 0u);
+  EXPECT_EQ(r.rejected(), 2u);
+}
+
 TEST(ReplayBuffer, samplingWeightRebalancesTransitions) {
   // Generate: 100 terminal transitions, half of them with action 4.
   ReplayBuffer r(kShape, ReplayConfig{128, 1.0});

@@ -134,8 +134,9 @@ class ReplayBuffer {
 
   bool frame_live(const Link& l) const { return l.gen != 0 && frames_[l.slot].gen == l.gen; }
   bool trans_live(const Link& l) const { return l.gen != 0 && trans_[l.slot].gen == l.gen; }
-  PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, int action, float reward,
-                        bool done, bool unsafe);
+  /// One of f32 (encoded here) or u8 (stored as it is) holds the frame of `size` values.
+  PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, size_t size, int action,
+                        float reward, bool done, bool unsafe);
   Link store_frame(const float* f32, const uint8_t* u8, Link prev);
   Link store_transition(Link frame, const TransitionInfo& info, bool ready);
   void make_ready(uint32_t slot);
