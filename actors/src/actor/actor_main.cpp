@@ -41,7 +41,10 @@ int main(int argc, char** argv) {
     install_stop_handlers();
     std::vector<std::unique_ptr<env::MultiAgentEnv>> envs;
     std::vector<uint64_t> episode(static_cast<size_t>(fc.actor.envs), 0);
-    for (int e = 0; e < fc.actor.envs; ++e) envs.push_back(std::make_unique<env::MultiAgentEnv>(fc.env)), envs[e]->reset(seed + e * 7919ULL);
+    for (int e = 0; e < fc.actor.envs; ++e) {
+      envs.push_back(std::make_unique<env::MultiAgentEnv>(fc.env));
+      envs.back()->reset(seed + static_cast<uint64_t>(e) * 7919);
+    }
     const auto& oc = fc.env.observation;
     const nets::NetworkShape shape{oc.channels(), envs[0]->history_length(), oc.height, oc.width, sim::kActionCount};
     const std::string device = fc.actor.device == "auto" ? nets::default_device() : fc.actor.device;
@@ -53,12 +56,9 @@ int main(int argc, char** argv) {
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
                              static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)},
                             dds_sink(w_transitions));
-    DataWriter* w_episodes = participant.writer(participant.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer");
-    ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, w_episodes,
-                         participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));
+    ActorReporter report(participant, static_cast<uint32_t>(actor_id), fc.actor.status_period_s);
     WeightsInbox inbox;
-    participant.reader(participant.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_reader", &inbox);
-    participant.reader(participant.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_reader", &inbox);
+    inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
     log::info("actor ", actor_id, ": ", fc.actor.envs, " ", fc.scenario, " env(s), ", fc.env.scenario.n_avs, " AVs each, frames ",
               oc.channels(), "x", oc.height, "x", oc.width, " coded to ", codec.value_max(), ", device ", device);
@@ -72,8 +72,10 @@ int main(int argc, char** argv) {
     const double t0 = monotonic_seconds();
     for (long long steps = 0; !stop_requested() && monotonic_seconds() - t0 < duration && (max_steps < 0 || steps < max_steps); ++steps) {
       policy.load_new_weights(inbox);
-      msg::Schedule sched;
-      if (inbox.schedule(&sched)) epsilon = sched.epsilon(), training_slot = sched.training_slot();
+      if (msg::Schedule sched; inbox.schedule(&sched)) {
+        epsilon = sched.epsilon();
+        training_slot = sched.training_slot();
+      }
       for (int e = 0; e < fc.actor.envs; ++e) {
         env::MultiAgentEnv& en = *envs[e];
         policy.choose(en, training_slot, epsilon, rng, &actions, &online);
@@ -91,7 +93,7 @@ int main(int argc, char** argv) {
     }
     out.drain(10.0);  // give the learner a moment to take what is held, then report
     w_transitions->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
-    w_episodes->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+    report.wait_for_acknowledgments(5.0);
     report.write_stats(stats_path, policy, out, inbox);
     return 0;
   });

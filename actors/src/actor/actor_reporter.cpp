@@ -1,6 +1,7 @@
 #include "actor_reporter.hpp"
 
 #include "foresight/common/atomic_file.hpp"
+#include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 
@@ -14,6 +15,15 @@ namespace foresight::actor {
 ActorReporter::ActorReporter(uint32_t actor_id, double status_period_s, eprosima::fastdds::dds::DataWriter* episodes,
                              eprosima::fastdds::dds::DataWriter* status)
     : actor_(actor_id), period_s_(status_period_s), episodes_writer_(episodes), status_writer_(status) {}
+
+ActorReporter::ActorReporter(net::Participant& p, uint32_t actor_id, double status_period_s)
+    : ActorReporter(actor_id, status_period_s,
+                    p.writer(p.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer"),
+                    p.writer(p.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer")) {}
+
+void ActorReporter::wait_for_acknowledgments(double timeout_s) {
+  episodes_writer_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(static_cast<long double>(timeout_s)));
+}
 
 void ActorReporter::episode_done(const env::EpisodeMetrics& m, uint64_t episode, int64_t policy_version) {
   msg::EpisodeSummary es;

@@ -14,6 +14,9 @@
 namespace eprosima::fastdds::dds {
 class DataWriter;
 }
+namespace foresight::net {
+class Participant;
+}
 
 namespace foresight::actor {
 
@@ -21,6 +24,10 @@ class ActorReporter {
  public:
   ActorReporter(uint32_t actor_id, double status_period_s, eprosima::fastdds::dds::DataWriter* episodes,
                 eprosima::fastdds::dds::DataWriter* status);
+  /// Creates its writers (episodes, status) on `participant`.
+  ActorReporter(net::Participant& participant, uint32_t actor_id, double status_period_s);
+  /// Waits up to `timeout_s` for the learner to acknowledge the episode summaries.
+  void wait_for_acknowledgments(double timeout_s);
   void episode_done(const env::EpisodeMetrics& m, uint64_t episode, int64_t policy_version);
   /// Counts one policy step of one env with `agent_steps` AV steps.
   void count_step(uint64_t agent_steps) {

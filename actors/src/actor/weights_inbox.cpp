@@ -7,6 +7,11 @@ using namespace eprosima::fastdds::dds;
 
 namespace foresight::actor {
 
+void WeightsInbox::subscribe(net::Participant& p) {
+  p.reader(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_reader", this);
+  p.reader(p.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_reader", this);
+}
+
 void WeightsInbox::on_data_available(DataReader* reader) {
   const std::string topic = reader->get_topicdescription()->get_name();
   SampleInfo info;

@@ -13,12 +13,18 @@
 #include <mutex>
 #include <vector>
 
+namespace foresight::net {
+class Participant;
+}
+
 namespace foresight::actor {
 
 class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
  public:
   static constexpr int kModels = 3;  ///< 0 HPN, 1 VFN online w+, 2 VFN frozen w-
 
+  /// Subscribes this inbox to the weights and schedule topics of `participant`.
+  void subscribe(net::Participant& participant);
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
   /// Feeds one chunk (also called by tests).
   void add_chunk(const foresight::msg::WeightsChunk& c);
