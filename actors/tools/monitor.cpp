@@ -55,8 +55,8 @@ int run(const Args& a) {
   const double period = a.period;
   const double duration = a.duration_opt->count() ? a.duration : INFINITY;
   install_stop_handlers();
+  Board board;  // a reader's listener outlives the participant that calls it
   net::Participant participant("foresight-monitor");
-  Board board;
   participant.reader(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_reader", &board);
   const double t0 = monotonic_seconds();
   while (!stop_requested() && monotonic_seconds() - t0 < duration) {

@@ -44,8 +44,8 @@ int main(int argc, char** argv) {
     Trainee t(fc);  // network shape, trainer, replay, sampling gate
     RunProgress progress;
 
+    Ingest ingest(t.frame_spec());  // a reader's listener outlives the participant that calls it
     net::Participant participant("foresight-learner");
-    Ingest ingest(t.frame_spec());
     participant.reader(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_reader", &ingest);
     participant.reader(participant.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_reader", &ingest);
     WeightBroadcaster weights(participant.writer(participant.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer"),

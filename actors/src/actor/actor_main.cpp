@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
     const std::string device = fc.actor.device == "auto" ? nets::default_device() : fc.actor.device;
     const FrameCodec codec(oc.frame_value_max());
 
+    WeightsInbox inbox;  // a reader's listener outlives the participant that calls it
     net::Participant participant("foresight-actor-" + std::to_string(actor_id));
     DataWriter* w_transitions = participant.writer(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
     TransitionPublisher out({static_cast<uint32_t>(actor_id), static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
@@ -57,7 +58,6 @@ int main(int argc, char** argv) {
                              static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)},
                             dds_sink(w_transitions));
     ActorReporter report(participant, static_cast<uint32_t>(actor_id), fc.actor.status_period_s);
-    WeightsInbox inbox;
     inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
     log::info("actor ", actor_id, ": ", fc.actor.envs, " ", fc.scenario, " env(s), ", fc.env.scenario.n_avs, " AVs each, frames ",
