@@ -34,7 +34,6 @@ class Checkpointer {
   void maybe_save(double now, const RunProgress& p);
   /// Saves now; `why` goes to the log ("periodic", "final").
   void save(const char* why, const RunProgress& p);
-  const std::string& dir() const { return dir_; }
 
  private:
   learner::DqnTrainer& trainer_;

@@ -67,8 +67,9 @@ int main(int argc, char** argv) {
     std::vector<msg::EpisodeSummary> new_episodes;
     auto take_queued = [&] {
       ingest.drain([&](const msg::AgentStep& s) { t.push(s); }, &new_episodes);
-      for (const auto& e : new_episodes) episodes.add(e, monotonic_seconds() - t0, progress.version, t.trainer.updates());
       progress.transitions = t.transitions_at_start + t.received;
+      if (new_episodes.empty()) return;  // the window only changes with new episodes
+      for (const auto& e : new_episodes) episodes.add(e, monotonic_seconds() - t0, progress.version, t.trainer.updates());
       progress.recent_crash_percent = episodes.recent().crash_percent();
       progress.recent_dt = episodes.recent().mean_dt();
     };

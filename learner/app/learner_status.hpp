@@ -32,7 +32,6 @@ class StatusReporter {
   /// schedule again (late joiners also get it from TRANSIENT_LOCAL).
   void maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s, const Trainee& t,
                      const RunProgress& p, uint64_t rejected);
-  uint64_t instance() const { return instance_; }
 
  private:
   eprosima::fastdds::dds::DataWriter* schedule_;

@@ -15,7 +15,6 @@ class RecentEpisodes {
     items_.emplace_back(crashed, dt);
     if (items_.size() > window_) items_.pop_front();
   }
-  bool empty() const { return items_.empty(); }
   /// [%] of the window's episodes with a crash; 0 when empty.
   double crash_percent() const {
     double n = 0;
