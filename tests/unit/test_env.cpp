@@ -247,6 +247,54 @@ TEST(Metrics, aggregatorGivesCrashPercentAndDistance) {
   EXPECT_EQ(agg.to_json()[0]["mission_success_percent"], 50.0);
 }
 
+TEST(Metrics, crashesAreSplitIntoAvAndHvOnly) {
+  // Always-IDLE episodes on merge crash often; every crashed episode is an AV crash, an HV-only
+  // crash or both, and the split agrees with the crash events' vehicle ids.
+  MultiAgentEnv env(default_env_config(ScenarioKind::kMerge));
+  int crashed = 0, av = 0, hv = 0;
+  for (uint64_t seed = 0; seed < 10; ++seed) {
+    env.reset(seed);
+    std::vector<MetaAction> idle(env.agent_count(), MetaAction::kIdle);
+    bool saw_av = false, saw_hv = false;
+    while (!env.episode_done()) {
+      env.step(idle.data());
+      for (const auto& c : env.events().frames.crashes) {
+        bool involves_av = false;
+        for (int k = 0; k < env.agent_count(); ++k)
+          involves_av |= env.agent(k).vehicle_id == c.a || env.agent(k).vehicle_id == c.b;
+        (involves_av ? saw_av : saw_hv) = true;
+      }
+    }
+    const EpisodeMetrics m = env.metrics();
+    EXPECT_EQ(m.av_crash, saw_av) << "seed " << seed;
+    EXPECT_EQ(m.hv_only_crash, saw_hv) << "seed " << seed;
+    if (m.crashed) {
+      EXPECT_TRUE(m.av_crash || m.hv_only_crash) << "seed " << seed;
+    }
+    crashed += m.crashed;
+    av += m.av_crash;
+    hv += m.hv_only_crash;
+  }
+  EXPECT_GT(crashed, 0);
+  MetricsAggregator agg;
+  EpisodeMetrics m;
+  m.scenario = "merge";
+  m.behaviour = "mixed";
+  m.crashed = m.hv_only_crash = true;
+  m.dt_all = 50;
+  m.masked = 3;
+  agg.add(m);
+  m.hv_only_crash = false;
+  m.av_crash = true;
+  m.dt_all = 150;
+  m.masked = 1;
+  agg.add(m);
+  EXPECT_DOUBLE_EQ(agg.rows()[0].av_crash_percent(), 50.0);
+  EXPECT_DOUBLE_EQ(agg.rows()[0].hv_only_crash_percent(), 50.0);
+  EXPECT_EQ(agg.to_json()[0]["dt_all"], 100.0);
+  EXPECT_EQ(agg.to_json()[0]["masked_per_episode"], 2.0);
+}
+
 TEST(Config, observationAndRewardSectionsAreValidated) {
   const auto bad = nlohmann::json::parse(R"({"observation": {"preset": "huge"}})");
   EXPECT_THROW(read_env_config(bad, "f.json", ScenarioKind::kHighway), ConfigError);

@@ -81,7 +81,7 @@ void MultiAgentEnv::reset(uint64_t seed) {
   returns_.assign(n, 0.0);
   for (int k = 0; k < n; ++k) agents_[k].vehicle_id = sim_.av_id(k);
   episode_done_ = false;
-  any_crash_ = false;
+  any_crash_ = av_crash_ = hv_only_crash_ = false;
   const size_t frame = config_.observation.frame_floats();
   const size_t kf = static_cast<size_t>(config_.observation.k_rows()) * ObservationConfig::kColumns;
   vm_.resize(n);
@@ -168,6 +168,16 @@ void MultiAgentEnv::step(const MetaAction* actions) {
     prev_distance_[v.id] = v.distance_travelled;
     any_crash_ |= v.crashed;
   }
+  for (const sim::CrashEvent& c : events_->frames.crashes) {
+    auto is_av = [this](int id) {
+      for (const AgentStep& a : agents_)
+        if (a.vehicle_id == id) return true;
+      return false;
+    };
+    const bool av = is_av(c.a) || (c.b >= 0 && is_av(c.b));
+    av_crash_ |= av;
+    hv_only_crash_ |= !av;
+  }
   const bool arrival_ends = config_.scenario.kind == ScenarioKind::kIntersection ||
                             config_.scenario.kind == ScenarioKind::kRoundabout;
   bool all_done = true;
@@ -198,6 +208,8 @@ EpisodeMetrics MultiAgentEnv::metrics() const {
   m.seed = seed_;
   m.steps = sim_.steps();
   m.crashed = any_crash_ || sim_.any_crash();
+  m.av_crash = av_crash_;
+  m.hv_only_crash = hv_only_crash_;
   const auto& road = sim_.road();
   double dt = 0;
   int avs = 0;
@@ -228,7 +240,12 @@ void MetricsAggregator::add(const EpisodeMetrics& m) {
   }
   ++row->episodes;
   row->crashed += m.crashed;
+  row->av_crashed += m.av_crash;
+  row->hv_only_crashed += m.hv_only_crash;
   row->dt_sum += m.dt_av;
+  row->dt_all_sum += m.dt_all;
+  row->masked += m.masked;
+  row->fallbacks += m.fallbacks;
   if (m.mission >= 0) {
     ++row->missions;
     row->mission_successes += m.mission;
@@ -242,7 +259,10 @@ nlohmann::json MetricsAggregator::to_json() const {
   nlohmann::json out = nlohmann::json::array();
   for (const auto& r : rows_) {
     nlohmann::json j{{"scenario", r.scenario}, {"behaviour", r.behaviour}, {"episodes", r.episodes},
-                     {"crash_percent", r.crash_percent()}, {"dt_mean", r.dt_mean()}, {"mean_return", r.mean_return()}};
+                     {"crash_percent", r.crash_percent()}, {"dt_mean", r.dt_mean()}, {"mean_return", r.mean_return()},
+                     {"av_crash_percent", r.av_crash_percent()}, {"hv_only_crash_percent", r.hv_only_crash_percent()},
+                     {"dt_all", r.dt_all_mean()}, {"masked_per_episode", r.masked_per_episode()},
+                     {"fallbacks_per_episode", r.fallbacks_per_episode()}};
     if (r.missions) j["mission_success_percent"] = 100.0 * r.mission_successes / r.missions;
     out.push_back(j);
   }
@@ -251,15 +271,16 @@ nlohmann::json MetricsAggregator::to_json() const {
 
 std::string MetricsAggregator::table() const {
   std::ostringstream s;
-  char line[256];
-  std::snprintf(line, sizeof line, "%-13s %-12s %8s %7s %9s %9s %10s\n", "scenario", "behaviour", "episodes", "C (%)",
-                "DT (m)", "mission %", "return");
+  char line[320];
+  std::snprintf(line, sizeof line, "%-13s %-12s %8s %7s %8s %9s %9s %9s %9s %10s %9s\n", "scenario", "behaviour", "episodes",
+                "C (%)", "AV C (%)", "HV-only %", "DT (m)", "DT all", "mission %", "return", "masked/ep");
   s << line;
   for (const auto& r : rows_) {
     char mission[32] = "-";
     if (r.missions) std::snprintf(mission, sizeof mission, "%.1f", 100.0 * r.mission_successes / r.missions);
-    std::snprintf(line, sizeof line, "%-13s %-12s %8d %7.2f %9.1f %9s %10.2f\n", r.scenario.c_str(),
-                  r.behaviour.c_str(), r.episodes, r.crash_percent(), r.dt_mean(), mission, r.mean_return());
+    std::snprintf(line, sizeof line, "%-13s %-12s %8d %7.2f %8.2f %9.2f %9.1f %9.1f %9s %10.2f %9.2f\n", r.scenario.c_str(),
+                  r.behaviour.c_str(), r.episodes, r.crash_percent(), r.av_crash_percent(), r.hv_only_crash_percent(),
+                  r.dt_mean(), r.dt_all_mean(), mission, r.mean_return(), r.masked_per_episode());
     s << line;
   }
   return s.str();

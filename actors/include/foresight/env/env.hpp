@@ -44,11 +44,17 @@ struct EpisodeMetrics {
   uint64_t seed = 0;
   int steps = 0;
   bool crashed = false;       ///< at least one vehicle crashed (the paper's C counts these)
+  bool av_crash = false;      ///< a crash involved an AV (with an HV, another AV or an obstacle)
+  bool hv_only_crash = false; ///< a crash between two HVs (or an HV and an obstacle), no AV in it
   int av_crashes = 0;
   double dt_av = 0;           ///< mean distance travelled by the AVs [m] (the paper's DT)
   double dt_all = 0;          ///< mean over every vehicle present at the end [m]
   int mission = -1;           ///< -1 no mission vehicle, 0 failed, 1 succeeded
   std::vector<double> returns;  ///< per agent
+  // Filled by the policy's safety prioritizer (0 from the environment): actions it masked as
+  // unsafe, and steps where no action was safe (the highest safe_score was taken), over the AVs.
+  int masked = 0;
+  int fallbacks = 0;
 };
 
 class MultiAgentEnv {
@@ -94,7 +100,7 @@ class MultiAgentEnv {
   std::vector<AgentStep> agents_;
   std::vector<double> returns_;
   bool episode_done_ = false;
-  bool any_crash_ = false;
+  bool any_crash_ = false, av_crash_ = false, hv_only_crash_ = false;
   uint64_t seed_ = 0;
 
   int history_ = 1;
@@ -120,10 +126,17 @@ class MetricsAggregator {
  public:
   struct Row {
     std::string scenario, behaviour;
-    int episodes = 0, crashed = 0, missions = 0, mission_successes = 0;
-    double dt_sum = 0, return_sum = 0;
-    double crash_percent() const { return episodes ? 100.0 * crashed / episodes : 0.0; }
+    int episodes = 0, crashed = 0, av_crashed = 0, hv_only_crashed = 0, missions = 0, mission_successes = 0;
+    double dt_sum = 0, dt_all_sum = 0, return_sum = 0;
+    long masked = 0, fallbacks = 0;
+    static double percent(int n, int of) { return of ? 100.0 * n / of : 0.0; }
+    double crash_percent() const { return percent(crashed, episodes); }
+    double av_crash_percent() const { return percent(av_crashed, episodes); }
+    double hv_only_crash_percent() const { return percent(hv_only_crashed, episodes); }
     double dt_mean() const { return episodes ? dt_sum / episodes : 0.0; }
+    double dt_all_mean() const { return episodes ? dt_all_sum / episodes : 0.0; }
+    double masked_per_episode() const { return episodes ? static_cast<double>(masked) / episodes : 0.0; }
+    double fallbacks_per_episode() const { return episodes ? static_cast<double>(fallbacks) / episodes : 0.0; }
     double mean_return() const { return episodes ? return_sum / episodes : 0.0; }
   };
   void add(const EpisodeMetrics& m);
