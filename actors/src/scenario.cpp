@@ -259,6 +259,7 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
     throw ConfigError(s.file() + ": key '" + s.key_path("av_target_speeds") + "': needs at least 2 speeds");
   }
   c.av_speed = s.number("av_speed", c.av_speed, 0, 40);
+  c.av_driver = s.choice("av_driver", c.av_driver, {"mdp", "idm"});
   switch (kind) {
     case ScenarioKind::kHighway:
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 200);
@@ -340,6 +341,17 @@ Vehicle Simulation::make_hv(Vehicle v) {
   return v;
 }
 
+Vehicle Simulation::make_av(Vehicle v) const {
+  if (config_.av_driver != "idm") return v;
+  Vehicle h = road_->make_human(v.position, v.heading, v.speed, v.target_speed);
+  h.route = std::move(v.route);
+  h.behaviour = Behaviour::kConservative;
+  behaviour_params(h.behaviour, &h.idm, &h.mobil);
+  return h;
+}
+
+bool Simulation::is_av(int id) const { return std::find(av_ids_.begin(), av_ids_.end(), id) != av_ids_.end(); }
+
 void Simulation::reset(uint64_t seed) {
   rng_.reseed(seed, 0x5CE7A210);
   if (road_) {
@@ -391,7 +403,7 @@ void Simulation::build() {
   Road& road = *road_;
   const RoadNetwork& net = road.network();
   const auto& c = config_;
-  auto add_av = [&](Vehicle v) { av_ids_.push_back(road.vehicles()[road.add_vehicle(std::move(v))].id); };
+  auto add_av = [&](Vehicle v) { av_ids_.push_back(road.vehicles()[road.add_vehicle(make_av(std::move(v)))].id); };
   switch (c.kind) {
     case ScenarioKind::kHighway: {
       // highway-env HighwayEnv._create_vehicles: each AV followed by its share of HVs, every
@@ -505,7 +517,7 @@ void Simulation::build() {
         const Vec2 p = v.position;
         add_av(std::move(v));
         // prevent early collisions
-        road.retain_vehicles([&](const Vehicle& o) { return o.kind == VehicleKind::kControlled || (o.position - p).norm() >= 20; });
+        road.retain_vehicles([&](const Vehicle& o) { return is_av(o.id) || (o.position - p).norm() >= 20; });
       }
       break;
     }
@@ -565,7 +577,7 @@ void Simulation::spawn_intersection_vehicle(double longitudinal, double position
 void Simulation::clear_intersection_vehicles() {
   const RoadNetwork& net = road_->network();
   road_->retain_vehicles([&](const Vehicle& v) {
-    if (v.kind == VehicleKind::kControlled) return true;
+    if (is_av(v.id)) return true;
     const std::string& f = net.node_name(v.lane_index.from);
     const std::string& t = net.node_name(v.lane_index.to);
     const Lane& lane = net.lane(v.lane_index);
@@ -584,7 +596,10 @@ const PolicyStepEvents& Simulation::step(const MetaAction* actions) {
   const double dt = 1.0 / config_.simulation_frequency;
   for (int f = 0; f < frames; ++f) {
     if (f == 0) {
-      for (int k = 0; k < av_count(); ++k) road.apply_action(av_index(k), actions[k]);
+      for (int k = 0; k < av_count(); ++k) {
+        const int i = av_index(k);
+        if (i >= 0 && road.vehicles()[i].kind == VehicleKind::kControlled) road.apply_action(i, actions[k]);
+      }
     }
     road.act();
     road.step(dt);

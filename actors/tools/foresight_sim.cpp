@@ -179,7 +179,9 @@ int cmd_snapshot(const Args& a) {
 }
 
 int cmd_run(const Args& a) {
-  const env::EnvConfig env_cfg = env_from_args(a);
+  env::EnvConfig env_cfg = env_from_args(a);
+  const std::string& policy = a.policy;
+  if (policy == "idm") env_cfg.scenario.av_driver = "idm";
   const ScenarioConfig& cfg = env_cfg.scenario;
   const auto& oc = env_cfg.observation;
   std::vector<float> vm(oc.frame_floats());
@@ -187,15 +189,15 @@ int cmd_run(const Args& a) {
   std::vector<int> av_list;
   const long seed = a.seed;
   const long episodes = a.episodes;
-  const std::string& policy = a.policy;
-  Simulation sim(cfg);
+  env::MultiAgentEnv e(env_cfg);
+  const Simulation& sim = e.simulation();
   std::unique_ptr<VideoWriter> video;
   std::vector<unsigned char> frame;
   long episode = 0;
   if (!a.video.empty()) {
     const View v0 = view_for(sim);
     video = std::make_unique<VideoWriter>(a.video, v0.width, v0.height, cfg.simulation_frequency);
-    sim.set_frame_callback([&](const Road& road) {
+    e.set_frame_callback([&](const Road& road) {
       char line[160];
       std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed + episode, sim.time());
       const View view = view_for(sim);
@@ -215,24 +217,35 @@ int cmd_run(const Args& a) {
     });
   }
   RandomStream policy_rng(static_cast<uint64_t>(seed), 7);
+  env::MetricsAggregator totals;
   for (episode = 0; episode < episodes; ++episode) {
-    sim.reset(static_cast<uint64_t>(seed + episode));
+    e.reset(static_cast<uint64_t>(seed + episode));
     std::printf("episode %ld scenario=%s seed=%ld avs=%d vehicles=%d\n", episode, cfg.name.c_str(), seed + episode,
                 sim.av_count(), sim.road().vehicle_count());
     std::vector<MetaAction> actions(sim.av_count(), MetaAction::kIdle);
     int lane_changes = 0, crashes = 0;
     bool success = false;
-    while (!sim.done()) {
+    while (!e.episode_done()) {
       if (policy == "random") {
         for (auto& act : actions) act = static_cast<MetaAction>(policy_rng.integer(kActionCount));
       }
-      const auto& ev = sim.step(actions.data());
+      e.step(actions.data());
+      const auto& ev = e.events();
       auto who = [&](int id) {
         if (id < 0) return "obstacle " + std::to_string(-1 - id);
         const int i = sim.road().index_of_id(id);
         const Vehicle* v = i >= 0 ? &sim.road().vehicles()[i] : nullptr;
-        std::string role = !v ? "" : v->kind == VehicleKind::kControlled ? " (AV)" : v->is_mission ? " (mission HV)"
-                                                                      : std::string(" (HV ") + behaviour_name(v->behaviour) + ")";
+        bool av = false;
+        for (int k = 0; k < sim.av_count(); ++k) av |= sim.av_id(k) == id;
+        std::string role = !v ? "" : av ? " (AV)" : v->is_mission ? " (mission HV)"
+                                              : std::string(" (HV ") + behaviour_name(v->behaviour) + ")";
+        if (v) {
+          char at[96];
+          std::snprintf(at, sizeof at, " at (%.1f, %.1f) %s-%s-%d", v->position.x, v->position.y,
+                        sim.road().network().node_name(v->lane_index.from).c_str(),
+                        sim.road().network().node_name(v->lane_index.to).c_str(), v->lane_index.id);
+          role += at;
+        }
         return "vehicle " + std::to_string(id) + role;
       };
       for (const auto& c : ev.frames.crashes) {
@@ -246,21 +259,21 @@ int cmd_run(const Args& a) {
       }
       for (int id : ev.offroad) std::printf("  t=%4.1fs vehicle %d off-road\n", sim.time(), id);
     }
-    double av_distance = 0;
-    int avs = 0;
-    for (int k = 0; k < sim.av_count(); ++k) {
-      const int i = sim.av_index(k);
-      if (i >= 0) {
-        av_distance += sim.road().vehicles()[i].distance_travelled;
-        ++avs;
-      }
-    }
-    std::printf("  end t=%.1fs crashes=%d crashed_any=%s lane_changes=%d mean_av_distance=%.1fm", sim.time(), crashes,
-                sim.any_crash() ? "yes" : "no", lane_changes, avs ? av_distance / avs : 0.0);
+    const env::EpisodeMetrics m = e.metrics();
+    totals.add(m);
+    std::printf("  end t=%.1fs crashes=%d crashed_any=%s av_crash=%s hv_only_crash=%s lane_changes=%d "
+                "mean_av_distance=%.1fm",
+                sim.time(), crashes, m.crashed ? "yes" : "no", m.av_crash ? "yes" : "no", m.hv_only_crash ? "yes" : "no",
+                lane_changes, m.dt_av);
     if (sim.mission_id() >= 0) std::printf(" mission=%s", success ? "success" : "not reached");
     std::printf("\n");
   }
   if (video) std::printf("video: %s (%d frames)\n", a.video.c_str(), video->frames());
+  for (const auto& r : totals.rows()) {
+    std::printf("summary scenario=%s behaviour=%s policy=%s episodes=%d C=%.2f%% av_crash=%.2f%% hv_only_crash=%.2f%%\n",
+                r.scenario.c_str(), r.behaviour.c_str(), policy.c_str(), r.episodes, r.crash_percent(),
+                r.av_crash_percent(), r.hv_only_crash_percent());
+  }
   return 0;
 }
 
@@ -282,10 +295,17 @@ int main(int argc, char** argv) {
 
   auto* run = app.add_subcommand("run", "run episodes of a scenario with a simple policy");
   run->footer("Runs E episodes of a scenario from seed S (episode e uses seed S+e) and prints each\n"
-                                 "episode's events.");
+              "episode's events. An episode ends when every AV is done (crashed, arrived) or at the\n"
+              "scenario's duration, as in training. The last line sums up all episodes:\n"
+              "  summary scenario=.. behaviour=.. policy=.. episodes=N C=..% av_crash=..% hv_only_crash=..%\n"
+              "C: episodes with any crash; av_crash: with a crash involving an AV; hv_only_crash: with a\n"
+              "crash between two HVs or an HV and an obstacle.");
   add_scenario_options(*run, a);
   cli::add_integer(*run, "--episodes", a.episodes, 1, 1000000, "episodes to run");
-  cli::add_choice(*run, "--policy", a.policy, {"idle", "random"}, "AV policy");
+  cli::add_choice(*run, "--policy", a.policy, {"idle", "random", "idm"},
+                  "AV policy: idle (always IDLE), random (uniform meta-actions), idm (every AV replaced by an "
+                  "IDM/MOBIL driver of the conservative preset, a careful reference; the scenario key "
+                  "av_driver \"idm\")");
   run->add_option("--video", a.video, "top-down video of every episode")->type_name("FILE.avi|FILE.mp4");
 
   auto* observe = app.add_subcommand("observe", "write what one AV observes");

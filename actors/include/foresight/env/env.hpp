@@ -8,6 +8,7 @@
 #include "foresight/env/reward.hpp"
 #include "foresight/sim/scenario.hpp"
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -71,6 +72,8 @@ class MultiAgentEnv {
   const EnvConfig& config() const { return config_; }
   const sim::Simulation& simulation() const { return sim_; }
   const sim::PolicyStepEvents& events() const { return *events_; }
+  /// Called after every simulation frame (videos); see Simulation::set_frame_callback.
+  void set_frame_callback(std::function<void(const sim::Road&)> callback) { sim_.set_frame_callback(std::move(callback)); }
 
   /// Frames in a stack: history_seconds * policy_frequency past frames plus the current one.
   int history_length() const { return history_; }

@@ -31,6 +31,9 @@ struct ScenarioConfig {
   bool randomize_delta = true;     ///< IDM exponent uniform in [3.5, 4.5] per HV (highway-env)
   std::vector<double> av_target_speeds{20, 25, 30};  ///< FASTER/SLOWER grid [m/s]
   double av_speed = 25.0;          ///< initial AV speed [m/s]
+  /// mdp: AVs follow meta-actions (highway-env's MDPVehicle); idm: every AV is an IDM/MOBIL
+  /// driver of the conservative preset that ignores the actions (a careful reference policy)
+  std::string av_driver = "mdp";
   // straight roads (highway, merge, exit)
   int lanes = 4;                   ///< highway lanes; merge/exit main lanes
   double speed_limit = 30.0;       ///< [m/s]
@@ -93,6 +96,10 @@ class Simulation {
                                   double probability, bool go_straight);
   void clear_intersection_vehicles();
   Vehicle make_hv(Vehicle v);
+  /// The AV as built (an MDP vehicle), or with av_driver "idm" the same vehicle as a
+  /// conservative IDM/MOBIL driver keeping its route and target speed.
+  Vehicle make_av(Vehicle v) const;
+  bool is_av(int id) const;
 
   ScenarioConfig config_;
   std::shared_ptr<RoadNetwork> network_;
