@@ -1,6 +1,7 @@
 #include "foresight/sim/road.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 namespace foresight::sim {
@@ -211,6 +212,41 @@ double Road::idm_acceleration(const Vehicle& p, int ego, int front) {
   return acc;
 }
 
+double Road::idm_acceleration_at(const Vehicle& p, int ego, int front, double d) {
+  if (ego < 0 || !entity(ego).is_vehicle()) return 0.0;
+  refresh_directions();
+  const Vehicle& e = entity(ego);
+  const double ego_target_speed = std::abs(not_zero(e.target_speed));
+  double acc = p.idm.comfort_acc_max * (1 - std::pow(std::max(e.speed, 0.0) / ego_target_speed, p.idm.delta));
+  if (front >= 0) {
+    const double ratio = desired_gap(p, ego, front) / not_zero(d);
+    acc -= p.idm.comfort_acc_max * (ratio * ratio);
+  }
+  return acc;
+}
+
+std::pair<int, double> Road::leader_on_next_lane(int i, double within) {
+  const Vehicle& v = vehicles_[i];
+  thread_local Route route;  // next_lane consumes the route: work on a copy (capacity reused)
+  route.assign(v.route.begin(), v.route.end());
+  const LaneIndex next = network_->next_lane(v.lane_index, &route, v.position);
+  if (next == v.lane_index || !next.valid()) return {-1, 0.0};
+  const Lane& cur = network_->lane(v.lane_index);
+  const double remaining = cur.length - lane_coords(network_->flat(v.lane_index))[i].s;
+  const Coord* c = lane_coords(network_->flat(next));
+  int best = -1;
+  double best_d = within;
+  for (int k = 0; k < entity_count(); ++k) {
+    if (k == i || !c[k].on) continue;
+    const double d = remaining + c[k].s;
+    if (d > 0 && d < best_d) {
+      best_d = d;
+      best = k;
+    }
+  }
+  return {best, best_d};
+}
+
 void Road::set_target_lane(Vehicle& v, const LaneIndex& lane) {
   if (lane == v.target_lane_index) return;
   if (lane.same_road(v.target_lane_index)) events_.lane_changes.push_back({v.id, v.target_lane_index, lane});
@@ -286,11 +322,18 @@ void Road::act_human(int i) {
   auto [front, rear] = neighbour_vehicles(i, v.lane_index);
   (void)rear;
   double acc = idm_acceleration(v, i, front);
+  if (v.idm.look_past_lane_end) {
+    // highway-env only sees vehicles on the current lane (and 5 m past its end): on short lanes
+    // (roundabout arcs, merge sections) a slow leader just past the end is invisible.
+    const double d_front = front >= 0 ? lane_distance(i, front) : std::numeric_limits<double>::infinity();
+    const auto [next_front, d_next] = leader_on_next_lane(i, d_front);
+    if (next_front >= 0) acc = std::min(acc, idm_acceleration_at(v, i, next_front, d_next));
+  }
   if (v.lane_index != v.target_lane_index) {
     const auto target_neighbours = neighbour_vehicles(i, v.target_lane_index);
     acc = std::min(acc, idm_acceleration(v, i, target_neighbours.first));
   }
-  v.acceleration = clip(acc, -v.idm.acc_max, v.idm.acc_max);
+  v.acceleration = clip(acc, -v.idm.brake_max, v.idm.acc_max);
 }
 
 void Road::change_lane_policy(int i) {
@@ -372,6 +415,7 @@ void Road::step_vehicle(Vehicle& v, double dt) {
   }
   v.heading += v.speed * std::sin(beta) / (v.length / 2) * dt;
   v.speed += v.acceleration * dt;
+  if (v.idm.no_reverse && v.kind == VehicleKind::kHuman && v.speed < 0) v.speed = 0;
   v.lane_index = network_->closest_lane_index(v.position, v.heading);
 }
 

@@ -20,7 +20,7 @@ std::shared_ptr<RoadNetwork> highway_network(const ScenarioConfig& c) {
 // obstacle.
 std::shared_ptr<RoadNetwork> merge_network(const ScenarioConfig& c) {
   auto net = std::make_shared<RoadNetwork>();
-  const double ends[4] = {150, 80, 80, 150};
+  const double ends[4] = {150, 80, 80, c.downstream_length};
   const double w = Lane::kDefaultWidth;
   using LT = LineType;
   for (int i = 0; i < c.lanes; ++i) {
@@ -146,6 +146,7 @@ std::shared_ptr<RoadNetwork> roundabout_network() {
       Lane l = Lane::circular(center, radii[lane], deg(phases[k][0]), deg(phases[k][1]), false);
       l.line_types[0] = lane == 0 ? LT::kContinuous : LT::kNone;
       l.line_types[1] = lane == 0 ? LT::kStriped : LT::kContinuous;
+      l.priority = 1;  // over the accesses (0); used only with right_of_way
       net->add_lane(ring[k][0], ring[k][1], l);
     }
   }
@@ -204,6 +205,7 @@ ScenarioConfig default_scenario_config(ScenarioKind kind) {
       c.n_avs = 4;
       c.n_hvs = 11;  // plus the merging HV
       c.approach_length = 200;
+      c.downstream_length = 1000;
       c.front_x = 290;
       c.gap_min = 24;
       c.gap_max = 34;
@@ -237,6 +239,7 @@ ScenarioConfig default_scenario_config(ScenarioKind kind) {
       c.n_hvs = 8;
       c.av_target_speeds = {0, 8, 16};
       c.av_speed = 8;
+      c.right_of_way = true;
       break;
   }
   return c;
@@ -260,6 +263,9 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
   }
   c.av_speed = s.number("av_speed", c.av_speed, 0, 40);
   c.av_driver = s.choice("av_driver", c.av_driver, {"mdp", "idm"});
+  c.idm_brake_limit = s.number("idm_brake_limit", c.idm_brake_limit, 1, 20);
+  c.idm_no_reverse = s.boolean("idm_no_reverse", c.idm_no_reverse);
+  c.idm_look_past_lane_end = s.boolean("idm_look_past_lane_end", c.idm_look_past_lane_end);
   switch (kind) {
     case ScenarioKind::kHighway:
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 200);
@@ -274,8 +280,11 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 100);
       c.lanes = s.integer("lanes", c.lanes, 1, 4);
       c.speed_limit = s.number("speed_limit", c.speed_limit, 1, 40);
-      if (kind == ScenarioKind::kMerge) c.approach_length = s.number("approach_length", c.approach_length, 0, 2000);
-      c.front_x = s.number("front_x", c.front_x, 0, kind == ScenarioKind::kMerge ? 455 : 395);
+      if (kind == ScenarioKind::kMerge) {
+        c.approach_length = s.number("approach_length", c.approach_length, 0, 2000);
+        c.downstream_length = s.number("downstream_length", c.downstream_length, 10, 10000);
+      }
+      c.front_x = s.number("front_x", c.front_x, 0, kind == ScenarioKind::kMerge ? 305 + c.downstream_length : 395);
       c.gap_min = s.number("gap_min", c.gap_min, 8, 200);
       c.gap_max = s.number("gap_max", c.gap_max, c.gap_min, 200);
       c.mission_position = s.number("mission_position", c.mission_position, 0, kind == ScenarioKind::kMerge ? 149 : 395);
@@ -301,6 +310,7 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
       break;
     case ScenarioKind::kRoundabout:
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 12);
+      c.right_of_way = s.boolean("right_of_way", c.right_of_way);
       break;
   }
   s.finish();
@@ -338,7 +348,14 @@ Vehicle Simulation::make_hv(Vehicle v) {
     v.idm.comfort_acc_min = -3;
   }
   if (config_.randomize_delta) v.idm.delta = rng_.uniform(3.5, 4.5);
+  apply_idm_departures(&v.idm);
   return v;
+}
+
+void Simulation::apply_idm_departures(IdmParams* idm) const {
+  idm->brake_max = config_.idm_brake_limit;
+  idm->no_reverse = config_.idm_no_reverse;
+  idm->look_past_lane_end = config_.idm_look_past_lane_end;
 }
 
 Vehicle Simulation::make_av(Vehicle v) const {
@@ -347,6 +364,7 @@ Vehicle Simulation::make_av(Vehicle v) const {
   h.route = std::move(v.route);
   h.behaviour = Behaviour::kConservative;
   behaviour_params(h.behaviour, &h.idm, &h.mobil);
+  apply_idm_departures(&h.idm);
   return h;
 }
 
@@ -522,6 +540,7 @@ void Simulation::build() {
       break;
     }
     case ScenarioKind::kRoundabout: {
+      road.set_regulated(c.right_of_way);
       const char* entries[4][3] = {{"ser", "ses", "nxs"}, {"ner", "nes", "sxs"}, {"eer", "ees", "wxs"}, {"wer", "wes", "exs"}};
       for (int k = 0; k < c.n_avs; ++k) {
         const LaneIndex li{net.find_node(entries[k][0]), net.find_node(entries[k][1]), 0};

@@ -90,6 +90,11 @@ class Road {
   /// IDM acceleration of `ego` behind `front` with the parameters of `params_of` (highway-env
   /// evaluates other vehicles with the deciding vehicle's own constants).
   double idm_acceleration(const Vehicle& params_of, int ego, int front);
+  /// The same with the gap `d` [m] (centre to centre along the lanes) given.
+  double idm_acceleration_at(const Vehicle& params_of, int ego, int front, double d);
+  /// Nearest vehicle ahead of vehicle i on the lane after its current one (route, else the
+  /// closest continuation) and its distance along the lanes, if closer than `within`.
+  std::pair<int, double> leader_on_next_lane(int i, double within);
   /// Signed distance along ego's current lane from ego to other [m].
   double lane_distance(int ego, int other);
   bool on_road(int i) const;

@@ -34,6 +34,11 @@ struct ScenarioConfig {
   /// mdp: AVs follow meta-actions (highway-env's MDPVehicle); idm: every AV is an IDM/MOBIL
   /// driver of the conservative preset that ignores the actions (a careful reference policy)
   std::string av_driver = "mdp";
+  // IDM departures from highway-env for every IDM/MOBIL driver of a scenario (HVs and idm AVs);
+  // highway-env's values are 6, false, false (the reference scenes use those).
+  double idm_brake_limit = 9.0;     ///< lower clip of the IDM command [m/s^2] (highway-env 6)
+  bool idm_no_reverse = true;       ///< IDM drivers stop at speed 0 instead of reversing
+  bool idm_look_past_lane_end = true;  ///< IDM also follows a leader on the next lane of the route
   // straight roads (highway, merge, exit)
   int lanes = 4;                   ///< highway lanes; merge/exit main lanes
   double speed_limit = 30.0;       ///< [m/s]
@@ -41,6 +46,7 @@ struct ScenarioConfig {
   double ego_spacing = 2.0;        ///< highway: AV spacing ratio of create_random
   double vehicles_density = 1.0;   ///< highway: HV density ratio
   double approach_length = 0.0;   ///< merge: main road length before x = 0 [m]
+  double downstream_length = 150.0;  ///< merge: main road length after the merge lane (highway-env 150) [m]
   double front_x = 200.0;          ///< merge/exit: x of the leading vehicle [m]
   double gap_min = 20.0, gap_max = 30.0;  ///< merge/exit: gap between consecutive vehicles [m]
   double hv_speed_min = 22.0, hv_speed_max = 27.0;  ///< merge: HV initial speed range [m/s]
@@ -50,6 +56,8 @@ struct ScenarioConfig {
   double mission_target_speed = 30.0;  ///< [m/s]
   // intersection
   double spawn_probability = 0.6;  ///< per policy step
+  // roundabout
+  bool right_of_way = false;       ///< roundabout: entering HVs yield to the ring (highway-env: no rule)
   int initial_vehicles = 10;       ///< spawn attempts before the episode
 };
 
@@ -100,6 +108,7 @@ class Simulation {
   /// conservative IDM/MOBIL driver keeping its route and target speed.
   Vehicle make_av(Vehicle v) const;
   bool is_av(int id) const;
+  void apply_idm_departures(IdmParams* idm) const;
 
   ScenarioConfig config_;
   std::shared_ptr<RoadNetwork> network_;

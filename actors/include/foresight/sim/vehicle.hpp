@@ -27,6 +27,11 @@ struct IdmParams {
   double time_wanted = 1.5;        ///< T [s]
   double delta = 4.0;              ///< velocity exponent
   double acc_max = 6.0;            ///< command clip [m/s^2]
+  // Departures from highway-env (its values are the defaults; the scenarios set them, see
+  // actors/README.md):
+  double brake_max = 6.0;          ///< lower command clip |a| [m/s^2] (highway-env: acc_max)
+  bool no_reverse = false;         ///< speed stays >= 0 (highway-env lets IDM reverse)
+  bool look_past_lane_end = false; ///< the leader may be on the next lane of the route
 };
 
 /// MOBIL parameters.
