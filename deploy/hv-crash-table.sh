@@ -3,9 +3,11 @@
 # episodes with an HV-only crash (two HVs, or an HV and an obstacle, no AV involved) when every AV
 # is a careful driver (`foresight-sim run --policy idm`: a conservative IDM/MOBIL vehicle), and
 # for reference C (%) of always-IDLE AVs with the mixed behaviour. Prints a Markdown table.
-# Usage: bash deploy/hv-crash-table.sh [EXTRA_JSON]
-#   EXTRA_JSON: {"<scenario>": {key: value}} merged into each scenario's section, e.g. the pre-fix
-#   values (docs/scenarios.md gives the "before" command). Environment: BUILD (build), EPISODES (100),
+# Usage: bash deploy/hv-crash-table.sh [before | EXTRA_JSON]
+#   before: the values before the fixes (highway-env's: IDM brake clip 6 m/s^2, IDM may reverse,
+#   IDM sees the current lane only, merge road ending 150 m after the merge lane, no right of way
+#   in the roundabout).
+#   EXTRA_JSON: {"<scenario>": {key: value}} merged into each scenario's section. Environment: BUILD (build), EPISODES (100),
 #   SEED (1000: episode e uses seed SEED+e), SCENARIOS, BEHAVIOURS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +17,10 @@ SEED=${SEED:-1000}
 SCENARIOS=${SCENARIOS:-"highway merge exit intersection roundabout"}
 BEHAVIOURS=${BEHAVIOURS:-"mixed aggressive moderate conservative"}
 EXTRA=${1:-"{}"}
+if [ "$EXTRA" = before ]; then
+  b='"idm_brake_limit": 6, "idm_no_reverse": false, "idm_look_past_lane_end": false'
+  EXTRA="{\"highway\": {$b}, \"merge\": {$b, \"downstream_length\": 150}, \"exit\": {$b}, \"intersection\": {$b}, \"roundabout\": {$b, \"right_of_way\": false}}"
+fi
 SIM=$BUILD/actors/foresight-sim
 [ -x "$SIM" ] || { echo "hv-crash-table: $SIM not built (cmake --build $BUILD --target foresight-sim)" >&2; exit 1; }
 echo "$EXTRA" | jq -e 'type == "object"' > /dev/null || { echo "hv-crash-table: EXTRA_KEYS_JSON must be a JSON object {\"<scenario>\": {key: value}}" >&2; exit 2; }

@@ -1,4 +1,5 @@
 // The five scenarios: where vehicles spawn, missions, determinism, independent AVs.
+#include "foresight/common/config.hpp"
 #include "foresight/sim/scenario.hpp"
 
 #include <gtest/gtest.h>
@@ -205,4 +206,49 @@ TEST(Behaviour, presetsMatchThePaperTable) {
   EXPECT_EQ(mobil.min_acc_gain, 0.4);
   EXPECT_EQ(idm.time_wanted, 3);
   EXPECT_EQ(idm.distance_wanted, 6 + 5.0);
+}
+
+TEST(Scenarios, idmDeparturesFromHighwayEnvAreConfigKeysAndReachEveryIdmDriver) {
+  auto cfg = default_scenario_config(ScenarioKind::kMerge);
+  EXPECT_EQ(cfg.downstream_length, 1000);
+  EXPECT_TRUE(default_scenario_config(ScenarioKind::kRoundabout).right_of_way);
+  cfg.av_driver = "idm";
+  Simulation sim(cfg);
+  for (const auto& v : sim.road().vehicles()) {
+    EXPECT_EQ(v.kind, VehicleKind::kHuman);  // the AVs too, as conservative IDM drivers
+    EXPECT_EQ(v.idm.brake_max, 9);
+    EXPECT_TRUE(v.idm.no_reverse);
+    EXPECT_TRUE(v.idm.look_past_lane_end);
+  }
+  nlohmann::json j = {{"idm_brake_limit", 6}, {"idm_no_reverse", false}, {"downstream_length", 150}};
+  const auto old = read_scenario_config(ScenarioKind::kMerge, ConfigSection(&j, "test"));
+  EXPECT_EQ(old.idm_brake_limit, 6);
+  EXPECT_FALSE(old.idm_no_reverse);
+  EXPECT_TRUE(old.idm_look_past_lane_end);
+  EXPECT_EQ(old.downstream_length, 150);
+  // the model's own defaults stay highway-env's (the reference scenes use them)
+  const IdmParams plain;
+  EXPECT_EQ(plain.brake_max, 6);
+  EXPECT_FALSE(plain.no_reverse);
+  EXPECT_FALSE(plain.look_past_lane_end);
+}
+
+TEST(Scenarios, mergeHumanDriversDoNotCrashAmongThemselvesBehindCarefulAvs) {
+  for (const char* behaviour : {"mixed", "aggressive"}) {
+    auto cfg = default_scenario_config(ScenarioKind::kMerge);
+    cfg.behaviour = behaviour;
+    cfg.av_driver = "idm";
+    Simulation sim(cfg);
+    for (uint64_t seed = 1000; seed < 1020; ++seed) {
+      sim.reset(seed);
+      std::vector<MetaAction> idle(sim.av_count(), MetaAction::kIdle);
+      while (!sim.done()) {
+        for (const auto& c : sim.step(idle.data()).frames.crashes) {
+          bool av = false;
+          for (int k = 0; k < sim.av_count(); ++k) av |= sim.av_id(k) == c.a || sim.av_id(k) == c.b;
+          EXPECT_TRUE(av) << behaviour << " seed " << seed << ": HVs " << c.a << " and " << c.b << " crashed";
+        }
+      }
+    }
+  }
 }
