@@ -5,7 +5,8 @@ add_library(foresight_sim
   src/vehicle.cpp
   src/road.cpp
   src/scenario.cpp
-  src/fixture.cpp)
+  src/fixture.cpp
+  src/rollout.cpp)
 target_include_directories(foresight_sim PUBLIC include)
 target_link_libraries(foresight_sim PUBLIC foresight_common)
 
@@ -22,6 +23,12 @@ add_library(foresight_env src/env/observation.cpp src/env/reward.cpp src/env/env
 target_include_directories(foresight_env PUBLIC include)
 target_link_libraries(foresight_env PUBLIC foresight_sim)
 target_link_libraries(foresight-sim PRIVATE foresight_env)
+
+# The safety prioritizer (paper Algorithms 2 and 3): TTC, the ego rollout's checks, Q-order action
+# selection. Torch-free and DDS-free; the look-ahead comes from predictor/ (foresight_predict_data).
+add_library(foresight_safety src/safety/ttc.cpp src/safety/prioritizer.cpp)
+target_include_directories(foresight_safety PUBLIC include)
+target_link_libraries(foresight_safety PUBLIC foresight_env foresight_predict_data)
 
 add_executable(foresight-monitor tools/monitor.cpp)
 target_link_libraries(foresight-monitor PRIVATE foresight_dds foresight_idl)

@@ -30,6 +30,8 @@ pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET GLOBAL hdf5)
 add_library(foresight_predict_data src/dataset.cpp src/h5_file.cpp)
 # The GP correction of the chain's K from kinematic predictions (k_correction.hpp).
 target_sources(foresight_predict_data PRIVATE src/k_correction.cpp)
+# Env tracks and their predictions (env_tracks.hpp), the safety prioritizer's look-ahead (look_ahead.hpp).
+target_sources(foresight_predict_data PRIVATE src/env_tracks.cpp src/look_ahead.cpp)
 target_include_directories(foresight_predict_data PUBLIC include)
 target_link_libraries(foresight_predict_data PUBLIC foresight_predictor foresight_env foresight_common nlohmann_json::nlohmann_json
                                              PRIVATE PkgConfig::HDF5)

@@ -25,6 +25,10 @@ if(FORESIGHT_BUILD_TESTS)
   target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
                                                       GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # The safety prioritizer's core (rollout, TTC, look-ahead, Algorithms 2 and 3): no torch, no DDS.
+  add_executable(foresight_safety_tests unit/test_safety.cpp)
+  target_link_libraries(foresight_safety_tests PRIVATE foresight_safety GTest::gtest GTest::gtest_main)
+  target_compile_definitions(foresight_safety_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   include(GoogleTest)
@@ -33,6 +37,8 @@ if(FORESIGHT_BUILD_TESTS)
   gtest_discover_tests(foresight_process_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
   gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(foresight_safety_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=warn")
 
   # The CLI end to end: replay a reference scene, bad input, a video of each scenario.
   add_test(NAME cli_sim COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_foresight_sim.sh

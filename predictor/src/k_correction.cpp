@@ -1,5 +1,6 @@
 #include "foresight/predictor/k_correction.hpp"
 
+#include "foresight/predictor/env_tracks.hpp"
 #include "foresight/predictor/gp_predictor.hpp"
 
 #include <algorithm>
@@ -76,32 +77,18 @@ KCorrection k_correction_from_env(const env::MultiAgentEnv& env, int agent, int 
   const int n = ec.observation.k_rows();
   const int* ids = env.k_row_ids(agent);
   const double now = env.simulation().time();
-  // The kinematic history holds at most history_seconds at no more than the simulation rate.
-  const int capacity = 2 + static_cast<int>(std::ceil(ec.observation.history_seconds * ec.scenario.simulation_frequency));
-  std::vector<env::KinematicSample> samples(static_cast<size_t>(capacity));
+  std::vector<double> times(static_cast<size_t>(steps));
+  for (int m = 0; m < steps; ++m) times[static_cast<size_t>(m)] = now + (m + 1) * interval;
 
   std::vector<RowFuture> rows(static_cast<size_t>(n));
+  EnvTrackReader reader;
   Track track;
-  std::vector<double> times;
+  std::vector<double> fine;
   for (int r = 0; r < n; ++r) {
     rows[r].vehicle_id = ids[r];
     if (ids[r] < 0) continue;
-    const int count = env.kinematic_track(ids[r], samples.data(), capacity);
-    if (count < 2) continue;  // no history to predict from yet
-    track.resize(static_cast<size_t>(count));
-    for (int i = 0; i < count; ++i) {
-      const env::KinematicSample& s = samples[static_cast<size_t>(i)];
-      track[static_cast<size_t>(i)] = KinematicState{s.t, s.x, s.y, s.v, s.psi};
-    }
-    // Sub-steps at the track's own interval, so that an integrating predictor does not take one
-    // Euler step per chain interval (1 s at the default policy rate).
-    const double dt = (track.back().t - track.front().t) / (count - 1);
-    const int sub = std::max(1, static_cast<int>(std::lround(interval / dt)));
-    times.resize(static_cast<size_t>(steps) * sub);
-    for (size_t j = 0; j < times.size(); ++j) times[j] = now + static_cast<double>(j + 1) * interval / sub;
-    const Track predicted = p.predict(track, times);
-    rows[r].states.resize(static_cast<size_t>(steps));
-    for (int m = 0; m < steps; ++m) rows[r].states[m] = predicted[static_cast<size_t>(m + 1) * sub - 1];
+    if (reader.read(env, ids[r], &track) < 2) continue;  // no history to predict from yet
+    predict_at(p, track, times, true, &rows[r].states, &fine);
   }
   return k_correction_from_futures(ec.observation, rows, steps);
 }

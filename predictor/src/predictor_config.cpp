@@ -14,6 +14,13 @@ GpHyperparameters read_hyperparameters(ConfigSection s, const GpHyperparameters&
   return h;
 }
 
+nlohmann::json to_json(const GpHyperparameters& h) {
+  return {{"linear_variance", h.linear_variance},
+          {"signal_variance", h.signal_variance},
+          {"length_scale", h.length_scale},
+          {"noise_variance", h.noise_variance}};
+}
+
 }  // namespace
 
 PredictorOptions read_predictor_options(ConfigSection section) {
@@ -63,6 +70,38 @@ PredictorOptions read_predictor_options(ConfigSection section) {
   }
   section.finish();
   return o;
+}
+
+nlohmann::json to_json(const PredictorOptions& o) {
+  const char* norm = o.gp.normalization == Normalization::kNone   ? "none"
+                     : o.gp.normalization == Normalization::kMean ? "mean"
+                                                                  : "mean-std";
+  const char* origin = o.gp.time_origin == TimeOrigin::kFirst  ? "first"
+                       : o.gp.time_origin == TimeOrigin::kMean ? "mean"
+                                                               : "absolute";
+  nlohmann::json j;
+  j["gp"] = {{"normalization", norm},
+             {"time_origin", origin},
+             {"alpha", o.gp.alpha},
+             {"jitter_initial", o.gp.jitter_initial},
+             {"jitter_max", o.gp.jitter_max}};
+  j["fit"] = {{"restarts", o.fit.restarts},
+              {"seed", o.fit.seed},
+              {"initial", to_json(o.fit.initial)},
+              {"lower", to_json(o.fit.bounds.lower)},
+              {"upper", to_json(o.fit.bounds.upper)},
+              {"memory", o.fit.lbfgs.memory},
+              {"max_iterations", o.fit.lbfgs.max_iterations},
+              {"gradient_tolerance", o.fit.lbfgs.gradient_tolerance},
+              {"function_tolerance", o.fit.lbfgs.function_tolerance}};
+  j["history"] = o.history;
+  nlohmann::json fixed = nlohmann::json::object();
+  if (o.speed) fixed["speed"] = to_json(*o.speed);
+  if (o.heading) fixed["heading"] = to_json(*o.heading);
+  if (o.x) fixed["x"] = to_json(*o.x);
+  if (o.y) fixed["y"] = to_json(*o.y);
+  if (!fixed.empty()) j["fixed"] = fixed;
+  return j;
 }
 
 }  // namespace foresight::predictor

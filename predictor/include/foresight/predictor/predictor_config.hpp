@@ -12,4 +12,8 @@ namespace foresight::predictor {
 /// ConfigError naming the file and key on a bad value. Calls section.finish().
 PredictorOptions read_predictor_options(ConfigSection section);
 
+/// The options as the JSON that read_predictor_options reads back to the same values (every key
+/// written; `fixed` only for the series that have fixed hyperparameters).
+nlohmann::json to_json(const PredictorOptions& options);
+
 }  // namespace foresight::predictor
