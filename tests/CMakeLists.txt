@@ -66,6 +66,9 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   add_executable(foresight_bench_sim bench/bench_sim.cpp)
   target_link_libraries(foresight_bench_sim PRIVATE foresight_env benchmark::benchmark)
   target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
+  # The safety prioritizer in an actor's policy step (VFN forward + checks + env.step): docs/safety.md.
+  add_executable(foresight_bench_safety bench/bench_safety.cpp)
+  target_link_libraries(foresight_bench_safety PRIVATE foresight_safety foresight_nets benchmark::benchmark)
 endif()
 
 add_subdirectory(learner)

@@ -350,6 +350,13 @@ TEST(SafetyPrioritizer, safeScoreIsTheDecayWeightedMeanOfThePerStepTtcs) {
   EXPECT_NEAR(c.safe_score, 6.775067750677507, 1e-9);
   EXPECT_NEAR(c.min_ttc, 5.0, 1e-9);
   EXPECT_TRUE(c.safe);
+  // a repeated check returns the kept result and its ttcs
+  const ActionCheck faster = p.check(e, 0, MetaAction::kFaster);
+  EXPECT_LT(faster.safe_score, c.safe_score);
+  EXPECT_NE(p.last_ttcs(), ttc);
+  const ActionCheck again = p.check(e, 0, MetaAction::kIdle);
+  EXPECT_EQ(again.safe_score, c.safe_score);
+  EXPECT_EQ(p.last_ttcs(), ttc);
 
   // the cap: 20 s ttcs count as 10 s; a threshold above the score makes it unsafe
   SafetyConfig strict = cs_config();

@@ -93,6 +93,7 @@ void SafetyPrioritizer::observe(const env::MultiAgentEnv& env, int agent) {
   AgentState& st = agents_[static_cast<size_t>(agent)];
   const double now = env.simulation().time();
   st.observed = true;
+  st.checked.fill(false);
   st.time = now;
   st.index = env.simulation().av_index(agent);
   if (st.index < 0) {
@@ -135,7 +136,22 @@ const std::vector<predictor::PerceivedFuture>& SafetyPrioritizer::futures(int ag
 }
 
 ActionCheck SafetyPrioritizer::check(const env::MultiAgentEnv& env, int agent, sim::MetaAction a) {
-  const AgentState& st = current(env, agent);
+  AgentState& st = current(env, agent);
+  const size_t m = weights_.size();
+  const size_t ak = static_cast<size_t>(a);
+  if (ak >= static_cast<size_t>(sim::kActionCount)) throw std::invalid_argument("safety prioritizer: not an action");
+  if (st.ttcs.size() != m * sim::kActionCount) st.ttcs.resize(m * sim::kActionCount);
+  if (st.checked[ak]) {
+    std::copy_n(st.ttcs.begin() + static_cast<std::ptrdiff_t>(ak * m), m, ttcs_.begin());
+    return st.checks[ak];
+  }
+  st.checked[ak] = true;
+  st.checks[ak] = evaluate(env, st, a);
+  std::copy_n(ttcs_.begin(), m, st.ttcs.begin() + static_cast<std::ptrdiff_t>(ak * m));
+  return st.checks[ak];
+}
+
+ActionCheck SafetyPrioritizer::evaluate(const env::MultiAgentEnv& env, const AgentState& st, sim::MetaAction a) {
   const size_t m = weights_.size();
   if (st.index < 0) {
     std::fill(ttcs_.begin(), ttcs_.end(), kNoCollision);

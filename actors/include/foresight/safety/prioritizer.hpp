@@ -78,7 +78,9 @@ class SafetyPrioritizer {
   /// stale predictions). An agent whose vehicle has left the road predicts nothing.
   void observe(const env::MultiAgentEnv& env, int agent);
   /// Algorithm 2 for action `a` of agent `agent`. An agent whose vehicle has left the road gets
-  /// {ttc_cap_s, infinity, safe}.
+  /// {ttc_cap_s, infinity, safe}. The result is kept until the next observation, so checking the
+  /// same action again (e.g. the proposed action, then choose()) costs nothing. A scene changed by
+  /// hand without a simulation step (tests) needs an explicit observe().
   ActionCheck check(const env::MultiAgentEnv& env, int agent, sim::MetaAction a);
   /// Algorithm 3: tries actions in `order` (first = preferred, a permutation of the 5 actions),
   /// takes the first safe one; if none is safe, the one with the highest safe_score (all 5 are then
@@ -108,9 +110,15 @@ class SafetyPrioritizer {
     double x = 0, y = 0, v = 0, psi = 0;  // the ego when observed
     int index = -1;                       // the ego's list index when observed, -1: not on the road
     std::vector<predictor::PerceivedFuture> futures;
+    // check() results of this observation, by action (a check is a function of the observed
+    // scene and the action only): choose() after check() re-uses them
+    std::array<ActionCheck, sim::kActionCount> checks{};
+    std::array<bool, sim::kActionCount> checked{};
+    std::vector<double> ttcs;  // kActionCount x M
   };
   void prepare(const env::MultiAgentEnv& env);
   AgentState& current(const env::MultiAgentEnv& env, int agent);
+  ActionCheck evaluate(const env::MultiAgentEnv& env, const AgentState& st, sim::MetaAction a);
 
   SafetyConfig config_;
   std::unique_ptr<predictor::LookAhead> look_ahead_;
