@@ -1,6 +1,7 @@
 // The safety prioritizer's cost in an actor's policy step (docs/safety.md "Cost"). The scene is
 // the `fast` observation preset on the highway with 3 AVs among 15 vehicles.
-//   BM_ActorStep/0: VFN forward for the 3 AVs (nets::QPolicy, untrained weights) + env.step.
+//   BM_ActorStep/0: VFN forward for the 3 AVs (nets::QPolicy, untrained weights) + env.step, the
+//                   actions those of /1 (its prioritizer runs with the clock stopped: same scenes).
 //   BM_ActorStep/1: the same + the prioritizer with the GP-indirect look-ahead checking EVERY
 //                   action of every AV (observe + 5 checks each; the worst case of Algorithm 3).
 //   BM_ActorStep/2: the same with the constant-speed look-ahead.
@@ -72,29 +73,30 @@ static void BM_ActorStep(benchmark::State& state) {
     }
     for (int k = 0; k < n; ++k) e.copy_vm_stack(k, stacks.data() + static_cast<size_t>(shape.stack_floats()) * k);
     policy.q_values(stacks.data(), n, q.data());
+    // Mode 0 chooses the same actions as mode 1 with the clock stopped, so that both drive the same
+    // scenes and the difference is the prioritizer alone.
+    if (mode == 0) state.PauseTiming();
     for (int k = 0; k < n; ++k) {
-      const float* qk = q.data() + static_cast<size_t>(shape.actions) * k;
-      if (mode == 0) {
-        actions[k] = static_cast<MetaAction>(std::max_element(qk, qk + shape.actions) - qk);
-        continue;
-      }
       if (e.agent(k).done) continue;
+      const float* qk = q.data() + static_cast<size_t>(shape.actions) * k;
       const auto order = safety::exploration_order(qk, 0.0, rng);
       prioritizer.observe(e, k);
       for (MetaAction a : order) {
         const safety::ActionCheck c = prioritizer.check(e, k, a);  // every action, the worst case
         unsafe += !c.safe;
       }
-      prioritizer.choose(e, k, order, &choice);  // reuses the observation
+      prioritizer.choose(e, k, order, &choice);  // reuses the observation and the checks
       actions[k] = choice.action;
       ++decisions;
     }
+    if (mode == 0) state.ResumeTiming();
     e.step(actions.data());
   }
   state.SetItemsProcessed(state.iterations());
-  if (decisions) state.counters["unsafe_per_decision"] = static_cast<double>(unsafe) / decisions;
-  state.SetLabel(mode == 0 ? "VFN + env.step" : mode == 1 ? "VFN + prioritizer(gp-indirect, 5 checks/AV) + env.step"
-                                                          : "VFN + prioritizer(cs, 5 checks/AV) + env.step");
+  state.counters["unsafe_per_decision"] = decisions ? static_cast<double>(unsafe) / decisions : 0.0;
+  state.SetLabel(mode == 0 ? "VFN + env.step (actions of /1, chosen off the clock)"
+                 : mode == 1 ? "VFN + prioritizer(gp-indirect, 5 checks/AV) + env.step"
+                             : "VFN + prioritizer(cs, 5 checks/AV) + env.step");
 }
 BENCHMARK(BM_ActorStep)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 

@@ -632,8 +632,8 @@ struct Outcome {
   int episodes_crashed = 0, av_crashes = 0, fallbacks = 0, masked = 0, decisions = 0;
 };
 
-Outcome run_highway(bool prioritized, const char* look_ahead, int episodes) {
-  env::MultiAgentEnv e(env::default_env_config(sim::ScenarioKind::kHighway));
+Outcome run_episodes(sim::ScenarioKind kind, bool prioritized, const char* look_ahead, int episodes) {
+  env::MultiAgentEnv e(env::default_env_config(kind));
   SafetyConfig cfg = cs_config();
   cfg.look_ahead = look_ahead;
   SafetyPrioritizer p(cfg);
@@ -668,9 +668,9 @@ Outcome run_highway(bool prioritized, const char* look_ahead, int episodes) {
 
 TEST(SafetyPrioritizer, highwayEpisodesCrashClearlyLessOftenThanPlainIdle) {
   const int n = 20;
-  const Outcome idle = run_highway(false, "cs", n);
-  const Outcome cs = run_highway(true, "cs", n);
-  const Outcome gp = run_highway(true, "gp-indirect", n);
+  const Outcome idle = run_episodes(sim::ScenarioKind::kHighway, false, "cs", n);
+  const Outcome cs = run_episodes(sim::ScenarioKind::kHighway, true, "cs", n);
+  const Outcome gp = run_episodes(sim::ScenarioKind::kHighway, true, "gp-indirect", n);
   auto report = [](const char* name, const Outcome& o) {
     std::printf("[ highway ] %-22s episodes with a crash %2d/20, AV crashes %3d, decisions %4d, masked %4d, fallbacks %3d\n",
                 name, o.episodes_crashed, o.av_crashes, o.decisions, o.masked, o.fallbacks);
@@ -683,6 +683,18 @@ TEST(SafetyPrioritizer, highwayEpisodesCrashClearlyLessOftenThanPlainIdle) {
   EXPECT_LE(2 * gp.av_crashes, idle.av_crashes);
   EXPECT_LT(cs.episodes_crashed, idle.episodes_crashed);
   EXPECT_LT(gp.episodes_crashed, idle.episodes_crashed);
+}
+
+TEST(SafetyPrioritizer, runsOnEveryScenario) {
+  // routes, ramps, arrivals and spawned vehicles (intersection): the prioritizer keeps working
+  for (auto kind : {sim::ScenarioKind::kMerge, sim::ScenarioKind::kExit, sim::ScenarioKind::kIntersection,
+                    sim::ScenarioKind::kRoundabout}) {
+    for (const char* la : {"cs", "gp-indirect"}) {
+      Outcome o;
+      ASSERT_NO_THROW(o = run_episodes(kind, true, la, 3)) << sim::scenario_names()[static_cast<int>(kind)];
+      EXPECT_GT(o.decisions, 0);
+    }
+  }
 }
 
 }  // namespace
