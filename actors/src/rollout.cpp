@@ -10,12 +10,15 @@ EgoRollout::EgoRollout(int steps, int frames_per_step, double dt, int samples_pe
     : steps_(steps), frames_per_step_(frames_per_step), samples_per_step_(samples_per_step), dt_(dt) {
   if (steps < 1) throw std::invalid_argument("ego rollout: steps must be at least 1, got " + std::to_string(steps));
   if (frames_per_step < 1) {
-    throw std::invalid_argument("ego rollout: frames per step must be at least 1, got " + std::to_string(frames_per_step));
+    throw std::invalid_argument("ego rollout: frames per step must be at least 1, got " +
+                                std::to_string(frames_per_step));
   }
-  if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("ego rollout: dt must be a positive number of seconds");
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("ego rollout: dt must be a positive number of seconds");
   if (samples_per_step < 1 || frames_per_step % samples_per_step != 0) {
-    throw std::invalid_argument("ego rollout: " + std::to_string(samples_per_step) + " samples per step do not divide " +
-                                std::to_string(frames_per_step) + " frames per step");
+    throw std::invalid_argument("ego rollout: " + std::to_string(samples_per_step) +
+                                " samples per step do not divide " + std::to_string(frames_per_step) +
+                                " frames per step");
   }
   poses_.resize(static_cast<size_t>(steps) * samples_per_step);
 }

@@ -8,7 +8,8 @@ namespace foresight::predictor {
 int EnvTrackReader::read(const env::MultiAgentEnv& env, int vehicle_id, Track* track) {
   const env::EnvConfig& ec = env.config();
   // The kinematic history holds at most history_seconds at no more than the simulation rate.
-  const int capacity = 2 + static_cast<int>(std::ceil(ec.observation.history_seconds * ec.scenario.simulation_frequency));
+  const int capacity =
+      2 + static_cast<int>(std::ceil(ec.observation.history_seconds * ec.scenario.simulation_frequency));
   if (samples_.size() < static_cast<size_t>(capacity)) samples_.resize(static_cast<size_t>(capacity));
   const int count = env.kinematic_track(vehicle_id, samples_.data(), capacity);
   track->resize(static_cast<size_t>(count));

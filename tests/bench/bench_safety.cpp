@@ -94,7 +94,7 @@ static void BM_ActorStep(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
   state.counters["unsafe_per_decision"] = decisions ? static_cast<double>(unsafe) / decisions : 0.0;
-  state.SetLabel(mode == 0 ? "VFN + env.step (actions of /1, chosen off the clock)"
+  state.SetLabel(mode == 0   ? "VFN + env.step (actions of /1, chosen off the clock)"
                  : mode == 1 ? "VFN + prioritizer(gp-indirect, 5 checks/AV) + env.step"
                              : "VFN + prioritizer(cs, 5 checks/AV) + env.step");
 }
@@ -111,7 +111,8 @@ static void BM_PrioritizerPerAgent(benchmark::State& state) {
   int k = 0, steps = 0;
   for (auto _ : state) {
     prioritizer.observe(e, k);
-    for (int a = 0; a < sim::kActionCount; ++a) benchmark::DoNotOptimize(prioritizer.check(e, k, static_cast<MetaAction>(a)));
+    for (int a = 0; a < sim::kActionCount; ++a)
+      benchmark::DoNotOptimize(prioritizer.check(e, k, static_cast<MetaAction>(a)));
     if (++k == e.agent_count()) {  // a new scene every round of agents
       state.PauseTiming();
       k = 0;
@@ -142,7 +143,8 @@ static void BM_Observe(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
   state.counters["perceived"] = static_cast<double>(prioritizer.futures(0).size());
-  state.SetLabel(gp ? "observe(gp-indirect) alone: the look-ahead of one AV" : "observe(cs) alone: the look-ahead of one AV");
+  state.SetLabel(gp ? "observe(gp-indirect) alone: the look-ahead of one AV"
+                    : "observe(cs) alone: the look-ahead of one AV");
 }
 BENCHMARK(BM_Observe)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 

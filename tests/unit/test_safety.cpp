@@ -131,7 +131,9 @@ void expect_rollout_matches_simulation(MetaAction action, double speed, int lane
   }
 }
 
-TEST(EgoRollout, idleOnAStraightLaneMatchesTheSimulation) { expect_rollout_matches_simulation(MetaAction::kIdle, 22.0, 1); }
+TEST(EgoRollout, idleOnAStraightLaneMatchesTheSimulation) {
+  expect_rollout_matches_simulation(MetaAction::kIdle, 22.0, 1);
+}
 TEST(EgoRollout, everyActionMatchesTheSimulationWithoutOtherVehicles) {
   for (MetaAction a : {MetaAction::kLaneLeft, MetaAction::kLaneRight, MetaAction::kFaster, MetaAction::kSlower}) {
     expect_rollout_matches_simulation(a, 26.0, 2);
@@ -207,7 +209,7 @@ BoxState box(double x, double y, double v, double psi = 0) { return BoxState{x, 
 TEST(Ttc, rearEndApproachIsTheGapOverTheClosingSpeed) {
   // gap bumper to bumper 30 - 5 = 25 m, closing 30 - 25 = 5 m/s
   EXPECT_DOUBLE_EQ(time_to_collision(box(0, 0, 30), box(30, 0, 25)), 5.0);
-  EXPECT_DOUBLE_EQ(time_to_collision(box(30, 0, 25), box(0, 0, 30)), 5.0);  // symmetric
+  EXPECT_DOUBLE_EQ(time_to_collision(box(30, 0, 25), box(0, 0, 30)), 5.0);            // symmetric
   EXPECT_DOUBLE_EQ(time_to_collision(box(100, 8, 20), box(117, 8, 0)), 12.0 / 20.0);  // a stopped car
   // the same on a road heading 30 degrees: the boxes are rotated, TTC is unchanged
   const double c = std::cos(0.5236), s = std::sin(0.5236);
@@ -302,7 +304,8 @@ TEST(LookAhead, gpUsesTheFittedDefaultsAndTheTrackHistory) {
   // the code's defaults are those of the committed fit (4 significant digits)
   const nlohmann::json fit = load_json_file(std::string(FORESIGHT_SOURCE_DIR) + "/predictor/config/look_ahead_gp.json");
   auto near = [](double a, double b) { return std::abs(a - b) <= 1e-3 * std::abs(b); };
-  for (const auto& [name, h] : {std::pair<const char*, predictor::GpHyperparameters>{"speed", *d.speed}, {"heading", *d.heading}}) {
+  for (const auto& [name, h] :
+       {std::pair<const char*, predictor::GpHyperparameters>{"speed", *d.speed}, {"heading", *d.heading}}) {
     const auto& f = fit.at("fixed").at(name);
     EXPECT_TRUE(near(h.linear_variance, f.at("linear_variance").get<double>())) << name;
     EXPECT_TRUE(near(h.signal_variance, f.at("signal_variance").get<double>())) << name;
@@ -333,8 +336,8 @@ TEST(LookAhead, gpUsesTheFittedDefaultsAndTheTrackHistory) {
 TEST(SafetyPrioritizer, safeScoreIsTheDecayWeightedMeanOfThePerStepTtcs) {
   env::MultiAgentEnv e(scene_config(1, 1));
   e.reset(2);
-  place(e, 0, 100, 1, 25);   // the ego, steady at 25 m/s (a grid speed)
-  place(e, 1, 150, 1, 20);   // 45 m bumper to bumper ahead, 5 m/s slower
+  place(e, 0, 100, 1, 25);  // the ego, steady at 25 m/s (a grid speed)
+  place(e, 1, 150, 1, 20);  // 45 m bumper to bumper ahead, 5 m/s slower
   ASSERT_NO_FATAL_FAILURE(expect_all_perceived(e, 0));
   SafetyPrioritizer p(cs_config());
   p.observe(e, 0);
@@ -435,14 +438,16 @@ TEST(SafetyPrioritizer, takesTheFirstSafeActionInQOrderAndMasksTheEarlierOnes) {
   EXPECT_FALSE(c.checks[1].safe);
   EXPECT_TRUE(c.checks[4].safe);
   // the first action safe: nothing masked
-  const SafeChoice d = p.choose(e, 0, {MetaAction::kLaneRight, MetaAction::kIdle, MetaAction::kSlower,
-                                       MetaAction::kLaneLeft, MetaAction::kFaster});
+  const SafeChoice d = p.choose(
+      e, 0,
+      {MetaAction::kLaneRight, MetaAction::kIdle, MetaAction::kSlower, MetaAction::kLaneLeft, MetaAction::kFaster});
   EXPECT_EQ(d.action, MetaAction::kLaneRight);
   EXPECT_TRUE(d.masked.empty());
   EXPECT_FALSE(d.fallback);
-  EXPECT_THROW(p.choose(e, 0, {MetaAction::kIdle, MetaAction::kIdle, MetaAction::kSlower, MetaAction::kLaneLeft,
-                               MetaAction::kFaster}),
-               std::invalid_argument);
+  EXPECT_THROW(
+      p.choose(e, 0,
+               {MetaAction::kIdle, MetaAction::kIdle, MetaAction::kSlower, MetaAction::kLaneLeft, MetaAction::kFaster}),
+      std::invalid_argument);
 }
 
 TEST(SafetyPrioritizer, fallbackTakesTheHighestSafeScoreWhenNothingIsSafe) {
@@ -522,7 +527,7 @@ TEST(ExplorationOrder, epsilonZeroIsTheQOrder) {
   const float q[5] = {0.5f, 2.0f, -1.0f, 2.0f, 0.0f};  // ties: the lower index first
   const auto order = exploration_order(q, 0.0, rng);
   EXPECT_EQ(order, (std::array<MetaAction, 5>{MetaAction::kIdle, MetaAction::kFaster, MetaAction::kLaneLeft,
-                                               MetaAction::kSlower, MetaAction::kLaneRight}));
+                                              MetaAction::kSlower, MetaAction::kLaneRight}));
 }
 
 TEST(ExplorationOrder, epsilonOneIsAUniformPermutation) {
@@ -672,8 +677,9 @@ TEST(SafetyPrioritizer, highwayEpisodesCrashClearlyLessOftenThanPlainIdle) {
   const Outcome cs = run_episodes(sim::ScenarioKind::kHighway, true, "cs", n);
   const Outcome gp = run_episodes(sim::ScenarioKind::kHighway, true, "gp-indirect", n);
   auto report = [](const char* name, const Outcome& o) {
-    std::printf("[ highway ] %-22s episodes with a crash %2d/20, AV crashes %3d, decisions %4d, masked %4d, fallbacks %3d\n",
-                name, o.episodes_crashed, o.av_crashes, o.decisions, o.masked, o.fallbacks);
+    std::printf(
+        "[ highway ] %-22s episodes with a crash %2d/20, AV crashes %3d, decisions %4d, masked %4d, fallbacks %3d\n",
+        name, o.episodes_crashed, o.av_crashes, o.decisions, o.masked, o.fallbacks);
   };
   report("IDLE", idle);
   report("prioritizer (cs)", cs);

@@ -60,12 +60,14 @@ void SafetyPrioritizer::prepare(const env::MultiAgentEnv& env) {
   const int m = static_cast<int>(std::lround(config_.horizon_s * sc.policy_frequency));
   if (m < 1) {
     throw std::invalid_argument("safety prioritizer: horizon_s " + std::to_string(config_.horizon_s) +
-                                " s is shorter than half a policy step at " + std::to_string(sc.policy_frequency) + " Hz");
+                                " s is shorter than half a policy step at " + std::to_string(sc.policy_frequency) +
+                                " Hz");
   }
   const int frames = sc.simulation_frequency / sc.policy_frequency;
   if (frames % config_.samples_per_step != 0) {
     throw std::invalid_argument("safety prioritizer: samples_per_step " + std::to_string(config_.samples_per_step) +
-                                " does not divide the " + std::to_string(frames) + " simulation frames of a policy step");
+                                " does not divide the " + std::to_string(frames) +
+                                " simulation frames of a policy step");
   }
   rollout_ = std::make_unique<sim::EgoRollout>(sim::EgoRollout::for_scenario(sc, m, config_.samples_per_step));
   policy_frequency_ = sc.policy_frequency;
@@ -85,8 +87,8 @@ void SafetyPrioritizer::prepare(const env::MultiAgentEnv& env) {
 
 void SafetyPrioritizer::observe(const env::MultiAgentEnv& env, int agent) {
   if (agent < 0 || agent >= env.agent_count()) {
-    throw std::invalid_argument("safety prioritizer: agent " + std::to_string(agent) + " out of range (the environment has " +
-                                std::to_string(env.agent_count()) + " agents)");
+    throw std::invalid_argument("safety prioritizer: agent " + std::to_string(agent) +
+                                " out of range (the environment has " + std::to_string(env.agent_count()) + " agents)");
   }
   prepare(env);
   if (agents_.size() < static_cast<size_t>(env.agent_count())) agents_.resize(static_cast<size_t>(env.agent_count()));
@@ -112,8 +114,8 @@ void SafetyPrioritizer::observe(const env::MultiAgentEnv& env, int agent) {
 
 SafetyPrioritizer::AgentState& SafetyPrioritizer::current(const env::MultiAgentEnv& env, int agent) {
   if (agent < 0 || agent >= env.agent_count()) {
-    throw std::invalid_argument("safety prioritizer: agent " + std::to_string(agent) + " out of range (the environment has " +
-                                std::to_string(env.agent_count()) + " agents)");
+    throw std::invalid_argument("safety prioritizer: agent " + std::to_string(agent) +
+                                " out of range (the environment has " + std::to_string(env.agent_count()) + " agents)");
   }
   bool fresh = static_cast<size_t>(agent) < agents_.size() && rollout_ &&
                env.config().scenario.policy_frequency == policy_frequency_ &&
@@ -168,8 +170,8 @@ ActionCheck SafetyPrioritizer::evaluate(const env::MultiAgentEnv& env, const Age
       const BoxState ego{p.x, p.y, p.psi, p.v, p.length, p.width};
       for (const predictor::PerceivedFuture& f : st.futures) {
         const predictor::KinematicState& s = f.states[j];
-        ttc = std::min(ttc, time_to_collision(ego, BoxState{s.x, s.y, s.psi, s.v, f.length, f.width},
-                                              config_.lateral_margin_m));
+        ttc = std::min(
+            ttc, time_to_collision(ego, BoxState{s.x, s.y, s.psi, s.v, f.length, f.width}, config_.lateral_margin_m));
       }
     }
     ttcs_[i] = ttc;
@@ -214,7 +216,9 @@ void SafetyPrioritizer::choose(const env::MultiAgentEnv& env, int agent,
   // Nothing is safe: the highest safe_score, the earlier in `order` on ties.
   size_t best = 0;
   for (size_t j = 1; j < order.size(); ++j) {
-    if (out->checks[static_cast<size_t>(order[j])].safe_score > out->checks[static_cast<size_t>(order[best])].safe_score) best = j;
+    if (out->checks[static_cast<size_t>(order[j])].safe_score >
+        out->checks[static_cast<size_t>(order[best])].safe_score)
+      best = j;
   }
   out->action = order[best];
   out->fallback = true;

@@ -5,12 +5,13 @@
 // each predicted policy step t+i, i = 1..M, ttc_i is the minimum TTC (ttc.hpp) between the ego's
 // predicted box and theirs, over the step's `samples_per_step` evenly spaced instants in
 // (t+i-1, t+i] (1: only at t+i, the paper's literal reading, which cannot see a contact before
-// t+1: the ego can pass through a stopped car between t and t+1). safe_score = sum_i w_i min(ttc_i, cap) / sum_i w_i with
-// w_i = decay^(i-1); the action is unsafe if safe_score < safe_th or any ttc_i < critical_th.
-// Algorithm 3 tries actions in the policy's order and takes the first safe one; if none is safe it
-// takes the one with the highest safe_score. The look-ahead runs once per agent and policy step
-// (observe); a check is one ego rollout plus M x vehicles box tests, and allocates nothing once
-// warm. Library foresight_safety (torch-free, DDS-free).
+// t+1: the ego can pass through a stopped car between t and t+1).
+// safe_score = sum_i w_i min(ttc_i, cap) / sum_i w_i with w_i = decay^(i-1); the action is unsafe
+// if safe_score < safe_th or any ttc_i < critical_th. Algorithm 3 tries actions in the policy's
+// order and takes the first safe one; if none is safe it takes the one with the highest
+// safe_score. The look-ahead runs once per agent and policy step (observe); a check is one ego
+// rollout plus (M x samples) x vehicles box tests, and allocates nothing once warm. One object per
+// thread (it keeps workspaces). Library foresight_safety (torch-free, DDS-free).
 #pragma once
 
 #include "foresight/common/config.hpp"
@@ -40,7 +41,7 @@ struct SafetyConfig {
   /// TTC instants per predicted policy step; ttc_i is their minimum. Must divide the frames per
   /// policy step (15 at 15/1 Hz: 1, 3, 5, 15). 5: every 0.2 s, the kinematic history's rate [-]
   int samples_per_step = 5;
-  std::string look_ahead = "cs";  ///< cs (Safe DQN) | gp-indirect (VFN)
+  std::string look_ahead = "cs";                                             ///< cs (Safe DQN) | gp-indirect (VFN)
   predictor::PredictorOptions gp = predictor::default_look_ahead_options();  ///< GP-indirect's options
 };
 
@@ -61,8 +62,8 @@ struct ActionCheck {
 
 struct SafeChoice {
   sim::MetaAction action = sim::MetaAction::kIdle;
-  std::vector<sim::MetaAction> masked;  ///< tried, unsafe, not taken, in the order tried
-  bool fallback = false;                ///< no action was safe: the highest safe_score was taken
+  std::vector<sim::MetaAction> masked;                  ///< tried, unsafe, not taken, in the order tried
+  bool fallback = false;                                ///< no action was safe: the highest safe_score was taken
   std::array<ActionCheck, sim::kActionCount> checks{};  ///< by action index; valid where `checked`
   std::array<bool, sim::kActionCount> checked{};
 };
@@ -86,7 +87,8 @@ class SafetyPrioritizer {
   /// takes the first safe one; if none is safe, the one with the highest safe_score (all 5 are then
   /// checked; ties go to the earlier in `order`). Throws std::invalid_argument if `order` is not a
   /// permutation.
-  SafeChoice choose(const env::MultiAgentEnv& env, int agent, const std::array<sim::MetaAction, sim::kActionCount>& order);
+  SafeChoice choose(const env::MultiAgentEnv& env, int agent,
+                    const std::array<sim::MetaAction, sim::kActionCount>& order);
   /// The same into `out`, reusing its buffers (no allocation once warm).
   void choose(const env::MultiAgentEnv& env, int agent, const std::array<sim::MetaAction, sim::kActionCount>& order,
               SafeChoice* out);

@@ -21,9 +21,9 @@ namespace foresight::safety {
 
 /// One vehicle at one instant (world frame).
 struct BoxState {
-  double x = 0, y = 0;  ///< centre [m]
-  double psi = 0;       ///< heading [rad]
-  double v = 0;         ///< speed along the heading [m/s]
+  double x = 0, y = 0;           ///< centre [m]
+  double psi = 0;                ///< heading [rad]
+  double v = 0;                  ///< speed along the heading [m/s]
   double length = 5, width = 2;  ///< [m]
 };
 

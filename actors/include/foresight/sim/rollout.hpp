@@ -17,9 +17,9 @@ namespace foresight::sim {
 
 /// The ego's state at one sample of the rollout.
 struct RolloutPose {
-  double x = 0, y = 0;  ///< centre, world frame [m]
-  double v = 0;         ///< speed [m/s]
-  double psi = 0;       ///< heading [rad]
+  double x = 0, y = 0;           ///< centre, world frame [m]
+  double v = 0;                  ///< speed [m/s]
+  double psi = 0;                ///< heading [rad]
   double length = 5, width = 2;  ///< [m]
 };
 
