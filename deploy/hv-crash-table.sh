@@ -6,7 +6,7 @@
 # Usage: bash deploy/hv-crash-table.sh [before | EXTRA_JSON]
 #   before: the values before the fixes (highway-env's: IDM brake clip 6 m/s^2, IDM may reverse,
 #   IDM sees the current lane only, merge road ending 150 m after the merge lane, no right of way
-#   in the roundabout).
+#   in the roundabout and exits from either ring lane, junction cars yielding inside the intersection).
 #   EXTRA_JSON: {"<scenario>": {key: value}} merged into each scenario's section. Environment: BUILD (build), EPISODES (100),
 #   SEED (1000: episode e uses seed SEED+e), SCENARIOS, BEHAVIOURS.
 set -euo pipefail
@@ -19,7 +19,7 @@ BEHAVIOURS=${BEHAVIOURS:-"mixed aggressive moderate conservative"}
 EXTRA=${1:-"{}"}
 if [ "$EXTRA" = before ]; then
   b='"idm_brake_limit": 6, "idm_no_reverse": false, "idm_look_past_lane_end": false'
-  EXTRA="{\"highway\": {$b}, \"merge\": {$b, \"downstream_length\": 150}, \"exit\": {$b}, \"intersection\": {$b}, \"roundabout\": {$b, \"right_of_way\": false}}"
+  EXTRA="{\"highway\": {$b}, \"merge\": {$b, \"downstream_length\": 150}, \"exit\": {$b}, \"intersection\": {$b, \"committed_keep_going\": false}, \"roundabout\": {$b, \"right_of_way\": false, \"exit_from_outer_lane\": false}}"
 fi
 SIM=$BUILD/actors/foresight-sim
 [ -x "$SIM" ] || { echo "hv-crash-table: $SIM not built (cmake --build $BUILD --target foresight-sim)" >&2; exit 1; }

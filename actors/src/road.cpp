@@ -103,6 +103,7 @@ void Road::clear() {
   objects_.clear();
   next_id_ = 0;
   regulated_ = false;
+  rules_ = RoadRules{};
   steps_ = 0;
   events_.clear();
   crashed_pairs_.clear();
@@ -255,8 +256,79 @@ void Road::set_target_lane(Vehicle& v, const LaneIndex& lane) {
 
 void Road::follow_road(Vehicle& v) {
   if (network_->lane(v.target_lane_index).after_end(v.position)) {
-    v.target_lane_index = network_->next_lane(v.target_lane_index, &v.route, v.position);
+    const int destination = v.route.empty() ? -1 : v.route.back().to;
+    LaneIndex next = network_->next_lane(v.target_lane_index, &v.route, v.position);
+    if (rules_.exit_from_nearest_lane && v.kind == VehicleKind::kHuman) skip_exit_if_on_wrong_lane(v, &next, destination);
+    v.target_lane_index = next;
   }
+}
+
+namespace {
+// The lane of road (from, to) nearest to the start of lane `into` (where a narrower road leaves).
+int nearest_lane_to(const RoadNetwork& net, int from, int to, const LaneIndex& into) {
+  const Vec2 start = net.lane({into.from, into.to, 0}).position(0, 0);
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int l = 0; l < net.lanes_on_road(from, to); ++l) {
+    const double d = net.lane({from, to, l}).distance(start);
+    if (d < best_d) {
+      best_d = d;
+      best = l;
+    }
+  }
+  return best;
+}
+}  // namespace
+
+int Road::exit_lane(const Vehicle& v, int lookahead) const {
+  const RoadNetwork& net = *network_;
+  LaneIndex prev = v.target_lane_index;
+  const int n = net.lanes_on_road(prev.from, prev.to);
+  if (n < 2) return -1;
+  size_t k = !v.route.empty() && v.route.front().same_road(prev) ? 1 : 0;
+  for (int j = 0; j < lookahead && k < v.route.size(); ++j, ++k) {
+    const LaneIndex& e = v.route[k];
+    if (e.from != prev.to) return -1;
+    const int m = net.lanes_on_road(e.from, e.to);
+    if (m < n) return nearest_lane_to(net, prev.from, prev.to, e);
+    if (m != n) return -1;
+    prev = e;
+  }
+  return -1;
+}
+
+void Road::skip_exit_if_on_wrong_lane(Vehicle& v, LaneIndex* next, int destination) const {
+  const LaneIndex cur = v.target_lane_index;
+  const int n = network_->lanes_on_road(cur.from, cur.to);
+  if (!next->valid() || n < 2 || network_->lanes_on_road(next->from, next->to) >= n) return;
+  if (nearest_lane_to(*network_, cur.from, cur.to, *next) == cur.id) return;
+  for (int to : network_->successors(cur.to)) {
+    if (to == next->to || network_->lanes_on_road(cur.to, to) != n) continue;
+    // go on along the road (once more round the ring) and take the exit next time
+    *next = {cur.to, to, cur.id};
+    v.route.clear();
+    v.route.push_back(*next);
+    if (destination >= 0) {
+      const auto path = network_->shortest_path(to, destination);
+      for (size_t k = 0; k + 1 < path.size(); ++k) v.route.push_back({path[k], path[k + 1], -1});
+    }
+    return;
+  }
+}
+
+bool Road::keep_to_exit_lane(int i) {
+  Vehicle& v = vehicles_[i];
+  if (v.lane_index != v.target_lane_index) return false;  // a change under way: MOBIL's abort rule
+  const int want = exit_lane(v, rules_.exit_lookahead);
+  if (want < 0) return false;
+  if (want == v.lane_index.id) return true;  // on the exit lane: stay
+  const LaneIndex side{v.lane_index.from, v.lane_index.to, v.lane_index.id + sign(want - v.lane_index.id)};
+  if (std::abs(v.speed) < 1 || !network_->lane(side).is_reachable_from(v.position)) return true;
+  const auto [new_preceding, new_following] = neighbour_vehicles(i, side);
+  if (idm_acceleration(v, new_following, i) < -v.mobil.max_braking_imposed) return true;
+  if (idm_acceleration(v, i, new_preceding) < -v.mobil.max_braking_imposed) return true;
+  set_target_lane(v, side);
+  return true;
 }
 
 double Road::steering_control(const Vehicle& v, const LaneIndex& target) const {
@@ -317,7 +389,7 @@ void Road::act_human(int i) {
   Vehicle& v = vehicles_[i];
   if (v.crashed) return;
   follow_road(v);
-  if (v.enable_lane_change) change_lane_policy(i);
+  if (v.enable_lane_change && !(rules_.exit_from_nearest_lane && keep_to_exit_lane(i))) change_lane_policy(i);
   v.steering = clip(steering_control(v, v.target_lane_index), -kMaxSteeringAngle, kMaxSteeringAngle);
   auto [front, rear] = neighbour_vehicles(i, v.lane_index);
   (void)rear;
@@ -495,7 +567,7 @@ void Road::plan_route_to(Vehicle& v, int destination) const {
   for (size_t k = 0; k + 1 < path.size(); ++k) v.route.push_back({path[k], path[k + 1], -1});
 }
 
-bool Road::is_conflict_possible(const Vehicle& a, const Vehicle& b) const {
+bool Road::is_conflict_possible(const Vehicle& a, double speed_a, const Vehicle& b, double speed_b) const {
   // constant-speed prediction along each route, 0.25 s steps up to 3 s
   const Route ra = a.route.empty() ? Route{a.lane_index} : a.route;
   const Route rb = b.route.empty() ? Route{b.lane_index} : b.route;
@@ -503,8 +575,8 @@ bool Road::is_conflict_possible(const Vehicle& a, const Vehicle& b) const {
   const double sb = network_->lane(b.lane_index).local_coordinates(b.position).s;
   for (int k = 1; k < 12; ++k) {
     const double t = 0.25 * k;
-    const auto [pa, ha] = network_->position_heading_along_route(ra, sa + a.speed * t, 0);
-    const auto [pb, hb] = network_->position_heading_along_route(rb, sb + b.speed * t, 0);
+    const auto [pa, ha] = network_->position_heading_along_route(ra, sa + speed_a * t, 0);
+    const auto [pb, hb] = network_->position_heading_along_route(rb, sb + speed_b * t, 0);
     if ((pb - pa).norm() > a.length) continue;
     if (has_corner_inside(pa, 1.5 * a.length, 0.9 * a.width, ha, pb, 1.5 * b.length, 0.9 * b.width, hb) ||
         has_corner_inside(pb, 1.5 * b.length, 0.9 * b.width, hb, pa, 1.5 * a.length, 0.9 * a.width, ha)) {
@@ -515,7 +587,10 @@ bool Road::is_conflict_possible(const Vehicle& a, const Vehicle& b) const {
 }
 
 void Road::enforce_road_rules() {
-  for (auto& v : vehicles_) {
+  was_yielding_.assign(vehicles_.size(), 0);
+  for (size_t k = 0; k < vehicles_.size(); ++k) {
+    Vehicle& v = vehicles_[k];
+    was_yielding_[k] = v.is_yielding;
     if (v.is_yielding) {
       if (v.yield_timer >= 0) {  // YIELD_DURATION 0 s: released at the next check
         v.target_speed = network_->lane(v.lane_index).speed_limit;
@@ -530,7 +605,15 @@ void Road::enforce_road_rules() {
     for (int j = i + 1; j < n; ++j) {
       Vehicle& a = vehicles_[i];
       Vehicle& b = vehicles_[j];
-      if (!is_conflict_possible(a, b)) continue;
+      // with yield_until_clear a vehicle that was yielding is predicted at the speed it resumes
+      // yield_until_clear: a vehicle that was yielding is predicted at the speed it resumes (its
+      // lane's speed limit), not at its slowed-down speed
+      auto speed = [&](int k) {
+        const Vehicle& v = vehicles_[k];
+        return rules_.yield_until_clear && was_yielding_[k] ? std::max(v.speed, network_->lane(v.lane_index).speed_limit)
+                                                            : v.speed;
+      };
+      if (!is_conflict_possible(a, speed(i), b, speed(j))) continue;
       const int pa = network_->lane(a.lane_index).priority, pb = network_->lane(b.lane_index).priority;
       Vehicle* yielding;
       if (pa > pb) {
@@ -539,6 +622,12 @@ void Road::enforce_road_rules() {
         yielding = &a;
       } else {  // the vehicle behind yields
         yielding = a.direction().dot(b.position - a.position) > b.direction().dot(a.position - b.position) ? &a : &b;
+      }
+      if (rules_.committed_keep_going) {
+        Vehicle* other = yielding == &a ? &b : &a;
+        if (network_->lane(yielding->lane_index).conflict_area && !network_->lane(other->lane_index).conflict_area) {
+          yielding = other;
+        }
       }
       if (yielding->kind == VehicleKind::kHuman) {
         yielding->target_speed = 0;

@@ -108,16 +108,19 @@ std::shared_ptr<RoadNetwork> intersection_network() {
     right.line_types[0] = LT::kNone;
     right.line_types[1] = LT::kContinuous;
     right.priority = priority;
+    right.conflict_area = true;
     net->add_lane("ir" + k, "il" + km1, right);
     Lane left = Lane::circular(rot({-left_turn_radius + lw / 2, left_turn_radius - lw / 2}), left_turn_radius,
                                angle + deg(0), angle + deg(-90), false, lw, 10);
     left.line_types[0] = left.line_types[1] = LT::kNone;
     left.priority = priority - 1;
+    left.conflict_area = true;
     net->add_lane("ir" + k, "il" + kp1, left);
     Lane straight = Lane::straight(rot({lw / 2, outer_distance}), rot({lw / 2, -outer_distance}), lw, 10);
     straight.line_types[0] = LT::kStriped;
     straight.line_types[1] = LT::kNone;
     straight.priority = priority;
+    straight.conflict_area = true;
     net->add_lane("ir" + k, "il" + kp2, straight);
     Lane out = Lane::straight(rot({outer_distance, lw / 2}), rot({access_length + outer_distance, lw / 2}), lw, 10);
     out.line_types[0] = LT::kNone;
@@ -232,6 +235,7 @@ ScenarioConfig default_scenario_config(ScenarioKind kind) {
       c.n_hvs = 0;  // spawned with spawn_probability instead
       c.av_target_speeds = {0, 4.5, 9};
       c.av_speed = 10;
+      c.committed_keep_going = true;
       break;
     case ScenarioKind::kRoundabout:
       c.duration = 11;
@@ -240,6 +244,7 @@ ScenarioConfig default_scenario_config(ScenarioKind kind) {
       c.av_target_speeds = {0, 8, 16};
       c.av_speed = 8;
       c.right_of_way = true;
+      c.exit_from_outer_lane = true;
       break;
   }
   return c;
@@ -307,10 +312,15 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
     case ScenarioKind::kIntersection:
       c.spawn_probability = s.number("spawn_probability", c.spawn_probability, 0, 1);
       c.initial_vehicles = s.integer("initial_vehicles", c.initial_vehicles, 0, 40);
+      c.committed_keep_going = s.boolean("committed_keep_going", c.committed_keep_going);
+      c.yield_until_clear = s.boolean("yield_until_clear", c.yield_until_clear);
       break;
     case ScenarioKind::kRoundabout:
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 12);
       c.right_of_way = s.boolean("right_of_way", c.right_of_way);
+      c.exit_from_outer_lane = s.boolean("exit_from_outer_lane", c.exit_from_outer_lane);
+      c.exit_lookahead = s.integer("exit_lookahead", c.exit_lookahead, 1, 8);
+      c.yield_until_clear = s.boolean("yield_until_clear", c.yield_until_clear);
       break;
   }
   s.finish();
@@ -514,6 +524,10 @@ void Simulation::build() {
     }
     case ScenarioKind::kIntersection: {
       road.set_regulated(true);
+      RoadRules rules;
+      rules.committed_keep_going = c.committed_keep_going;
+      rules.yield_until_clear = c.yield_until_clear;
+      road.set_rules(rules);
       for (int t = 0; t + 1 < c.initial_vehicles; ++t) {
         const double lon = c.initial_vehicles > 1 ? 80.0 * t / (c.initial_vehicles - 1) : 0.0;
         spawn_intersection_vehicle(lon, 1.0, 1.0, c.spawn_probability, false);
@@ -541,6 +555,11 @@ void Simulation::build() {
     }
     case ScenarioKind::kRoundabout: {
       road.set_regulated(c.right_of_way);
+      RoadRules rules;
+      rules.exit_from_nearest_lane = c.exit_from_outer_lane;
+      rules.exit_lookahead = c.exit_lookahead;
+      rules.yield_until_clear = c.yield_until_clear;
+      road.set_rules(rules);
       const char* entries[4][3] = {{"ser", "ses", "nxs"}, {"ner", "nes", "sxs"}, {"eer", "ees", "wxs"}, {"wer", "wes", "exs"}};
       for (int k = 0; k < c.n_avs; ++k) {
         const LaneIndex li{net.find_node(entries[k][0]), net.find_node(entries[k][1]), 0};

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <vector>
 
 using namespace foresight;
@@ -231,6 +233,54 @@ TEST(Scenarios, idmDeparturesFromHighwayEnvAreConfigKeysAndReachEveryIdmDriver) 
   EXPECT_EQ(plain.brake_max, 6);
   EXPECT_FALSE(plain.no_reverse);
   EXPECT_FALSE(plain.look_past_lane_end);
+}
+
+TEST(Scenarios, rightOfWayDeparturesAreScenarioKeysAndOffOnAPlainRoad) {
+  const auto rb = default_scenario_config(ScenarioKind::kRoundabout);
+  EXPECT_TRUE(rb.exit_from_outer_lane);
+  EXPECT_EQ(rb.exit_lookahead, 2);
+  EXPECT_FALSE(rb.yield_until_clear);
+  const auto is = default_scenario_config(ScenarioKind::kIntersection);
+  EXPECT_TRUE(is.committed_keep_going);
+  EXPECT_FALSE(is.yield_until_clear);
+  nlohmann::json j = {{"exit_from_outer_lane", false}, {"exit_lookahead", 3}, {"yield_until_clear", true}};
+  const auto c = read_scenario_config(ScenarioKind::kRoundabout, ConfigSection(&j, "test"));
+  EXPECT_FALSE(c.exit_from_outer_lane);
+  EXPECT_EQ(c.exit_lookahead, 3);
+  EXPECT_TRUE(c.yield_until_clear);
+  Simulation sim(rb);
+  EXPECT_TRUE(sim.road().rules().exit_from_nearest_lane);
+  Simulation sim_is(is);
+  EXPECT_TRUE(sim_is.road().rules().committed_keep_going);
+  // the reference scenes' Road keeps highway-env's rules
+  const RoadRules plain;
+  EXPECT_FALSE(plain.exit_from_nearest_lane || plain.committed_keep_going || plain.yield_until_clear);
+}
+
+TEST(Scenarios, roundaboutCarsLeaveTheRingFromTheOuterLaneOnly) {
+  auto cfg = default_scenario_config(ScenarioKind::kRoundabout);
+  cfg.av_driver = "idm";
+  Simulation sim(cfg);
+  const RoadNetwork& net = sim.road().network();
+  int exits = 0;
+  for (uint64_t seed = 0; seed < 10; ++seed) {
+    sim.reset(seed);
+    std::vector<MetaAction> idle(sim.av_count(), MetaAction::kIdle);
+    std::map<int, LaneIndex> last;
+    while (!sim.done()) {
+      sim.step(idle.data());
+      for (const auto& v : sim.road().vehicles()) {
+        auto it = last.find(v.id);
+        if (it != last.end() && net.lanes_on_road(it->second.from, it->second.to) == 2 &&
+            net.lanes_on_road(v.lane_index.from, v.lane_index.to) == 1 && net.node_name(v.lane_index.to).size() == 3) {
+          ++exits;
+          EXPECT_EQ(it->second.id, 1) << "vehicle " << v.id << " left the ring from the inner lane";
+        }
+        last[v.id] = v.lane_index;
+      }
+    }
+  }
+  EXPECT_GT(exits, 5);
 }
 
 TEST(Scenarios, mergeHumanDriversDoNotCrashAmongThemselvesBehindCarefulAvs) {

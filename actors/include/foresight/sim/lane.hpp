@@ -25,6 +25,7 @@ struct Lane {
   double speed_limit = 20.0;     // [m/s]
   int priority = 0;
   bool forbidden = false;  ///< other vehicles may not change lane into it
+  bool conflict_area = false;  ///< inside a junction (used only by RoadRules::committed_keep_going)
   LineType line_types[2] = {LineType::kStriped, LineType::kStriped};
 
   // straight and sine

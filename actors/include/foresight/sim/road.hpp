@@ -33,6 +33,23 @@ struct FrameEvents {
   }
 };
 
+/// Departures from highway-env's driving rules, all off by default (highway-env's behaviour, the
+/// reference scenes); the scenarios switch them on (actors/README.md, "Departures from highway-env").
+struct RoadRules {
+  /// An IDM/MOBIL driver leaves a road for a road with fewer lanes (a roundabout exit) only from
+  /// the lane nearest to it: within `exit_lookahead` roads of the exit it changes towards that
+  /// lane when the change is safe (MOBIL's safety criterion, no incentive needed), and on another
+  /// lane at the exit it goes on along its road and plans its route again.
+  bool exit_from_nearest_lane = false;
+  int exit_lookahead = 2;
+  /// Right of way: a vehicle on a conflict-area lane (Lane::conflict_area, inside a junction)
+  /// never yields to one outside it; the one outside yields instead.
+  bool committed_keep_going = false;
+  /// Right of way: a yielding vehicle is released only when no conflict is predicted at the speed
+  /// it will drive at once released (its lane's speed limit), not at its slowed-down speed.
+  bool yield_until_clear = false;
+};
+
 class Road {
  public:
   explicit Road(std::shared_ptr<const RoadNetwork> network);
@@ -108,6 +125,12 @@ class Road {
     regulation_frequency_ = frequency;
   }
 
+  void set_rules(const RoadRules& rules) { rules_ = rules; }
+  const RoadRules& rules() const { return rules_; }
+  /// With RoadRules::exit_from_nearest_lane: the lane id of v's current road from which its route
+  /// leaves for a road with fewer lanes within `lookahead` roads, or -1 if none.
+  int exit_lane(const Vehicle& v, int lookahead) const;
+
   FrameEvents& events() { return events_; }
   /// Drop cached lane coordinates and directions after moving or turning vehicles from outside
   /// act()/step().
@@ -125,13 +148,15 @@ class Road {
   double steering_control(const Vehicle& v, const LaneIndex& target) const;
   void change_lane_policy(int i);
   bool mobil(int i, const LaneIndex& lane);
+  bool keep_to_exit_lane(int i);
+  void skip_exit_if_on_wrong_lane(Vehicle& v, LaneIndex* next, int destination) const;
   double desired_gap(const Vehicle& params_of, int ego, int front) const;
   void set_target_lane(Vehicle& v, const LaneIndex& lane);
   void step_vehicle(Vehicle& v, double dt);
   void handle_collisions(int i, int j, double dt, const std::array<Vec2, 4>& corners_i,
                          const std::array<Vec2, 4>& corners_j);
   void enforce_road_rules();
-  bool is_conflict_possible(const Vehicle& a, const Vehicle& b) const;
+  bool is_conflict_possible(const Vehicle& a, double speed_a, const Vehicle& b, double speed_b) const;
   void record_crash(const Vehicle& a, int b_id);
 
   std::shared_ptr<const RoadNetwork> network_;
@@ -146,6 +171,7 @@ class Road {
   std::vector<Coord> cache_;
   int cache_stride_ = 0;
 
+  RoadRules rules_;
   bool regulated_ = false;
   int regulation_frequency_ = 2;
   long steps_ = 0;
@@ -164,6 +190,7 @@ class Road {
 
   FrameEvents events_;
   std::vector<uint64_t> crashed_pairs_;
+  std::vector<char> was_yielding_;  // enforce_road_rules scratch
 };
 
 /// MDPVehicle's speed_to_index: nearest grid index of `speed` (grid assumed uniform).

@@ -56,8 +56,19 @@ struct ScenarioConfig {
   double mission_target_speed = 30.0;  ///< [m/s]
   // intersection
   double spawn_probability = 0.6;  ///< per policy step
+  /// a vehicle inside the junction never yields to one outside it (highway-env: the rule may stop
+  /// it in the middle of the junction)
+  bool committed_keep_going = false;
+  /// intersection and roundabout right of way: a yielding vehicle waits until no conflict is
+  /// predicted at the speed it resumes (highway-env: at its slowed-down speed)
+  bool yield_until_clear = false;
   // roundabout
   bool right_of_way = false;       ///< roundabout: entering HVs yield to the ring (highway-env: no rule)
+  /// roundabout: IDM/MOBIL drivers leave the ring only from the outer lane, changing to it in the
+  /// last `exit_lookahead` arcs before their exit, else they go round once more (highway-env: from
+  /// either lane, across the outer one)
+  bool exit_from_outer_lane = false;
+  int exit_lookahead = 2;          ///< ring arcs [1, 8]
   int initial_vehicles = 10;       ///< spawn attempts before the episode
 };
 
