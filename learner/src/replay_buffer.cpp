@@ -22,6 +22,10 @@ ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& 
     : shape_(shape), config_(config), codec_(config.frame_value_max) {
   nets::plan_vfn(shape);  // validates the shape
   if (config.capacity < 1) throw std::invalid_argument("replay capacity must be >= 1");
+  if (!(config.crash_share >= 0.0 && config.crash_share <= 1.0))
+    throw std::invalid_argument("replay crash_share must be in [0, 1]");
+  if (config.crash_steps_before < 0) throw std::invalid_argument("replay crash_steps_before must be >= 0");
+  rebalance_ = config.crash_share > 0.0;
   frame_bytes_ = static_cast<size_t>(shape.frame_floats());
   const size_t cap = static_cast<size_t>(config.capacity);
   // Default-initialised: pages are committed by the OS only as frames are written.
@@ -31,6 +35,7 @@ ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& 
   leaves_ = 1;
   while (leaves_ < cap) leaves_ <<= 1;
   tree_.assign(2 * leaves_, 0.0);
+  crash_tree_.assign(2 * leaves_, 0.0);
   streams_.reserve(cap);
 }
 
@@ -39,7 +44,7 @@ size_t ReplayBuffer::bytes_for(const nets::NetworkShape& shape, int capacity) {
   while (leaves < static_cast<size_t>(capacity)) leaves <<= 1;
   const size_t cap = static_cast<size_t>(capacity);
   return cap * static_cast<size_t>(shape.frame_floats()) + cap * (sizeof(FrameMeta) + sizeof(TransMeta)) +
-         2 * leaves * sizeof(double) + cap * (sizeof(StreamState) + sizeof(uint64_t) + 2 * sizeof(void*));
+         4 * leaves * sizeof(double) + cap * (sizeof(StreamState) + sizeof(uint64_t) + 2 * sizeof(void*));
 }
 
 uint64_t ReplayBuffer::rejected() const {
@@ -55,27 +60,30 @@ ReplayStats ReplayBuffer::stats() const {
   s.frames = live_frames_;
   s.streams = streams_.size();
   s.bytes = bytes_for(shape_, config_.capacity);
+  s.crash_transitions = crash_live_;
+  s.sampled = sampled_;
+  s.crash_sampled = crash_sampled_;
   for (const FrameMeta& f : frames_) s.bytes += f.late_users.capacity() * sizeof(f.late_users[0]);
   return s;
 }
 
 PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, int action, float reward, bool done,
-                              bool unsafe) {
-  return push(stream, t, frame, frame_bytes_, action, reward, done, unsafe);
+                              bool unsafe, bool crashed) {
+  return push(stream, t, frame, frame_bytes_, action, reward, done, unsafe, crashed);
 }
 
 PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
-                              float reward, bool done, bool unsafe) {
-  return push_frame(stream, t, frame, nullptr, frame_floats, action, reward, done, unsafe);
+                              float reward, bool done, bool unsafe, bool crashed) {
+  return push_frame(stream, t, frame, nullptr, frame_floats, action, reward, done, unsafe, crashed);
 }
 
 PushResult ReplayBuffer::push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
-                                      float reward, bool done, bool unsafe) {
-  return push_frame(stream, t, nullptr, frame, frame_bytes, action, reward, done, unsafe);
+                                      float reward, bool done, bool unsafe, bool crashed) {
+  return push_frame(stream, t, nullptr, frame, frame_bytes, action, reward, done, unsafe, crashed);
 }
 
 PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, const uint8_t* encoded, size_t size,
-                                    int action, float reward, bool done, bool unsafe) {
+                                    int action, float reward, bool done, bool unsafe, bool crashed) {
   ++counters_.pushes;
   auto reject = [this](PushResult r) {
     ++counters_.rejected[static_cast<int>(r)];
@@ -100,16 +108,17 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
     if (t < st.last_t || (t == st.last_t && !unsafe && st.has_real)) return reject(PushResult::kBadStep);
   }
 
-  const TransitionInfo info{stream, t, action, reward, done, unsafe};
+  const TransitionInfo info{stream, t, action, reward, done, unsafe, crashed};
   const bool terminal = done || unsafe;
+  Link tr;
   if (it == streams_.end()) {
     const Link f = store_frame(frame, encoded, Link{});
-    const Link tr = store_transition(f, info, terminal);
-    streams_.emplace(stream, StreamState{t, f, unsafe ? Link{} : tr, !unsafe});
+    tr = store_transition(f, Link{}, info, terminal);
+    streams_.emplace(stream, StreamState{t, f, unsafe ? Link{} : tr, !unsafe, Link{}});
   } else {
     StreamState& st = it->second;
     if (t == st.last_t) {  // the real action and the masked unsafe ones of one step share a frame
-      const Link tr = store_transition(st.frame, info, terminal);
+      tr = store_transition(st.frame, unsafe ? Link{} : st.prev_real, info, terminal);
       frames_[st.frame.slot].late_users.emplace_back(tr.slot, tr.gen);
       if (!unsafe) {
         st.pending = tr;
@@ -126,10 +135,12 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
           ++counters_.orphaned;  // a step went missing: transition last_t has no next state
         }
       }
-      const Link tr = store_transition(f, info, terminal);
-      st = StreamState{t, f, unsafe ? Link{} : tr, !unsafe};
+      const Link prev_real = consecutive && st.has_real ? st.pending : Link{};
+      tr = store_transition(f, unsafe ? Link{} : prev_real, info, terminal);
+      st = StreamState{t, f, unsafe ? Link{} : tr, !unsafe, prev_real};
     }
   }
+  if (crashed) mark_before_crash(tr);
   if (streams_.size() > 2 * static_cast<size_t>(config_.capacity)) prune_streams();
   return PushResult::kStored;
 }
@@ -156,7 +167,7 @@ ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, const uint8_t* 
   return Link{slot, m.gen};
 }
 
-ReplayBuffer::Link ReplayBuffer::store_transition(Link frame, const TransitionInfo& info, bool ready) {
+ReplayBuffer::Link ReplayBuffer::store_transition(Link frame, Link prev, const TransitionInfo& info, bool ready) {
   const uint32_t slot = static_cast<uint32_t>(trans_head_ % config_.capacity);
   TransMeta& m = trans_[slot];
   if (m.gen != 0)
@@ -164,9 +175,11 @@ ReplayBuffer::Link ReplayBuffer::store_transition(Link frame, const TransitionIn
   m.gen = ++trans_head_;
   m.frame = frame;
   m.next = Link{};
+  m.prev = prev;
   m.info = info;
   m.ready = false;
   ++live_transitions_;
+  crash_live_ += info.crash;
   if (ready) make_ready(slot);
   return Link{slot, m.gen};
 }
@@ -175,7 +188,7 @@ void ReplayBuffer::make_ready(uint32_t slot) {
   TransMeta& m = trans_[slot];
   m.ready = true;
   ++sampleable_;
-  set_weight(slot, weight_of(m.info));
+  set_weight(tree_of(m.info), slot, weight_of(m.info));
 }
 
 void ReplayBuffer::invalidate(uint32_t slot) {
@@ -183,11 +196,26 @@ void ReplayBuffer::invalidate(uint32_t slot) {
   if (m.gen == 0) return;
   if (m.ready) {
     --sampleable_;
-    set_weight(slot, 0.0);
+    set_weight(tree_of(m.info), slot, 0.0);
   }
   m.ready = false;
   m.gen = 0;
   --live_transitions_;
+  crash_live_ -= m.info.crash;
+}
+
+void ReplayBuffer::mark_before_crash(Link crash) {
+  Link l = trans_[crash.slot].prev;
+  for (int k = 0; k < config_.crash_steps_before && trans_live(l); ++k) {
+    TransMeta& m = trans_[l.slot];
+    if (!m.info.crash) {
+      if (m.ready) set_weight(tree_of(m.info), l.slot, 0.0);
+      m.info.crash = true;
+      ++crash_live_;
+      if (m.ready) set_weight(tree_of(m.info), l.slot, weight_of(m.info));  // the weight may depend on it
+    }
+    l = m.prev;
+  }
 }
 
 double ReplayBuffer::weight_of(const TransitionInfo& info) const {
@@ -196,18 +224,23 @@ double ReplayBuffer::weight_of(const TransitionInfo& info) const {
   return (w > 0.0 && std::isfinite(w)) ? w : 0.0;
 }
 
-void ReplayBuffer::set_weight(uint32_t slot, double w) {
+void ReplayBuffer::set_weight(std::vector<double>& tree, uint32_t slot, double w) {
   size_t i = leaves_ + slot;
-  tree_[i] = w;
+  tree[i] = w;
   // Parents are recomputed from their children (not updated by deltas), so no drift accumulates.
-  for (i >>= 1; i >= 1; i >>= 1) tree_[i] = tree_[2 * i] + tree_[2 * i + 1];
+  for (i >>= 1; i >= 1; i >>= 1) tree[i] = tree[2 * i] + tree[2 * i + 1];
 }
 
 void ReplayBuffer::set_sampling_weight(std::function<double(const TransitionInfo&)> weight) {
   weight_ = std::move(weight);
+  std::fill(tree_.begin(), tree_.end(), 0.0);
+  std::fill(crash_tree_.begin(), crash_tree_.end(), 0.0);
   for (size_t s = 0; s < trans_.size(); ++s)
-    tree_[leaves_ + s] = (trans_[s].gen != 0 && trans_[s].ready) ? weight_of(trans_[s].info) : 0.0;
-  for (size_t i = leaves_ - 1; i >= 1; --i) tree_[i] = tree_[2 * i] + tree_[2 * i + 1];
+    if (trans_[s].gen != 0 && trans_[s].ready) tree_of(trans_[s].info)[leaves_ + s] = weight_of(trans_[s].info);
+  for (size_t i = leaves_ - 1; i >= 1; --i) {
+    tree_[i] = tree_[2 * i] + tree_[2 * i + 1];
+    crash_tree_[i] = crash_tree_[2 * i] + crash_tree_[2 * i + 1];
+  }
 }
 
 void ReplayBuffer::prune_streams() {
@@ -242,14 +275,41 @@ void ReplayBuffer::write_stack(Link last, float* out) const {
   }
 }
 
+uint32_t ReplayBuffer::draw(const std::vector<double>& tree, RandomStream& rng) const {
+  const double total = tree[1];
+  size_t i = 1;
+  for (int attempt = 0;; ++attempt) {
+    double u = rng.uniform() * total;
+    i = 1;
+    while (i < leaves_) {
+      const double left = tree[2 * i];
+      if (u < left) {
+        i = 2 * i;
+      } else {
+        u -= left;
+        i = 2 * i + 1;
+      }
+    }
+    // Rounding can walk into a zero-weight leaf at the right edge; draw again.
+    if (tree[i] > 0.0 || attempt > 64) break;
+  }
+  if (!(tree[i] > 0.0)) {  // pathological rounding: take the first leaf with weight
+    i = 1;
+    while (i < leaves_) i = tree[2 * i] > 0.0 ? 2 * i : 2 * i + 1;
+  }
+  return static_cast<uint32_t>(i - leaves_);
+}
+
 bool ReplayBuffer::sample(int batch, RandomStream& rng, Batch* out) const {
   if (batch < 1) throw std::invalid_argument("ReplayBuffer::sample: batch must be >= 1");
   if (out == nullptr) throw std::invalid_argument("ReplayBuffer::sample: null output");
-  const double total = tree_[1];
-  if (sampleable_ == 0 || !(total > 0.0)) {
+  // crash_tree_ holds weight only when re-balancing; then a draw picks its class first.
+  const double total = tree_[1], crash_total = crash_tree_[1];
+  if (sampleable_ == 0 || !(total > 0.0 || crash_total > 0.0)) {
     *out = Batch{};
     return false;
   }
+  const double share = !(crash_total > 0.0) ? 0.0 : !(total > 0.0) ? 1.0 : config_.crash_share;
   const size_t stack = static_cast<size_t>(shape_.stack_floats());
   out->shape = shape_;
   out->size = batch;
@@ -259,28 +319,11 @@ bool ReplayBuffer::sample(int batch, RandomStream& rng, Batch* out) const {
   out->rewards.resize(batch);
   out->dones.resize(batch);
   out->info.resize(batch);
+  uint64_t crash_drawn = 0;
   for (int b = 0; b < batch; ++b) {
-    size_t i = 1;
-    for (int attempt = 0;; ++attempt) {
-      double u = rng.uniform() * total;
-      i = 1;
-      while (i < leaves_) {
-        const double left = tree_[2 * i];
-        if (u < left) {
-          i = 2 * i;
-        } else {
-          u -= left;
-          i = 2 * i + 1;
-        }
-      }
-      // Rounding can walk into a zero-weight leaf at the right edge; draw again.
-      if (tree_[i] > 0.0 || attempt > 64) break;
-    }
-    if (!(tree_[i] > 0.0)) {  // pathological rounding: take the first leaf with weight
-      i = 1;
-      while (i < leaves_) i = tree_[2 * i] > 0.0 ? 2 * i : 2 * i + 1;
-    }
-    const TransMeta& m = trans_[i - leaves_];
+    const bool from_crash = share >= 1.0 || (share > 0.0 && rng.uniform() < share);
+    const TransMeta& m = trans_[draw(from_crash ? crash_tree_ : tree_, rng)];
+    crash_drawn += m.info.crash;
     const bool terminal = m.next.gen == 0;
     write_stack(m.frame, out->states.data() + b * stack);
     float* next = out->next_states.data() + b * stack;
@@ -293,6 +336,8 @@ bool ReplayBuffer::sample(int batch, RandomStream& rng, Batch* out) const {
     out->dones[b] = terminal ? 1.0f : 0.0f;
     out->info[b] = m.info;
   }
+  sampled_ += static_cast<uint64_t>(batch);
+  crash_sampled_ += crash_drawn;
   return true;
 }
 

@@ -7,7 +7,10 @@
 
 #include <cmath>
 #include <limits>
+#include <deque>
 #include <map>
+#include <set>
+#include <tuple>
 
 using namespace foresight;
 using namespace foresight::learner;
@@ -28,9 +31,31 @@ int code_at(const std::vector<float>& stacks, int b, int k) {
 }
 
 PushResult push(ReplayBuffer& r, uint64_t stream, int t, int code, bool done = false, bool unsafe = false,
-                int action = 1, float reward = 0.0f) {
+                int action = 1, float reward = 0.0f, bool crashed = false) {
   const std::vector<float> f = frame_of(code);
-  return r.push(stream, t, f.data(), action, reward, done, unsafe);
+  return r.push(stream, t, f.data(), action, reward, done, unsafe, crashed);
+}
+
+/// A crash step: terminal, crashed.
+PushResult push_crash(ReplayBuffer& r, uint64_t stream, int t, int code, int action = 1) {
+  return push(r, stream, t, code, /*done=*/true, false, action, -1.0f, /*crashed=*/true);
+}
+
+ReplayConfig rebalanced(int capacity, double crash_share, int crash_steps_before) {
+  ReplayConfig c{capacity, 1.0};
+  c.crash_share = crash_share;
+  c.crash_steps_before = crash_steps_before;
+  return c;
+}
+
+/// The crash flag of every sampleable transition, by (stream, t, unsafe), from many draws.
+std::map<std::tuple<uint64_t, int, bool>, bool> crash_flags(const ReplayBuffer& r, int draws, uint64_t seed) {
+  RandomStream rng(seed);
+  Batch b;
+  std::map<std::tuple<uint64_t, int, bool>, bool> flags;
+  if (!r.sample(draws, rng, &b)) return flags;
+  for (const TransitionInfo& info : b.info) flags[{info.stream, info.t, info.unsafe}] = info.crash;
+  return flags;
 }
 
 }  // namespace
@@ -286,4 +311,179 @@ TEST(ReplayBuffer, emptyAndGappedStreams) {
   }
   EXPECT_THROW(ReplayBuffer(kShape, ReplayConfig{0, 1.0}), std::invalid_argument);
   EXPECT_THROW(ReplayBuffer(kShape, ReplayConfig{4, 0.0}), std::invalid_argument);
+}
+
+TEST(ReplayBuffer, aCrashMarksItsStepAndTheStepsBeforeItInTheSameStream) {
+  // Generate: A and B interleaved, t=0..7, A crashes at t=7; C has a gap (t=3 lost) and crashes
+  // at t=5; D has a masked unsafe action (pushed before the real one) at t=1 and crashes at t=3.
+  ReplayBuffer r(kShape, rebalanced(128, 0.0, 3));
+  for (int t = 0; t < 8; ++t) {
+    ASSERT_EQ(t < 7 ? push(r, 0xA, t, 10 + t) : push_crash(r, 0xA, t, 10 + t), PushResult::kStored);
+    ASSERT_EQ(push(r, 0xB, t, 100 + t, t == 7), PushResult::kStored);
+  }
+  for (int t : {0, 1, 2, 4}) push(r, 0xC, t, 50 + t);
+  push_crash(r, 0xC, 5, 55);
+  push(r, 0xD, 0, 60);
+  push(r, 0xD, 1, 0, false, /*unsafe=*/true, 0, -5.0f);
+  push(r, 0xD, 1, 61);
+  push(r, 0xD, 2, 62);
+  push_crash(r, 0xD, 3, 63);
+  // Check: A t=4..7, C t=4..5 (the gap stops the walk), D t=0..3 without the unsafe one.
+  const std::set<std::tuple<uint64_t, int, bool>> want{
+      {0xA, 4, false}, {0xA, 5, false}, {0xA, 6, false}, {0xA, 7, false}, {0xC, 4, false}, {0xC, 5, false},
+      {0xD, 0, false}, {0xD, 1, false}, {0xD, 2, false}, {0xD, 3, false}};
+  const auto flags = crash_flags(r, 20000, 11);
+  EXPECT_EQ(flags.size(), r.sampleable());  // every sampleable transition was seen
+  for (const auto& [key, crash] : flags) EXPECT_EQ(crash, want.count(key) == 1) << std::hex << std::get<0>(key) << " t " << std::dec << std::get<1>(key);
+  EXPECT_EQ(r.crash_related(), want.size());  // C t=2 (orphaned, not sampleable) is not marked
+  EXPECT_EQ(r.stats().crash_transitions, want.size());
+
+  // crash_steps_before 0: only the crash step itself; a weight that depends on the mark sees it
+  // also for transitions marked after they became sampleable.
+  ReplayBuffer r0(kShape, rebalanced(64, 0.0, 0));
+  for (int t = 0; t < 4; ++t) push(r0, 1, t, 10 + t);
+  push_crash(r0, 1, 4, 14);
+  EXPECT_EQ(r0.crash_related(), 1u);
+  ReplayBuffer r5(kShape, rebalanced(64, 0.0, 5));
+  r5.set_sampling_weight([](const TransitionInfo& info) { return info.crash ? 1.0 : 0.0; });
+  for (int t = 0; t < 10; ++t) push(r5, 1, t, 10 + t);
+  push(r5, 2, 0, 20, /*done=*/true);
+  push_crash(r5, 1, 10, 20);
+  EXPECT_EQ(r5.crash_related(), 6u);
+  RandomStream rng(12);
+  Batch b;
+  ASSERT_TRUE(r5.sample(500, rng, &b));
+  std::set<int> ts;
+  for (const TransitionInfo& info : b.info) {
+    EXPECT_TRUE(info.crash);
+    EXPECT_EQ(info.stream, 1u);
+    ts.insert(info.t);
+  }
+  EXPECT_EQ(ts, (std::set<int>{5, 6, 7, 8, 9, 10}));
+}
+
+TEST(ReplayBuffer, rebalancedSamplingDrawsTheConfiguredCrashShare) {
+  // Generate: 2,000 one-step episodes, 100 of them (5 %) crashes; half of the others take action 4.
+  auto fill = [](ReplayBuffer& r, bool crash_flags_on) {
+    for (int i = 0; i < 2000; ++i) {
+      const bool crash = i % 20 == 7;
+      if (crash && crash_flags_on)
+        push_crash(r, static_cast<uint64_t>(i), 0, i % 250, 2);
+      else
+        push(r, static_cast<uint64_t>(i), 0, i % 250, true, false, i % 2 ? 4 : 1);
+    }
+  };
+  auto share_of = [](const ReplayBuffer& r, uint64_t seed, int* fours_of_rest = nullptr) {
+    RandomStream rng(seed);
+    Batch b;
+    int crash = 0, rest = 0, fours = 0;
+    for (int k = 0; k < 20; ++k) {
+      EXPECT_TRUE(r.sample(1000, rng, &b));
+      for (int i = 0; i < b.size; ++i) {
+        EXPECT_EQ(b.info[i].crash, b.info[i].stream % 20 == 7);
+        crash += b.info[i].crash;
+        rest += !b.info[i].crash;
+        fours += !b.info[i].crash && b.actions[i] == 4;
+      }
+    }
+    if (fours_of_rest != nullptr) *fours_of_rest = fours * 10000 / std::max(rest, 1);  // per 10,000
+    return crash / 20000.0;
+  };
+  // Check: 30 % of 20,000 draws within 4 binomial standard deviations (0.0032 each)
+  const double tol = 4 * std::sqrt(0.3 * 0.7 / 20000);
+  ReplayBuffer r(kShape, rebalanced(4096, 0.3, 3));
+  fill(r, true);
+  EXPECT_EQ(r.crash_related(), 100u);
+  EXPECT_NEAR(share_of(r, 21), 0.3, tol);
+  EXPECT_EQ(r.stats().sampled, 20000u);
+  EXPECT_NEAR(static_cast<double>(r.stats().crash_sampled) / 20000.0, 0.3, tol);
+  // The sampling weight still applies within each class: of the others, 900 take action 4 (weight
+  // 3) and 1,000 action 1 (weight 1), P(action 4 | not crash) = 2700/3700.
+  r.set_sampling_weight([](const TransitionInfo& info) { return info.action == 4 ? 3.0 : 1.0; });
+  int fours = 0;
+  EXPECT_NEAR(share_of(r, 22, &fours), 0.3, tol);
+  EXPECT_NEAR(fours / 10000.0, 2700.0 / 3700.0, 4 * std::sqrt(0.73 * 0.27 / 14000));
+  // A class without weight is never drawn: all from the other one.
+  r.set_sampling_weight([](const TransitionInfo& info) { return info.crash ? 0.0 : 1.0; });
+  EXPECT_EQ(share_of(r, 23), 0.0);
+  r.set_sampling_weight([](const TransitionInfo& info) { return info.crash ? 1.0 : 0.0; });
+  EXPECT_EQ(share_of(r, 24), 1.0);
+
+  // crash_share 0: proportional over everything (5 %), draw for draw what a buffer without
+  // crash flags gives.
+  const double tol0 = 4 * std::sqrt(0.05 * 0.95 / 20000);
+  ReplayBuffer r0(kShape, rebalanced(4096, 0.0, 3));
+  ReplayBuffer plain(kShape, ReplayConfig{4096, 1.0});
+  fill(r0, true);
+  fill(plain, false);
+  EXPECT_NEAR(share_of(r0, 25), 0.05, tol0);
+  RandomStream ra(26), rb(26);
+  Batch ba, bb;
+  ASSERT_TRUE(r0.sample(5000, ra, &ba));
+  ASSERT_TRUE(plain.sample(5000, rb, &bb));
+  for (int i = 0; i < ba.size; ++i) ASSERT_EQ(ba.info[i].stream, bb.info[i].stream) << i;
+  EXPECT_THROW(ReplayBuffer(kShape, rebalanced(16, 1.5, 3)), std::invalid_argument);
+  EXPECT_THROW(ReplayBuffer(kShape, rebalanced(16, -0.1, 3)), std::invalid_argument);
+  EXPECT_THROW(ReplayBuffer(kShape, rebalanced(16, 0.3, -1)), std::invalid_argument);
+}
+
+TEST(ReplayBuffer, evictingCrashRelatedTransitionsKeepsBothTreesConsistent) {
+  // Generate: capacity 64; episodes of 5 to 9 steps from 3 interleaved streams, every third one
+  // crashing, far past the capacity, then only safe episodes until every crash is evicted. After
+  // each push: only live, sampleable transitions are drawn, with the right mark.
+  ReplayBuffer r(kShape, rebalanced(64, 0.5, 3));
+  std::deque<std::pair<uint64_t, int>> live;  // the last 64 transitions pushed (FIFO eviction)
+  std::map<std::pair<uint64_t, int>, bool> crash;  // what should be crash-related
+  std::set<std::pair<uint64_t, int>> ready;         // terminal or with its next frame pushed
+  RandomStream rng(31);
+  Batch b;
+  uint64_t episode = 0;
+  auto check = [&] {
+    size_t want_crash = 0;
+    std::set<std::pair<uint64_t, int>> alive(live.begin(), live.end());
+    for (const auto& k : live) want_crash += crash[k];
+    ASSERT_EQ(r.crash_related(), want_crash);
+    ASSERT_EQ(r.size(), live.size());
+    if (!r.sample(64, rng, &b)) return;
+    for (const TransitionInfo& info : b.info) {
+      const std::pair<uint64_t, int> key(info.stream, info.t);
+      ASSERT_EQ(alive.count(key), 1u) << "a dead slot was sampled";
+      ASSERT_EQ(ready.count(key), 1u) << "a transition without its next state was sampled";
+      ASSERT_EQ(info.crash, crash[key]);
+    }
+  };
+  auto run_episodes = [&](int n, bool crashes) {
+    std::vector<int> len(3), t(3, 0);
+    std::vector<uint64_t> id(3);
+    for (int s = 0; s < 3; ++s) {
+      len[s] = 5 + static_cast<int>(episode % 5);
+      id[s] = ++episode;
+    }
+    for (int done = 0; done < n;) {
+      for (int s = 0; s < 3; ++s) {
+        const bool last = t[s] == len[s] - 1;
+        const bool crashed = crashes && last && id[s] % 3 == 0;
+        ASSERT_EQ(push(r, id[s], t[s], static_cast<int>(id[s] % 200), last, false, 1, 0.0f, crashed), PushResult::kStored);
+        live.emplace_back(id[s], t[s]);
+        if (t[s] > 0) ready.emplace(id[s], t[s] - 1);
+        if (last) ready.emplace(id[s], t[s]);
+        if (live.size() > 64) live.pop_front();
+        if (crashed)
+          for (int k = 0; k <= 3 && t[s] - k >= 0; ++k) crash[{id[s], t[s] - k}] = true;
+        check();
+        if (++t[s] == len[s]) {
+          t[s] = 0;
+          len[s] = 5 + static_cast<int>(episode % 5);
+          id[s] = ++episode;
+          ++done;
+        }
+      }
+    }
+  };
+  run_episodes(120, true);
+  EXPECT_GT(r.crash_related(), 0u);
+  run_episodes(30, false);
+  EXPECT_EQ(r.crash_related(), 0u);
+  ASSERT_TRUE(r.sample(500, rng, &b));
+  for (const TransitionInfo& info : b.info) EXPECT_FALSE(info.crash);
 }

@@ -2,6 +2,10 @@
 // only links (slot + generation) to its frame and to the next one; history stacks are rebuilt at
 // sampling time by following per-stream links backwards, as DQN/Ape-X replay does. Eviction is
 // FIFO; a link whose slot has been overwritten is detected by its generation and never followed.
+// Re-balanced replay (Toghi et al. 2021): a push flagged `crashed` marks its transition and the
+// `crash_steps_before` real transitions before it in the same stream (consecutive t) as
+// crash-related; with `crash_share` s > 0 each draw comes from the crash-related ones with
+// probability s (from the others with 1 - s), each class through its own sum tree.
 // Not thread-safe: the learner process serialises pushes and samples.
 #pragma once
 
@@ -26,6 +30,10 @@ namespace foresight::learner {
 struct ReplayConfig {
   int capacity = 8000;            ///< transitions (and frame slots) kept; paper default 8,000
   double frame_value_max = 1.0;   ///< the frame codec's value_max (ObservationConfig::frame_value_max)
+  /// Probability that a draw comes from the crash-related transitions (if there are any), in
+  /// [0, 1]; 0: one draw proportional to the sampling weight over every transition.
+  double crash_share = 0;
+  int crash_steps_before = 3;     ///< real steps before a crash step marked crash-related, >= 0
 };
 
 /// What a sampling-weight function sees of a transition.
@@ -36,6 +44,7 @@ struct TransitionInfo {
   float reward;
   bool done;
   bool unsafe;  ///< the safety prioritizer's masked action (stored as terminal)
+  bool crash;   ///< crash-related: a crash step or one of the crash_steps_before real steps before it
 };
 
 /// A sampled minibatch, row-major. states/next_states: size x frames x [C][H][W] (the layout
@@ -65,32 +74,40 @@ struct ReplayStats {
   size_t frames = 0;            ///< live frames
   size_t streams = 0;           ///< streams with a live latest frame
   size_t bytes = 0;             ///< memory reserved by the buffer (frames + metadata)
+  size_t crash_transitions = 0;  ///< live crash-related transitions
+  uint64_t sampled = 0;          ///< transitions drawn by sample()
+  uint64_t crash_sampled = 0;    ///< of which crash-related
 };
 
 class ReplayBuffer {
  public:
-  /// Throws std::invalid_argument for an invalid shape, capacity < 1 or frame_value_max <= 0.
+  /// Throws std::invalid_argument for an invalid shape, capacity < 1, frame_value_max <= 0,
+  /// crash_share outside [0, 1] or crash_steps_before < 0.
   ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& config = {});
 
   /// Stores the observation s_t of `stream` with the action taken and the reward received at
   /// s_t. Transition t becomes sampleable when frame t+1 of the same stream arrives, or at once
   /// if `done` or `unsafe` (no next state). Pushes of one stream must come in step order; several
   /// pushes at the same t (the real action plus masked unsafe ones) share one stored frame, the
-  /// frame of the first. A rejected push changes nothing but the counters.
+  /// frame of the first. `crashed` (the AV crashed on this step): the transition and the
+  /// crash_steps_before real transitions before it in the stream become crash-related. A
+  /// rejected push changes nothing but the counters.
   PushResult push(uint64_t stream, int t, const float* frame, int action, float reward, bool done,
-                  bool unsafe);
+                  bool unsafe, bool crashed = false);
   /// Same, checking that the frame has `frame_floats` = C*H*W floats.
   PushResult push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
-                  float reward, bool done, bool unsafe);
+                  float reward, bool done, bool unsafe, bool crashed = false);
   /// Same with a frame already encoded by codec() (the actor's bytes, as they arrive): stored as
   /// it is, `frame_bytes` must be C*H*W.
   PushResult push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
-                          float reward, bool done, bool unsafe);
+                          float reward, bool done, bool unsafe, bool crashed = false);
   const FrameCodec& codec() const { return codec_; }
 
   /// Draws `batch` transitions with replacement, with probability proportional to the sampling
-  /// weight (uniform by default). Returns false (and leaves `out` empty) when nothing is
-  /// sampleable. Throws std::invalid_argument for batch < 1.
+  /// weight (uniform by default); with crash_share s > 0, first the class (crash-related with
+  /// probability s while both classes have weight), then proportional to the weight within it.
+  /// Returns false (and leaves `out` empty) when nothing is sampleable. Throws
+  /// std::invalid_argument for batch < 1. Counts the draws (stats().sampled, crash_sampled).
   bool sample(int batch, RandomStream& rng, Batch* out) const;
 
   /// Unnormalised sampling probability of a transition, evaluated once when it becomes
@@ -100,6 +117,7 @@ class ReplayBuffer {
 
   size_t size() const { return live_transitions_; }
   size_t sampleable() const { return sampleable_; }
+  size_t crash_related() const { return crash_live_; }
   int capacity() const { return config_.capacity; }
   const nets::NetworkShape& shape() const { return shape_; }
   uint64_t rejected() const;
@@ -122,6 +140,7 @@ class ReplayBuffer {
     uint64_t gen = 0;
     Link frame;
     Link next;  ///< frame t+1; none for terminal/unsafe
+    Link prev;  ///< the real transition at t-1 of the same stream; none across a gap
     TransitionInfo info{};
     bool ready = false;
   };
@@ -130,18 +149,25 @@ class ReplayBuffer {
     Link frame;    ///< the frame of last_t
     Link pending;  ///< the real (not unsafe) transition at last_t, if any
     bool has_real;
+    Link prev_real;  ///< the real transition at last_t - 1, if consecutive
   };
 
   bool frame_live(const Link& l) const { return l.gen != 0 && frames_[l.slot].gen == l.gen; }
   bool trans_live(const Link& l) const { return l.gen != 0 && trans_[l.slot].gen == l.gen; }
   /// One of f32 (encoded here) or u8 (stored as it is) holds the frame of `size` values.
   PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, size_t size, int action,
-                        float reward, bool done, bool unsafe);
+                        float reward, bool done, bool unsafe, bool crashed);
   Link store_frame(const float* f32, const uint8_t* u8, Link prev);
-  Link store_transition(Link frame, const TransitionInfo& info, bool ready);
+  Link store_transition(Link frame, Link prev, const TransitionInfo& info, bool ready);
   void make_ready(uint32_t slot);
   void invalidate(uint32_t slot);
-  void set_weight(uint32_t slot, double w);
+  /// Marks the crash_steps_before live real transitions before `crash` (following prev links).
+  void mark_before_crash(Link crash);
+  /// The sum tree of a transition's class: crash_tree_ for crash-related ones when re-balancing.
+  std::vector<double>& tree_of(const TransitionInfo& info) { return rebalance_ && info.crash ? crash_tree_ : tree_; }
+  void set_weight(std::vector<double>& tree, uint32_t slot, double w);
+  /// A leaf (slot) drawn proportionally to the weights of `tree` (whose total is > 0).
+  uint32_t draw(const std::vector<double>& tree, RandomStream& rng) const;
   double weight_of(const TransitionInfo& info) const;
   void write_stack(Link last, float* out) const;
   void prune_streams();
@@ -153,12 +179,16 @@ class ReplayBuffer {
   std::vector<FrameMeta> frames_;
   std::vector<TransMeta> trans_;
   std::vector<double> tree_;  // sum tree over transition slots, leaves at [leaves_, 2 leaves_)
+  std::vector<double> crash_tree_;  // the same over crash-related slots when rebalance_ (tree_: the others)
   size_t leaves_;
+  bool rebalance_;  // crash_share > 0
   uint64_t frame_head_ = 0;  // frames ever stored (next generation - 1)
   uint64_t trans_head_ = 0;
   size_t live_frames_ = 0;
   size_t live_transitions_ = 0;
   size_t sampleable_ = 0;
+  size_t crash_live_ = 0;
+  mutable uint64_t sampled_ = 0, crash_sampled_ = 0;  // counted by the (logically const) sample()
   std::unordered_map<uint64_t, StreamState> streams_;
   std::function<double(const TransitionInfo&)> weight_;
   FrameCodec codec_;
