@@ -80,7 +80,9 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
 
 int print_launch_values(const fleet::FleetConfig& c) {
   const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s}, {"run_dir", c.run_dir()},
-                         {"scenario", c.scenario}};
+                         {"scenario", c.scenario},
+                         {"rebalance", {{"crash_share", c.learner.rebalance.crash_share},
+                                        {"crash_steps_before", c.learner.rebalance.crash_steps_before}}}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
 }
@@ -88,12 +90,18 @@ int print_launch_values(const fleet::FleetConfig& c) {
 int write_learner_stats(const std::string& path, nlohmann::json stats, const Trainee& t, const RunProgress& p) {
   stats["updates"] = t.trainer.updates();
   stats["version"] = p.version;
+  const learner::ReplayStats rs = t.replay.stats();
   stats["replay_size"] = t.replay.size();
-  stats["replay_bytes"] = t.replay.stats().bytes;
+  stats["replay_bytes"] = rs.bytes;
   stats["replay_rejected"] = t.replay.rejected();
-  stats["replay_clipped_values"] = t.replay.stats().clipped_values;
+  stats["replay_clipped_values"] = rs.clipped_values;
+  stats["replay_crash_transitions"] = rs.crash_transitions;
+  stats["replay_sampled"] = rs.sampled;
+  stats["replay_crash_sampled"] = rs.crash_sampled;
   log::info("learner: ", t.trainer.updates(), " updates, version ", p.version, ", received ",
-            stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>());
+            stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>(), "; replay ",
+            rs.transitions, " (", rs.crash_transitions, " crash-related), drawn ", rs.sampled, " (", rs.crash_sampled,
+            " crash-related)");
   if (path.empty()) return 0;
   const std::string text = stats.dump(2) + "\n";
   write_file_atomic(path, text.data(), text.size());

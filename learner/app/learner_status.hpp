@@ -42,7 +42,7 @@ class StatusReporter {
   uint64_t last_received_ = 0;
 };
 
-/// --check-config: {"actors", "duration_s", "run_dir", "scenario"} on stdout; returns 0.
+/// --check-config: {"actors", "duration_s", "run_dir", "scenario", "rebalance"} on stdout; returns 0.
 int print_launch_values(const fleet::FleetConfig& config);
 /// --stats (empty path: nothing written): the ingest counters and the trainer's; returns 0.
 int write_learner_stats(const std::string& path, nlohmann::json stats, const Trainee& t, const RunProgress& p);

@@ -22,6 +22,8 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
   learner::ReplayConfig r;
   r.capacity = c.learner.replay_capacity;
   r.frame_value_max = c.env.observation.frame_value_max();
+  r.crash_share = c.learner.rebalance.crash_share;
+  r.crash_steps_before = c.learner.rebalance.crash_steps_before;
   return r;
 }
 
@@ -38,7 +40,7 @@ Trainee::Trainee(const fleet::FleetConfig& c)
 
 void Trainee::push(const msg::AgentStep& s) {
   replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
-                      s.done(), s.unsafe());
+                      s.done(), s.unsafe(), s.crashed());
   ++received;
 }
 
@@ -61,7 +63,8 @@ FrameSpec Trainee::frame_spec() const {
 
 void Trainee::log_start(const fleet::FleetConfig& c) const {
   log::info("learner: shape ", shape.channels, "x", shape.frames, "x", shape.height, "x", shape.width, ", replay ",
-            c.learner.replay_capacity, ", device ", device_, ", ", c.env.scenario.n_avs, " AV slot(s)");
+            c.learner.replay_capacity, ", device ", device_, ", ", c.env.scenario.n_avs, " AV slot(s), crash share ",
+            c.learner.rebalance.crash_share, " (", c.learner.rebalance.crash_steps_before, " steps before a crash)");
 }
 
 }  // namespace foresight::learner_app

@@ -67,6 +67,9 @@ for a in 1 2; do
   check "actor $a: nothing dropped or held" test "$(json actor$a.json 'd["dropped"] + d["held"]')" = 0
 done
 check "learner trained ($(json learner1.json 'd["updates"]') updates)" test "$(json learner1.json 'd["updates"]')" -gt 0
+# learner.rebalance.crash_share 0.3: the actors' crash flags reach the replay, which draws crash-related transitions
+check "re-balanced replay: $(json learner1.json 'd["replay_crash_sampled"]') of $(json learner1.json 'd["replay_sampled"]') drawn crash-related" \
+  test "$(json learner1.json 'int(0 < d["replay_crash_sampled"] < d["replay_sampled"])')" = 1
 # processes that exit normally leave only the domain's port files behind
 new_files=$(comm -13 <(echo "$shm_before") <(ls /dev/shm | sort) | grep -vE '^(sem\.)?fastrtps_port[0-9]+(_el|_mutex)?$' | wc -l)
 check "clean exits leave no shared-memory segment ($new_files)" test "$new_files" = 0

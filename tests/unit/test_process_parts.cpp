@@ -139,6 +139,15 @@ TEST(FleetConfig, defaultsAndTheRunDirectory) {
   EXPECT_EQ(c.fleet.duration_s, 600);
   EXPECT_EQ(c.run_dir(), "runs/local");
   EXPECT_EQ(read({{"learner", {{"checkpoint_dir", "ckpt/"}}}}).run_dir(), ".");
+  EXPECT_EQ(c.learner.rebalance.crash_share, 0.0);
+  EXPECT_EQ(c.learner.rebalance.crash_steps_before, 3);
+  const auto r = read({{"learner", {{"rebalance", {{"crash_share", 0.3}, {"crash_steps_before", 5}}}}}});
+  EXPECT_EQ(r.learner.rebalance.crash_share, 0.3);
+  EXPECT_EQ(r.learner.rebalance.crash_steps_before, 5);
+  EXPECT_NE(error_of({{"learner", {{"rebalance", {{"crash_share", 0.96}}}}}}).find("learner.rebalance.crash_share"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"rebalance", {{"crash_steps_before", 101}}}}}}).find("crash_steps_before"),
+            std::string::npos);
 }
 
 TEST(FleetConfig, aTypoInAnySectionNamesTheFileTheKeyAndWhatIsKnown) {
@@ -146,6 +155,7 @@ TEST(FleetConfig, aTypoInAnySectionNamesTheFileTheKeyAndWhatIsKnown) {
            {{{"fleet", {{"actorz", 2}}}}, "fleet.actorz"},
            {{{"learner", {{"prefil", 10}}}}, "learner.prefil"},
            {{{"learner", {{"dqn", {{"gama", 0.9}}}}}}, "learner.dqn.gama"},
+           {{{"learner", {{"rebalance", {{"crash_shares", 0.1}}}}}}, "learner.rebalance.crash_shares"},
            {{{"actor", {{"envz", 1}}}}, "actor.envz"},
            {{{"eval", {{"episode", 3}}}}, "eval.episode"},
            {{{"observation", {{"presett", "fast"}}}}, "observation.presett"},
@@ -285,4 +295,66 @@ TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
   EXPECT_EQ(inbox.take_weights(0, &out), -1);
   EXPECT_EQ(inbox.corrupt(), 1u);
   EXPECT_EQ(inbox.completed(1), 2u);
+}
+
+// The crash flag from the environment to the replay: the step recorder sets AgentStep::crashed on
+// the step on which an AV crashed (and on no other), and the learner's ingest and trainee pass it
+// to the replay, which marks that step and learner.rebalance.crash_steps_before steps before it.
+TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
+  // Generate: every AV always accelerates, over seeds until AVs have crashed
+  const nlohmann::json root = {{"observation", {{"preset", "fast"}}},
+                               {"highway", {{"n_avs", 4}, {"n_hvs", 16}}},
+                               {"learner", {{"prefill", 1}, {"replay_capacity", 4096},
+                                            {"rebalance", {{"crash_share", 0.5}, {"crash_steps_before", 2}}}}}};
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "crash.json");
+  env::MultiAgentEnv env(fc.env);
+  const FrameCodec codec(fc.env.observation.frame_value_max());
+  const auto& oc = fc.env.observation;
+  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
+  actor::PolicyRunner policy(shape, "cpu", 0);
+  actor::StepRecorder recorder(0, codec);
+  std::vector<msg::TransitionBatch> wire;
+  actor::TransitionPublisher out({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
+                                  static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
+                                 {[] { return true; }, [&](const msg::TransitionBatch& b) { wire.push_back(b); return true; }});
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kFaster);
+  std::vector<int> online(env.agent_count(), 1);
+  int crashed_avs = 0;
+  for (uint64_t seed = 0; seed < 20 && crashed_avs < 2; ++seed) {
+    env.reset(seed);
+    while (!env.episode_done()) {
+      recorder.before(env, 0, seed, actions);
+      env.step(actions.data());
+      recorder.after(env, online, policy, &out);
+    }
+    for (int k = 0; k < env.agent_count(); ++k) crashed_avs += env.agent(k).crashed;
+  }
+  out.close_batch();
+  ASSERT_GE(crashed_avs, 1) << "no AV crashed in 20 episodes";
+  // Check: one crashed step per crashed AV, each terminal
+  size_t flagged = 0, want_marked = 0;
+  for (const auto& b : wire)
+    for (const auto& s : b.steps()) {
+      if (!s.crashed()) continue;
+      ++flagged;
+      EXPECT_TRUE(s.done());
+      want_marked += 1 + std::min<size_t>(s.t(), 2);
+    }
+  EXPECT_EQ(flagged, static_cast<size_t>(crashed_avs));
+  learner_app::Trainee trainee(fc);
+  learner_app::Ingest ingest(trainee.frame_spec());
+  for (const auto& b : wire) ingest.accept(b);
+  std::vector<msg::EpisodeSummary> episodes;
+  ingest.drain([&](const msg::AgentStep& s) { trainee.push(s); }, &episodes);
+  ASSERT_EQ(ingest.rejected(), 0u);
+  ASSERT_LT(trainee.replay.size(), 4096u);  // nothing evicted
+  EXPECT_EQ(trainee.replay.crash_related(), want_marked);
+  learner::Batch batch;
+  RandomStream rng(2);
+  size_t crash_drawn = 0;
+  for (int k = 0; k < 32; ++k) {
+    ASSERT_TRUE(trainee.replay.sample(64, rng, &batch));
+    for (const auto& info : batch.info) crash_drawn += info.crash;
+  }
+  EXPECT_NEAR(crash_drawn / 2048.0, 0.5, 0.05);  // learner.rebalance.crash_share
 }

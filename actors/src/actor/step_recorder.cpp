@@ -35,6 +35,7 @@ uint64_t StepRecorder::after(const env::MultiAgentEnv& env, const std::vector<in
     s.reward(static_cast<float>(env.agent(static_cast<int>(k)).reward));
     s.done(env.agent(static_cast<int>(k)).done);
     s.unsafe(false);  // the safety prioritizer (masked actions) is not built yet
+    s.crashed(env.agent(static_cast<int>(k)).crashed);
     s.policy_version(online[k] ? policy.online_version() : policy.frozen_version());
     out->add(std::move(s));
     s = msg::AgentStep{};

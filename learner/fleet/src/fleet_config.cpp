@@ -35,6 +35,14 @@ ActorConfig read_actor(ConfigSection s) {
   return c;
 }
 
+RebalanceConfig read_rebalance(ConfigSection s) {
+  RebalanceConfig c;
+  c.crash_share = s.number("crash_share", c.crash_share, 0, 0.95);
+  c.crash_steps_before = s.integer("crash_steps_before", c.crash_steps_before, 0, 100);
+  s.finish();
+  return c;
+}
+
 LearnerConfig read_learner(ConfigSection s) {
   LearnerConfig c;
   c.replay_capacity = s.integer("replay_capacity", c.replay_capacity, 64, 10000000);
@@ -49,6 +57,7 @@ LearnerConfig read_learner(ConfigSection s) {
   c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
   c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
   c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
+  c.rebalance = read_rebalance(s.section("rebalance"));
   c.dqn = learner::read_dqn_config(s.section("dqn"));
   s.finish();
   return c;

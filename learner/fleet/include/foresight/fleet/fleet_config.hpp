@@ -32,6 +32,12 @@ struct ActorConfig {
   std::string device = "cpu";     ///< cpu | cuda | auto
 };
 
+/// "learner.rebalance": re-balanced replay of crash and non-crash transitions (learner::ReplayConfig).
+struct RebalanceConfig {
+  double crash_share = 0;      ///< share of each minibatch drawn from crash-related transitions; 0 = off
+  int crash_steps_before = 3;  ///< real steps before a crash step that count as crash-related
+};
+
 /// "learner": the learner process (its "dqn" subsection is learner::DqnConfig).
 struct LearnerConfig {
   int replay_capacity = 8000;            ///< transitions kept (paper: 8,000)
@@ -45,6 +51,7 @@ struct LearnerConfig {
   std::string checkpoint_dir = "runs/local/checkpoints";
   int chunk_bytes = 1 << 20;             ///< weight chunk size on the wire [bytes]
   std::string device = "auto";
+  RebalanceConfig rebalance;
   learner::DqnConfig dqn;
 };
 
