@@ -3,7 +3,8 @@
 // thread (its own threads otherwise fight libtorch's OpenMP ones; docs/learner.md):
 //   OMP_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 taskset -c 0,1 ./build/tests/learner/foresight_bench_learner
 // items_per_second is samples/s; the "updates/s" counter is updates per second. Arg 0 = fast
-// (4x3x32x128), 1 = paper (1x10x64x500, 2 iterations), 2 = fast raster with summed layers.
+// (4x3x32x128), 1 = paper (1x10x64x500, 2 iterations), 2 = fast raster with summed layers;
+// BM_ReplaySample's second Arg is the re-balanced replay's crash_share in percent.
 #include "foresight/common/random.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/nets/q_policy.hpp"
@@ -79,23 +80,30 @@ void BM_QValuesBatch1(benchmark::State& state) {
 }
 BENCHMARK(BM_QValuesBatch1)->Arg(0)->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
+/// Arg 1: the re-balanced replay's crash_share in percent (0 = off). Every fourth episode of 18
+/// steps ends in a crash, which marks its last 4 steps: 5.6 % of the buffer is crash-related.
 void BM_ReplaySample(benchmark::State& state) {
   const nets::NetworkShape shape = shape_arg(state.range(0));
-  ReplayBuffer replay(shape, ReplayConfig{8000, 1.0});
+  ReplayConfig config{8000, 1.0};
+  config.crash_share = static_cast<double>(state.range(1)) / 100.0;
+  ReplayBuffer replay(shape, config);
   RandomStream rng(4);
   std::vector<float> frame(static_cast<size_t>(shape.frame_floats()));
   for (int e = 0; e < 8000 / 18; ++e)
     for (int t = 0; t < 18; ++t) {
       for (float& x : frame) x = static_cast<float>(rng.uniform());
-      replay.push(static_cast<uint64_t>(e), t, frame.data(), rng.integer(5), 0.0f, t == 17, false);
+      replay.push(static_cast<uint64_t>(e), t, frame.data(), rng.integer(5), 0.0f, t == 17, false, t == 17 && e % 4 == 0);
     }
   Batch batch;
+  replay.sample(64, rng, &batch);  // warm-up: the batch's memory
   for (auto _ : state) benchmark::DoNotOptimize(replay.sample(64, rng, &batch));
+  const ReplayStats s = replay.stats();
   state.SetItemsProcessed(state.iterations() * 64);
-  state.counters["replay_MB"] = static_cast<double>(replay.stats().bytes) / 1e6;
+  state.counters["replay_MB"] = static_cast<double>(s.bytes) / 1e6;
+  state.counters["crash_drawn"] = s.sampled ? static_cast<double>(s.crash_sampled) / static_cast<double>(s.sampled) : 0.0;
   state.SetLabel(shape_label(state.range(0)));
 }
-BENCHMARK(BM_ReplaySample)->Arg(0)->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
+BENCHMARK(BM_ReplaySample)->Args({0, 0})->Args({0, 30})->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 }  // namespace
 
