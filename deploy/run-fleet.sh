@@ -15,15 +15,15 @@ BIN=$BUILD
 # any section is one error naming the file, the key and what is allowed.
 launch=$("$BIN/learner/foresight-learner" --config "$CONFIG" --check-config) ||
   { echo "run-fleet: $CONFIG is not a valid fleet config; nothing started" >&2; exit 2; }
-read -r ACTORS DURATION RUN_DIR < <(python3 -c '
+read -r ACTORS DURATION RUN_DIR APPROACH SAFETY < <(python3 -c '
 import json, sys
 c = json.loads(sys.argv[1])
-print(c["actors"], c["duration_s"], c["run_dir"])
+print(c["actors"], c["duration_s"], c["run_dir"], c["approach"], c["safety"])
 ' "$launch")
 mkdir -p "$RUN_DIR"
 export FORESIGHT_DOMAIN=${FORESIGHT_DOMAIN:-$(( (RANDOM % 200) + 10 ))}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
-echo "fleet: $ACTORS actor(s), ${DURATION}s, DDS domain $FORESIGHT_DOMAIN, logs in $RUN_DIR/"
+echo "fleet: approach $APPROACH (safety prioritizer: $SAFETY), $ACTORS actor(s), ${DURATION}s, DDS domain $FORESIGHT_DOMAIN, logs in $RUN_DIR/"
 
 pids=()
 stop_all() {
@@ -61,10 +61,10 @@ for line in sys.stdin:
         continue
     l = l[0]
     lag = [p.get("policy_lag", 0) for p in a]
-    print("t=%4.0fs  actors %d: %6.0f env steps/s  learner: %5.1f updates/s  replay %5d/%d  loss %.4f  eps %.2f  v%d  lag %s  C %.0f%%  DT %.0f m"
+    print("t=%4.0fs  actors %d: %6.0f env steps/s  learner: %5.1f updates/s  replay %5d/%d  loss %.4f  eps %.2f  v%d  lag %s  C %.0f%%  DT %.0f m  masked/ep %.1f"
           % (snap["time"], len(a), sum(p["env_steps_per_s"] for p in a), l["updates_per_s"], l["replay_size"],
              l["replay_capacity"], l["loss"], l["epsilon"], l["version"], max(lag) if lag else "-",
-             l["recent_crash_percent"], l["recent_dt"]), flush=True)
+             l["recent_crash_percent"], l["recent_dt"], l.get("recent_masked_per_episode", 0)), flush=True)
 ' &
 monitor=$!
 learner_rc=0
@@ -79,9 +79,31 @@ bash deploy/clean-shm.sh
 trap - INT TERM
 
 echo "fleet: training done; evaluating on the same seeds"
-for policy in checkpoint untrained idle; do
-  "$BIN/actors/foresight-eval" --config "$CONFIG" --policy "$policy" --json "$RUN_DIR/eval_$policy.json"
+# the trained agent as it was trained; the untrained network under the same prioritizer; always-IDLE
+# without and (when the approach has one) with the prioritizer
+guard=off
+[ "$SAFETY" != off ] && guard=on
+evals=("checkpoint:" "untrained:--safety $guard" "idle:--safety off")
+[ "$guard" = on ] && evals+=("idle:--safety on")
+names=()
+for e in "${evals[@]}"; do
+  policy=${e%%:*}; flags=${e#*:}
+  name=$policy; [ "$policy" = idle ] && name="idle_safety_${flags##* }"
+  # shellcheck disable=SC2086
+  "$BIN/actors/foresight-eval" --config "$CONFIG" --policy "$policy" $flags --json "$RUN_DIR/eval_$name.json"
+  names+=("$name")
 done
+python3 - "$RUN_DIR" "${names[@]}" <<'PY'
+import json, sys
+run, names = sys.argv[1], sys.argv[2:]
+print("\nfleet: summary on the same seeds (C: episodes with any crash; AV C: with a crash involving an AV)")
+print("%-22s %-11s %-7s %6s %8s %9s %8s %8s %9s" % ("policy", "approach", "safety", "C (%)", "AV C (%)", "HV-only %", "DT (m)", "DT all", "masked/ep"))
+for n in names:
+    j = json.load(open("%s/eval_%s.json" % (run, n)))
+    for r in j["rows"]:
+        print("%-22s %-11s %-7s %6.1f %8.1f %9.1f %8.1f %8.1f %9.2f" % (n, r["approach"], "on" if r["safety"] else "off",
+              r["crash_percent"], r["av_crash_percent"], r["hv_only_crash_percent"], r["dt_mean"], r["dt_all"], r["masked_per_episode"]))
+PY
 if [ -s "$RUN_DIR/episodes.csv" ]; then
   "$BIN/actors/foresight-curve" "$RUN_DIR/episodes.csv" "$RUN_DIR/learning_curve.png"
 fi

@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
     std::vector<double> v;
     while (std::getline(ss, cell, ',')) v.push_back(std::atof(cell.c_str()));
     if (v.size() < 9) {
-      std::fprintf(stderr, "foresight-curve: error: %s:%d: expected 9 columns\n", csv_path.c_str(), lineno);
+      std::fprintf(stderr, "foresight-curve: error: %s:%d: expected at least 9 columns\n", csv_path.c_str(), lineno);
       return 1;
     }
     rows.push_back({v[0], v[5], v[7], v[6]});

@@ -2,6 +2,9 @@
 // printing C (%) and DT per scenario as a table (and JSON with --json). --policy compares against
 // an untrained network, always-IDLE or uniformly random actions on the same seeds. The config is
 // the fleet's (learner/fleet), read and validated by the same reader as the learner's.
+// --safety on wraps any policy with the safety prioritizer (paper Algorithm 3, test mode: the
+// policy's preferred action first, then Q order; the same code as the actors'); without the flag
+// a checkpoint runs with the prioritizer it was trained with, the baselines without one.
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/log.hpp"
@@ -9,6 +12,11 @@
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/q_policy.hpp"
+#include "foresight/safety/episode_safety.hpp"
+#include "foresight/safety/prioritizer.hpp"
+
+#include <array>
+#include <memory>
 
 #include <cstdio>
 #include <string>
@@ -19,7 +27,7 @@ using namespace foresight;
 namespace {
 
 struct Args {
-  std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json;
+  std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json, safety;
   long updates = -1;
   int episodes = 20;
   long long seed = 1000000;
@@ -49,6 +57,15 @@ int run(const Args& a) {
   bool loaded = false;
   env::MetricsAggregator agg;
   RandomStream rng(seed, 5);
+  std::string approach = policy == "checkpoint" ? "" : policy == "untrained" ? fc.approach : policy;
+  safety::SafetyConfig safety_config = fc.safety;
+  bool use_safety = a.safety == "on";
+  std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
+  // Always-IDLE under the prioritizer: IDLE first, then the careful actions before the others.
+  const std::array<sim::MetaAction, sim::kActionCount> idle_order{sim::MetaAction::kIdle, sim::MetaAction::kSlower,
+                                                                  sim::MetaAction::kLaneLeft, sim::MetaAction::kLaneRight,
+                                                                  sim::MetaAction::kFaster};
+  std::vector<float> no_q(sim::kActionCount, 0.0f), q_values(sim::kActionCount);
   for (const auto& name : scenarios) {
     env::MultiAgentEnv en(fc.env_for(name));
     const auto& oc = en.config().observation;
@@ -61,34 +78,70 @@ int run(const Args& a) {
       }
       loaded = true;
       log::info("eval: checkpoint after ", meta.value("updates", 0L), " updates from ", dir);
+      const nlohmann::json& m = meta.contains("metrics") ? meta["metrics"] : meta;
+      approach = m.value("approach", std::string("unknown"));
+      if (a.safety.empty() && m.contains("safety")) {
+        // the prioritizer the checkpoint was trained with (its recorded "safety" section)
+        safety_config = safety::read_safety_config(ConfigSection(&m["safety"], dir + " (checkpoint's safety section)"));
+        use_safety = safety_config.enabled;
+      }
+    }
+    if (use_safety && !prioritizer) {
+      safety_config.enabled = true;
+      prioritizer = std::make_unique<safety::SafetyPrioritizer>(safety_config);
     }
     if (policy == "checkpoint") q.load_weights(weights);
     std::vector<float> stack(oc.frame_floats() * shape.frames);
+    safety::EpisodeSafety counts;
     for (int e = 0; e < episodes; ++e) {
       en.reset(seed + static_cast<uint64_t>(e));
       std::vector<sim::MetaAction> actions(en.agent_count(), sim::MetaAction::kIdle);
       while (!en.episode_done()) {
         for (int k = 0; k < en.agent_count(); ++k) {
-          if (policy == "idle") continue;
+          if (en.agent(k).done) continue;
+          std::array<sim::MetaAction, sim::kActionCount> order = idle_order;
           if (policy == "random") {
-            actions[k] = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
-            continue;
+            if (!prioritizer) {  // the draws of the runs before the prioritizer existed
+              actions[k] = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
+              continue;
+            }
+            order = safety::exploration_order(no_q.data(), 1.0, rng);
+          } else if (policy != "idle") {
+            en.copy_vm_stack(k, stack.data());
+            q.q_values(stack.data(), 1, q_values.data());
+            order = safety::exploration_order(q_values.data(), 0.0, rng);
           }
-          en.copy_vm_stack(k, stack.data());
-          actions[k] = static_cast<sim::MetaAction>(q.greedy(stack.data()));
+          if (prioritizer) {
+            prioritizer->observe(en, k);
+            const safety::SafeChoice c = prioritizer->choose(en, k, order);
+            counts.add(c);
+            actions[k] = c.action;
+          } else {
+            actions[k] = order[0];
+          }
         }
         en.step(actions.data());
       }
-      agg.add(en.metrics());
+      env::EpisodeMetrics m = en.metrics();
+      counts.finish(&m);
+      agg.add(m);
     }
   }
   const std::string what = policy == "checkpoint" ? " (" + std::to_string(meta.value("updates", 0L)) + " updates)" : "";
-  std::printf("policy: %s%s, %d episode(s) per scenario from seed %lu\n%s", policy.c_str(), what.c_str(), episodes,
-              (unsigned long)seed, agg.table().c_str());
+  const std::string guard = prioritizer ? "on (" + safety_config.look_ahead + " look-ahead)" : std::string("off");
+  std::printf("policy: %s%s, approach %s, safety prioritizer %s, %d episode(s) per scenario from seed %lu\n%s", policy.c_str(),
+              what.c_str(), approach.c_str(), guard.c_str(), episodes, (unsigned long)seed, agg.table().c_str());
   if (!a.json.empty()) {
     // atomic and checked: a full disk or an unwritable path is an error, not a lost result
-    const std::string text =
-        nlohmann::json{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"rows", agg.to_json()}}.dump(2) + "\n";
+    nlohmann::json rows = agg.to_json();
+    for (auto& r : rows) {
+      r["approach"] = approach;
+      r["safety"] = prioritizer != nullptr;
+    }
+    nlohmann::json out{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"approach", approach},
+                       {"safety", prioritizer != nullptr}, {"rows", rows}};
+    if (prioritizer) out["safety_config"] = safety::to_json(safety_config);
+    const std::string text = out.dump(2) + "\n";
     write_file_atomic(a.json, text.data(), text.size());
   }
   return 0;
@@ -112,6 +165,9 @@ int main(int argc, char** argv) {
       ->type_name("a,b,...");
   cli::add_choice(app, "--policy", a.policy, {"checkpoint", "untrained", "idle", "random"},
                   "the checkpoint's greedy policy, an untrained network, always IDLE or uniform random actions");
+  cli::add_choice(app, "--safety", a.safety, {"on", "off"},
+                  "wrap the policy with the safety prioritizer of the config's \"safety\" section (on) or not (off);\n"
+                  "default: a checkpoint as it was trained, the other policies off");
   cli::add_integer(app, "--seed", a.seed, 0, cli::kMaxSeed, "seed of episode 0 (episode e uses seed + e)");
   app.add_option("--json", a.json, "also write the table as JSON")->type_name("OUT.json");
   return cli::run_cli("foresight-eval", app, argc, argv, [&] { return run(a); });

@@ -10,8 +10,8 @@
 namespace foresight::learner_app {
 
 Checkpointer::Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
-                           uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements)
-    : trainer_(trainer), dir_(std::move(dir)), every_s_(every_s), scenario_(std::move(scenario)),
+                           uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run)
+    : trainer_(trainer), dir_(std::move(dir)), run_(std::move(run)), every_s_(every_s), scenario_(std::move(scenario)),
       config_hash_(config_hash), announcements_(announcements) {}
 
 bool Checkpointer::resume(RunProgress* p) {
@@ -33,10 +33,12 @@ void Checkpointer::maybe_save(double now, const RunProgress& p) {
 }
 
 void Checkpointer::save(const char* why, const RunProgress& p) {
-  const nlohmann::json m{{"version", p.version},         {"phase", p.phase},
+  nlohmann::json m{{"version", p.version},         {"phase", p.phase},
                          {"updates", trainer_.updates()}, {"transitions", p.transitions},
                          {"scenario", scenario_},         {"recent_crash_percent", p.recent_crash_percent},
-                         {"recent_dt", p.recent_dt},      {"config_hash", config_hash_}};
+                         {"recent_dt", p.recent_dt},      {"config_hash", config_hash_},
+                         {"recent_masked_per_episode", p.recent_masked}};
+  if (run_.is_object()) m.update(run_);
   const std::string where = trainer_.save_checkpoint(dir_, m);
   msg::CheckpointAnnouncement a;
   a.version(p.version);

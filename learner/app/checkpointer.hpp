@@ -21,13 +21,15 @@ struct RunProgress {
   int64_t version = 0;
   uint64_t phase = 0;
   uint64_t transitions = 0;
-  double recent_crash_percent = 0, recent_dt = 0;
+  double recent_crash_percent = 0, recent_dt = 0, recent_masked = 0;
 };
 
 class Checkpointer {
  public:
+  /// `run` is written into every record as it is (the approach and its safety section: what
+  /// foresight-eval needs to run the checkpoint as it was trained).
   Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
-               uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements);
+               uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run = {});
   /// Resumes the trainer from the newest valid checkpoint; its progress goes to `progress`.
   bool resume(RunProgress* progress);
   /// Saves when every_s has passed since the last save (or the start).
@@ -38,6 +40,7 @@ class Checkpointer {
  private:
   learner::DqnTrainer& trainer_;
   std::string dir_;
+  nlohmann::json run_;
   double every_s_;
   double last_ = -1;
   std::string scenario_;

@@ -12,7 +12,7 @@ EpisodeLog::EpisodeLog(const std::string& csv_path, size_t window) : path_(csv_p
   const bool fresh = !std::ifstream(csv_path).good();
   file_ = std::fopen(csv_path.c_str(), "a");
   if (!file_) throw std::runtime_error("cannot open '" + csv_path + "' for appending: " + std::strerror(errno));
-  if (fresh) std::fprintf(file_, "time_s,version,updates,actor,episode,crashed,dt_av,mean_return,length\n");
+  if (fresh) std::fprintf(file_, "time_s,version,updates,actor,episode,crashed,dt_av,mean_return,length,masked,fallbacks,av_crash,hv_only_crash,dt_all\n");
 }
 
 EpisodeLog::~EpisodeLog() {
@@ -20,11 +20,12 @@ EpisodeLog::~EpisodeLog() {
 }
 
 void EpisodeLog::add(const msg::EpisodeSummary& e, double time_s, int64_t version, int64_t updates) {
-  recent_.add(e.crashed(), e.dt_av());
+  recent_.add(e.crashed(), e.dt_av(), e.masked());
   if (!file_) return;
-  const int n = std::fprintf(file_, "%.3f,%lld,%lld,%u,%llu,%d,%.2f,%.4f,%u\n", time_s, static_cast<long long>(version),
+  const int n = std::fprintf(file_, "%.3f,%lld,%lld,%u,%llu,%d,%.2f,%.4f,%u,%u,%u,%d,%d,%.2f\n", time_s, static_cast<long long>(version),
                              static_cast<long long>(updates), e.actor(), static_cast<unsigned long long>(e.episode()),
-                             e.crashed() ? 1 : 0, e.dt_av(), e.mean_return(), e.length());
+                             e.crashed() ? 1 : 0, e.dt_av(), e.mean_return(), e.length(), e.masked(), e.fallbacks(),
+                             e.av_crash() ? 1 : 0, e.hv_only_crash() ? 1 : 0, e.dt_all());
   if (n < 0 || std::fflush(file_) != 0)
     throw std::runtime_error("cannot write the episode log '" + path_ + "': " + std::strerror(errno));
 }

@@ -53,7 +53,8 @@ int main(int argc, char** argv) {
     StatusReporter status(participant.writer(participant.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_writer"),
                           participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));
     Checkpointer ckpt(t.trainer, fc.learner.checkpoint_dir, fc.learner.checkpoint_every_s, fc.scenario, fc.hash(),
-                      participant.writer(participant.topic(net::kCheckpointsTopic, new msg::CheckpointAnnouncementPubSubType()), "latest_writer"));
+                      participant.writer(participant.topic(net::kCheckpointsTopic, new msg::CheckpointAnnouncementPubSubType()), "latest_writer"),
+                      nlohmann::json{{"approach", fc.approach}, {"safety", safety::to_json(fc.safety)}});
     ckpt.resume(&progress);
     learner::SemiSequentialSchedule schedule(schedule_config(fc), progress.phase, t.trainer.updates());
     EpisodeLog episodes(episodes_path);
@@ -72,6 +73,7 @@ int main(int argc, char** argv) {
       for (const auto& e : new_episodes) episodes.add(e, monotonic_seconds() - t0, progress.version, t.trainer.updates());
       progress.recent_crash_percent = episodes.recent().crash_percent();
       progress.recent_dt = episodes.recent().mean_dt();
+      progress.recent_masked = episodes.recent().mean_masked();
     };
     t.transitions_at_start = progress.transitions;
     while (!stop_requested() && monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates)) {

@@ -71,6 +71,7 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.rejected(rejected + t.replay.rejected());
   st.recent_crash_percent(p.recent_crash_percent);
   st.recent_dt(p.recent_dt);
+  st.recent_masked_per_episode(p.recent_masked);
   status_->write(&st);
   publish_schedule(s, t.trainer.updates(), p.version);
   last_ = now;
@@ -80,7 +81,8 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
 
 int print_launch_values(const fleet::FleetConfig& c) {
   const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s}, {"run_dir", c.run_dir()},
-                         {"scenario", c.scenario},
+                         {"scenario", c.scenario}, {"approach", c.approach},
+                         {"safety", c.safety.enabled ? c.safety.look_ahead : std::string("off")},
                          {"rebalance", {{"crash_share", c.learner.rebalance.crash_share},
                                         {"crash_steps_before", c.learner.rebalance.crash_steps_before}}}};
   std::printf("%s\n", j.dump().c_str());

@@ -42,7 +42,7 @@ expect 2 "out is required" "$CURVE" "$work/e.csv"
 expect 2 "block: must be an integer in \[1, 100000\], got '0'" "$CURVE" "$work/e.csv" "$work/c.png" 0
 expect 1 "^foresight-curve: error: cannot open" "$CURVE" "$work/e.csv" "$work/c.png"
 printf "a,b\n1,2\n" > "$work/short.csv"
-expect 1 "expected 9 columns" "$CURVE" "$work/short.csv" "$work/c.png"
+expect 1 "expected at least 9 columns" "$CURVE" "$work/short.csv" "$work/c.png"
 
 expect 0 "--kind" "$INJECT" --help
 expect 2 "--kind: must be wrong-size, nan, bad-action or wrong-dims, got 'huge'" "$INJECT" --kind huge

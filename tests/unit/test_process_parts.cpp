@@ -139,8 +139,28 @@ TEST(FleetConfig, defaultsAndTheRunDirectory) {
   EXPECT_EQ(c.fleet.duration_s, 600);
   EXPECT_EQ(c.run_dir(), "runs/local");
   EXPECT_EQ(read({{"learner", {{"checkpoint_dir", "ckpt/"}}}}).run_dir(), ".");
-  EXPECT_EQ(c.learner.rebalance.crash_share, 0.0);
+  // no "approach": the vfn preset (docs/approaches.md)
+  EXPECT_EQ(c.approach, "vfn");
+  EXPECT_EQ(c.learner.rebalance.crash_share, 0.25);
   EXPECT_EQ(c.learner.rebalance.crash_steps_before, 3);
+  EXPECT_TRUE(c.safety.enabled);
+  EXPECT_EQ(c.safety.look_ahead, "gp-indirect");
+  EXPECT_TRUE(c.learner.dqn.double_dqn);
+  const auto plain = read({{"approach", "conv3d-dqn"}});
+  EXPECT_EQ(plain.learner.rebalance.crash_share, 0.0);
+  EXPECT_FALSE(plain.safety.enabled);
+  EXPECT_FALSE(plain.learner.dqn.double_dqn);
+  const auto safe = read({{"approach", "safe-dqn"}});
+  EXPECT_TRUE(safe.safety.enabled);
+  EXPECT_EQ(safe.safety.look_ahead, "cs");
+  // a value the file gives wins over the preset's
+  const auto mine = read({{"approach", "safe-dqn"}, {"safety", {{"look_ahead", "gp-indirect"}, {"safe_th_s", 2}}}});
+  EXPECT_EQ(mine.safety.look_ahead, "gp-indirect");
+  EXPECT_EQ(mine.safety.safe_th_s, 2);
+  EXPECT_TRUE(mine.safety.enabled);
+  EXPECT_NE(error_of({{"approach", "vfn-p"}}).find("not implemented yet"), std::string::npos);
+  EXPECT_NE(error_of({{"approach", "vfm"}}).find("approach"), std::string::npos);
+  EXPECT_NE(error_of({{"safety", {{"safe_th", 3}}}}).find("safety.safe_th"), std::string::npos);
   const auto r = read({{"learner", {{"rebalance", {{"crash_share", 0.3}, {"crash_steps_before", 5}}}}}});
   EXPECT_EQ(r.learner.rebalance.crash_share, 0.3);
   EXPECT_EQ(r.learner.rebalance.crash_steps_before, 5);
@@ -357,4 +377,109 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
     for (const auto& info : batch.info) crash_drawn += info.crash;
   }
   EXPECT_NEAR(crash_drawn / 2048.0, 0.5, 0.05);  // learner.rebalance.crash_share
+}
+
+TEST(StepRecorder, aMaskedActionBecomesAnUnsafeTransitionWithRUnsafeInTheReplay) {
+  // Paper Algorithm 4: each action the prioritizer masked is stored as (s_t, a, r_unsafe, no next
+  // state), beside the step's real transition, and the replay samples it as terminal.
+  const auto root = nlohmann::json::parse(R"({"approach": "safe-dqn", "scenario": "highway",
+      "highway": {"n_avs": 2, "n_hvs": 4}, "reward": {"r_unsafe": -7},
+      "learner": {"replay_capacity": 256, "prefill": 1}})");
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "masked.json");
+  ASSERT_TRUE(fc.safety.enabled);
+  env::MultiAgentEnv env(fc.env);
+  env.reset(3);
+  const FrameCodec codec(fc.env.observation.frame_value_max());
+  const auto& oc = fc.env.observation;
+  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
+  actor::PolicyRunner policy(shape, "cpu", 0);
+  actor::StepRecorder recorder(0, codec);
+  std::vector<msg::TransitionBatch> wire;
+  actor::TransitionPublisher out({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
+                                  static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
+                                 {[] { return true; }, [&](const msg::TransitionBatch& b) { wire.push_back(b); return true; }});
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kIdle);
+  std::vector<safety::SafeChoice> choices(env.agent_count());
+  for (auto& c : choices) {
+    c.action = sim::MetaAction::kIdle;
+    c.masked = {sim::MetaAction::kFaster, sim::MetaAction::kLaneLeft};
+  }
+  const uint32_t t = static_cast<uint32_t>(env.simulation().steps());
+  recorder.before(env, 0, 0, actions, choices);
+  env.step(actions.data());
+  const std::vector<int> online(env.agent_count(), 1);
+  EXPECT_EQ(recorder.after(env, online, policy, &out), 3u * env.agent_count());
+  out.close_batch();
+  std::vector<msg::AgentStep> steps;
+  for (const auto& b : wire)
+    for (const auto& s : b.steps()) steps.push_back(s);
+  ASSERT_EQ(steps.size(), 3u * env.agent_count());
+  for (int k = 0; k < env.agent_count(); ++k) {
+    const msg::AgentStep* real = nullptr;
+    std::vector<const msg::AgentStep*> unsafe;
+    for (const auto& s : steps) {
+      if (s.agent() != k) continue;
+      (s.unsafe() ? unsafe.push_back(&s) : void(real = &s));
+    }
+    ASSERT_NE(real, nullptr);
+    ASSERT_EQ(unsafe.size(), 2u);
+    EXPECT_EQ(unsafe[0]->action(), static_cast<uint8_t>(sim::MetaAction::kFaster));
+    EXPECT_EQ(unsafe[1]->action(), static_cast<uint8_t>(sim::MetaAction::kLaneLeft));
+    for (const auto* u : unsafe) {
+      EXPECT_FLOAT_EQ(u->reward(), -7.0f);
+      EXPECT_FALSE(u->done());
+      EXPECT_EQ(u->t(), t);
+      EXPECT_EQ(u->stream(), real->stream());
+      EXPECT_EQ(u->frame(), real->frame()) << "s_t of the masked action is the step's frame";
+    }
+    EXPECT_EQ(real->action(), static_cast<uint8_t>(sim::MetaAction::kIdle));
+    EXPECT_NE(real->reward(), -7.0f);
+  }
+  // Through the learner's ingest into the replay: the unsafe ones are sampleable at once, as terminal.
+  learner_app::Trainee trainee(fc);
+  learner_app::Ingest ingest(trainee.frame_spec());
+  for (const auto& b : wire) ingest.accept(b);
+  std::vector<msg::EpisodeSummary> episodes;
+  ingest.drain([&](const msg::AgentStep& s) { trainee.push(s); }, &episodes);
+  ASSERT_EQ(ingest.rejected(), 0u);
+  EXPECT_EQ(trainee.replay.sampleable(), 2u * env.agent_count()) << "real transitions wait for their next frame";
+  learner::Batch batch;
+  RandomStream rng(2);
+  ASSERT_TRUE(trainee.replay.sample(64, rng, &batch));
+  for (int i = 0; i < batch.size; ++i) {
+    EXPECT_TRUE(batch.info[i].unsafe);
+    EXPECT_FLOAT_EQ(batch.rewards[i], -7.0f);
+    EXPECT_EQ(batch.dones[i], 1.0f);
+  }
+}
+
+TEST(PolicyRunner, withAPrioritizerEveryActionIsTheSafeChoice) {
+  const auto root = nlohmann::json::parse(R"({"approach": "vfn", "highway": {"n_avs": 3, "n_hvs": 8}})");
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "vfn.json");
+  ASSERT_EQ(fc.safety.look_ahead, "gp-indirect");
+  env::MultiAgentEnv env(fc.env);
+  const auto& oc = fc.env.observation;
+  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
+  actor::PolicyRunner policy(shape, "cpu", 0);
+  safety::SafetyPrioritizer prioritizer(fc.safety);
+  RandomStream rng(4);
+  std::vector<sim::MetaAction> actions;
+  std::vector<int> online;
+  std::vector<safety::SafeChoice> choices;
+  int masked = 0;
+  for (uint64_t seed = 0; seed < 3; ++seed) {
+    env.reset(seed);
+    while (!env.episode_done()) {
+      policy.choose(env, 0, 1.0, rng, &actions, &online, &prioritizer, &choices);
+      ASSERT_EQ(choices.size(), static_cast<size_t>(env.agent_count()));
+      for (int k = 0; k < env.agent_count(); ++k) {
+        if (env.agent(k).done) continue;
+        EXPECT_EQ(actions[k], choices[k].action);
+        masked += static_cast<int>(choices[k].masked.size());
+        for (const auto a : choices[k].masked) EXPECT_NE(a, choices[k].action);
+      }
+      env.step(actions.data());
+    }
+  }
+  EXPECT_GT(masked, 0) << "random proposals on the highway are sometimes unsafe";
 }

@@ -15,6 +15,9 @@
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/safety/episode_safety.hpp"
+
+#include <memory>
 
 using namespace foresight;
 using namespace foresight::actor;
@@ -61,9 +64,14 @@ int main(int argc, char** argv) {
     inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
     log::info("actor ", actor_id, ": ", fc.actor.envs, " ", fc.scenario, " env(s), ", fc.env.scenario.n_avs, " AVs each, frames ",
-              oc.channels(), "x", oc.height, "x", oc.width, " coded to ", codec.value_max(), ", device ", device);
+              oc.channels(), "x", oc.height, "x", oc.width, " coded to ", codec.value_max(), ", device ", device,
+              ", approach ", fc.approach, ", safety prioritizer ", fc.safety.enabled ? fc.safety.look_ahead : std::string("off"));
 
     StepRecorder recorder(static_cast<uint32_t>(actor_id), codec);
+    std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
+    if (fc.safety.enabled) prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety);
+    std::vector<safety::SafeChoice> choices;
+    std::vector<safety::EpisodeSafety> safety_counts(static_cast<size_t>(fc.actor.envs));
     RandomStream rng(seed, 99);
     double epsilon = fc.actor.epsilon;
     uint32_t training_slot = 0;
@@ -78,12 +86,15 @@ int main(int argc, char** argv) {
       }
       for (int e = 0; e < fc.actor.envs; ++e) {
         env::MultiAgentEnv& en = *envs[e];
-        policy.choose(en, training_slot, epsilon, rng, &actions, &online);
-        recorder.before(en, e, episode[e], actions);
+        policy.choose(en, training_slot, epsilon, rng, &actions, &online, prioritizer.get(), &choices);
+        safety_counts[e].add(choices);
+        recorder.before(en, e, episode[e], actions, choices);
         en.step(actions.data());
         report.count_step(recorder.after(en, online, policy, &out));
         if (en.episode_done()) {
-          report.episode_done(en.metrics(), episode[e], policy.online_version());
+          env::EpisodeMetrics m = en.metrics();
+          safety_counts[e].finish(&m);
+          report.episode_done(m, episode[e], policy.online_version());
           en.reset(seed + static_cast<uint64_t>(e) * 7919 + ++episode[e] * 104729);
         }
       }

@@ -39,9 +39,16 @@ void ActorReporter::episode_done(const env::EpisodeMetrics& m, uint64_t episode,
   es.length(static_cast<uint32_t>(m.steps));
   es.mission(m.mission);
   es.policy_version(policy_version);
+  es.masked(static_cast<uint32_t>(m.masked));
+  es.fallbacks(static_cast<uint32_t>(m.fallbacks));
+  es.av_crash(m.av_crash);
+  es.hv_only_crash(m.hv_only_crash);
+  es.dt_all(static_cast<float>(m.dt_all));
   episodes_writer_->write(&es);
   ++episodes_;
-  recent_.add(m.crashed, m.dt_av);
+  masked_ += static_cast<uint64_t>(m.masked);
+  fallbacks_ += static_cast<uint64_t>(m.fallbacks);
+  recent_.add(m.crashed, m.dt_av, m.masked);
 }
 
 void ActorReporter::maybe_publish_status(double now, double uptime, double epsilon, const PolicyRunner& policy,
@@ -65,6 +72,7 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
   st.recent_crash_percent(recent_.crash_percent());
   st.recent_dt(recent_.mean_dt());
   st.episodes(episodes_);
+  st.recent_masked_per_episode(recent_.mean_masked());
   status_writer_->write(&st);
   last_ = now;
   last_policy_steps_ = policy_steps_;
@@ -80,6 +88,8 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"batches", out.sent_batches()},
                              {"steps", out.sent_steps()},
                              {"episodes", episodes_},
+                             {"masked", masked_},
+                             {"fallbacks", fallbacks_},
                              {"dropped", out.dropped()},
                              {"held", out.held()},
                              {"online_version", policy.online_version()},

@@ -46,7 +46,7 @@ class ActorReporter {
   eprosima::fastdds::dds::DataWriter* episodes_writer_;
   eprosima::fastdds::dds::DataWriter* status_writer_;
   RecentEpisodes recent_{20};
-  uint64_t episodes_ = 0, policy_steps_ = 0, agent_steps_ = 0, last_policy_steps_ = 0, last_agent_steps_ = 0;
+  uint64_t episodes_ = 0, masked_ = 0, fallbacks_ = 0, policy_steps_ = 0, agent_steps_ = 0, last_policy_steps_ = 0, last_agent_steps_ = 0;
   double last_ = -1;
 };
 

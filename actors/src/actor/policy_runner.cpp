@@ -3,6 +3,7 @@
 #include "foresight/common/log.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 
 namespace foresight::actor {
 
@@ -29,27 +30,47 @@ void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
 }
 
 void PolicyRunner::choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsilon, RandomStream& rng,
-                          std::vector<sim::MetaAction>* actions, std::vector<int>* online) {
+                          std::vector<sim::MetaAction>* actions, std::vector<int>* online,
+                          safety::SafetyPrioritizer* prioritizer, std::vector<safety::SafeChoice>* choices) {
   const int n = env.agent_count();
   actions->resize(n);
   online->assign(n, 0);
+  if (prioritizer != nullptr) {
+    if (choices == nullptr) throw std::invalid_argument("PolicyRunner::choose: a prioritizer needs a choices vector");
+    choices->assign(n, safety::SafeChoice{});
+  } else if (choices != nullptr) {
+    choices->clear();
+  }
   std::vector<int> with_online, with_frozen;
   for (int k = 0; k < n; ++k) {
     (*online)[k] = acts_online(k, training_slot, n, frozen_version_ >= 0);
     ((*online)[k] ? with_online : with_frozen).push_back(k);
   }
-  act(online_, online_version_, with_online, env, epsilon, rng, actions);
-  act(frozen_, frozen_version_, with_frozen, env, epsilon, rng, actions);
+  act(online_, online_version_, with_online, env, epsilon, rng, actions, prioritizer, choices);
+  act(frozen_, frozen_version_, with_frozen, env, epsilon, rng, actions, prioritizer, choices);
 }
 
 void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector<int>& slots, env::MultiAgentEnv& env,
-                       double epsilon, RandomStream& rng, std::vector<sim::MetaAction>* actions) {
+                       double epsilon, RandomStream& rng, std::vector<sim::MetaAction>* actions,
+                       safety::SafetyPrioritizer* prioritizer, std::vector<safety::SafeChoice>* choices) {
   if (slots.empty()) return;
   const size_t stack = static_cast<size_t>(shape_.stack_floats());
   stacks_.resize(stack * slots.size());
   q_.resize(static_cast<size_t>(shape_.actions) * slots.size());
   for (size_t j = 0; j < slots.size(); ++j) env.copy_vm_stack(slots[j], stacks_.data() + j * stack);
   if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
+  if (prioritizer != nullptr) {
+    if (version < 0) std::fill(q_.begin(), q_.end(), 0.0f);  // no weights yet: every proposal is random
+    for (size_t j = 0; j < slots.size(); ++j) {
+      const int k = slots[j];
+      if (env.agent(k).done) continue;  // the environment ignores its action
+      const auto order = safety::exploration_order(q_.data() + j * shape_.actions, version < 0 ? 1.0 : epsilon, rng);
+      prioritizer->observe(env, k);
+      (*choices)[k] = prioritizer->choose(env, k, order);
+      (*actions)[k] = (*choices)[k].action;
+    }
+    return;
+  }
   for (size_t j = 0; j < slots.size(); ++j) {
     int a;
     if (version < 0 || rng.uniform() < epsilon) {

@@ -1,6 +1,9 @@
 // Which AV acts how (paper Algorithm 4, the actor's side): the slot in training acts with the
 // online weights w+, every other slot with the frozen copy w- (with w+ until a frozen copy has
-// arrived); each acts epsilon-greedily, uniformly at random until it has weights at all.
+// arrived); each acts epsilon-greedily, uniformly at random until it has weights at all. With a
+// safety prioritizer (paper Algorithm 3, training mode) the epsilon-greedy policy proposes the
+// actions in turn (safety::exploration_order) and the first safe one is taken; the masked ones
+// are returned for the replay (Algorithm 4: stored with r_unsafe and no next state).
 #pragma once
 
 #include "weights_inbox.hpp"
@@ -8,6 +11,7 @@
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/nets/q_policy.hpp"
+#include "foresight/safety/prioritizer.hpp"
 
 #include <cstdint>
 #include <vector>
@@ -22,16 +26,20 @@ class PolicyRunner {
   PolicyRunner(const nets::NetworkShape& shape, const std::string& device, uint32_t actor_id);
   /// Loads whatever new weights the inbox holds (a bad blob is logged and the old weights kept).
   void load_new_weights(WeightsInbox& inbox);
-  /// Fills actions[k] and online[k] (1: acted with w+) for every AV of `env`.
+  /// Fills actions[k] and online[k] (1: acted with w+) for every AV of `env`. With a
+  /// `prioritizer`, choices[k] is what it decided for AV k (masked actions, fallback); without
+  /// one, choices is left empty (it may be nullptr then).
   void choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsilon, RandomStream& rng,
-              std::vector<sim::MetaAction>* actions, std::vector<int>* online);
+              std::vector<sim::MetaAction>* actions, std::vector<int>* online,
+              safety::SafetyPrioritizer* prioritizer = nullptr, std::vector<safety::SafeChoice>* choices = nullptr);
 
   int64_t online_version() const { return online_version_; }
   int64_t frozen_version() const { return frozen_version_; }
 
  private:
   void act(nets::QPolicy& policy, int64_t version, const std::vector<int>& slots, env::MultiAgentEnv& env,
-           double epsilon, RandomStream& rng, std::vector<sim::MetaAction>* actions);
+           double epsilon, RandomStream& rng, std::vector<sim::MetaAction>* actions,
+           safety::SafetyPrioritizer* prioritizer, std::vector<safety::SafeChoice>* choices);
 
   nets::NetworkShape shape_;
   uint32_t actor_id_;

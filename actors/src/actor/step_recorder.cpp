@@ -8,11 +8,12 @@ uint64_t stream_key(uint32_t actor, int env, int agent, uint64_t episode) {
 }
 
 void StepRecorder::before(const env::MultiAgentEnv& env, int env_index, uint64_t episode,
-                          const std::vector<sim::MetaAction>& actions) {
+                          const std::vector<sim::MetaAction>& actions, const std::vector<safety::SafeChoice>& choices) {
   const int n = env.agent_count();
   const size_t frame = env.config().observation.frame_floats();
   steps_.resize(n);
   live_.assign(n, 0);
+  masked_.clear();
   for (int k = 0; k < n; ++k) {
     if (env.agent(k).done) continue;
     live_[k] = 1;
@@ -23,18 +24,33 @@ void StepRecorder::before(const env::MultiAgentEnv& env, int env_index, uint64_t
     s.action(static_cast<uint8_t>(actions[k]));
     s.frame().resize(frame);
     codec_.encode(env.vm_frame(k, 0), frame, s.frame().data());
+    if (choices.empty()) continue;
+    for (const sim::MetaAction a : choices[k].masked) {
+      msg::AgentStep u = s;  // s_t and its frame
+      u.action(static_cast<uint8_t>(a));
+      u.reward(static_cast<float>(env.config().reward.r_unsafe));
+      u.done(false);
+      u.unsafe(true);
+      masked_.push_back(std::move(u));
+    }
   }
 }
 
 uint64_t StepRecorder::after(const env::MultiAgentEnv& env, const std::vector<int>& online, const PolicyRunner& policy,
                              TransitionPublisher* out) {
   uint64_t n = 0;
+  for (msg::AgentStep& u : masked_) {
+    u.policy_version(online[u.agent()] ? policy.online_version() : policy.frozen_version());
+    out->add(std::move(u));
+    ++n;
+  }
+  masked_.clear();
   for (size_t k = 0; k < steps_.size(); ++k) {
     if (!live_[k]) continue;
     msg::AgentStep& s = steps_[k];
     s.reward(static_cast<float>(env.agent(static_cast<int>(k)).reward));
     s.done(env.agent(static_cast<int>(k)).done);
-    s.unsafe(false);  // the safety prioritizer (masked actions) is not built yet
+    s.unsafe(false);
     s.crashed(env.agent(static_cast<int>(k)).crashed);
     s.policy_version(online[k] ? policy.online_version() : policy.frozen_version());
     out->add(std::move(s));

@@ -1,6 +1,8 @@
 // Turns one policy step of one environment into AgentStep messages: s_t (the newest VM frame, in
 // the frame code) and the action before the step, the reward, done flag and policy version after
-// it. AVs that were already done before the step send nothing.
+// it. AVs that were already done before the step send nothing. Each action the safety
+// prioritizer masked becomes its own message (paper Algorithm 4): s_t, the masked action,
+// reward r_unsafe, unsafe = true (no next state), sent before the step's real one.
 #pragma once
 
 #include "policy_runner.hpp"
@@ -8,6 +10,7 @@
 
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/env/env.hpp"
+#include "foresight/safety/prioritizer.hpp"
 
 #include "foresightPubSubTypes.h"
 
@@ -22,8 +25,10 @@ uint64_t stream_key(uint32_t actor, int env, int agent, uint64_t episode);
 class StepRecorder {
  public:
   StepRecorder(uint32_t actor, const FrameCodec& codec) : actor_(actor), codec_(codec) {}
-  /// Before env.step(): records s_t and a_t of every AV still driving.
-  void before(const env::MultiAgentEnv& env, int env_index, uint64_t episode, const std::vector<sim::MetaAction>& actions);
+  /// Before env.step(): records s_t and a_t of every AV still driving, and the masked actions of
+  /// `choices` (empty: no prioritizer).
+  void before(const env::MultiAgentEnv& env, int env_index, uint64_t episode, const std::vector<sim::MetaAction>& actions,
+              const std::vector<safety::SafeChoice>& choices = {});
   /// After env.step(): completes the recorded steps and hands them to `out`; returns how many.
   uint64_t after(const env::MultiAgentEnv& env, const std::vector<int>& online, const PolicyRunner& policy,
                  TransitionPublisher* out);
@@ -32,6 +37,7 @@ class StepRecorder {
   uint32_t actor_;
   const FrameCodec& codec_;
   std::vector<foresight::msg::AgentStep> steps_;
+  std::vector<foresight::msg::AgentStep> masked_;
   std::vector<int> live_;
 };
 

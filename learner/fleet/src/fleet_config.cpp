@@ -10,7 +10,7 @@ namespace foresight::fleet {
 namespace {
 
 /// The sections read here; read_env_config reads the scenario, observation and reward ones.
-const std::vector<std::string> kProcessSections{"scenario", "actor", "learner", "fleet", "eval"};
+const std::vector<std::string> kProcessSections{"approach", "scenario", "safety", "actor", "learner", "fleet", "eval"};
 
 /// A key renamed to the unit convention: the old spelling is still read, with a warning.
 double seconds(ConfigSection& s, const std::string& key, const std::string& old_key, double def, double lo, double hi) {
@@ -87,8 +87,20 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   FleetConfig c;
   c.path = path;
   c.root = root;
+  {
+    ConfigSection first(&root, path);
+    c.approach = first.choice("approach", c.approach, approach_names());
+    const ApproachPreset& preset = approach_preset(c.approach);
+    if (!preset.implemented)
+      first.fail("approach", "'" + c.approach + "' (" + preset.paper_name + ") is not implemented yet: " + preset.missing);
+    const auto overrides = apply_approach_preset(preset, &c.root);
+    for (const auto& key : overrides)
+      log::info(path, ": '", key, "' overrides the value of approach '", c.approach, "'");
+  }
   ConfigSection top(&c.root, path);
+  top.mark_used("approach");
   c.scenario = top.choice("scenario", c.scenario, sim::scenario_names());
+  c.safety = safety::read_safety_config(top.section("safety"));
   c.actor = read_actor(top.section("actor"));
   c.learner = read_learner(top.section("learner"));
   c.fleet = read_fleet(top.section("fleet"));

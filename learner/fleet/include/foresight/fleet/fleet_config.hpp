@@ -3,7 +3,8 @@
 // anywhere (`fleet.actorz`, `learner.prefil`) is one ConfigError naming the file, the key and what
 // is allowed, before anything starts.
 //
-// Sections: "scenario" (training scenario name), one section per scenario ("highway", "merge",
+// Sections: "approach" (a preset of the values below, approach.hpp), "scenario" (training
+// scenario name), "safety" (the safety prioritizer, foresight/safety/prioritizer.hpp), one section per scenario ("highway", "merge",
 // "exit", "intersection", "roundabout"), "observation", "reward" (actors/README.md,
 // docs/observations.md), "actor", "learner" (with "dqn"), "fleet", "eval" (below).
 // Units: a key that holds a time ends in `_s` (seconds), a rate in `_per_s`, a size in `_bytes`,
@@ -11,7 +12,9 @@
 #pragma once
 
 #include "foresight/env/env.hpp"
+#include "foresight/fleet/approach.hpp"
 #include "foresight/learner/dqn_config.hpp"
+#include "foresight/safety/prioritizer.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -69,8 +72,10 @@ struct EvalConfig {
 
 struct FleetConfig {
   std::string path;       ///< the file it was read from
-  nlohmann::json root;    ///< its contents (for hashes and the checkpoint record)
+  nlohmann::json root;    ///< its contents with the approach preset filled in (for hashes and the checkpoint record)
+  std::string approach = kDefaultApproach;
   std::string scenario = "highway";
+  safety::SafetyConfig safety;  ///< the prioritizer the actors and the evaluator wrap the policy with
   env::EnvConfig env;     ///< of the training scenario
   ActorConfig actor;
   LearnerConfig learner;

@@ -1,0 +1,69 @@
+#include "foresight/fleet/approach.hpp"
+
+#include <stdexcept>
+
+namespace foresight::fleet {
+namespace {
+
+using json = nlohmann::json;
+
+std::vector<ApproachPreset> make_presets() {
+  std::vector<ApproachPreset> p;
+  p.push_back({"conv2d-dqn", "Conv2D+DQN", "conv2d", "dqn", "history", "", false,
+               "the 2D CNN over the current frame (issue 11)", json::object()});
+  p.push_back({"conv3d-a2c", "Conv3D+A2C", "conv3d", "a2c", "history", "", false,
+               "the advantage actor-critic learner (issue 11)", json::object()});
+  p.push_back({"conv3d-dqn", "Conv3D+DQN", "conv3d", "dqn", "history", "", true, "",
+               json{{"learner", {{"dqn", {{"double_dqn", false}}}, {"rebalance", {{"crash_share", 0.0}}}}},
+                    {"safety", {{"enabled", false}}}}});
+  p.push_back({"safe-dqn", "Safe DQN", "conv3d", "ddqn", "history", "cs", true, "",
+               json{{"learner", {{"dqn", {{"double_dqn", true}}}, {"rebalance", {{"crash_share", 0.0}}}}},
+                    {"safety", {{"enabled", true}, {"look_ahead", "cs"}}}}});
+  p.push_back({"vfn", "VFN", "conv3d", "ddqn", "history", "gp-indirect", true, "",
+               json{{"learner", {{"dqn", {{"double_dqn", true}}}, {"rebalance", {{"crash_share", 0.25}}}}},
+                    {"safety", {{"enabled", true}, {"look_ahead", "gp-indirect"}}}}});
+  p.push_back({"vfn-p", "VFN+P", "conv3d", "ddqn", "history+predicted", "hpn-gp", false,
+               "the HPN's predicted frames as VFN input and the HPN chain's look-ahead (issue 11)", json::object()});
+  return p;
+}
+
+void fill(const json& preset, json* node, const std::string& prefix, std::vector<std::string>* overrides) {
+  for (auto it = preset.begin(); it != preset.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (!node->contains(it.key())) {
+      (*node)[it.key()] = it.value();
+    } else if (it.value().is_object() && (*node)[it.key()].is_object()) {
+      fill(it.value(), &(*node)[it.key()], key, overrides);
+    } else if ((*node)[it.key()] != it.value()) {
+      overrides->push_back(key);  // the file's value wins (a wrong type is the section reader's error)
+    }
+  }
+}
+
+}  // namespace
+
+const std::vector<ApproachPreset>& approach_presets() {
+  static const std::vector<ApproachPreset> presets = make_presets();
+  return presets;
+}
+
+std::vector<std::string> approach_names() {
+  std::vector<std::string> names;
+  for (const auto& p : approach_presets()) names.push_back(p.name);
+  return names;
+}
+
+const ApproachPreset& approach_preset(const std::string& name) {
+  for (const auto& p : approach_presets())
+    if (p.name == name) return p;
+  throw std::invalid_argument("unknown approach '" + name + "'");
+}
+
+std::vector<std::string> apply_approach_preset(const ApproachPreset& preset, json* root) {
+  std::vector<std::string> overrides;
+  if (!root->is_object()) return overrides;
+  fill(preset.values, root, "", &overrides);
+  return overrides;
+}
+
+}  // namespace foresight::fleet

@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Each approach preset trains from its config and is evaluated, with real processes over DDS: a
+# learner and one actor for a few seconds per approach, then foresight-eval on the checkpoint.
+# Checks: the learner trained, the checkpoint records the approach and its safety section, the
+# evaluator reads the approach from the checkpoint and runs it with the prioritizer it was trained
+# with, the prioritizer masked actions in training (safe approaches) and none without it, and
+# `--safety on|off` overrides it. Usage: test_approaches.sh BUILD_DIR BASE_CONFIG.json
+set -uo pipefail
+BUILD=$1
+BASE=$2
+LEARNER=$BUILD/learner/foresight-learner
+ACTOR=$BUILD/actors/foresight-actor
+EVAL=$BUILD/actors/foresight-eval
+CLEAN_SHM=$(cd "$(dirname "$0")/../.." && pwd)/deploy/clean-shm.sh
+work=$(mktemp -d)
+export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LOG=info
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  bash "$CLEAN_SHM"
+  rm -rf "$work"
+}
+trap cleanup EXIT
+passed=0
+failed=0
+check() {  # check NAME CONDITION-COMMAND...
+  local name=$1
+  shift
+  if "$@"; then echo "PASS: $name"; passed=$((passed + 1)); else echo "FAIL: $name"; failed=$((failed + 1)); fi
+}
+json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$1" "$2"; }
+cd "$work"
+
+for approach in conv3d-dqn safe-dqn vfn; do
+  echo "== $approach"
+  python3 -c '
+import json, sys
+c = json.load(open(sys.argv[1]))
+c["approach"] = sys.argv[2]
+c["learner"]["checkpoint_dir"] = sys.argv[2] + "/checkpoints"
+json.dump(c, open(sys.argv[2] + ".json", "w"))
+' "$BASE" "$approach"
+  "$LEARNER" --config "$approach.json" --duration 60 --stats "$approach-learner.json" > "$approach-learner.log" 2>&1 &
+  lpid=$!; pids+=("$lpid")
+  "$ACTOR" --config "$approach.json" --actor-id 1 --duration 12 --stats "$approach-actor.json" > "$approach-actor.log" 2>&1 &
+  apid=$!; pids+=("$apid")
+  wait "$apid"; arc=$?
+  kill -INT "$lpid"; wait "$lpid"; lrc=$?
+  check "$approach: actor and learner exit cleanly ($arc, $lrc)" test "$arc$lrc" = "00"
+  updates=$(json "$approach-learner.json" 'd["updates"]')
+  check "$approach: the learner trained ($updates updates)" test "$updates" -gt 0
+  masked=$(json "$approach-actor.json" 'd["masked"]')
+  meta=$(ls "$approach"/checkpoints/vfn-*.json | sort -V | tail -1)
+  check "$approach: the checkpoint records the approach" test "$(json "$meta" 'd["metrics"]["approach"]')" = "$approach"
+  "$EVAL" --config "$approach.json" --episodes 2 --json "$approach-eval.json" > "$approach-eval.log" 2>&1
+  check "$approach: foresight-eval runs the checkpoint (rc $?)" test -s "$approach-eval.json"
+  check "$approach: foresight-eval reads the approach from the checkpoint" \
+    test "$(json "$approach-eval.json" 'd["rows"][0]["approach"]')" = "$approach"
+  for key in av_crash_percent hv_only_crash_percent dt_all masked_per_episode; do
+    check "$approach: eval row has $key" test "$(json "$approach-eval.json" "'$key' in d['rows'][0]")" = True
+  done
+  if [ "$approach" = conv3d-dqn ]; then
+    check "$approach: no prioritizer in training (masked $masked) or evaluation" \
+      test "$masked" = 0 -a "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = False
+    check "$approach: double_dqn off in the checkpoint" test "$(json "$meta" 'd["config"]["double_dqn"]')" = False
+    "$EVAL" --config "$approach.json" --episodes 2 --safety on --json "$approach-eval-on.json" > /dev/null 2>&1
+    check "$approach: --safety on wraps it" test "$(json "$approach-eval-on.json" 'd["rows"][0]["safety"]')" = True
+  else
+    check "$approach: the prioritizer masked actions in training ($masked)" test "$masked" -gt 0
+    check "$approach: evaluated with its prioritizer" test "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = True
+    want=cs; [ "$approach" = vfn ] && want=gp-indirect
+    check "$approach: look-ahead $want" test "$(json "$approach-eval.json" 'd["safety_config"]["look_ahead"]')" = "$want"
+    "$EVAL" --config "$approach.json" --episodes 2 --safety off --json "$approach-eval-off.json" > /dev/null 2>&1
+    check "$approach: --safety off unwraps it" test "$(json "$approach-eval-off.json" 'd["rows"][0]["safety"]')" = False
+  fi
+done
+
+echo "== an approach that is not built yet is refused before anything starts"
+python3 -c '
+import json, sys
+c = json.load(open(sys.argv[1])); c["approach"] = "vfn-p"; json.dump(c, open("vfnp.json", "w"))' "$BASE"
+"$LEARNER" --config vfnp.json --check-config > vfnp.out 2>&1; rc=$?
+check "vfn-p: exit 1 (a config error) (rc $rc)" test "$rc" = 1
+check "vfn-p: the message says what is missing" grep -q "not implemented yet" vfnp.out
+
+echo "passed $passed, failed $failed"
+[ "$failed" = 0 ]
