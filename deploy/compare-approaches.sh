@@ -42,9 +42,6 @@ PY
   rm -rf "runs/approaches/$n/checkpoints"
   echo "== $n: training ${DURATION}s"
   bash deploy/run-fleet.sh "$cfg" "$BIN" | tee "runs/approaches/$n.log" | grep -E "^fleet|^t=" | tail -4
-  # the trained network by itself (its prioritizer off)
-  "$BIN/actors/foresight-eval" --config "$cfg" --policy checkpoint --safety off \
-    --json "runs/approaches/$n/eval_checkpoint_safety_off.json" > /dev/null
 done
 python3 - "${names[@]}" <<'PY'
 import json, sys

@@ -79,16 +79,15 @@ bash deploy/clean-shm.sh
 trap - INT TERM
 
 echo "fleet: training done; evaluating on the same seeds"
-# the trained agent as it was trained; the untrained network under the same prioritizer; always-IDLE
-# without and (when the approach has one) with the prioritizer
+# the trained agent as it was trained and (when it has a prioritizer) the network alone; the
+# untrained network under the same prioritizer; always-IDLE without and with the prioritizer
 guard=off
 [ "$SAFETY" != off ] && guard=on
-evals=("checkpoint:" "untrained:--safety $guard" "idle:--safety off")
-[ "$guard" = on ] && evals+=("idle:--safety on")
+evals=("checkpoint:checkpoint:" "untrained:untrained:--safety $guard" "idle_safety_off:idle:--safety off")
+[ "$guard" = on ] && evals+=("checkpoint_safety_off:checkpoint:--safety off" "idle_safety_on:idle:--safety on")
 names=()
 for e in "${evals[@]}"; do
-  policy=${e%%:*}; flags=${e#*:}
-  name=$policy; [ "$policy" = idle ] && name="idle_safety_${flags##* }"
+  IFS=: read -r name policy flags <<< "$e"
   # shellcheck disable=SC2086
   "$BIN/actors/foresight-eval" --config "$CONFIG" --policy "$policy" $flags --json "$RUN_DIR/eval_$name.json"
   names+=("$name")

@@ -207,6 +207,10 @@ ScenarioConfig default_scenario_config(ScenarioKind kind) {
       c.speed_limit = 20;  // StraightLane's default, as in highway-env's merge
       c.n_avs = 4;
       c.n_hvs = 11;  // plus the merging HV
+      // highway-env's MDPVehicle grid is {20, 25, 30}: an AV then cannot follow a queue that
+      // slows below 20 m/s behind the merge (always-IDLE crashes in every episode, and the safety
+      // prioritizer has no safe action left); the grid reaches down to a stop in 5 m/s steps.
+      c.av_target_speeds = {0, 5, 10, 15, 20, 25, 30};
       c.approach_length = 200;
       c.downstream_length = 1000;
       c.front_x = 290;
