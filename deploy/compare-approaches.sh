@@ -45,7 +45,7 @@ PY
 done
 python3 - "${names[@]}" <<'PY'
 import json, sys
-print("\napproach            policy                 safety  C (%%)  AV C (%%)  DT (m)  masked/ep   updates")
+print("\napproach            policy                 safety  C (%)  AV C (%)  DT (m)  masked/ep   updates")
 for n in sys.argv[1:]:
     d = "runs/approaches/%s" % n
     for f in ["eval_checkpoint", "eval_checkpoint_safety_off", "eval_untrained", "eval_idle_safety_off", "eval_idle_safety_on"]:

@@ -202,15 +202,7 @@ double Road::desired_gap(const Vehicle& p, int ego, int front) const {
 double Road::idm_acceleration(const Vehicle& p, int ego, int front) {
   if (ego < 0 || !entity(ego).is_vehicle()) return 0.0;
   refresh_directions();
-  const Vehicle& e = entity(ego);
-  const double ego_target_speed = std::abs(not_zero(e.target_speed));
-  double acc = p.idm.comfort_acc_max * (1 - std::pow(std::max(e.speed, 0.0) / ego_target_speed, p.idm.delta));
-  if (front >= 0) {
-    const double d = lane_distance(ego, front);
-    const double ratio = desired_gap(p, ego, front) / not_zero(d);
-    acc -= p.idm.comfort_acc_max * (ratio * ratio);
-  }
-  return acc;
+  return idm_acceleration_at(p, ego, front, front >= 0 ? lane_distance(ego, front) : 0.0);
 }
 
 double Road::idm_acceleration_at(const Vehicle& p, int ego, int front, double d) {
@@ -569,8 +561,14 @@ void Road::plan_route_to(Vehicle& v, int destination) const {
 
 bool Road::is_conflict_possible(const Vehicle& a, double speed_a, const Vehicle& b, double speed_b) const {
   // constant-speed prediction along each route, 0.25 s steps up to 3 s
-  const Route ra = a.route.empty() ? Route{a.lane_index} : a.route;
-  const Route rb = b.route.empty() ? Route{b.lane_index} : b.route;
+  // a vehicle without a route follows its lane (scratch routes: no allocation once warm)
+  auto route_of = [](const Vehicle& v, Route* scratch) -> const Route& {
+    if (!v.route.empty()) return v.route;
+    scratch->assign(1, v.lane_index);
+    return *scratch;
+  };
+  const Route& ra = route_of(a, &scratch_route_a_);
+  const Route& rb = route_of(b, &scratch_route_b_);
   const double sa = network_->lane(a.lane_index).local_coordinates(a.position).s;
   const double sb = network_->lane(b.lane_index).local_coordinates(b.position).s;
   for (int k = 1; k < 12; ++k) {

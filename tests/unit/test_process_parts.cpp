@@ -43,6 +43,24 @@ struct FakeLearner {
   }
 };
 
+/// A publisher that closes a batch after every step and appends each batch to `wire`.
+actor::TransitionPublisher capture_publisher(const env::ObservationConfig& oc, const FrameCodec& codec,
+                                             std::vector<msg::TransitionBatch>* wire) {
+  return actor::TransitionPublisher({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
+                                     static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
+                                    {[] { return true; }, [wire](const msg::TransitionBatch& b) {
+                                       wire->push_back(b);
+                                       return true;
+                                     }});
+}
+
+/// The learner's side: every batch of `wire` through the ingest into the trainee's replay.
+void ingest_all(const std::vector<msg::TransitionBatch>& wire, learner_app::Ingest* ingest, learner_app::Trainee* trainee) {
+  for (const auto& b : wire) ingest->accept(b);
+  std::vector<msg::EpisodeSummary> episodes;
+  ingest->drain([&](const msg::AgentStep& s) { trainee->push(s); }, &episodes);
+}
+
 actor::PublisherConfig small_batches(size_t buffer) {
   actor::PublisherConfig c;
   c.actor = 3;
@@ -220,9 +238,7 @@ TEST(FrameCodecEndToEnd, summedLayersReachTheReplayWhole) {
   actor::PolicyRunner policy(shape, "cpu", 0);
   actor::StepRecorder recorder(0, codec);
   std::vector<msg::TransitionBatch> wire;
-  actor::TransitionPublisher out({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
-                                  static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
-                                 {[] { return true; }, [&](const msg::TransitionBatch& b) { wire.push_back(b); return true; }});
+  actor::TransitionPublisher out = capture_publisher(oc, codec, &wire);
   learner_app::Trainee trainee(fc);
   learner_app::Ingest ingest(trainee.frame_spec());
   std::map<std::pair<uint64_t, uint32_t>, std::vector<float>> sent;  // (stream, t) -> s_t as floats
@@ -238,9 +254,7 @@ TEST(FrameCodecEndToEnd, summedLayersReachTheReplayWhole) {
     recorder.after(env, online, policy, &out);
   }
   out.close_batch();
-  for (const auto& b : wire) ingest.accept(b);
-  std::vector<msg::EpisodeSummary> episodes;
-  ingest.drain([&](const msg::AgentStep& s) { trainee.push(s); }, &episodes);
+  ingest_all(wire, &ingest, &trainee);
   // Check
   ASSERT_EQ(ingest.rejected(), 0u);
   ASSERT_GT(trainee.replay.sampleable(), 0u);
@@ -334,9 +348,7 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
   actor::PolicyRunner policy(shape, "cpu", 0);
   actor::StepRecorder recorder(0, codec);
   std::vector<msg::TransitionBatch> wire;
-  actor::TransitionPublisher out({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
-                                  static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
-                                 {[] { return true; }, [&](const msg::TransitionBatch& b) { wire.push_back(b); return true; }});
+  actor::TransitionPublisher out = capture_publisher(oc, codec, &wire);
   std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kFaster);
   std::vector<int> online(env.agent_count(), 1);
   int crashed_avs = 0;
@@ -363,9 +375,7 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
   EXPECT_EQ(flagged, static_cast<size_t>(crashed_avs));
   learner_app::Trainee trainee(fc);
   learner_app::Ingest ingest(trainee.frame_spec());
-  for (const auto& b : wire) ingest.accept(b);
-  std::vector<msg::EpisodeSummary> episodes;
-  ingest.drain([&](const msg::AgentStep& s) { trainee.push(s); }, &episodes);
+  ingest_all(wire, &ingest, &trainee);
   ASSERT_EQ(ingest.rejected(), 0u);
   ASSERT_LT(trainee.replay.size(), 4096u);  // nothing evicted
   EXPECT_EQ(trainee.replay.crash_related(), want_marked);
@@ -395,9 +405,7 @@ TEST(StepRecorder, aMaskedActionBecomesAnUnsafeTransitionWithRUnsafeInTheReplay)
   actor::PolicyRunner policy(shape, "cpu", 0);
   actor::StepRecorder recorder(0, codec);
   std::vector<msg::TransitionBatch> wire;
-  actor::TransitionPublisher out({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
-                                  static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
-                                 {[] { return true; }, [&](const msg::TransitionBatch& b) { wire.push_back(b); return true; }});
+  actor::TransitionPublisher out = capture_publisher(oc, codec, &wire);
   std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kIdle);
   std::vector<safety::SafeChoice> choices(env.agent_count());
   for (auto& c : choices) {
@@ -438,9 +446,7 @@ TEST(StepRecorder, aMaskedActionBecomesAnUnsafeTransitionWithRUnsafeInTheReplay)
   // Through the learner's ingest into the replay: the unsafe ones are sampleable at once, as terminal.
   learner_app::Trainee trainee(fc);
   learner_app::Ingest ingest(trainee.frame_spec());
-  for (const auto& b : wire) ingest.accept(b);
-  std::vector<msg::EpisodeSummary> episodes;
-  ingest.drain([&](const msg::AgentStep& s) { trainee.push(s); }, &episodes);
+  ingest_all(wire, &ingest, &trainee);
   ASSERT_EQ(ingest.rejected(), 0u);
   EXPECT_EQ(trainee.replay.sampleable(), 2u * env.agent_count()) << "real transitions wait for their next frame";
   learner::Batch batch;

@@ -37,7 +37,11 @@ void PolicyRunner::choose(env::MultiAgentEnv& env, uint32_t training_slot, doubl
   online->assign(n, 0);
   if (prioritizer != nullptr) {
     if (choices == nullptr) throw std::invalid_argument("PolicyRunner::choose: a prioritizer needs a choices vector");
-    choices->assign(n, safety::SafeChoice{});
+    choices->resize(n);  // entries keep their buffers from step to step
+    for (safety::SafeChoice& c : *choices) {
+      c.masked.clear();
+      c.fallback = false;
+    }
   } else if (choices != nullptr) {
     choices->clear();
   }
@@ -66,7 +70,7 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
       if (env.agent(k).done) continue;  // the environment ignores its action
       const auto order = safety::exploration_order(q_.data() + j * shape_.actions, version < 0 ? 1.0 : epsilon, rng);
       prioritizer->observe(env, k);
-      (*choices)[k] = prioritizer->choose(env, k, order);
+      prioritizer->choose(env, k, order, &(*choices)[k]);
       (*actions)[k] = (*choices)[k].action;
     }
     return;

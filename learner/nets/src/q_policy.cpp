@@ -14,6 +14,8 @@ namespace foresight::nets {
 
 std::string default_device() { return torch::cuda::is_available() ? "cuda" : "cpu"; }
 
+void seed_initial_weights(uint64_t seed) { torch::manual_seed(seed); }
+
 struct QPolicy::Impl {
   Impl(const NetworkShape& s, const std::string& dev)
       : shape(s), device(parse_device(dev)), net(make_vfn(s, &parameters)) {

@@ -191,6 +191,7 @@ class Road {
   FrameEvents events_;
   std::vector<uint64_t> crashed_pairs_;
   std::vector<char> was_yielding_;  // enforce_road_rules scratch
+  mutable Route scratch_route_a_, scratch_route_b_;  // is_conflict_possible for vehicles without a route
 };
 
 /// MDPVehicle's speed_to_index: nearest grid index of `speed` (grid assumed uniform).

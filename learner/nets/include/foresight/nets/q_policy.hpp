@@ -13,6 +13,9 @@ namespace foresight::nets {
 
 /// "cuda" when libtorch sees a CUDA device, else "cpu".
 std::string default_device();
+/// Seeds the generator the networks' initial weights are drawn from (libtorch's global one), so
+/// that an untrained QPolicy made after it is the same network in every process.
+void seed_initial_weights(uint64_t seed);
 
 class QPolicy {
  public:

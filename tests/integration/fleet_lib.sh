@@ -1,0 +1,37 @@
+# Shared by the fleet integration tests (source it): a scratch folder `work`, a random DDS
+# domain, the processes a test starts in `pids` (killed, their /dev/shm files and the folder
+# removed at exit, also when the test fails), and the helpers check, json and wait_for.
+CLEAN_SHM=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)/deploy/clean-shm.sh
+work=$(mktemp -d)
+export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LOG=info
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  bash "$CLEAN_SHM"
+  rm -rf "$work"
+}
+trap cleanup EXIT
+passed=0
+failed=0
+check() {  # check NAME CONDITION-COMMAND...
+  local name=$1
+  shift
+  if "$@"; then
+    echo "PASS: $name"
+    passed=$((passed + 1))
+  else
+    echo "FAIL: $name"
+    failed=$((failed + 1))
+  fi
+}
+json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval(sys.argv[2]))" "$1" "$2"; }
+wait_for() {  # wait_for SECONDS COMMAND...: polls until the command succeeds
+  local until=$(( $(date +%s) + $1 ))
+  shift
+  while [ "$(date +%s)" -lt "$until" ]; do
+    "$@" && return 0
+    sleep 0.2
+  done
+  return 1
+}
