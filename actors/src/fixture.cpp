@@ -54,7 +54,11 @@ Fixture load_fixture(const nlohmann::json& scene, const std::string& source) {
   const double width = number_or(scene, "lane_width", Lane::kDefaultWidth, "scene", source);
   const double speed_limit = number_or(scene, "speed_limit", 30, "scene", source);
   const double length = number_or(scene, "road_length", 10000, "scene", source);
-  if (width <= 0 || length <= 0) bad(source, "scene: 'lane_width' and 'road_length' must be positive");
+  // Bounded so that lane geometry stays finite (issue 12, item 4: lane_width 1e308 or road_length
+  // 1e-300 made every lane distance overflow).
+  if (!(width >= 0.1 && width <= 100)) bad(source, "scene: 'lane_width' must be in [0.1, 100] m");
+  if (!(length >= 1 && length <= 1e7)) bad(source, "scene: 'road_length' must be in [1, 1e7] m");
+  if (!(std::abs(speed_limit) <= 100)) bad(source, "scene: 'speed_limit' must be in [-100, 100] m/s");
   auto net = std::make_shared<RoadNetwork>();
   net->add_straight_road(static_cast<int>(lanes), 0, length, speed_limit, "0", "1", width);
   f.road = std::make_unique<Road>(net);
@@ -68,6 +72,9 @@ Fixture load_fixture(const nlohmann::json& scene, const std::string& source) {
     const Vec2 p{number(v, "x", where, source), number(v, "y", where, source)};
     const double heading = number_or(v, "heading", 0, where, source);
     const double speed = number(v, "speed", where, source);
+    if (!(std::abs(p.x) <= 1e7 && std::abs(p.y) <= 1e7)) bad(source, where + ": 'x' and 'y' must be within 1e7 m of the origin");
+    if (!(std::abs(speed) <= 100)) bad(source, where + ": 'speed' must be in [-100, 100] m/s");
+    if (!(std::abs(heading) <= 1e3)) bad(source, where + ": 'heading' must be in [-1000, 1000] rad");
     const double target_speed = number_or(v, "target_speed", 0, where, source);
     const double timer = number_or(v, "timer", 0, where, source);
     LaneIndex target;

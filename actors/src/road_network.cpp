@@ -93,6 +93,7 @@ LaneIndex RoadNetwork::closest_lane_index(Vec2 position, double heading) const {
       best = l;
     }
   }
+  if (best < 0) best = graph_order_.at(0);  // every distance overflowed (a position of 1e308): the first lane
   return flat_to_index_[best];
 }
 
@@ -106,6 +107,7 @@ LaneIndex RoadNetwork::closest_lane_index(Vec2 position) const {
       best = l;
     }
   }
+  if (best < 0) best = graph_order_.at(0);  // every distance overflowed: the first lane
   return flat_to_index_[best];
 }
 

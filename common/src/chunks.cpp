@@ -26,6 +26,10 @@ std::pair<const uint8_t*, size_t> ChunkSplitter::chunk(uint32_t i) const {
 bool ChunkAssembler::add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_count, uint64_t total, uint64_t sum,
                          const std::vector<uint8_t>& bytes, std::vector<uint8_t>* out) {
   if (chunk_version <= completed_version || chunk_count == 0 || chunk >= chunk_count) return false;
+  if (total > max_total_bytes || chunk_count > std::max<uint64_t>(total, 1) || bytes.size() > total) {
+    ++refused;
+    return false;
+  }
   if (chunk_version != version) {
     if (chunk_version < version) return false;  // an older version's late chunk
     version = chunk_version;

@@ -98,6 +98,27 @@ TEST(ChunkAssembler, aNewerVersionReplacesAnIncompleteOne) {
   EXPECT_EQ(out, new_blob.data);
 }
 
+TEST(ChunkAssembler, refusesAnImpossibleSizeBeforeAllocatingAndKeepsWorking) {
+  // issue 12, item 1: one WeightsChunk announcing 4.6e18 bytes made every actor abort (bad_alloc)
+  Blob b(3000, 1000, 7);
+  ChunkAssembler a;
+  std::vector<uint8_t> out;
+  EXPECT_FALSE(a.add(9, 0, 3, 4600000000000000000ULL, b.sum, b.chunks[0], &out));
+  EXPECT_FALSE(a.add(9, 0, 3, ChunkAssembler::kDefaultMaxTotalBytes + 1, b.sum, b.chunks[0], &out));
+  EXPECT_FALSE(a.add(9, 0, 4000, 3000, b.sum, b.chunks[0], &out)) << "more chunks than bytes";
+  EXPECT_FALSE(a.add(9, 0, 3, 10, b.sum, b.chunks[0], &out)) << "a chunk larger than the blob";
+  EXPECT_EQ(a.refused, 4u);
+  EXPECT_EQ(a.data.capacity(), 0u) << "nothing was allocated";
+  EXPECT_EQ(a.version, -1) << "the refused chunks did not claim a version";
+  for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(a.add(2, c, 3, 3000, b.sum, b.chunks[c], &out), c == 2);
+  EXPECT_EQ(out, b.data);
+  // an empty blob (one empty chunk) is still fine
+  ChunkAssembler e;
+  const std::vector<uint8_t> none;
+  EXPECT_TRUE(e.add(1, 0, 1, 0, foresight::xxh3_64(none.data(), 0), none, &out));
+  EXPECT_TRUE(out.empty());
+}
+
 TEST(Checksum, xxh3MatchesKnownValuesAndDependsOnEveryByte) {
   // XXH3-64, seed 0: the published value for the empty input, and "abc" as libxxhash 0.8.1 gives it
   EXPECT_EQ(foresight::xxh3_64("", 0), 0x2d06800538d394c2ULL);

@@ -25,6 +25,9 @@ TEST(RoadNetwork, closestLaneAndNextLaneFollowHighwayEnvRules) {
   net.add_straight_road(3, 100, 100, 30, "b", "c");
   const LaneIndex li = net.closest_lane_index({50, 3.5}, 0.0);
   EXPECT_EQ(li.id, 1);
+  // issue 12, item 4: a vehicle at 1e308 (every distance overflows) gets a lane, not index -1
+  EXPECT_TRUE(net.closest_lane_index({1e308, 1e308}, 0.0).valid());
+  EXPECT_TRUE(net.closest_lane_index({1e308, 1e308}).valid());
   // a road with a different lane count: pick the closest lane of the next road
   const LaneIndex next = net.next_lane(li, nullptr, {99, 3.5});
   EXPECT_EQ(net.node_name(next.from), "b");

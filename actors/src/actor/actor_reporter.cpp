@@ -96,6 +96,7 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"frozen_version", policy.frozen_version()},
                              {"policy_steps", policy_steps_},
                              {"corrupt_weights", inbox.corrupt()},
+                             {"refused_chunks", inbox.refused()},
                              {"versions_received", inbox.completed(1)}};
   const std::string text = stats.dump(2) + "\n";
   write_file_atomic(path, text.data(), text.size());

@@ -78,4 +78,11 @@ uint64_t WeightsInbox::corrupt() {
   return n;
 }
 
+uint64_t WeightsInbox::refused() {
+  std::lock_guard<std::mutex> lock(mu_);
+  uint64_t n = 0;
+  for (const auto& a : assemblers_) n += a.refused;
+  return n;
+}
+
 }  // namespace foresight::actor

@@ -36,6 +36,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   bool schedule(foresight::msg::Schedule* out);
   uint64_t completed(int model);
   uint64_t corrupt();
+  /// Chunks refused for an impossible size or chunk count (common/chunks.hpp).
+  uint64_t refused();
 
  private:
   std::mutex mu_;

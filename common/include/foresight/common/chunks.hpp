@@ -31,8 +31,14 @@ class ChunkSplitter {
 };
 
 /// Reassembles one stream of versioned blobs (one per model id): chunks may come in any order;
-/// an older version's late chunks are ignored, a newer version replaces an incomplete one.
+/// an older version's late chunks are ignored, a newer version replaces an incomplete one. A
+/// chunk that announces a blob above `max_total_bytes`, or more chunks than the blob has bytes,
+/// is refused before anything is allocated (counted in `refused`): one forged message must not
+/// make every actor allocate 4.6e18 bytes.
 struct ChunkAssembler {
+  static constexpr uint64_t kDefaultMaxTotalBytes = 1ULL << 30;  ///< 1 GiB: the VFN's blob is ~10 MB
+  uint64_t max_total_bytes = kDefaultMaxTotalBytes;
+  uint64_t refused = 0;  ///< chunks refused for an impossible size or count
   int64_t version = -1;
   uint32_t chunks = 0;
   uint64_t total_bytes = 0, checksum = 0;
