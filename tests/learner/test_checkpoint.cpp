@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 
 using namespace foresight;
@@ -165,6 +166,57 @@ TEST(Checkpoint, keepsOnlyTheNewestCheckpoints) {
   std::sort(names.begin(), names.end());
   EXPECT_EQ(names, (std::vector<std::string>{"vfn-000000000003.ckpt", "vfn-000000000003.json",
                                              "vfn-000000000004.ckpt", "vfn-000000000004.json"}));
+}
+
+TEST(Checkpoint, retentionNeverDeletesTheCheckpointJustWritten) {
+  // issue 12, item 2: with keep_checkpoints corrupt checkpoints of higher update numbers in the
+  // directory, each new checkpoint was written and deleted at once, leaving none valid.
+  TempDir dir("retention_high");
+  DqnConfig config;
+  config.keep_checkpoints = 2;
+  for (int64_t u : {900000, 900001, 900002}) {
+    std::ofstream(dir.path() / (nets::checkpoint_stem(u) + ".json")) << "not json";
+  }
+  DqnTrainer t(tiny_shape(), config, "cpu", 1);
+  const Batch batch = random_batch(tiny_shape(), 8, 9);
+  for (int k = 0; k < 3; ++k) {
+    t.update(batch);
+    t.save_checkpoint(dir.str(), {{"k", k}});
+  }
+  DqnTrainer resumed(tiny_shape(), config, "cpu", 2);
+  ASSERT_TRUE(resumed.load_latest_checkpoint(dir.str(), nullptr)) << "no valid checkpoint left";
+  EXPECT_EQ(resumed.updates(), 3);
+  const auto names = dir.names();
+  EXPECT_EQ(std::count(names.begin(), names.end(), "vfn-000000000001.json"), 0) << "the oldest of this run is dropped";
+  EXPECT_EQ(std::count(names.begin(), names.end(), "vfn-000000000002.json"), 1);
+  EXPECT_EQ(std::count(names.begin(), names.end(), "vfn-000000900002.json"), 1) << "other files are left alone";
+}
+
+TEST(Checkpoint, aRecordWithAMissingOrImpossibleValueIsUnusableAsAWhole) {
+  // issue 12, items 6 and 11: no target_version, updates edited to 999999, a negative or string
+  // version: the record is unusable, nothing of it is applied, the previous checkpoint is taken.
+  const std::vector<std::function<void(nlohmann::json&)>> edits = {
+      [](nlohmann::json& j) { j.erase("target_version"); },
+      [](nlohmann::json& j) { j["updates"] = 999999; },
+      [](nlohmann::json& j) { j["metrics"]["version"] = -77; },
+      [](nlohmann::json& j) { j["metrics"]["version"] = "7"; },
+  };
+  for (size_t e = 0; e < edits.size(); ++e) {
+    TempDir dir("bad_record_" + std::to_string(e));
+    DqnTrainer t = trained(1);
+    t.save_checkpoint(dir.str(), {{"version", 1}});
+    t.update(random_batch(tiny_shape(), 8, 9));
+    const std::string newest = t.save_checkpoint(dir.str(), {{"version", 2}});
+    nlohmann::json j = nlohmann::json::parse(std::ifstream(newest));
+    edits[e](j);
+    std::ofstream(newest) << j.dump();
+    DqnTrainer resumed(tiny_shape(), DqnConfig{}, "cpu", 5);
+    nlohmann::json meta;
+    ASSERT_TRUE(resumed.load_latest_checkpoint(dir.str(), &meta)) << "edit " << e;
+    EXPECT_EQ(resumed.updates(), 1) << "edit " << e << ": the previous checkpoint";
+    EXPECT_EQ(meta["metrics"]["version"], 1) << "edit " << e;
+    EXPECT_EQ(resumed.online_weights(), trained(1).online_weights()) << "edit " << e << ": nothing of the bad one applied";
+  }
 }
 
 TEST(CheckpointWeights, anEvaluatorTakesTheNewestOrANamedCheckpointWithoutATrainer) {
