@@ -1,6 +1,9 @@
 #include "episode_log.hpp"
 
+#include "foresight/common/log.hpp"
+
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -20,6 +23,11 @@ EpisodeLog::~EpisodeLog() {
 }
 
 void EpisodeLog::add(const msg::EpisodeSummary& e, double time_s, int64_t version, int64_t updates) {
+  // a summary with a non-finite figure would blank the learning curve (issue 12, item 11)
+  if (!std::isfinite(e.dt_av()) || !std::isfinite(e.mean_return()) || !std::isfinite(e.dt_all())) {
+    if (non_finite_++ == 0) log::warn("learner: ignored an episode summary of actor ", e.actor(), " with a non-finite DT or return");
+    return;
+  }
   recent_.add(e.crashed(), e.dt_av(), e.masked());
   if (!file_) return;
   const int n = std::fprintf(file_, "%.3f,%lld,%lld,%u,%llu,%d,%.2f,%.4f,%u,%u,%u,%d,%d,%.2f\n", time_s, static_cast<long long>(version),

@@ -21,14 +21,17 @@ class EpisodeLog {
   EpisodeLog(const EpisodeLog&) = delete;
   EpisodeLog& operator=(const EpisodeLog&) = delete;
 
-  /// Throws std::runtime_error when the CSV line cannot be written.
+  /// Throws std::runtime_error when the CSV line cannot be written. A summary with a non-finite
+  /// DT or return is counted (non_finite()) and ignored.
   void add(const foresight::msg::EpisodeSummary& e, double time_s, int64_t version, int64_t updates);
   const RecentEpisodes& recent() const { return recent_; }
+  uint64_t non_finite() const { return non_finite_; }
 
  private:
   std::string path_;
   std::FILE* file_ = nullptr;
   RecentEpisodes recent_;
+  uint64_t non_finite_ = 0;
 };
 
 }  // namespace foresight::learner_app

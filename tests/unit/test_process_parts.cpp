@@ -2,6 +2,7 @@
 // transition publisher's batching and held queue, the policy runner's w+/w- rule, the weights
 // inbox, the one fleet config reader (every section validated, renamed keys, defaults), and the
 // frame code end to end.
+#include "episode_log.hpp"
 #include "ingest.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
@@ -16,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -488,4 +490,35 @@ TEST(PolicyRunner, withAPrioritizerEveryActionIsTheSafeChoice) {
     }
   }
   EXPECT_GT(masked, 0) << "random proposals on the highway are sometimes unsafe";
+}
+
+// issue 12, item 11: poisoned values at the boundary
+TEST(Boundary, aNanEpsilonScheduleANonFiniteSummaryAndAPrefillAboveTheCapacityAreRefused) {
+  actor::WeightsInbox inbox;
+  msg::Schedule s = schedule_of(1);
+  s.epsilon(0.3f);
+  inbox.add_schedule(s);
+  msg::Schedule poisoned = schedule_of(1);
+  poisoned.epsilon(std::numeric_limits<float>::quiet_NaN());
+  inbox.add_schedule(poisoned);
+  msg::Schedule got;
+  ASSERT_TRUE(inbox.schedule(&got));
+  EXPECT_FLOAT_EQ(got.epsilon(), 0.3f) << "the NaN schedule was ignored";
+  EXPECT_EQ(inbox.rejected_schedules(), 1u);
+
+  learner_app::EpisodeLog log("");
+  msg::EpisodeSummary e;
+  e.crashed(true);
+  e.dt_av(100);
+  log.add(e, 1.0, 0, 0);
+  e.dt_av(std::numeric_limits<float>::infinity());
+  log.add(e, 2.0, 0, 0);
+  e.dt_av(50);
+  e.mean_return(std::numeric_limits<float>::quiet_NaN());
+  log.add(e, 3.0, 0, 0);
+  EXPECT_EQ(log.non_finite(), 2u);
+  EXPECT_DOUBLE_EQ(log.recent().mean_dt(), 100.0);
+
+  EXPECT_NE(error_of({{"learner", {{"replay_capacity", 100}, {"prefill", 101}}}}).find("learner.prefill"), std::string::npos);
+  EXPECT_EQ(read({{"learner", {{"replay_capacity", 100}}}}).learner.prefill, 100) << "the default prefill fits the capacity";
 }

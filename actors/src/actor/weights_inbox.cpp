@@ -42,6 +42,10 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
 
 void WeightsInbox::add_schedule(const msg::Schedule& s) {
   std::lock_guard<std::mutex> lock(mu_);
+  if (!(s.epsilon() >= 0.0f && s.epsilon() <= 1.0f)) {  // NaN included (issue 12, item 11)
+    if (rejected_schedules_++ == 0) log::warn("actor: ignored a schedule with epsilon ", s.epsilon(), " (not in [0, 1])");
+    return;
+  }
   // A restarted learner numbers its versions from its checkpoint: forget the version numbers of
   // the previous one, or its weights would be ignored as stale.
   if (has_schedule_ && s.learner_instance() != schedule_.learner_instance()) {
@@ -76,6 +80,11 @@ uint64_t WeightsInbox::corrupt() {
   uint64_t n = 0;
   for (const auto& a : assemblers_) n += a.corrupt;
   return n;
+}
+
+uint64_t WeightsInbox::rejected_schedules() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return rejected_schedules_;
 }
 
 uint64_t WeightsInbox::refused() {

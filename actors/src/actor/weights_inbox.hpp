@@ -38,6 +38,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   uint64_t corrupt();
   /// Chunks refused for an impossible size or chunk count (common/chunks.hpp).
   uint64_t refused();
+  /// Schedules ignored for an epsilon outside [0, 1] (or NaN).
+  uint64_t rejected_schedules();
 
  private:
   std::mutex mu_;
@@ -47,6 +49,7 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   uint64_t completed_[kModels] = {0, 0, 0};
   foresight::msg::Schedule schedule_;
   bool has_schedule_ = false;
+  uint64_t rejected_schedules_ = 0;
 };
 
 }  // namespace foresight::actor

@@ -4,6 +4,7 @@
 #include "foresight/common/log.hpp"
 #include "foresight/sim/scenario.hpp"
 
+#include <algorithm>
 #include <filesystem>
 
 namespace foresight::fleet {
@@ -46,7 +47,8 @@ RebalanceConfig read_rebalance(ConfigSection s) {
 LearnerConfig read_learner(ConfigSection s) {
   LearnerConfig c;
   c.replay_capacity = s.integer("replay_capacity", c.replay_capacity, 64, 10000000);
-  c.prefill = s.integer("prefill", c.prefill, 1, 10000000);
+  // at most the capacity: the replay never holds more, so a larger prefill would never train
+  c.prefill = s.integer("prefill", std::min(c.prefill, c.replay_capacity), 1, c.replay_capacity);
   c.max_replay_ratio = s.number("max_replay_ratio", c.max_replay_ratio, 0.01, 1000);
   c.publish_every = s.integer("publish_every", c.publish_every, 1, 1000000);
   c.phase_updates = s.integer("phase_updates", c.phase_updates, 1, 100000000);
