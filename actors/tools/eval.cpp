@@ -113,7 +113,6 @@ int run(const Args& a) {
             order = safety::exploration_order(q_values.data(), 0.0, rng);
           }
           if (prioritizer) {
-            prioritizer->observe(en, k);
             const safety::SafeChoice c = prioritizer->choose(en, k, order);
             counts.add(c);
             actions[k] = c.action;

@@ -236,17 +236,6 @@ std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::
   return meta_path;
 }
 
-namespace {
-/// meta[key] as a non-negative integer, or a runtime_error naming the key.
-int64_t checked_count(const nlohmann::json& meta, const char* key) {
-  const auto it = meta.find(key);
-  if (it == meta.end()) throw std::runtime_error(std::string("no '") + key + "'");
-  if (!it->is_number_integer() || it->get<int64_t>() < 0)
-    throw std::runtime_error(std::string("'") + key + "' must be a non-negative integer, got " + it->dump());
-  return it->get<int64_t>();
-}
-}  // namespace
-
 bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) {
   Impl& m = *impl_;
   for (const auto& [updates, meta_path] : nets::list_checkpoints(dir)) {
@@ -254,22 +243,6 @@ bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* 
       const nets::Checkpoint ck = nets::read_checkpoint(meta_path, m.shape);
       const nlohmann::json& meta = ck.meta;
       const nets::CheckpointContents& c = ck.contents;
-      // Every value is checked before anything is applied (issue 12, items 6 and 11): a record
-      // without target_version, with updates other than its file name's, or with a metrics
-      // field of the wrong type or sign is unusable as a whole, and the previous one is tried.
-      const int64_t saved_updates = checked_count(meta, "updates");
-      if (saved_updates != updates)
-        throw std::runtime_error("'updates' " + std::to_string(saved_updates) + " differs from the file name's " +
-                                 std::to_string(updates));
-      const int64_t target_version = checked_count(meta, "target_version");
-      if (target_version > saved_updates) throw std::runtime_error("'target_version' is above 'updates'");
-      const int64_t skipped = meta.contains("skipped_updates") ? checked_count(meta, "skipped_updates") : 0;
-      if (meta.contains("metrics") && !meta["metrics"].is_null()) {
-        const nlohmann::json& mm = meta["metrics"];
-        if (!mm.is_object()) throw std::runtime_error("'metrics' is not an object");
-        for (const char* key : {"version", "phase", "transitions"})
-          if (mm.contains(key)) checked_count(mm, key);
-      }
       const nets::StagedWeights online = nets::stage_weights(m.online, c.online);
       const nets::StagedWeights target = nets::stage_weights(m.target, c.target);
       // A fresh optimizer over the same parameter tensors takes the saved moments; it replaces
@@ -284,9 +257,10 @@ bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* 
       nets::apply_weights(m.online, online);
       nets::apply_weights(m.target, target);
       m.adam = std::move(adam);
-      m.updates = saved_updates;
-      m.target_version = target_version;
-      m.skipped = skipped;
+      // read_checkpoint has checked these values (nothing of a bad record is applied)
+      m.updates = meta.at("updates").get<int64_t>();
+      m.target_version = meta.at("target_version").get<int64_t>();
+      m.skipped = meta.value("skipped_updates", int64_t{0});
       const std::string hash = nets::hex64(config_hash(m.config, m.shape));
       if (meta.value("config_hash", std::string()) != hash)
         log::warn("checkpoint ", meta_path, " was written with another DQN config (hash ",

@@ -45,16 +45,31 @@ struct FakeLearner {
   }
 };
 
-/// A publisher that closes a batch after every step and appends each batch to `wire`.
-actor::TransitionPublisher capture_publisher(const env::ObservationConfig& oc, const FrameCodec& codec,
-                                             std::vector<msg::TransitionBatch>* wire) {
-  return actor::TransitionPublisher({0, static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
-                                     static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()), 1, 64},
-                                    {[] { return true; }, [wire](const msg::TransitionBatch& b) {
-                                       wire->push_back(b);
-                                       return true;
-                                     }});
-}
+/// The actor's side of a process test: an environment of `fc` with its frame code and network
+/// shape, a policy runner, a step recorder, and a publisher that closes a batch after every step
+/// and appends each batch to `wire`. Tests bind it: auto& [env, codec, shape, ...] = side.
+struct ActorSide {
+  explicit ActorSide(const fleet::FleetConfig& fc)
+      : env(fc.env),
+        codec(fc.env.observation.frame_value_max()),
+        shape{fc.env.observation.channels(), env.history_length(), fc.env.observation.height,
+              fc.env.observation.width, sim::kActionCount},
+        policy(shape, "cpu", 0),
+        recorder(0, codec),
+        out({0, static_cast<uint16_t>(shape.channels), static_cast<uint16_t>(shape.height),
+             static_cast<uint16_t>(shape.width), static_cast<float>(codec.value_max()), 1, 64},
+            {[] { return true; }, [this](const msg::TransitionBatch& b) {
+               wire.push_back(b);
+               return true;
+             }}) {}
+  env::MultiAgentEnv env;
+  FrameCodec codec;
+  nets::NetworkShape shape;
+  actor::PolicyRunner policy;
+  actor::StepRecorder recorder;
+  std::vector<msg::TransitionBatch> wire;
+  actor::TransitionPublisher out;
+};
 
 /// The learner's side: every batch of `wire` through the ingest into the trainee's replay.
 void ingest_all(const std::vector<msg::TransitionBatch>& wire, learner_app::Ingest* ingest, learner_app::Trainee* trainee) {
@@ -232,15 +247,10 @@ TEST(FrameCodecEndToEnd, summedLayersReachTheReplayWhole) {
                                {"highway", {{"n_avs", 2}, {"n_hvs", 6}}},
                                {"learner", {{"prefill", 1}, {"replay_capacity", 64}}}};
   const fleet::FleetConfig fc = fleet::read_fleet_config(root, "summed.json");
-  env::MultiAgentEnv env(fc.env);
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
   env.reset(3);
-  const FrameCodec codec(fc.env.observation.frame_value_max());
   const auto& oc = fc.env.observation;
-  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
-  actor::PolicyRunner policy(shape, "cpu", 0);
-  actor::StepRecorder recorder(0, codec);
-  std::vector<msg::TransitionBatch> wire;
-  actor::TransitionPublisher out = capture_publisher(oc, codec, &wire);
   learner_app::Trainee trainee(fc);
   learner_app::Ingest ingest(trainee.frame_spec());
   std::map<std::pair<uint64_t, uint32_t>, std::vector<float>> sent;  // (stream, t) -> s_t as floats
@@ -343,14 +353,8 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
                                {"learner", {{"prefill", 1}, {"replay_capacity", 4096},
                                             {"rebalance", {{"crash_share", 0.5}, {"crash_steps_before", 2}}}}}};
   const fleet::FleetConfig fc = fleet::read_fleet_config(root, "crash.json");
-  env::MultiAgentEnv env(fc.env);
-  const FrameCodec codec(fc.env.observation.frame_value_max());
-  const auto& oc = fc.env.observation;
-  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
-  actor::PolicyRunner policy(shape, "cpu", 0);
-  actor::StepRecorder recorder(0, codec);
-  std::vector<msg::TransitionBatch> wire;
-  actor::TransitionPublisher out = capture_publisher(oc, codec, &wire);
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
   std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kFaster);
   std::vector<int> online(env.agent_count(), 1);
   int crashed_avs = 0;
@@ -399,15 +403,9 @@ TEST(StepRecorder, aMaskedActionBecomesAnUnsafeTransitionWithRUnsafeInTheReplay)
       "learner": {"replay_capacity": 256, "prefill": 1}})");
   const fleet::FleetConfig fc = fleet::read_fleet_config(root, "masked.json");
   ASSERT_TRUE(fc.safety.enabled);
-  env::MultiAgentEnv env(fc.env);
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
   env.reset(3);
-  const FrameCodec codec(fc.env.observation.frame_value_max());
-  const auto& oc = fc.env.observation;
-  const nets::NetworkShape shape{oc.channels(), env.history_length(), oc.height, oc.width, sim::kActionCount};
-  actor::PolicyRunner policy(shape, "cpu", 0);
-  actor::StepRecorder recorder(0, codec);
-  std::vector<msg::TransitionBatch> wire;
-  actor::TransitionPublisher out = capture_publisher(oc, codec, &wire);
   std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kIdle);
   std::vector<safety::SafeChoice> choices(env.agent_count());
   for (auto& c : choices) {

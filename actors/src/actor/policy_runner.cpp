@@ -69,7 +69,6 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
       const int k = slots[j];
       if (env.agent(k).done) continue;  // the environment ignores its action
       const auto order = safety::exploration_order(q_.data() + j * shape_.actions, version < 0 ? 1.0 : epsilon, rng);
-      prioritizer->observe(env, k);
       prioritizer->choose(env, k, order, &(*choices)[k]);
       (*actions)[k] = (*choices)[k].action;
     }

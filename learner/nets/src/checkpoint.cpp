@@ -40,6 +40,45 @@ std::string file_checksum(const std::string& algorithm, const std::vector<uint8_
   throw std::runtime_error("unknown checksum_algorithm '" + algorithm + "'");
 }
 
+/// The update count of a metadata file named vfn-<12 digits>.json exactly, or -1 (temporary
+/// files have a .tmp.* suffix and do not match).
+int64_t updates_of_name(const std::string& name) {
+  long long updates = -1;
+  char tail[8] = {0};
+  if (name.size() == 21 && std::sscanf(name.c_str(), "vfn-%12lld.%5s", &updates, tail) == 2 &&
+      std::strcmp(tail, "json") == 0 && updates >= 0)
+    return updates;
+  return -1;
+}
+
+/// meta[key] as a non-negative integer, or a runtime_error naming the key.
+int64_t checked_count(const nlohmann::json& meta, const char* key) {
+  const auto it = meta.find(key);
+  if (it == meta.end()) throw std::runtime_error(std::string("no '") + key + "'");
+  if (!it->is_number_integer() || it->get<int64_t>() < 0)
+    throw std::runtime_error(std::string("'") + key + "' must be a non-negative integer, got " + it->dump());
+  return it->get<int64_t>();
+}
+
+/// The record's own values, checked before anything of the checkpoint is used (issue 12, items 6
+/// and 11): updates equal to the file name's, target_version in [0, updates], skipped_updates and
+/// the run's metrics (version, phase, transitions) non-negative integers.
+void check_record(const nlohmann::json& meta, const std::string& json_path) {
+  const int64_t updates = checked_count(meta, "updates");
+  const int64_t named = updates_of_name(fs::path(json_path).filename().string());
+  if (named >= 0 && updates != named)
+    throw std::runtime_error("'updates' " + std::to_string(updates) + " differs from the file name's " +
+                             std::to_string(named));
+  if (checked_count(meta, "target_version") > updates) throw std::runtime_error("'target_version' is above 'updates'");
+  if (meta.contains("skipped_updates")) checked_count(meta, "skipped_updates");
+  if (meta.contains("metrics") && !meta["metrics"].is_null()) {
+    const nlohmann::json& m = meta["metrics"];
+    if (!m.is_object()) throw std::runtime_error("'metrics' is not an object");
+    for (const char* key : {"version", "phase", "transitions"})
+      if (m.contains(key)) checked_count(m, key);
+  }
+}
+
 }  // namespace
 
 std::string checkpoint_stem(int64_t updates) {
@@ -54,13 +93,8 @@ std::vector<std::pair<int64_t, std::string>> list_checkpoints(const std::string&
   if (!fs::is_directory(dir, ec)) return found;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     if (!entry.is_regular_file(ec)) continue;
-    const std::string name = entry.path().filename().string();
-    long long updates = -1;
-    char tail[8] = {0};
-    // vfn-<digits>.json exactly (temporary files have a .tmp.* suffix and do not match).
-    if (name.size() == 21 && std::sscanf(name.c_str(), "vfn-%12lld.%5s", &updates, tail) == 2 &&
-        std::strcmp(tail, "json") == 0 && updates >= 0)
-      found.emplace_back(updates, entry.path().string());
+    const int64_t updates = updates_of_name(entry.path().filename().string());
+    if (updates >= 0) found.emplace_back(updates, entry.path().string());
   }
   std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   return found;
@@ -141,6 +175,7 @@ Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& sha
   if (meta.at("shape") != shape_json(shape))
     throw CheckpointShapeMismatch("checkpoint " + json_path + " is for network shape " + meta.at("shape").dump() +
                                   ", this network has " + shape_json(shape).dump());
+  check_record(meta, json_path);
   const fs::path data_path = fs::path(json_path).parent_path() / meta.at("checkpoint_file").get<std::string>();
   const std::vector<uint8_t> bytes = read_file(data_path.string());
   const std::string algorithm = meta.value("checksum_algorithm", std::string("fnv1a64"));

@@ -58,8 +58,9 @@ struct Checkpoint {
   nlohmann::json meta;
   CheckpointContents contents;
 };
-/// Reads and verifies one checkpoint (format, shape, size and checksum of the data file, the
-/// container). Throws CheckpointShapeMismatch for another shape, std::runtime_error otherwise.
+/// Reads and verifies one checkpoint (format, shape, the record's values — updates equal to the
+/// file name's, target_version in [0, updates], non-negative integer skipped_updates and
+/// metrics.version/phase/transitions —, size and checksum of the data file, the container). Throws CheckpointShapeMismatch for another shape, std::runtime_error otherwise.
 Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& shape);
 
 /// The online weights of the newest valid checkpoint in `dir` (updates < 0), or of the one written
