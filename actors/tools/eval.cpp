@@ -69,7 +69,7 @@ int run(const Args& a) {
   for (const auto& name : scenarios) {
     env::MultiAgentEnv en(fc.env_for(name));
     const auto& oc = en.config().observation;
-    const nets::NetworkShape shape{oc.channels(), en.history_length(), oc.height, oc.width, sim::kActionCount};
+    const nets::NetworkShape shape = fleet::network_shape(fc);
     nets::seed_initial_weights(seed);  // the untrained network is the same in every run
     nets::QPolicy q(shape, nets::default_device());
     if (policy == "checkpoint" && !loaded) {

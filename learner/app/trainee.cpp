@@ -8,12 +8,6 @@
 namespace foresight::learner_app {
 namespace {
 
-nets::NetworkShape shape_of(const fleet::FleetConfig& c) {
-  const auto& oc = c.env.observation;
-  const int frames = 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency));
-  return nets::NetworkShape{oc.channels(), frames, oc.height, oc.width, sim::kActionCount};
-}
-
 std::string device_of(const fleet::FleetConfig& c) {
   return c.learner.device == "auto" ? nets::default_device() : c.learner.device;
 }
@@ -30,7 +24,7 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
 }  // namespace
 
 Trainee::Trainee(const fleet::FleetConfig& c)
-    : shape(shape_of(c)),
+    : shape(fleet::network_shape(c)),
       trainer(shape, c.learner.dqn, device_of(c), 12345),
       replay(shape, replay_of(c)),
       prefill_(c.learner.prefill),

@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
       envs.back()->reset(seed + static_cast<uint64_t>(e) * 7919);
     }
     const auto& oc = fc.env.observation;
-    const nets::NetworkShape shape{oc.channels(), envs[0]->history_length(), oc.height, oc.width, sim::kActionCount};
+    const nets::NetworkShape shape = fleet::network_shape(fc);
     const std::string device = fc.actor.device == "auto" ? nets::default_device() : fc.actor.device;
     const FrameCodec codec(oc.frame_value_max());
 

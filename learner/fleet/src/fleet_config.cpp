@@ -5,6 +5,7 @@
 #include "foresight/sim/scenario.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace foresight::fleet {
@@ -110,6 +111,12 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   // every other top-level key belongs to the environment reader, which rejects unknown ones
   c.env = env::read_env_config(c.root, path, sim::scenario_kind(c.scenario), kProcessSections);
   return c;
+}
+
+nets::NetworkShape network_shape(const FleetConfig& c) {
+  const auto& oc = c.env.observation;
+  const int frames = 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency));
+  return nets::NetworkShape{oc.channels(), frames, oc.height, oc.width, sim::kActionCount};
 }
 
 env::EnvConfig FleetConfig::env_for(const std::string& scenario_name) const {

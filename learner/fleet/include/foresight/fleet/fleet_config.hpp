@@ -14,6 +14,7 @@
 #include "foresight/env/env.hpp"
 #include "foresight/fleet/approach.hpp"
 #include "foresight/learner/dqn_config.hpp"
+#include "foresight/nets/network_shape.hpp"
 #include "foresight/safety/prioritizer.hpp"
 
 #include <nlohmann/json.hpp>
@@ -89,6 +90,12 @@ struct FleetConfig {
   /// FNV-1a 64 of the file's JSON (keys sorted): which config a checkpoint was trained with.
   uint64_t hash() const;
 };
+
+/// The VFN input every process of the fleet builds (learner, actors, evaluator): the observation's
+/// channels, height and width, and as frames the history stack (history_seconds *
+/// policy_frequency + 1) of the training scenario. One function, so that the processes of a fleet
+/// cannot disagree on it.
+nets::NetworkShape network_shape(const FleetConfig& config);
 
 /// Reads and validates every section of `path`. Throws ConfigError (file, key, what is allowed).
 FleetConfig read_fleet_config(const std::string& path);
