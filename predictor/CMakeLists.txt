@@ -55,3 +55,8 @@ target_sources(foresight-predict PRIVATE tools/cmd_eval.cpp)
 target_link_libraries(foresight-predict PRIVATE foresight_plot)
 # fit-gp: offline shared GP hyperparameters over a dataset (the online mode's config).
 target_sources(foresight-predict PRIVATE tools/cmd_fit_gp.cpp)
+
+# The HPN chain on a live environment (env_chain.hpp): VFN+P's actors and evaluator.
+add_library(foresight_env_chain src/env_chain.cpp)
+target_include_directories(foresight_env_chain PUBLIC include)
+target_link_libraries(foresight_env_chain PUBLIC foresight_hpn foresight_predict_data)

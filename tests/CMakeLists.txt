@@ -72,6 +72,8 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   target_link_libraries(foresight_bench_sim PRIVATE foresight_env benchmark::benchmark)
   target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
   # The safety prioritizer in an actor's policy step (VFN forward + checks + env.step): docs/safety.md.
+  add_executable(foresight_bench_vfnp bench/bench_vfnp.cpp)
+  target_link_libraries(foresight_bench_vfnp PRIVATE foresight_safety foresight_nets foresight_env_chain benchmark::benchmark)
   add_executable(foresight_bench_safety bench/bench_safety.cpp)
   target_link_libraries(foresight_bench_safety PRIVATE foresight_safety foresight_nets benchmark::benchmark)
 endif()

@@ -11,6 +11,8 @@
 #include "foresight/env/env.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/nets/checkpoint.hpp"
+#include "foresight/nets/hpn_weights.hpp"
+#include "foresight/predictor/env_chain.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/safety/episode_safety.hpp"
 #include "foresight/safety/prioritizer.hpp"
@@ -66,6 +68,11 @@ int run(const Args& a) {
                                                                   sim::MetaAction::kLaneLeft, sim::MetaAction::kLaneRight,
                                                                   sim::MetaAction::kFaster};
   std::vector<float> no_q(sim::kActionCount, 0.0f), q_values(sim::kActionCount);
+  // VFN+P: the HPN chain runs for every driving AV before the decisions (its frames extend the
+  // VFN's input, its K' is the "hpn-gp" look-ahead); the HPN comes from the checkpoint
+  std::vector<uint8_t> hpn_weights;
+  std::unique_ptr<predictor::HybridPredictiveNetwork> hpn;
+  std::unique_ptr<predictor::EnvChain> chain;
   for (const auto& name : scenarios) {
     env::MultiAgentEnv en(fc.env_for(name));
     const auto& oc = en.config().observation;
@@ -73,7 +80,8 @@ int run(const Args& a) {
     nets::seed_initial_weights(seed);  // the untrained network is the same in every run
     nets::QPolicy q(shape, nets::default_device());
     if (policy == "checkpoint" && !loaded) {
-      if (!nets::load_checkpoint_weights(dir, a.updates, shape, &weights, &meta)) {
+      if (!nets::load_checkpoint_weights(dir, a.updates, shape, &weights, &meta,
+                                         fc.prediction.enabled ? &hpn_weights : nullptr)) {
         throw std::runtime_error("no valid checkpoint" + (a.updates >= 0 ? " after " + std::to_string(a.updates) + " updates" : std::string()) +
                                  " in '" + dir + "'");
       }
@@ -87,17 +95,36 @@ int run(const Args& a) {
         use_safety = safety_config.enabled;
       }
     }
+    const bool needs_chain = fc.prediction.enabled || (use_safety && safety_config.look_ahead == "hpn-gp");
+    if (needs_chain && !chain) {
+      if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
+      hpn = std::make_unique<predictor::HybridPredictiveNetwork>(
+          predictor::hpn_shape_for(oc, en.history_length(), fc.prediction.latent), 1e-3, seed);
+      if (!hpn_weights.empty()) nets::load_hpn_weights(*hpn, hpn_weights);
+      chain = std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps, 1.0 / en.config().scenario.policy_frequency,
+                                                    safety_config.gp);
+    }
     if (use_safety && !prioritizer) {
       safety_config.enabled = true;
-      prioritizer = std::make_unique<safety::SafetyPrioritizer>(safety_config);
+      prioritizer = safety_config.look_ahead == "hpn-gp"
+                        ? std::make_unique<safety::SafetyPrioritizer>(safety_config,
+                                                                      predictor::make_chain_look_ahead(chain->mutable_predictions()))
+                        : std::make_unique<safety::SafetyPrioritizer>(safety_config);
     }
     if (policy == "checkpoint") q.load_weights(weights);
+    std::vector<int> driving;
     std::vector<float> stack(oc.frame_floats() * shape.frames);
     safety::EpisodeSafety counts;
     for (int e = 0; e < episodes; ++e) {
       en.reset(seed + static_cast<uint64_t>(e));
       std::vector<sim::MetaAction> actions(en.agent_count(), sim::MetaAction::kIdle);
       while (!en.episode_done()) {
+        if (chain) {
+          driving.clear();
+          for (int k = 0; k < en.agent_count(); ++k)
+            if (!en.agent(k).done) driving.push_back(k);
+          chain->run(en, hpn.get(), driving, hpn_weights.empty() ? -1 : 0);
+        }
         for (int k = 0; k < en.agent_count(); ++k) {
           if (en.agent(k).done) continue;
           std::array<sim::MetaAction, sim::kActionCount> order = idle_order;
@@ -108,7 +135,11 @@ int run(const Args& a) {
             }
             order = safety::exploration_order(no_q.data(), 1.0, rng);
           } else if (policy != "idle") {
-            en.copy_vm_stack(k, stack.data());
+            if (fc.prediction.enabled) {  // s_t = [o_{t-N..t}, o'_{t+1..t+M}]
+              predictor::write_vfn_input(en, k, chain->predictions()[static_cast<size_t>(k)], stack.data());
+            } else {
+              en.copy_vm_stack(k, stack.data());
+            }
             q.q_values(stack.data(), 1, q_values.data());
             order = safety::exploration_order(q_values.data(), 0.0, rng);
           }

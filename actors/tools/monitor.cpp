@@ -79,7 +79,9 @@ int run(const Args& a) {
                          {"version", s.version()}, {"rejected", s.rejected()}, {"buffered", s.buffered()},
                          {"dropped", s.dropped()}, {"recent_crash_percent", s.recent_crash_percent()},
                          {"recent_dt", s.recent_dt()}, {"episodes", s.episodes()},
-                         {"recent_masked_per_episode", s.recent_masked_per_episode()}};
+                         {"recent_masked_per_episode", s.recent_masked_per_episode()},
+                         {"hpn_version", s.hpn_version()}, {"hpn_updates", s.hpn_updates()},
+                         {"hpn_loss", s.hpn_loss()}, {"hpn_validation_loss", s.hpn_validation_loss()}};
         if (s.role() == "actor" && learner_version >= 0) p["policy_lag"] = learner_version - s.version();
         out["processes"].push_back(p);
       }
@@ -87,17 +89,21 @@ int run(const Args& a) {
     } else {
       std::printf("\033[2J\033[H");
       std::printf("Foresight fleet (domain %d)   t=%.0fs\n\n", net::domain_id(), now - t0);
-      std::printf("%-8s %-6s %7s %9s %9s %8s %12s %9s %7s %8s %5s %8s %7s %9s %5s\n", "role", "id", "pid", "env st/s",
-                  "trans/s", "upd/s", "replay", "loss", "eps", "version", "lag", "C(%)", "DT(m)", "masked/ep", "age");
+      std::printf("%-8s %-6s %7s %9s %9s %8s %12s %9s %7s %8s %5s %8s %7s %9s %7s %9s %5s\n", "role", "id", "pid", "env st/s",
+                  "trans/s", "upd/s", "replay", "loss", "eps", "version", "lag", "C(%)", "DT(m)", "masked/ep", "hpn v",
+                  "hpn val", "age");
       for (const auto& [k, r] : rows) {
         const auto& s = r.first;
         char replay[48] = "-", lag[24] = "-";
         if (s.role() == "learner") std::snprintf(replay, sizeof replay, "%lu/%lu", (unsigned long)s.replay_size(), (unsigned long)s.replay_capacity());
         if (s.role() == "actor" && learner_version >= 0) std::snprintf(lag, sizeof lag, "%ld", (long)(learner_version - s.version()));
-        std::printf("%-8s %-6u %7u %9.1f %9.1f %8.1f %12s %9.4f %7.3f %8ld %5s %8.1f %7.1f %9.2f %4.0fs%s\n", s.role().c_str(),
+        char hpn_v[24] = "-", hpn_val[24] = "-";
+        if (s.hpn_version() >= 0) std::snprintf(hpn_v, sizeof hpn_v, "%ld", (long)s.hpn_version());
+        if (s.role() == "learner" && s.hpn_validation_loss() >= 0) std::snprintf(hpn_val, sizeof hpn_val, "%.5f", s.hpn_validation_loss());
+        std::printf("%-8s %-6u %7u %9.1f %9.1f %8.1f %12s %9.4f %7.3f %8ld %5s %8.1f %7.1f %9.2f %7s %9s %4.0fs%s\n", s.role().c_str(),
                     s.actor(), s.pid(), s.env_steps_per_s(), s.transitions_per_s(), s.updates_per_s(), replay, s.loss(),
                     s.epsilon(), (long)s.version(), lag, s.recent_crash_percent(), s.recent_dt(), s.recent_masked_per_episode(),
-                    now - r.second,
+                    hpn_v, hpn_val, now - r.second,
                     now - r.second > 5 ? "  (silent)" : "");
         if (s.role() == "learner" && s.rejected()) std::printf("         rejected samples: %lu\n", (unsigned long)s.rejected());
         if (s.role() == "actor" && (s.buffered() || s.dropped())) {

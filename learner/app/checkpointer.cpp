@@ -16,7 +16,13 @@ Checkpointer::Checkpointer(learner::DqnTrainer& trainer, std::string dir, double
 
 bool Checkpointer::resume(RunProgress* p) {
   nlohmann::json meta;
-  if (!trainer_.load_latest_checkpoint(dir_, &meta)) return false;
+  if (hpn_ == nullptr) {
+    if (!trainer_.load_latest_checkpoint(dir_, &meta)) return false;
+  } else {
+    if (!trainer_.load_latest_checkpoint(dir_, &meta, [this](const nets::CheckpointContents& c) { hpn_->stage(c); }))
+      return false;
+    hpn_->apply_staged();
+  }
   const auto& m = meta.contains("metrics") ? meta["metrics"] : meta;
   p->version = m.value("version", int64_t{0});
   p->phase = m.value("phase", uint64_t{0});
@@ -39,7 +45,12 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
                          {"recent_dt", p.recent_dt},      {"config_hash", config_hash_},
                          {"recent_masked_per_episode", p.recent_masked}};
   if (run_.is_object()) m.update(run_);
-  const std::string where = trainer_.save_checkpoint(dir_, m);
+  if (hpn_ != nullptr) {
+    m["hpn_updates"] = hpn_->updates();
+    m["hpn_validation_loss"] = hpn_->validation_loss();
+  }
+  const std::string where =
+      hpn_ != nullptr ? trainer_.save_checkpoint(dir_, m, hpn_->checkpoint_blocks()) : trainer_.save_checkpoint(dir_, m);
   msg::CheckpointAnnouncement a;
   a.version(p.version);
   a.updates(static_cast<uint64_t>(trainer_.updates()));

@@ -3,6 +3,8 @@
 // topic. The files themselves are DqnTrainer::save_checkpoint's (atomic, nets/checkpoint.hpp).
 #pragma once
 
+#include "hpn_trainee.hpp"
+
 #include "foresight/learner/dqn_trainer.hpp"
 
 #include <nlohmann/json.hpp>
@@ -30,6 +32,8 @@ class Checkpointer {
   /// foresight-eval needs to run the checkpoint as it was trained).
   Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
                uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run = {});
+  /// VFN+P: the HPN is saved in the same checkpoint file, and a checkpoint resumes only with it.
+  void also_hpn(HpnTrainee* hpn) { hpn_ = hpn; }
   /// Resumes the trainer from the newest valid checkpoint; its progress goes to `progress`.
   bool resume(RunProgress* progress);
   /// Saves when every_s has passed since the last save (or the start).
@@ -46,6 +50,7 @@ class Checkpointer {
   std::string scenario_;
   uint64_t config_hash_;
   eprosima::fastdds::dds::DataWriter* announcements_;
+  HpnTrainee* hpn_ = nullptr;
 };
 
 }  // namespace foresight::learner_app

@@ -59,6 +59,14 @@ void Ingest::accept(const msg::TransitionBatch& b) {
                  "), action " + std::to_string(s.action()) + ", reward " + std::to_string(s.reward()));
       continue;
     }
+    const size_t k = static_cast<size_t>(spec_.k_floats), predicted = frame * static_cast<size_t>(spec_.predicted_frames);
+    if (s.k().size() != k || s.predicted().size() != predicted) {
+      reject(a, b.actor(), 1,
+             "a step with " + std::to_string(s.k().size()) + " K floats and " + std::to_string(s.predicted().size()) +
+                 " predicted-frame bytes (the learner's prediction section wants " + std::to_string(k) + " and " +
+                 std::to_string(predicted) + "): do the actor and the learner read the same \"prediction\" section?");
+      continue;
+    }
     queue_.push_back(s);
     ++a.steps;
     ++steps_total_;

@@ -22,6 +22,8 @@ struct FrameSpec {
   int channels, height, width;
   double value_max;  ///< the frame codec's value_max the learner decodes with
   int actions;
+  int k_floats = 0;          ///< VFN+P: K floats every step carries (0: none expected)
+  int predicted_frames = 0;  ///< VFN+P: predicted frames every step carries (0: none expected)
 };
 
 class Ingest : public eprosima::fastdds::dds::DataReaderListener {

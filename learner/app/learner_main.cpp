@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
     Checkpointer ckpt(t.trainer, fc.learner.checkpoint_dir, fc.learner.checkpoint_every_s, fc.scenario, fc.hash(),
                       participant.writer(participant.topic(net::kCheckpointsTopic, new msg::CheckpointAnnouncementPubSubType()), "latest_writer"),
                       nlohmann::json{{"approach", fc.approach}, {"safety", safety::to_json(fc.safety)}});
+    if (t.hpn) ckpt.also_hpn(t.hpn.get());
     ckpt.resume(&progress);
     learner::SemiSequentialSchedule schedule(schedule_config(fc), progress.phase, t.trainer.updates());
     EpisodeLog episodes(episodes_path);
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
     // the first broadcast: online and frozen weights and the schedule
     weights.publish(Model::kOnline, progress.version, t.trainer.online_weights());
     weights.publish(Model::kFrozen, progress.version, t.trainer.target_weights());
+    if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
     status.publish_schedule(schedule, t.trainer.updates(), progress.version);
     t.log_start(fc);
     const double t0 = monotonic_seconds();
@@ -85,6 +87,7 @@ int main(int argc, char** argv) {
           weights.publish(Model::kOnline, ++progress.version, w);
           if (step.publish_frozen) weights.publish(Model::kFrozen, progress.version, w);  // w- = w+
         }
+        if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
         progress.phase = schedule.phase();
         if (step.phase_changed) status.phase_changed(schedule, t.trainer.updates(), progress.version);
       } else {

@@ -72,6 +72,10 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.recent_crash_percent(p.recent_crash_percent);
   st.recent_dt(p.recent_dt);
   st.recent_masked_per_episode(p.recent_masked);
+  st.hpn_version(t.hpn ? t.hpn->updates() : -1);
+  st.hpn_updates(t.hpn ? static_cast<uint64_t>(t.hpn->updates()) : 0);
+  st.hpn_loss(t.hpn ? t.hpn->loss() : 0.0);
+  st.hpn_validation_loss(t.hpn ? t.hpn->validation_loss() : -1.0);
   status_->write(&st);
   publish_schedule(s, t.trainer.updates(), p.version);
   last_ = now;
@@ -83,6 +87,7 @@ int print_launch_values(const fleet::FleetConfig& c) {
   const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s}, {"run_dir", c.run_dir()},
                          {"scenario", c.scenario}, {"approach", c.approach},
                          {"safety", c.safety.enabled ? c.safety.look_ahead : std::string("off")},
+                         {"prediction", c.prediction.enabled ? c.prediction.horizon_steps : 0},
                          {"rebalance", {{"crash_share", c.learner.rebalance.crash_share},
                                         {"crash_steps_before", c.learner.rebalance.crash_steps_before}}}};
   std::printf("%s\n", j.dump().c_str());
@@ -100,6 +105,14 @@ int write_learner_stats(const std::string& path, nlohmann::json stats, const Tra
   stats["replay_crash_transitions"] = rs.crash_transitions;
   stats["replay_sampled"] = rs.sampled;
   stats["replay_crash_sampled"] = rs.crash_sampled;
+  if (t.hpn) {
+    stats["hpn_updates"] = t.hpn->updates();
+    stats["hpn_skipped_updates"] = t.hpn->skipped();
+    stats["hpn_loss"] = t.hpn->loss();
+    stats["hpn_validation_loss"] = t.hpn->validation_loss();
+    log::info("learner: HPN ", t.hpn->updates(), " updates (", t.hpn->skipped(), " skipped), loss ", t.hpn->loss(),
+              ", validation loss ", t.hpn->validation_loss());
+  }
   log::info("learner: ", t.trainer.updates(), " updates, version ", p.version, ", received ",
             stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>(), "; replay ",
             rs.transitions, " (", rs.crash_transitions, " crash-related), drawn ", rs.sampled, " (", rs.crash_sampled,

@@ -18,6 +18,10 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
   r.frame_value_max = c.env.observation.frame_value_max();
   r.crash_share = c.learner.rebalance.crash_share;
   r.crash_steps_before = c.learner.rebalance.crash_steps_before;
+  if (c.prediction.enabled) {
+    r.predicted_frames = c.prediction.horizon_steps;
+    r.k_floats = c.env.observation.k_rows() * env::ObservationConfig::kColumns;
+  }
   return r;
 }
 
@@ -30,11 +34,19 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       prefill_(c.learner.prefill),
       batch_size_(c.learner.dqn.batch_size),
       max_replay_ratio_(c.learner.max_replay_ratio),
-      device_(device_of(c)) {}
+      device_(device_of(c)) {
+  if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c, shape.frames - c.prediction.horizon_steps);
+}
 
 void Trainee::push(const msg::AgentStep& s) {
-  replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
-                      s.done(), s.unsafe(), s.crashed());
+  if (hpn) {
+    const learner::FrameExtras extras{s.k().data(), s.k().size(), s.predicted().data(), s.predicted().size()};
+    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), extras, s.action(),
+                        s.reward(), s.done(), s.unsafe(), s.crashed());
+  } else {
+    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
+                        s.done(), s.unsafe(), s.crashed());
+  }
   ++received;
 }
 
@@ -48,17 +60,28 @@ bool Trainee::train_once() {
     log::warn("learner: skipped an update: ", e.what());
   }
   sampled += static_cast<uint64_t>(batch_size_);
+  if (hpn) hpn->after_vfn_update(replay);
   return true;
 }
 
 FrameSpec Trainee::frame_spec() const {
-  return FrameSpec{shape.channels, shape.height, shape.width, replay.codec().value_max(), shape.actions};
+  FrameSpec f{shape.channels, shape.height, shape.width, replay.codec().value_max(), shape.actions};
+  if (hpn) {
+    f.k_floats = hpn->network().shape().k_rows * env::ObservationConfig::kColumns;
+    f.predicted_frames = shape.frames - hpn->network().shape().window;
+  }
+  return f;
 }
 
 void Trainee::log_start(const fleet::FleetConfig& c) const {
   log::info("learner: shape ", shape.channels, "x", shape.frames, "x", shape.height, "x", shape.width, ", replay ",
             c.learner.replay_capacity, ", device ", device_, ", ", c.env.scenario.n_avs, " AV slot(s), crash share ",
             c.learner.rebalance.crash_share, " (", c.learner.rebalance.crash_steps_before, " steps before a crash)");
+  if (hpn)
+    log::info("learner: VFN+P: ", shape.frames - c.prediction.horizon_steps, " history + ", c.prediction.horizon_steps,
+              " predicted frames; HPN ", hpn->network().parameter_count(), " parameters, ",
+              c.prediction.updates_per_vfn_update, " HPN updates per VFN update, ", c.prediction.validation_share * 100,
+              " % of streams held out");
 }
 
 }  // namespace foresight::learner_app

@@ -3,6 +3,7 @@
 // max_replay_ratio of what was received.
 #pragma once
 
+#include "hpn_trainee.hpp"
 #include "ingest.hpp"
 
 #include "foresight/common/random.hpp"
@@ -11,6 +12,7 @@
 #include "foresight/learner/replay_buffer.hpp"
 
 #include <cstdint>
+#include <memory>
 
 namespace foresight::learner_app {
 
@@ -28,6 +30,7 @@ class Trainee {
   nets::NetworkShape shape;
   learner::DqnTrainer trainer;
   learner::ReplayBuffer replay;
+  std::unique_ptr<HpnTrainee> hpn;  ///< VFN+P: the HPN trained beside the VFN (null without prediction)
   uint64_t received = 0, sampled = 0, transitions_at_start = 0;
   double loss = 0;
 

@@ -8,7 +8,8 @@ add_library(foresight_nets
   src/weights.cpp
   src/vfn.cpp
   src/q_policy.cpp
-  src/checkpoint.cpp)
+  src/checkpoint.cpp
+  src/hpn_weights.cpp)
 target_include_directories(foresight_nets PUBLIC include PRIVATE src)
 target_include_directories(foresight_nets SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
-target_link_libraries(foresight_nets PUBLIC foresight_common PRIVATE ${TORCH_LIBRARIES})
+target_link_libraries(foresight_nets PUBLIC foresight_common foresight_hpn PRIVATE ${TORCH_LIBRARIES})

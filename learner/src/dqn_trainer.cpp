@@ -193,8 +193,15 @@ const DqnConfig& DqnTrainer::config() const { return impl_->config; }
 std::string DqnTrainer::device() const { return impl_->device.str(); }
 
 std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::json& metadata) {
+  return save_checkpoint(dir, metadata, nets::CheckpointContents{});
+}
+
+std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::json& metadata,
+                                        const nets::CheckpointContents& extra) {
   Impl& m = *impl_;
   nets::CheckpointContents contents;
+  contents.hpn = extra.hpn;
+  contents.hpn_state = extra.hpn_state;
   contents.online = online_weights();
   contents.target = target_weights();
   {
@@ -237,6 +244,11 @@ std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::
 }
 
 bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) {
+  return load_latest_checkpoint(dir, metadata, nullptr);
+}
+
+bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata,
+                                        const std::function<void(const nets::CheckpointContents&)>& accept_extra) {
   Impl& m = *impl_;
   for (const auto& [updates, meta_path] : nets::list_checkpoints(dir)) {
     try {
@@ -245,6 +257,7 @@ bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* 
       const nets::CheckpointContents& c = ck.contents;
       const nets::StagedWeights online = nets::stage_weights(m.online, c.online);
       const nets::StagedWeights target = nets::stage_weights(m.target, c.target);
+      if (accept_extra) accept_extra(c);
       // A fresh optimizer over the same parameter tensors takes the saved moments; it replaces
       // the current one only once the whole checkpoint has loaded.
       std::unique_ptr<torch::optim::Adam> adam = m.make_optimizer();

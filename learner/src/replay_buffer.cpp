@@ -14,6 +14,7 @@ const char* to_string(PushResult r) {
     case PushResult::kNonFinite: return "non-finite value";
     case PushResult::kBadAction: return "action out of range";
     case PushResult::kBadStep: return "step out of order";
+    case PushResult::kBadExtras: return "K or predicted frames missing or of the wrong size";
   }
   return "?";
 }
@@ -25,11 +26,17 @@ ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& 
   if (!(config.crash_share >= 0.0 && config.crash_share <= 1.0))
     throw std::invalid_argument("replay crash_share must be in [0, 1]");
   if (config.crash_steps_before < 0) throw std::invalid_argument("replay crash_steps_before must be >= 0");
+  if (config.predicted_frames < 0 || config.predicted_frames >= shape.frames)
+    throw std::invalid_argument("replay predicted_frames must be in [0, frames)");
+  if (config.k_floats < 0) throw std::invalid_argument("replay k_floats must be >= 0");
   rebalance_ = config.crash_share > 0.0;
   frame_bytes_ = static_cast<size_t>(shape.frame_floats());
+  history_frames_ = shape.frames - config.predicted_frames;
   const size_t cap = static_cast<size_t>(config.capacity);
   // Default-initialised: pages are committed by the OS only as frames are written.
   pixels_.reset(new uint8_t[cap * frame_bytes_]);
+  if (config.predicted_frames > 0) predicted_.reset(new uint8_t[cap * frame_bytes_ * config.predicted_frames]);
+  if (config.k_floats > 0) k_.reset(new float[cap * static_cast<size_t>(config.k_floats)]);
   frames_.resize(cap);
   trans_.resize(cap);
   leaves_ = 1;
@@ -39,11 +46,12 @@ ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& 
   streams_.reserve(cap);
 }
 
-size_t ReplayBuffer::bytes_for(const nets::NetworkShape& shape, int capacity) {
+size_t ReplayBuffer::bytes_for(const nets::NetworkShape& shape, int capacity, int predicted_frames, int k_floats) {
   size_t leaves = 1;
   while (leaves < static_cast<size_t>(capacity)) leaves <<= 1;
   const size_t cap = static_cast<size_t>(capacity);
-  return cap * static_cast<size_t>(shape.frame_floats()) + cap * (sizeof(FrameMeta) + sizeof(TransMeta)) +
+  return cap * static_cast<size_t>(shape.frame_floats()) * (1 + static_cast<size_t>(predicted_frames)) +
+         cap * static_cast<size_t>(k_floats) * sizeof(float) + cap * (sizeof(FrameMeta) + sizeof(TransMeta)) +
          4 * leaves * sizeof(double) + cap * (sizeof(StreamState) + sizeof(uint64_t) + 2 * sizeof(void*));
 }
 
@@ -59,7 +67,7 @@ ReplayStats ReplayBuffer::stats() const {
   s.sampleable = sampleable_;
   s.frames = live_frames_;
   s.streams = streams_.size();
-  s.bytes = bytes_for(shape_, config_.capacity);
+  s.bytes = bytes_for(shape_, config_.capacity, config_.predicted_frames, config_.k_floats);
   s.crash_transitions = crash_live_;
   s.sampled = sampled_;
   s.crash_sampled = crash_sampled_;
@@ -74,16 +82,23 @@ PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, int ac
 
 PushResult ReplayBuffer::push(uint64_t stream, int t, const float* frame, size_t frame_floats, int action,
                               float reward, bool done, bool unsafe, bool crashed) {
-  return push_frame(stream, t, frame, nullptr, frame_floats, action, reward, done, unsafe, crashed);
+  return push_frame(stream, t, frame, nullptr, frame_floats, nullptr, action, reward, done, unsafe, crashed);
 }
 
 PushResult ReplayBuffer::push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
                                       float reward, bool done, bool unsafe, bool crashed) {
-  return push_frame(stream, t, nullptr, frame, frame_bytes, action, reward, done, unsafe, crashed);
+  return push_frame(stream, t, nullptr, frame, frame_bytes, nullptr, action, reward, done, unsafe, crashed);
+}
+
+PushResult ReplayBuffer::push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes,
+                                      const FrameExtras& extras, int action, float reward, bool done, bool unsafe,
+                                      bool crashed) {
+  return push_frame(stream, t, nullptr, frame, frame_bytes, &extras, action, reward, done, unsafe, crashed);
 }
 
 PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, const uint8_t* encoded, size_t size,
-                                    int action, float reward, bool done, bool unsafe, bool crashed) {
+                                    const FrameExtras* extras, int action, float reward, bool done, bool unsafe,
+                                    bool crashed) {
   ++counters_.pushes;
   auto reject = [this](PushResult r) {
     ++counters_.rejected[static_cast<int>(r)];
@@ -96,6 +111,16 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
   if (frame != nullptr) {
     for (size_t i = 0; i < frame_bytes_; ++i)
       if (!std::isfinite(frame[i])) return reject(PushResult::kNonFinite);
+  }
+  if (config_.k_floats > 0 || config_.predicted_frames > 0) {
+    if (extras == nullptr) return reject(PushResult::kBadExtras);
+    if (config_.k_floats > 0 && (extras->k == nullptr || extras->k_size != static_cast<size_t>(config_.k_floats)))
+      return reject(PushResult::kBadExtras);
+    if (config_.predicted_frames > 0 &&
+        (extras->predicted == nullptr || extras->predicted_size != frame_bytes_ * config_.predicted_frames))
+      return reject(PushResult::kBadExtras);
+    for (size_t i = 0; i < extras->k_size && config_.k_floats > 0; ++i)
+      if (!std::isfinite(extras->k[i])) return reject(PushResult::kNonFinite);
   }
 
   auto it = streams_.find(stream);
@@ -112,7 +137,7 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
   const bool terminal = done || unsafe;
   Link tr;
   if (it == streams_.end()) {
-    const Link f = store_frame(frame, encoded, Link{});
+    const Link f = store_frame(frame, encoded, extras, Link{});
     tr = store_transition(f, Link{}, info, terminal);
     streams_.emplace(stream, StreamState{t, f, unsafe ? Link{} : tr, !unsafe, Link{}});
   } else {
@@ -126,7 +151,7 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
       }
     } else {
       const bool consecutive = t == st.last_t + 1;
-      const Link f = store_frame(frame, encoded, consecutive ? st.frame : Link{});
+      const Link f = store_frame(frame, encoded, extras, consecutive ? st.frame : Link{});
       if (trans_live(st.pending) && !trans_[st.pending.slot].ready) {
         if (consecutive) {
           trans_[st.pending.slot].next = f;
@@ -145,7 +170,8 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
   return PushResult::kStored;
 }
 
-ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, const uint8_t* encoded, Link prev) {
+ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, const uint8_t* encoded, const FrameExtras* extras,
+                                             Link prev) {
   const uint32_t slot = static_cast<uint32_t>(frame_head_ % config_.capacity);
   FrameMeta& m = frames_[slot];
   if (m.gen != 0) {
@@ -164,6 +190,11 @@ ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, const uint8_t* 
   } else {
     counters_.clipped_values += codec_.encode(frame, frame_bytes_, px);
   }
+  if (config_.predicted_frames > 0)  // checked by push_frame
+    std::memcpy(predicted_.get() + static_cast<size_t>(slot) * frame_bytes_ * config_.predicted_frames, extras->predicted,
+                extras->predicted_size);
+  if (config_.k_floats > 0)
+    std::memcpy(k_.get() + static_cast<size_t>(slot) * config_.k_floats, extras->k, extras->k_size * sizeof(float));
   return Link{slot, m.gen};
 }
 
@@ -252,10 +283,18 @@ void ReplayBuffer::prune_streams() {
   }
 }
 
-void ReplayBuffer::write_stack(Link last, float* out) const {
-  const int n = shape_.frames;
+void ReplayBuffer::history_slots(Link last, int n, uint32_t* s) const {
   // Slots oldest first: follow prev links back from the newest frame; where a link is missing
   // (episode start, gap) or stale (evicted), repeat the oldest frame reached.
+  s[n - 1] = last.slot;
+  for (int k = n - 2; k >= 0; --k) {
+    const Link& prev = frames_[s[k + 1]].prev;
+    s[k] = frame_live(prev) ? prev.slot : s[k + 1];
+  }
+}
+
+void ReplayBuffer::write_stack(Link last, float* out) const {
+  const int n = history_frames_;
   uint32_t slots[256];
   std::vector<uint32_t> big;
   uint32_t* s = slots;
@@ -263,16 +302,55 @@ void ReplayBuffer::write_stack(Link last, float* out) const {
     big.resize(n);
     s = big.data();
   }
-  s[n - 1] = last.slot;
-  for (int k = n - 2; k >= 0; --k) {
-    const Link& prev = frames_[s[k + 1]].prev;
-    s[k] = frame_live(prev) ? prev.slot : s[k + 1];
-  }
+  history_slots(last, n, s);
   for (int k = 0; k < n; ++k) {
     const uint8_t* px = pixels_.get() + static_cast<size_t>(s[k]) * frame_bytes_;
     float* o = out + static_cast<size_t>(k) * frame_bytes_;
     codec_.decode(px, frame_bytes_, o);
   }
+  // VFN+P: the newest frame's predicted frames o'_{t+1..t+M} after the history
+  if (config_.predicted_frames > 0) {
+    const size_t bytes = frame_bytes_ * config_.predicted_frames;
+    codec_.decode(predicted_.get() + static_cast<size_t>(last.slot) * bytes, bytes, out + static_cast<size_t>(n) * frame_bytes_);
+  }
+}
+
+bool ReplayBuffer::sample_prediction(int batch, int window, RandomStream& rng, const std::function<bool(uint64_t)>& accept,
+                                     PredictionBatch* out) const {
+  if (batch < 1 || window < 1) throw std::invalid_argument("ReplayBuffer::sample_prediction: batch and window must be >= 1");
+  *out = PredictionBatch{};
+  if (config_.k_floats < 1 || sampleable_ == 0) return false;
+  const size_t kf = static_cast<size_t>(config_.k_floats), ff = frame_bytes_, w = static_cast<size_t>(window);
+  out->size = batch;
+  out->window = window;
+  out->vm_in.resize(static_cast<size_t>(batch) * w * ff);
+  out->k_in.resize(static_cast<size_t>(batch) * w * kf);
+  out->vm_out.resize(static_cast<size_t>(batch) * ff);
+  out->k_out.resize(static_cast<size_t>(batch) * kf);
+  std::vector<uint32_t> slots(w);
+  const double total = tree_[1] + crash_tree_[1];
+  int found = 0;
+  for (long attempt = 0; found < batch && attempt < 64L * batch; ++attempt) {
+    // uniform over every sampleable transition: a class in proportion to its weight, then within it
+    const bool crash = crash_tree_[1] > 0.0 && rng.uniform() * total < crash_tree_[1];
+    const std::vector<double>& tree = crash ? crash_tree_ : tree_;
+    if (!(tree[1] > 0.0)) continue;
+    const TransMeta& m = trans_[draw(tree, rng)];
+    if (m.next.gen == 0 || m.info.unsafe || !frame_live(m.next) || !accept(m.info.stream)) continue;
+    history_slots(m.frame, window, slots.data());
+    for (size_t k = 0; k < w; ++k) {
+      codec_.decode(pixels_.get() + static_cast<size_t>(slots[k]) * ff, ff, out->vm_in.data() + (found * w + k) * ff);
+      std::memcpy(out->k_in.data() + (found * w + k) * kf, k_.get() + static_cast<size_t>(slots[k]) * kf, kf * sizeof(float));
+    }
+    codec_.decode(pixels_.get() + static_cast<size_t>(m.next.slot) * ff, ff, out->vm_out.data() + found * ff);
+    std::memcpy(out->k_out.data() + found * kf, k_.get() + static_cast<size_t>(m.next.slot) * kf, kf * sizeof(float));
+    ++found;
+  }
+  if (found < batch) {
+    *out = PredictionBatch{};
+    return false;
+  }
+  return true;
 }
 
 uint32_t ReplayBuffer::draw(const std::vector<double>& tree, RandomStream& rng) const {

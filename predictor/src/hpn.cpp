@@ -4,7 +4,11 @@
 
 #include <torch/torch.h>
 
+#include <c10/core/InferenceMode.h>
+
+#include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace foresight::predictor {
@@ -83,7 +87,7 @@ void check_shape(const HpnShape& s) {
 }  // namespace
 
 struct HybridPredictiveNetwork::Impl {
-  Impl(const HpnShape& s, double lr, uint64_t seed) : shape(s) {
+  Impl(const HpnShape& s, double lr, uint64_t init_seed) : shape(s), learning_rate(lr), seed(init_seed) {
     check_shape(s);
     torch::manual_seed(seed);
     net = std::make_shared<HpnNet>(s);
@@ -117,7 +121,18 @@ struct HybridPredictiveNetwork::Impl {
       auto lv = torch::mse_loss(vm_p, vm_t);
       auto lk = torch::mse_loss(k_p, k_t);
       auto total = lv + lk;
+      const double value = total.item<double>();
+      if (!std::isfinite(value)) {
+        optimizer->zero_grad();
+        throw HpnNonFiniteLoss("HPN loss is " + std::to_string(value) + "; no step taken");
+      }
       total.backward();
+      for (const auto& p : net->parameters()) {
+        if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) {
+          optimizer->zero_grad();
+          throw HpnNonFiniteLoss("HPN gradient is not finite; no step taken");
+        }
+      }
       optimizer->step();
       out.vm = lv.item<double>();
       out.k = lk.item<double>();
@@ -133,6 +148,8 @@ struct HybridPredictiveNetwork::Impl {
   }
 
   HpnShape shape;
+  double learning_rate;
+  uint64_t seed;
   std::shared_ptr<HpnNet> net;
   std::unique_ptr<torch::optim::Adam> optimizer;
 };
@@ -157,7 +174,7 @@ HpnLoss HybridPredictiveNetwork::evaluate(const HpnBatch& batch) { return impl_-
 void HybridPredictiveNetwork::predict(const float* vm_window, const float* k_window, int batch, float* vm_next,
                                       float* k_next) {
   if (batch < 1) throw std::invalid_argument("HPN predict: batch must be at least 1");
-  torch::NoGradGuard ng;
+  c10::InferenceMode guard;
   impl_->net->eval();
   auto [v, k] = impl_->net->forward(impl_->vm_window(vm_window, batch), impl_->k_window(k_window, batch));
   v = v.contiguous();
@@ -258,6 +275,88 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
     throw std::runtime_error(path + ": cannot load HPN weights: " + e.what_without_backtrace());
   }
   return model;
+}
+
+void HybridPredictiveNetwork::predict_chain_batch(const float* vm_windows, const float* k_windows, int batch, int steps,
+                                                  const KCorrection* const* corrections, std::vector<ChainResult>* out) {
+  if (batch < 1) throw std::invalid_argument("prediction chain: batch must be at least 1");
+  if (steps < 1) throw std::invalid_argument("prediction chain: steps must be at least 1");
+  const HpnShape& s = impl_->shape;
+  for (int b = 0; corrections && b < batch; ++b)
+    if (corrections[b]) check_correction(*corrections[b], steps, s.k_rows);
+  const size_t ff = s.frame_floats(), kf = s.k_floats(), w = static_cast<size_t>(s.window);
+  const size_t bn = static_cast<size_t>(batch);
+  std::vector<float> vw(vm_windows, vm_windows + ff * w * bn), kw(k_windows, k_windows + kf * w * bn);
+  std::vector<float> vo(ff * bn), ko(kf * bn);
+  out->resize(bn);
+  for (ChainResult& r : *out) {
+    r.vm.resize(ff * static_cast<size_t>(steps));
+    r.k.resize(kf * static_cast<size_t>(steps));
+    r.k_raw.resize(kf * static_cast<size_t>(steps));
+  }
+  for (int m = 0; m < steps; ++m) {
+    predict(vw.data(), kw.data(), batch, vo.data(), ko.data());
+    for (size_t b = 0; b < bn; ++b) {
+      ChainResult& r = (*out)[b];
+      float* v = vo.data() + ff * b;
+      float* k = ko.data() + kf * b;
+      std::copy(k, k + kf, r.k_raw.data() + kf * m);
+      const KCorrection* c = corrections ? corrections[b] : nullptr;
+      for (int row = 0; c && row < s.k_rows; ++row) {
+        const size_t cell = static_cast<size_t>(m) * s.k_rows + row;
+        if (c->mask[cell])
+          std::copy(c->k.begin() + static_cast<std::ptrdiff_t>(cell * 5), c->k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5),
+                    k + static_cast<size_t>(row) * 5);
+      }
+      std::copy(v, v + ff, r.vm.data() + ff * m);
+      std::copy(k, k + kf, r.k.data() + kf * m);
+      // slide window b: drop its oldest frame, append the prediction (VM and K') as the newest
+      float* wv = vw.data() + ff * w * b;
+      float* wk = kw.data() + kf * w * b;
+      std::copy(wv + ff, wv + ff * w, wv);
+      std::copy(v, v + ff, wv + ff * (w - 1));
+      std::copy(wk + kf, wk + kf * w, wk);
+      std::copy(k, k + kf, wk + kf * (w - 1));
+    }
+  }
+}
+
+std::vector<HybridPredictiveNetwork::ParameterView> HybridPredictiveNetwork::parameters() {
+  std::vector<ParameterView> views;
+  for (auto& item : impl_->net->named_parameters()) {
+    torch::Tensor& t = item.value();
+    if (!t.is_contiguous() || t.scalar_type() != torch::kFloat32 || !t.device().is_cpu())
+      throw std::logic_error("HPN parameter " + item.key() + " is not a contiguous CPU float tensor");
+    views.push_back({item.key(), t.sizes().vec(), t.data_ptr<float>(), t.numel()});
+  }
+  return views;
+}
+
+std::string HybridPredictiveNetwork::save_state() const {
+  torch::serialize::OutputArchive net_archive, opt_archive, archive;
+  impl_->net->save(net_archive);
+  impl_->optimizer->save(opt_archive);
+  archive.write("net", net_archive);
+  archive.write("optimizer", opt_archive);
+  std::ostringstream os;
+  archive.save_to(os);
+  return os.str();
+}
+
+void HybridPredictiveNetwork::load_state(const std::string& bytes) {
+  auto fresh = std::make_unique<Impl>(impl_->shape, impl_->learning_rate, impl_->seed);
+  try {
+    torch::serialize::InputArchive archive, net_archive, opt_archive;
+    std::istringstream is(bytes);
+    archive.load_from(is);
+    if (!archive.try_read("net", net_archive) || !archive.try_read("optimizer", opt_archive))
+      throw std::runtime_error("not an HPN state (no 'net' and 'optimizer' parts)");
+    fresh->net->load(net_archive);
+    fresh->optimizer->load(opt_archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(std::string("HPN state does not load: ") + e.what_without_backtrace());
+  }
+  impl_ = std::move(fresh);
 }
 
 }  // namespace foresight::predictor

@@ -60,7 +60,7 @@ KCorrection k_correction_from_futures(const env::ObservationConfig& cfg, const s
 }
 
 KCorrection k_correction_from_env(const env::MultiAgentEnv& env, int agent, int steps, double interval,
-                                  KinematicPredictor* predictor) {
+                                  KinematicPredictor* predictor, std::vector<RowFuture>* futures) {
   const std::string where = "K correction: ";
   if (agent < 0 || agent >= env.agent_count()) {
     throw std::invalid_argument(where + "agent " + std::to_string(agent) + " out of range (the environment has " +
@@ -90,7 +90,9 @@ KCorrection k_correction_from_env(const env::MultiAgentEnv& env, int agent, int 
     if (reader.read(env, ids[r], &track) < 2) continue;  // no history to predict from yet
     predict_at(p, track, times, true, &rows[r].states, &fine);
   }
-  return k_correction_from_futures(ec.observation, rows, steps);
+  KCorrection c = k_correction_from_futures(ec.observation, rows, steps);
+  if (futures != nullptr) *futures = std::move(rows);
+  return c;
 }
 
 }  // namespace foresight::predictor

@@ -67,10 +67,109 @@ class KinematicLookAhead : public LookAhead {
   std::vector<double> fine_;
 };
 
+KinematicState lerp_state(const KinematicState& a, const KinematicState& b, double t) {
+  const double u = (t - a.t) / (b.t - a.t);
+  return {t, a.x + u * (b.x - a.x), a.y + u * (b.y - a.y), a.v + u * (b.v - a.v),
+          a.psi + u * wrap_to_pi(b.psi - a.psi)};
+}
+
+KinematicState constant_velocity(const KinematicState& a, double t) {
+  const double d = a.v * (t - a.t);
+  return {t, a.x + d * std::cos(a.psi), a.y + d * std::sin(a.psi), a.v, a.psi};
+}
+
+class ChainLookAhead : public LookAhead {
+ public:
+  explicit ChainLookAhead(const std::vector<ChainPrediction>* predictions) : predictions_(predictions) {}
+  const char* name() const override { return "hpn-gp"; }
+
+  void predict(const env::MultiAgentEnv& env, int agent, const std::vector<double>& times,
+               std::vector<PerceivedFuture>* out) override {
+    const double now = env.simulation().time();
+    if (agent < 0 || agent >= static_cast<int>(predictions_->size()) || (*predictions_)[agent].time != now) {
+      throw std::logic_error("look-ahead hpn-gp: no prediction chain of agent " + std::to_string(agent) +
+                             " at t = " + std::to_string(now) + " s (run the chain before the prioritizer)");
+    }
+    double previous = now;
+    for (double t : times) {
+      if (!(t > previous)) throw std::invalid_argument("look-ahead: times must increase after now");
+      previous = t;
+    }
+    const ChainPrediction& p = (*predictions_)[agent];
+    const env::ObservationConfig& oc = env.config().observation;
+    const sim::Road& road = env.simulation().road();
+    const int rows = oc.k_rows();
+    const int* ids = env.k_row_ids(agent);
+    // the ego's pose at each chain instant: its kinematic future, else constant speed
+    const int ego_index = road.index_of_id(ids[0]);
+    ego_.resize(static_cast<size_t>(p.steps));
+    for (int m = 0; m < p.steps; ++m) {
+      const double tm = now + (m + 1) * p.interval;
+      if (!p.rows.empty() && p.rows[0].states.size() == static_cast<size_t>(p.steps)) {
+        ego_[m] = p.rows[0].states[m];
+      } else if (ego_index >= 0) {
+        const sim::Vehicle& e = road.vehicles()[static_cast<size_t>(ego_index)];
+        ego_[m] = constant_velocity({now, e.position.x, e.position.y, e.speed, e.heading}, tm);
+      }
+    }
+    size_t used = 0;
+    for (int r = 1; r < rows; ++r) {
+      if (ids[r] < 0) continue;
+      const int index = road.index_of_id(ids[r]);
+      if (index < 0) continue;
+      const sim::Vehicle& v = road.vehicles()[static_cast<size_t>(index)];
+      if (out->size() <= used) out->resize(used + 1);
+      PerceivedFuture& f = (*out)[used++];
+      f.vehicle_id = ids[r];
+      f.length = v.length;
+      f.width = v.width;
+      // the chain's states of this row at t + m * interval
+      const KinematicState current{now, v.position.x, v.position.y, v.speed, v.heading};
+      chain_.resize(static_cast<size_t>(p.steps));
+      const bool gp_row = static_cast<size_t>(r) < p.rows.size() && p.rows[r].vehicle_id == ids[r] &&
+                          p.rows[r].states.size() == static_cast<size_t>(p.steps);
+      for (int m = 0; m < p.steps; ++m) {
+        const double tm = now + (m + 1) * p.interval;
+        const float* row = p.k.data() + (static_cast<size_t>(m) * rows + r) * env::ObservationConfig::kColumns;
+        if (gp_row) {
+          chain_[m] = p.rows[r].states[m];
+        } else if (row[0] > 0.5f && ego_index >= 0) {
+          const KinematicState& e = ego_[m];
+          const double c = std::cos(e.psi), s = std::sin(e.psi);
+          const double lx = row[1] * oc.k_position_scale, ly = row[2] * oc.k_position_scale;
+          chain_[m] = {tm, e.x + lx * c - ly * s, e.y + lx * s + ly * c, row[3] * sim::Vehicle::kMaxSpeed,
+                       e.psi + row[4] * kPi};
+        } else {
+          chain_[m] = constant_velocity(current, tm);
+        }
+        chain_[m].t = tm;
+      }
+      f.states.resize(times.size());
+      for (size_t k = 0; k < times.size(); ++k) {
+        const double t = times[k];
+        const KinematicState* before = &current;
+        size_t m = 0;
+        while (m < chain_.size() && chain_[m].t < t) before = &chain_[m++];
+        f.states[k] = m < chain_.size() ? lerp_state(*before, chain_[m], t) : constant_velocity(*before, t);
+      }
+    }
+    out->resize(used);
+  }
+
+ private:
+  const std::vector<ChainPrediction>* predictions_;
+  Track ego_, chain_;
+};
+
 }  // namespace
 
+std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPrediction>* predictions) {
+  if (predictions == nullptr) throw std::invalid_argument("look-ahead hpn-gp: no chain output to read");
+  return std::make_unique<ChainLookAhead>(predictions);
+}
+
 const std::vector<std::string>& look_ahead_names() {
-  static const std::vector<std::string> names{"cs", "gp-indirect"};
+  static const std::vector<std::string> names{"cs", "gp-indirect", "hpn-gp"};
   return names;
 }
 
@@ -97,6 +196,9 @@ std::unique_ptr<LookAhead> make_look_ahead(const std::string& method, const Pred
   if (method == "cs") return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("cs"), false);
   if (method == "gp-indirect") {
     return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("gp-indirect", options), true);
+  }
+  if (method == "hpn-gp") {
+    throw std::invalid_argument("look-ahead 'hpn-gp' reads the HPN chain's output: make it with make_chain_look_ahead");
   }
   std::string known;
   for (const auto& n : look_ahead_names()) known += (known.empty() ? "" : ", ") + n;

@@ -13,7 +13,15 @@ if(FORESIGHT_BUILD_TESTS)
   target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(foresight_learner_tests PRIVATE foresight_learn foresight_nets ${TORCH_LIBRARIES}
                                                         GTest::gtest GTest::gtest_main)
+  # VFN+P: the HPN trained by the learner (learner/app/hpn_trainee), its weights, checkpoint, the
+  # replay's K and predicted frames, the batched chain and its look-ahead
+  add_executable(foresight_prediction_tests test_prediction.cpp)
+  target_include_directories(foresight_prediction_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/app)
+  target_link_libraries(foresight_prediction_tests PRIVATE foresight_learner_process foresight_env_chain
+                                                           GTest::gtest GTest::gtest_main)
   include(GoogleTest)
+  gtest_discover_tests(foresight_prediction_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
   # Pinned threads: the suite runs on 2-core machines beside other tests.
   gtest_discover_tests(foresight_learner_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")

@@ -9,6 +9,7 @@
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/learner/replay_buffer.hpp"
+#include "foresight/predictor/hpn.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -40,6 +41,7 @@ nets::NetworkShape shape_arg(int64_t which) {
   switch (which) {
     case 0: return nets::fast_network_shape();                   // 4 x 3 x 32 x 128
     case 1: return nets::paper_network_shape();                  // 1 x 10 x 64 x 500
+    case 3: return nets::NetworkShape{4, 7, 32, 128, 5};         // VFN+P fast: 3 history + 4 predicted
     default: return nets::NetworkShape{1, 3, 32, 128, 5};        // fast raster, layers summed
   }
 }
@@ -49,7 +51,8 @@ nets::NetworkShape shape_arg(int64_t which) {
 double min_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
 
 const char* shape_label(int64_t which) {
-  return which == 0 ? "fast 4x3x32x128" : which == 1 ? "paper 1x10x64x500" : "fast-summed 1x3x32x128";
+  return which == 0 ? "fast 4x3x32x128" : which == 1 ? "paper 1x10x64x500" : which == 3 ? "vfn-p fast 4x7x32x128"
+                                                                                    : "fast-summed 1x3x32x128";
 }
 
 void BM_DqnUpdate(benchmark::State& state) {
@@ -63,7 +66,7 @@ void BM_DqnUpdate(benchmark::State& state) {
   state.counters["parameters"] = static_cast<double>(trainer.parameter_count());
   state.SetLabel(shape_label(state.range(0)));
 }
-BENCHMARK(BM_DqnUpdate)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+BENCHMARK(BM_DqnUpdate)->Arg(0)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 BENCHMARK(BM_DqnUpdate)->Arg(1)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 void BM_QValuesBatch1(benchmark::State& state) {
@@ -106,5 +109,51 @@ void BM_ReplaySample(benchmark::State& state) {
 BENCHMARK(BM_ReplaySample)->Args({0, 0})->Args({0, 30})->Unit(benchmark::kMicrosecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 }  // namespace
+
+// VFN+P's HPN in the learner (fast preset: 4 x 32 x 128, K 9 x 5, window 3, latent 512): one Adam
+// step on a batch of 32 pairs, and what recomputing the predicted frames at the learner would cost
+// instead of carrying them in the transitions: the M = 4 chain for the 64 states and 64 next states
+// of one VFN batch (batch:128), one batched HPN call per chain step.
+predictor::HpnShape fast_hpn() {
+  predictor::HpnShape s;
+  s.channels = 4;
+  s.height = 32;
+  s.width = 128;
+  s.k_rows = 9;
+  s.window = 3;
+  s.latent = 512;
+  return s;
+}
+
+void BM_HpnTrainStep(benchmark::State& state) {
+  predictor::HybridPredictiveNetwork net(fast_hpn(), 1e-3, 1);
+  const auto& s = net.shape();
+  const int b = 32;
+  RandomStream rng(3, 1);
+  std::vector<float> vm_in(static_cast<size_t>(b) * s.window * s.frame_floats()), k_in(static_cast<size_t>(b) * s.window * s.k_floats()),
+      vm_out(static_cast<size_t>(b) * s.frame_floats()), k_out(static_cast<size_t>(b) * s.k_floats());
+  for (auto* v : {&vm_in, &k_in, &vm_out, &k_out})
+    for (float& x : *v) x = static_cast<float>(rng.uniform());
+  const predictor::HpnBatch batch{b, vm_in.data(), k_in.data(), vm_out.data(), k_out.data()};
+  net.train_step(batch);
+  for (auto _ : state) benchmark::DoNotOptimize(net.train_step(batch));
+  state.SetItemsProcessed(state.iterations() * b);
+  state.counters["parameters"] = static_cast<double>(net.parameter_count());
+}
+BENCHMARK(BM_HpnTrainStep)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+
+void BM_RecomputeChain(benchmark::State& state) {
+  predictor::HybridPredictiveNetwork net(fast_hpn(), 1e-3, 1);
+  const auto& s = net.shape();
+  const int b = static_cast<int>(state.range(0));
+  RandomStream rng(4, 1);
+  std::vector<float> vm(static_cast<size_t>(b) * s.window * s.frame_floats()), k(static_cast<size_t>(b) * s.window * s.k_floats());
+  for (auto* v : {&vm, &k})
+    for (float& x : *v) x = static_cast<float>(rng.uniform());
+  std::vector<predictor::ChainResult> out;
+  for (auto _ : state) net.predict_chain_batch(vm.data(), k.data(), b, 4, nullptr, &out);
+  state.SetItemsProcessed(state.iterations() * b);
+}
+BENCHMARK(BM_RecomputeChain)->ArgName("batch")->Arg(128)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 BENCHMARK_MAIN();

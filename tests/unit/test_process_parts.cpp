@@ -193,7 +193,10 @@ TEST(FleetConfig, defaultsAndTheRunDirectory) {
   EXPECT_EQ(mine.safety.look_ahead, "gp-indirect");
   EXPECT_EQ(mine.safety.safe_th_s, 2);
   EXPECT_TRUE(mine.safety.enabled);
-  EXPECT_NE(error_of({{"approach", "vfn-p"}}).find("not implemented yet"), std::string::npos);
+  const auto vfnp = read({{"approach", "vfn-p"}});
+  EXPECT_TRUE(vfnp.prediction.enabled);
+  EXPECT_EQ(vfnp.safety.look_ahead, "hpn-gp");
+  EXPECT_EQ(fleet::network_shape(vfnp).frames, 3 + 4);
   EXPECT_NE(error_of({{"approach", "vfm"}}).find("approach"), std::string::npos);
   EXPECT_NE(error_of({{"safety", {{"safe_th", 3}}}}).find("safety.safe_th"), std::string::npos);
   const auto r = read({{"learner", {{"rebalance", {{"crash_share", 0.3}, {"crash_steps_before", 5}}}}}});
@@ -332,15 +335,23 @@ TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
   for (const auto& c : chunks_of(b, 1, 3)) inbox.add_chunk(c);
   EXPECT_EQ(inbox.take_weights(1, &out), 3);
   EXPECT_EQ(out, b);
-  // a corrupted chunk is counted, not delivered; HPN (model 0) is not run by actors yet
+  // a corrupted chunk is counted, not delivered; the HPN (model 0, VFN+P) has its own stream
   auto bad = chunks_of(a, 1, 4);
   bad[1].bytes()[5] ^= 1;
   for (const auto& c : bad) inbox.add_chunk(c);
   for (const auto& c : chunks_of(a, 0, 5)) inbox.add_chunk(c);
   EXPECT_EQ(inbox.take_weights(1, &out), -1);
-  EXPECT_EQ(inbox.take_weights(0, &out), -1);
+  EXPECT_EQ(inbox.take_weights(0, &out), 5);
+  EXPECT_EQ(out, a);
   EXPECT_EQ(inbox.corrupt(), 1u);
   EXPECT_EQ(inbox.completed(1), 2u);
+  EXPECT_EQ(inbox.completed(0), 1u);
+  // a model id beyond the three is ignored
+  for (auto c : chunks_of(a, 1, 6)) {
+    c.model(7);
+    inbox.add_chunk(c);
+  }
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);
 }
 
 // The crash flag from the environment to the replay: the step recorder sets AgentStep::crashed on

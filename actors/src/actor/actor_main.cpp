@@ -68,8 +68,22 @@ int main(int argc, char** argv) {
               ", approach ", fc.approach, ", safety prioritizer ", fc.safety.enabled ? fc.safety.look_ahead : std::string("off"));
 
     StepRecorder recorder(static_cast<uint32_t>(actor_id), codec);
+    if (fc.prediction.enabled) {  // VFN+P: the HPN chain for every AV, its frames in the VFN's input
+      const int history = envs[0]->history_length();
+      policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(
+                                   predictor::hpn_shape_for(oc, history, fc.prediction.latent)),
+                               std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
+                                                                     1.0 / fc.env.scenario.policy_frequency, fc.safety.gp));
+      recorder.send_predictions(policy.chain());
+      log::info("actor ", actor_id, ": VFN+P: ", history, " history + ", fc.prediction.horizon_steps,
+                " predicted frames (persistence until the learner's HPN arrives)");
+    }
     std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
-    if (fc.safety.enabled) prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety);
+    if (fc.safety.enabled && fc.safety.look_ahead == "hpn-gp") {
+      prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety, predictor::make_chain_look_ahead(policy.chain_predictions()));
+    } else if (fc.safety.enabled) {
+      prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety);
+    }
     std::vector<safety::SafeChoice> choices;
     std::vector<safety::EpisodeSafety> safety_counts(static_cast<size_t>(fc.actor.envs));
     RandomStream rng(seed, 99);

@@ -73,6 +73,8 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
   st.recent_dt(recent_.mean_dt());
   st.episodes(episodes_);
   st.recent_masked_per_episode(recent_.mean_masked());
+  st.hpn_version(policy.hpn_version());
+  st.hpn_validation_loss(-1);
   status_writer_->write(&st);
   last_ = now;
   last_policy_steps_ = policy_steps_;
@@ -97,7 +99,9 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"policy_steps", policy_steps_},
                              {"corrupt_weights", inbox.corrupt()},
                              {"refused_chunks", inbox.refused()},
-                             {"versions_received", inbox.completed(1)}};
+                             {"versions_received", inbox.completed(1)},
+                             {"hpn_version", policy.hpn_version()},
+                             {"hpn_versions_received", inbox.completed(0)}};
   const std::string text = stats.dump(2) + "\n";
   write_file_atomic(path, text.data(), text.size());
 }

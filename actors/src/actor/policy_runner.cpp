@@ -1,6 +1,7 @@
 #include "policy_runner.hpp"
 
 #include "foresight/common/log.hpp"
+#include "foresight/nets/hpn_weights.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -13,6 +14,24 @@ bool acts_online(int slot, uint32_t training_slot, int agents, bool have_frozen)
 
 PolicyRunner::PolicyRunner(const nets::NetworkShape& shape, const std::string& device, uint32_t actor_id)
     : shape_(shape), actor_id_(actor_id), online_(shape, device), frozen_(shape, device) {}
+
+PolicyRunner::~PolicyRunner() = default;
+
+void PolicyRunner::enable_prediction(std::unique_ptr<predictor::HybridPredictiveNetwork> hpn,
+                                     std::unique_ptr<predictor::EnvChain> chain) {
+  if (!hpn || !chain) throw std::invalid_argument("PolicyRunner: prediction needs an HPN and a chain");
+  if (hpn->shape().window + chain->steps() != shape_.frames) {
+    throw std::invalid_argument("PolicyRunner: " + std::to_string(hpn->shape().window) + " history + " +
+                                std::to_string(chain->steps()) + " predicted frames, the VFN takes " +
+                                std::to_string(shape_.frames));
+  }
+  hpn_ = std::move(hpn);
+  chain_ = std::move(chain);
+}
+
+std::vector<predictor::ChainPrediction>* PolicyRunner::chain_predictions() {
+  return chain_ ? chain_->mutable_predictions() : nullptr;
+}
 
 void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
   auto load = [&](int model, nets::QPolicy& policy, int64_t* version) {
@@ -27,6 +46,17 @@ void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
   };
   load(1, online_, &online_version_);
   load(2, frozen_, &frozen_version_);
+  if (hpn_) {
+    const int64_t v = inbox.take_weights(0, &blob_);
+    if (v < 0) return;
+    try {
+      nets::load_hpn_weights(*hpn_, blob_);
+      if (hpn_version_ < 0) log::info("actor ", actor_id_, ": HPN weights v", v, " arrived: the chain predicts with them");
+      hpn_version_ = v;
+    } catch (const std::exception& e) {
+      log::warn("actor ", actor_id_, ": rejected HPN weights v", v, ": ", e.what());
+    }
+  }
 }
 
 void PolicyRunner::choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsilon, RandomStream& rng,
@@ -45,6 +75,12 @@ void PolicyRunner::choose(env::MultiAgentEnv& env, uint32_t training_slot, doubl
   } else if (choices != nullptr) {
     choices->clear();
   }
+  if (chain_) {  // VFN+P: one batched chain for every AV still driving
+    driving_.clear();
+    for (int k = 0; k < n; ++k)
+      if (!env.agent(k).done) driving_.push_back(k);
+    chain_->run(env, hpn_version_ >= 0 ? hpn_.get() : nullptr, driving_, hpn_version_);
+  }
   std::vector<int> with_online, with_frozen;
   for (int k = 0; k < n; ++k) {
     (*online)[k] = acts_online(k, training_slot, n, frozen_version_ >= 0);
@@ -61,7 +97,16 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
   const size_t stack = static_cast<size_t>(shape_.stack_floats());
   stacks_.resize(stack * slots.size());
   q_.resize(static_cast<size_t>(shape_.actions) * slots.size());
-  for (size_t j = 0; j < slots.size(); ++j) env.copy_vm_stack(slots[j], stacks_.data() + j * stack);
+  for (size_t j = 0; j < slots.size(); ++j) {
+    float* out = stacks_.data() + j * stack;
+    if (!chain_) {
+      env.copy_vm_stack(slots[j], out);
+    } else if (env.agent(slots[j]).done) {  // not predicted, and the environment ignores its action
+      std::fill(out, out + stack, 0.0f);
+    } else {  // s_t = [o_{t-N..t}, o'_{t+1..t+M}]
+      predictor::write_vfn_input(env, slots[j], chain_->predictions()[static_cast<size_t>(slots[j])], out);
+    }
+  }
   if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
   if (prioritizer != nullptr) {
     if (version < 0) std::fill(q_.begin(), q_.end(), 0.0f);  // no weights yet: every proposal is random

@@ -11,9 +11,11 @@
 #include "foresight/common/random.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/nets/q_policy.hpp"
+#include "foresight/predictor/env_chain.hpp"
 #include "foresight/safety/prioritizer.hpp"
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace foresight::actor {
@@ -24,6 +26,17 @@ bool acts_online(int slot, uint32_t training_slot, int agents, bool have_frozen)
 class PolicyRunner {
  public:
   PolicyRunner(const nets::NetworkShape& shape, const std::string& device, uint32_t actor_id);
+  ~PolicyRunner();
+  /// VFN+P: before choosing, the prediction chain runs for every AV still driving (with `hpn`
+  /// once model 0 has arrived, persistence frames before) and each VFN input is the history
+  /// followed by the chain's frames (shape.frames = history + chain steps).
+  void enable_prediction(std::unique_ptr<predictor::HybridPredictiveNetwork> hpn,
+                         std::unique_ptr<predictor::EnvChain> chain);
+  /// The chain's output of the last choose() (nullptr without prediction): the step recorder
+  /// sends it, the "hpn-gp" look-ahead reads it.
+  const predictor::EnvChain* chain() const { return chain_.get(); }
+  std::vector<predictor::ChainPrediction>* chain_predictions();
+  int64_t hpn_version() const { return hpn_version_; }
   /// Loads whatever new weights the inbox holds (a bad blob is logged and the old weights kept).
   void load_new_weights(WeightsInbox& inbox);
   /// Fills actions[k] and online[k] (1: acted with w+) for every AV of `env`. With a
@@ -45,6 +58,10 @@ class PolicyRunner {
   uint32_t actor_id_;
   nets::QPolicy online_, frozen_;
   int64_t online_version_ = -1, frozen_version_ = -1;
+  std::unique_ptr<predictor::HybridPredictiveNetwork> hpn_;
+  std::unique_ptr<predictor::EnvChain> chain_;
+  int64_t hpn_version_ = -1;
+  std::vector<int> driving_;
   std::vector<float> stacks_, q_;
   std::vector<uint8_t> blob_;
 };

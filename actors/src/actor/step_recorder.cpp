@@ -24,6 +24,16 @@ void StepRecorder::before(const env::MultiAgentEnv& env, int env_index, uint64_t
     s.action(static_cast<uint8_t>(actions[k]));
     s.frame().resize(frame);
     codec_.encode(env.vm_frame(k, 0), frame, s.frame().data());
+    s.hpn_version(-1);
+    if (chain_ != nullptr) {  // VFN+P: K of s_t and o'_{t+1..t+M}
+      const size_t kf = static_cast<size_t>(env.config().observation.k_rows()) * env::ObservationConfig::kColumns;
+      const float* kk = env.k_frame(k, 0);
+      s.k().assign(kk, kk + kf);
+      const predictor::ChainPrediction& p = chain_->predictions()[static_cast<size_t>(k)];
+      s.predicted().resize(p.vm.size());
+      codec_.encode(p.vm.data(), p.vm.size(), s.predicted().data());
+      s.hpn_version(p.hpn_version);
+    }
     if (choices.empty()) continue;
     for (const sim::MetaAction a : choices[k].masked) {
       msg::AgentStep u = s;  // s_t and its frame

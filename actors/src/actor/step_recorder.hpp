@@ -10,6 +10,7 @@
 
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/env/env.hpp"
+#include "foresight/predictor/env_chain.hpp"
 #include "foresight/safety/prioritizer.hpp"
 
 #include "foresightPubSubTypes.h"
@@ -25,6 +26,9 @@ uint64_t stream_key(uint32_t actor, int env, int agent, uint64_t episode);
 class StepRecorder {
  public:
   StepRecorder(uint32_t actor, const FrameCodec& codec) : actor_(actor), codec_(codec) {}
+  /// VFN+P: every step also carries K of s_t, the chain's predicted frames (in the frame code)
+  /// and the HPN version that made them, from `chain` as the last choose() left it.
+  void send_predictions(const predictor::EnvChain* chain) { chain_ = chain; }
   /// Before env.step(): records s_t and a_t of every AV still driving, and the masked actions of
   /// `choices` (empty: no prioritizer).
   void before(const env::MultiAgentEnv& env, int env_index, uint64_t episode, const std::vector<sim::MetaAction>& actions,
@@ -36,6 +40,7 @@ class StepRecorder {
  private:
   uint32_t actor_;
   const FrameCodec& codec_;
+  const predictor::EnvChain* chain_ = nullptr;
   std::vector<foresight::msg::AgentStep> steps_;
   std::vector<foresight::msg::AgentStep> masked_;
   std::vector<int> live_;

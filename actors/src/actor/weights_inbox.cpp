@@ -29,8 +29,8 @@ void WeightsInbox::on_data_available(DataReader* reader) {
 }
 
 void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
-  // Only the VFN's models are run by actors today; model 0 (HPN) is not yet published.
-  if (c.model() < 1 || c.model() >= kModels) return;
+  // 0 HPN (VFN+P fleets publish it), 1 VFN w+, 2 VFN w-; anything else is not ours
+  if (c.model() >= kModels) return;
   std::lock_guard<std::mutex> lock(mu_);
   std::vector<uint8_t> blob;
   if (assemblers_[c.model()].add(c.version(), c.chunk(), c.chunks(), c.total_bytes(), c.checksum(), c.bytes(), &blob)) {

@@ -54,6 +54,11 @@ nlohmann::json to_json(const SafetyConfig& c) {
 SafetyPrioritizer::SafetyPrioritizer(const SafetyConfig& config)
     : config_(config), look_ahead_(predictor::make_look_ahead(config.look_ahead, config.gp)) {}
 
+SafetyPrioritizer::SafetyPrioritizer(const SafetyConfig& config, std::unique_ptr<predictor::LookAhead> look_ahead)
+    : config_(config), look_ahead_(std::move(look_ahead)) {
+  if (!look_ahead_) throw std::invalid_argument("safety prioritizer: no look-ahead given");
+}
+
 void SafetyPrioritizer::prepare(const env::MultiAgentEnv& env) {
   const auto& sc = env.config().scenario;
   if (rollout_ && sc.policy_frequency == policy_frequency_ && sc.simulation_frequency == simulation_frequency_) return;

@@ -22,8 +22,10 @@ std::vector<ApproachPreset> make_presets() {
   p.push_back({"vfn", "VFN", "conv3d", "ddqn", "history", "gp-indirect", true, "",
                json{{"learner", {{"dqn", {{"double_dqn", true}}}, {"rebalance", {{"crash_share", 0.25}}}}},
                     {"safety", {{"enabled", true}, {"look_ahead", "gp-indirect"}}}}});
-  p.push_back({"vfn-p", "VFN+P", "conv3d", "ddqn", "history+predicted", "hpn-gp", false,
-               "the HPN's predicted frames as VFN input and the HPN chain's look-ahead (issue 11)", json::object()});
+  p.push_back({"vfn-p", "VFN+P", "conv3d", "ddqn", "history+predicted", "hpn-gp", true, "",
+               json{{"learner", {{"dqn", {{"double_dqn", true}}}, {"rebalance", {{"crash_share", 0.25}}}}},
+                    {"safety", {{"enabled", true}, {"look_ahead", "hpn-gp"}}},
+                    {"prediction", {{"enabled", true}}}}});
   return p;
 }
 

@@ -12,7 +12,7 @@ namespace foresight::fleet {
 namespace {
 
 /// The sections read here; read_env_config reads the scenario, observation and reward ones.
-const std::vector<std::string> kProcessSections{"approach", "scenario", "safety", "actor", "learner", "fleet", "eval"};
+const std::vector<std::string> kProcessSections{"approach", "scenario", "safety", "prediction", "actor", "learner", "fleet", "eval"};
 
 /// A key renamed to the unit convention: the old spelling is still read, with a warning.
 double seconds(ConfigSection& s, const std::string& key, const std::string& old_key, double def, double lo, double hi) {
@@ -66,6 +66,23 @@ LearnerConfig read_learner(ConfigSection s) {
   return c;
 }
 
+PredictionConfig read_prediction(ConfigSection s) {
+  PredictionConfig c;
+  c.enabled = s.boolean("enabled", c.enabled);
+  c.horizon_steps = s.integer("horizon_steps", c.horizon_steps, 1, 20);
+  c.latent = s.integer("latent", c.latent, 8, 8192);
+  c.learning_rate = s.number("learning_rate", c.learning_rate, 1e-7, 1);
+  c.batch_size = s.integer("batch_size", c.batch_size, 1, 4096);
+  c.updates_per_vfn_update = s.number("updates_per_vfn_update", c.updates_per_vfn_update, 0, 100);
+  c.publish_every = s.integer("publish_every", c.publish_every, 1, 1000000);
+  c.validation_share = s.number("validation_share", c.validation_share, 0, 0.5);
+  c.validation_every = s.integer("validation_every", c.validation_every, 1, 1000000);
+  c.validation_batches = s.integer("validation_batches", c.validation_batches, 1, 1000);
+  c.init_model = s.text("init_model", c.init_model);
+  s.finish();
+  return c;
+}
+
 FleetSection read_fleet(ConfigSection s) {
   FleetSection c;
   c.actors = s.integer("actors", c.actors, 1, 256);
@@ -104,6 +121,9 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   top.mark_used("approach");
   c.scenario = top.choice("scenario", c.scenario, sim::scenario_names());
   c.safety = safety::read_safety_config(top.section("safety"));
+  c.prediction = read_prediction(top.section("prediction"));
+  if (c.safety.enabled && c.safety.look_ahead == "hpn-gp" && !c.prediction.enabled)
+    top.section("safety").fail("look_ahead", "'hpn-gp' reads the HPN chain's K': it needs \"prediction\": {\"enabled\": true}");
   c.actor = read_actor(top.section("actor"));
   c.learner = read_learner(top.section("learner"));
   c.fleet = read_fleet(top.section("fleet"));
@@ -115,7 +135,8 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
 
 nets::NetworkShape network_shape(const FleetConfig& c) {
   const auto& oc = c.env.observation;
-  const int frames = 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency));
+  const int frames = 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency)) +
+                     (c.prediction.enabled ? c.prediction.horizon_steps : 0);
   return nets::NetworkShape{oc.channels(), frames, oc.height, oc.width, sim::kActionCount};
 }
 

@@ -111,6 +111,10 @@ std::vector<uint8_t> encode_checkpoint(const CheckpointContents& c) {
   put_block(bytes, c.online.data(), c.online.size());
   put_block(bytes, c.target.data(), c.target.size());
   put_block(bytes, c.optimizer.data(), c.optimizer.size());
+  if (!c.hpn.empty() || !c.hpn_state.empty()) {
+    put_block(bytes, c.hpn.data(), c.hpn.size());
+    put_block(bytes, c.hpn_state.data(), c.hpn_state.size());
+  }
   return bytes;
 }
 
@@ -135,6 +139,12 @@ CheckpointContents decode_checkpoint(const std::vector<uint8_t>& bytes) {
   c.target.assign(pt, pt + nt);
   auto [pa, na] = block("optimizer state");
   c.optimizer.assign(reinterpret_cast<const char*>(pa), na);
+  if (at != bytes.size()) {  // VFN+P: the HPN's two blocks
+    auto [ph, nh] = block("HPN weights");
+    c.hpn.assign(ph, ph + nh);
+    auto [ps, ns] = block("HPN state");
+    c.hpn_state.assign(reinterpret_cast<const char*>(ps), ns);
+  }
   if (at != bytes.size()) throw std::runtime_error("checkpoint has trailing bytes");
   return c;
 }
@@ -187,12 +197,18 @@ Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& sha
 }
 
 bool load_checkpoint_weights(const std::string& dir, int64_t updates, const NetworkShape& shape,
-                             std::vector<uint8_t>* online_weights, nlohmann::json* metadata) {
+                             std::vector<uint8_t>* online_weights, nlohmann::json* metadata,
+                             std::vector<uint8_t>* hpn_weights) {
   for (const auto& [u, json_path] : list_checkpoints(dir)) {
     if (updates >= 0 && u != updates) continue;
     try {
       Checkpoint c = read_checkpoint(json_path, shape);
       parse_weights(c.contents.online);  // a whole, checksummed blob or an error here
+      if (hpn_weights != nullptr) {
+        if (c.contents.hpn.empty()) throw std::runtime_error("it holds no HPN (trained without prediction)");
+        parse_weights(c.contents.hpn);
+        *hpn_weights = std::move(c.contents.hpn);
+      }
       *online_weights = std::move(c.contents.online);
       if (metadata != nullptr) *metadata = std::move(c.meta);
       return true;

@@ -41,7 +41,7 @@ struct SafetyConfig {
   /// TTC instants per predicted policy step; ttc_i is their minimum. Must divide the frames per
   /// policy step (15 at 15/1 Hz: 1, 3, 5, 15). 5: every 0.2 s, the kinematic history's rate [-]
   int samples_per_step = 5;
-  std::string look_ahead = "cs";                                             ///< cs (Safe DQN) | gp-indirect (VFN)
+  std::string look_ahead = "cs";                                             ///< cs (Safe DQN) | gp-indirect (VFN) | hpn-gp (VFN+P)
   predictor::PredictorOptions gp = predictor::default_look_ahead_options();  ///< GP-indirect's options
 };
 
@@ -70,8 +70,11 @@ struct SafeChoice {
 
 class SafetyPrioritizer {
  public:
-  /// Throws std::invalid_argument for an unknown look-ahead.
+  /// Throws std::invalid_argument for an unknown look-ahead, and for "hpn-gp" (it needs the chain:
+  /// use the constructor below with predictor::make_chain_look_ahead).
   explicit SafetyPrioritizer(const SafetyConfig& config);
+  /// With a look-ahead made by the caller (config.look_ahead only names it in messages).
+  SafetyPrioritizer(const SafetyConfig& config, std::unique_ptr<predictor::LookAhead> look_ahead);
 
   /// Predicts agent k's perceived vehicles once (the look-ahead) for this policy step; then
   /// check()/choose() reuse them. check()/choose() observe by themselves when the agent was not

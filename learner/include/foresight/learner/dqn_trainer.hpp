@@ -4,12 +4,14 @@
 #pragma once
 
 #include "foresight/learner/dqn_config.hpp"
+#include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/network_shape.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -72,12 +74,22 @@ class DqnTrainer {
   /// `keep_checkpoints`. Returns the path of the .json. Throws std::runtime_error on failure
   /// (after removing what it wrote).
   std::string save_checkpoint(const std::string& dir, const nlohmann::json& metadata);
+  /// Same, with more networks in the same file (VFN+P: `extra.hpn`, `extra.hpn_state`; the VFN's
+  /// fields of `extra` are ignored), so that both are written, and resumed, as one.
+  std::string save_checkpoint(const std::string& dir, const nlohmann::json& metadata,
+                              const nets::CheckpointContents& extra);
   /// Resumes from the newest valid checkpoint in `dir`: false if there is none. A checkpoint
   /// whose metadata does not parse, whose file is missing or fails its checksum, or whose
   /// contents do not load is logged and skipped in favour of the previous one. Throws
   /// std::runtime_error if a checkpoint was written for another network shape. On success the
   /// full metadata JSON goes to `metadata` (may be null).
   bool load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata);
+  /// Same; `accept_extra` sees each candidate's contents before anything of it is applied and
+  /// throws to declare it unusable (VFN+P: the HPN blocks are missing or do not load), so that
+  /// either every network resumes from one checkpoint or none does. The caller applies what it
+  /// staged only after a true return.
+  bool load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata,
+                              const std::function<void(const nets::CheckpointContents&)>& accept_extra);
 
  private:
   struct Impl;

@@ -34,6 +34,27 @@ struct ReplayConfig {
   /// [0, 1]; 0: one draw proportional to the sampling weight over every transition.
   double crash_share = 0;
   int crash_steps_before = 3;     ///< real steps before a crash step marked crash-related, >= 0
+  /// VFN+P: M predicted frames stored with each frame (8-bit, the frame code) and appended to its
+  /// stack: a stack is shape.frames - predicted_frames history frames, then the newest frame's
+  /// predicted ones. 0: none (every frame of the stack is history).
+  int predicted_frames = 0;
+  /// K floats (rows x 5) stored with each frame: the HPN's training pairs (sample_prediction). 0: none.
+  int k_floats = 0;
+};
+
+/// What a push carries beside its frame, when the replay is configured for it (ReplayConfig).
+struct FrameExtras {
+  const float* k = nullptr;            ///< K of s_t, k_floats floats
+  size_t k_size = 0;
+  const uint8_t* predicted = nullptr;  ///< predicted_frames x C*H*W bytes (the frame code)
+  size_t predicted_size = 0;
+};
+
+/// The HPN's training pairs drawn from the replay (HpnBatch's layout): vm_in size x window x
+/// [C][H][W] and k_in size x window x k_floats (oldest first), vm_out / k_out the next frame.
+struct PredictionBatch {
+  int size = 0, window = 0;
+  std::vector<float> vm_in, k_in, vm_out, k_out;
 };
 
 /// What a sampling-weight function sees of a transition.
@@ -60,13 +81,13 @@ struct Batch {
   std::vector<TransitionInfo> info;
 };
 
-enum class PushResult { kStored = 0, kBadFrameSize, kNonFinite, kBadAction, kBadStep };
-constexpr int kPushResultCount = 5;
+enum class PushResult { kStored = 0, kBadFrameSize, kNonFinite, kBadAction, kBadStep, kBadExtras };
+constexpr int kPushResultCount = 6;
 const char* to_string(PushResult r);
 
 struct ReplayStats {
   uint64_t pushes = 0;                                ///< calls to push
-  uint64_t rejected[kPushResultCount] = {0, 0, 0, 0, 0};  ///< by PushResult (index 0 unused)
+  uint64_t rejected[kPushResultCount] = {};  ///< by PushResult (index 0 unused)
   uint64_t clipped_values = 0;  ///< frame values outside [0, frame_value_max], stored clipped
   uint64_t orphaned = 0;        ///< transitions that can never get a next frame (step gap)
   size_t transitions = 0;       ///< live transitions (sampleable or waiting for the next frame)
@@ -101,6 +122,11 @@ class ReplayBuffer {
   /// it is, `frame_bytes` must be C*H*W.
   PushResult push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, int action,
                           float reward, bool done, bool unsafe, bool crashed = false);
+  /// Same with the frame's K and predicted frames (required, of the configured sizes, when the
+  /// replay stores them: else kBadExtras; non-finite K: kNonFinite). Pushes that share a frame
+  /// (same t) keep the first one's extras.
+  PushResult push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, const FrameExtras& extras,
+                          int action, float reward, bool done, bool unsafe, bool crashed);
   const FrameCodec& codec() const { return codec_; }
 
   /// Draws `batch` transitions with replacement, with probability proportional to the sampling
@@ -109,6 +135,15 @@ class ReplayBuffer {
   /// Returns false (and leaves `out` empty) when nothing is sampleable. Throws
   /// std::invalid_argument for batch < 1. Counts the draws (stats().sampled, crash_sampled).
   bool sample(int batch, RandomStream& rng, Batch* out) const;
+
+  /// Draws `batch` HPN training pairs with replacement, uniformly over the sampleable real
+  /// transitions that have a next frame and whose stream `accept` takes (a held-out split): the
+  /// window of `window` frames ending at s_t (the stream's earlier frames, the oldest repeated at an
+  /// episode start or a gap) with their K, and frame t+1 with its K. False when the replay stores
+  /// no K or too few pairs were found (out then empty). Throws std::invalid_argument for batch or
+  /// window < 1.
+  bool sample_prediction(int batch, int window, RandomStream& rng, const std::function<bool(uint64_t)>& accept,
+                         PredictionBatch* out) const;
 
   /// Unnormalised sampling probability of a transition, evaluated once when it becomes
   /// sampleable (and for every live one when the function is set); negative or NaN counts as 0.
@@ -123,7 +158,7 @@ class ReplayBuffer {
   uint64_t rejected() const;
   ReplayStats stats() const;
   /// Memory reserved for `capacity` transitions of `shape`: frames (1 byte per value) + metadata.
-  static size_t bytes_for(const nets::NetworkShape& shape, int capacity);
+  static size_t bytes_for(const nets::NetworkShape& shape, int capacity, int predicted_frames = 0, int k_floats = 0);
 
  private:
   static constexpr uint32_t kNone = 0xffffffffu;
@@ -155,9 +190,11 @@ class ReplayBuffer {
   bool frame_live(const Link& l) const { return l.gen != 0 && frames_[l.slot].gen == l.gen; }
   bool trans_live(const Link& l) const { return l.gen != 0 && trans_[l.slot].gen == l.gen; }
   /// One of f32 (encoded here) or u8 (stored as it is) holds the frame of `size` values.
-  PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, size_t size, int action,
-                        float reward, bool done, bool unsafe, bool crashed);
-  Link store_frame(const float* f32, const uint8_t* u8, Link prev);
+  PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, size_t size,
+                        const FrameExtras* extras, int action, float reward, bool done, bool unsafe, bool crashed);
+  Link store_frame(const float* f32, const uint8_t* u8, const FrameExtras* extras, Link prev);
+  /// The `n` frame slots ending at `last`, oldest first (missing/stale links repeat the oldest reached).
+  void history_slots(Link last, int n, uint32_t* slots) const;
   Link store_transition(Link frame, Link prev, const TransitionInfo& info, bool ready);
   void make_ready(uint32_t slot);
   void invalidate(uint32_t slot);
@@ -176,6 +213,9 @@ class ReplayBuffer {
   ReplayConfig config_;
   size_t frame_bytes_;
   std::unique_ptr<uint8_t[]> pixels_;  // capacity x frame_bytes_, touched only as filled
+  std::unique_ptr<uint8_t[]> predicted_;  // capacity x predicted_frames x frame_bytes_ (VFN+P)
+  std::unique_ptr<float[]> k_;            // capacity x k_floats
+  int history_frames_;                    // shape.frames - predicted_frames
   std::vector<FrameMeta> frames_;
   std::vector<TransMeta> trans_;
   std::vector<double> tree_;  // sum tree over transition slots, leaves at [leaves_, 2 leaves_)

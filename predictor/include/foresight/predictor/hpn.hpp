@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,12 @@ struct HpnBatch {
   const float* k_in = nullptr;
   const float* vm_out = nullptr;
   const float* k_out = nullptr;
+};
+
+/// Thrown by train_step when the loss or a gradient is NaN or infinite; nothing was applied.
+class HpnNonFiniteLoss : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 struct HpnLoss {
@@ -65,6 +72,7 @@ class HybridPredictiveNetwork {
   int64_t flat_features() const;
 
   /// One Adam step on the MSE of VM_{t+1} plus the MSE of K_{t+1}; returns the loss before it.
+  /// Throws HpnNonFiniteLoss (no step taken) for a NaN/infinite loss or gradient.
   HpnLoss train_step(const HpnBatch& batch);
   /// The loss without any update (no gradient).
   HpnLoss evaluate(const HpnBatch& batch);
@@ -76,6 +84,28 @@ class HybridPredictiveNetwork {
   /// HPN's). Throws std::invalid_argument if the correction's steps, rows or sizes do not match.
   ChainResult predict_chain(const float* vm_window, const float* k_window, int steps,
                             const KCorrection* correction = nullptr);
+
+  /// Algorithm 1 for `batch` windows at once, one batched HPN call per step (the AVs of a scene):
+  /// vm_windows batch x window x C x H x W, k_windows batch x window x rows x 5 (oldest first);
+  /// corrections nullptr or `batch` pointers (each nullptr: none for that window). out[b] as
+  /// predict_chain would return it for window b; `out` is resized to `batch`, its buffers reused.
+  void predict_chain_batch(const float* vm_windows, const float* k_windows, int batch, int steps,
+                           const KCorrection* const* corrections, std::vector<ChainResult>* out);
+
+  /// One trainable tensor of the network, in registration order, as a view into its (CPU) data:
+  /// what the weight blob of the weights topic carries (learner/nets/hpn_weights.hpp).
+  struct ParameterView {
+    std::string name;
+    std::vector<int64_t> shape;
+    float* data;
+    int64_t numel;
+  };
+  std::vector<ParameterView> parameters();
+  /// The network and its Adam moments as bytes (a torch archive): a learner checkpoint's HPN part.
+  std::string save_state() const;
+  /// Replaces the network and the optimizer from save_state() bytes; throws std::runtime_error on
+  /// bytes that do not load (another shape, truncated) and then changes nothing.
+  void load_state(const std::string& bytes);
 
   void save(const std::string& path) const;  ///< weights (torch archive) and PATH.json (shape)
   /// Loads a model saved by save(); throws std::runtime_error.

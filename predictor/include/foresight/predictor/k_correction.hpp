@@ -46,7 +46,9 @@ KCorrection k_correction_from_futures(const env::ObservationConfig& cfg, const s
 /// with fewer than 2 track samples (just after reset) is not predicted (mask 0). `predictor`
 /// nullptr: GP-indirect with default options (a fit per vehicle and series). Throws
 /// std::invalid_argument for a bad agent, steps < 1 or interval <= 0.
+/// With `futures`, the per-row predictions the correction was built from go there too (row 0 the
+/// ego; states empty where a row was not predicted): the chain's look-ahead reads them.
 KCorrection k_correction_from_env(const env::MultiAgentEnv& env, int agent, int steps, double interval,
-                                  KinematicPredictor* predictor = nullptr);
+                                  KinematicPredictor* predictor = nullptr, std::vector<RowFuture>* futures = nullptr);
 
 }  // namespace foresight::predictor

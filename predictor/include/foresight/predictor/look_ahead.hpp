@@ -1,12 +1,14 @@
 // The safety prioritizer's kinematic look-ahead (paper Algorithm 2, "get kinematic predictions
 // for all vehicles c in C"): the predicted world-frame states of the vehicles an agent perceives
 // (its current K rows after the ego: HVs and other AVs alike) at requested future times. One
-// interface, several methods: constant speed ("cs", the Safe DQN baseline) and GP-indirect
-// ("gp-indirect", VFN) here; the HPN chain's GP-corrected K' is the next one. Library
-// foresight_predict_data (it reads a MultiAgentEnv).
+// interface, several methods: constant speed ("cs", the Safe DQN baseline), GP-indirect
+// ("gp-indirect", VFN) and the HPN chain's GP-corrected K' ("hpn-gp", VFN+P: it reads the chain's
+// output, made by env_chain.hpp, instead of predicting by itself). Library foresight_predict_data
+// (it reads a MultiAgentEnv).
 #pragma once
 
 #include "foresight/env/env.hpp"
+#include "foresight/predictor/k_correction.hpp"
 #include "foresight/predictor/kinematic_predictor.hpp"
 #include "foresight/predictor/track.hpp"
 
@@ -36,7 +38,29 @@ class LookAhead {
                        std::vector<PerceivedFuture>* out) = 0;
 };
 
-/// The look-ahead method names: "cs", "gp-indirect".
+/// The HPN prediction chain's output for one agent at one observation (paper Algorithm 1; filled
+/// by EnvChain, env_chain.hpp).
+struct ChainPrediction {
+  double time = -1;       ///< simulation time of the observation [s]; -1: never predicted
+  int steps = 0;          ///< M
+  double interval = 1;    ///< [s] between chain steps (1 / policy frequency)
+  std::vector<float> vm;  ///< o'_{t+1..t+M}: M x [C][H][W]
+  std::vector<float> k;   ///< K': M x rows x 5 (the GP-corrected rows where the correction had them)
+  std::vector<RowFuture> rows;  ///< the kinematic futures of the current K's rows (row 0 the ego) the correction came from
+  int64_t hpn_version = -1;     ///< the HPN weights; -1: none (persistence frames)
+};
+
+/// "hpn-gp": each perceived vehicle (row r of the current K) is where the chain's K' puts it at
+/// t + m * interval, m = 1..M: the row's kinematic future where the GP correction replaced the
+/// row (K' equals it there), else the HPN's row read in the frame of the ego's predicted pose (or,
+/// for an ego without a prediction, its constant-speed pose; a row the HPN marks absent moves at
+/// constant speed). Between the chain's instants the state is interpolated linearly from the
+/// current one; after the last it moves at constant velocity. `predictions` (indexed by agent)
+/// must hold agent k's chain made at the current simulation time: predict() throws
+/// std::logic_error otherwise (the chain must run before the prioritizer).
+std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPrediction>* predictions);
+
+/// The look-ahead method names: "cs", "gp-indirect", "hpn-gp".
 const std::vector<std::string>& look_ahead_names();
 
 /// GP-indirect's defaults for the look-ahead: the GpOptions and FitOptions defaults with fixed,
@@ -47,7 +71,7 @@ PredictorOptions default_look_ahead_options();
 
 /// "cs" or "gp-indirect" (`options` only matter for the GP; without fixed hyperparameters it
 /// fits each vehicle's series per call, ~100x slower). Throws std::invalid_argument for another
-/// name (the message lists the known ones).
+/// name (the message lists the known ones) and for "hpn-gp", which make_chain_look_ahead makes.
 std::unique_ptr<LookAhead> make_look_ahead(const std::string& method,
                                            const PredictorOptions& options = default_look_ahead_options());
 

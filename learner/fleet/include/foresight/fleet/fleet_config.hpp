@@ -59,6 +59,24 @@ struct LearnerConfig {
   learner::DqnConfig dqn;
 };
 
+/// "prediction": VFN+P (docs/prediction.md) — the actors run the HPN prediction chain (paper
+/// Algorithm 1, GP-corrected K' with the safety section's GP options) for every AV and the VFN
+/// sees the history and the M predicted frames; the learner trains the HPN from the replay and
+/// broadcasts it as model 0.
+struct PredictionConfig {
+  bool enabled = false;
+  int horizon_steps = 4;                 ///< M predicted frames o'_{t+1..t+M} (paper: 4 s at 1 Hz)
+  int latent = 512;                      ///< the HPN's latent width
+  double learning_rate = 1e-3;           ///< the HPN's Adam
+  int batch_size = 32;
+  double updates_per_vfn_update = 0.25;  ///< HPN updates per VFN update (the training ratio)
+  int publish_every = 10;                ///< HPN updates between broadcasts of model 0
+  double validation_share = 0.1;         ///< share of streams held out of HPN training (validation loss)
+  int validation_every = 50;             ///< HPN updates between validation losses
+  int validation_batches = 4;            ///< batches per validation loss
+  std::string init_model;                ///< an HPN saved by `foresight-predict train`: the starting point ("" = random)
+};
+
 /// "fleet": what deploy/run-fleet.sh starts.
 struct FleetSection {
   int actors = 2;            ///< actor processes
@@ -77,6 +95,7 @@ struct FleetConfig {
   std::string approach = kDefaultApproach;
   std::string scenario = "highway";
   safety::SafetyConfig safety;  ///< the prioritizer the actors and the evaluator wrap the policy with
+  PredictionConfig prediction;  ///< VFN+P: the HPN chain in the actors, the HPN trained by the learner
   env::EnvConfig env;     ///< of the training scenario
   ActorConfig actor;
   LearnerConfig learner;
@@ -93,7 +112,8 @@ struct FleetConfig {
 
 /// The VFN input every process of the fleet builds (learner, actors, evaluator): the observation's
 /// channels, height and width, and as frames the history stack (history_seconds *
-/// policy_frequency + 1) of the training scenario. One function, so that the processes of a fleet
+/// policy_frequency + 1) of the training scenario followed, with prediction enabled, by the
+/// prediction.horizon_steps predicted frames (s_t = [o_{t-N..t}, o'_{t+1..t+M}]). One function, so that the processes of a fleet
 /// cannot disagree on it.
 nets::NetworkShape network_shape(const FleetConfig& config);
 

@@ -2,7 +2,9 @@
 // and resumes it, the evaluator and any other reader take its weights without building a trainer.
 //
 //   <dir>/vfn-<updates, 12 digits>.ckpt   "FSCKPT01", then three blocks (u64 length + bytes):
-//                                          online weights blob, target weights blob, Adam state
+//                                          online weights blob, target weights blob, Adam state;
+//                                          VFN+P adds two: the HPN's weights blob and its state
+//                                          (network + Adam), so one file holds both networks
 //   <dir>/vfn-<updates, 12 digits>.json   the commit record: format, shape, updates, versions,
 //                                          checkpoint_file, checkpoint_bytes, checkpoint_checksum
 //                                          (hex) and checksum_algorithm ("xxh3_64"; "fnv1a64" for
@@ -29,6 +31,8 @@ constexpr int kCheckpointFormat = 1;
 struct CheckpointContents {
   std::vector<uint8_t> online, target;  ///< weight blobs (weights.hpp)
   std::string optimizer;                ///< the trainer's optimizer state, opaque here
+  std::vector<uint8_t> hpn;             ///< VFN+P: the HPN's weights blob (hpn_weights.hpp); empty: none
+  std::string hpn_state;                ///< VFN+P: the HPN and its Adam (HybridPredictiveNetwork::save_state)
 };
 
 /// A checkpoint written for another network: a configuration error, not corruption.
@@ -67,7 +71,9 @@ Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& sha
 /// after `updates` updates. Unusable checkpoints are logged and skipped (newest-first search);
 /// false when none is usable (or the named one is missing or unusable). Throws
 /// CheckpointShapeMismatch when a checkpoint is for another network. `metadata` may be null.
+/// With `hpn_weights`, a checkpoint must also hold the HPN (VFN+P), whose weights blob goes there.
 bool load_checkpoint_weights(const std::string& dir, int64_t updates, const NetworkShape& shape,
-                             std::vector<uint8_t>* online_weights, nlohmann::json* metadata);
+                             std::vector<uint8_t>* online_weights, nlohmann::json* metadata,
+                             std::vector<uint8_t>* hpn_weights = nullptr);
 
 }  // namespace foresight::nets
