@@ -4,6 +4,7 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
 #include <fstream>
 #include <stdexcept>
 
@@ -14,7 +15,7 @@ namespace {
 int conv_out(int n) { return (n + 2 - 3) / 2 + 1; }  // kernel 3, stride 2, padding 1
 
 struct HpnNet : torch::nn::Module {
-  explicit HpnNet(const HpnShape& s) : shape(s) {
+  HpnNet(const HpnShape& s, bool residual_head) : shape(s), residual(residual_head) {
     h1 = s.height;
     w1 = s.width;
     h2 = conv_out(h1), w2 = conv_out(w1);
@@ -41,6 +42,12 @@ struct HpnNet : torch::nn::Module {
     kd1 = register_module("kd1", torch::nn::Linear(s.latent, 128));
     kd2 = register_module("kd2", torch::nn::Linear(128, 128));
     kd3 = register_module("kd3", torch::nn::Linear(128, static_cast<int64_t>(s.k_floats())));
+    if (residual) {
+      // The change D starts at exactly 0: the untrained residual HPN is the persistence baseline.
+      torch::NoGradGuard ng;
+      d1->weight.zero_();
+      d1->bias.zero_();
+    }
   }
 
   // vm: B x (window*C) x H x W, k: B x (window*rows*5). Returns VM_{t+1} in [0, 1] and K_{t+1}.
@@ -59,7 +66,17 @@ struct HpnNet : torch::nn::Module {
     auto v = torch::relu(dec->forward(z)).reshape({b, 64, h4, w4});
     v = torch::relu(d3->forward(v, std::vector<int64_t>{h3, w3}));
     v = torch::relu(d2->forward(v, std::vector<int64_t>{h2, w2}));
-    v = torch::sigmoid(d1->forward(v, std::vector<int64_t>{h1, w1}));
+    v = d1->forward(v, std::vector<int64_t>{h1, w1});
+    if (residual) {
+      // VM_{t+1} = clamp(VM_t + D, 0, 1), VM_t the window's newest frame. The clamp's gradient is
+      // passed through unchanged (straight-through): a cell whose unclamped value went below 0
+      // can still learn to draw a vehicle that appears there.
+      const int64_t c = shape.channels;
+      const auto sum = vm.slice(1, (shape.window - 1) * c, shape.window * c) + v;
+      v = sum + (sum.clamp(0.0, 1.0) - sum).detach();
+    } else {
+      v = torch::sigmoid(v);
+    }
     auto kk = torch::relu(kd1->forward(z));
     kk = torch::relu(kd2->forward(kk));
     kk = kd3->forward(kk);
@@ -67,6 +84,7 @@ struct HpnNet : torch::nn::Module {
   }
 
   HpnShape shape;
+  bool residual = false;
   int64_t h1, w1, h2, w2, h3, w3, h4, w4, flat;
   torch::nn::Conv2d c1{nullptr}, c2{nullptr}, c3{nullptr};
   torch::nn::Linear k1{nullptr}, k2{nullptr}, k3{nullptr}, enc{nullptr}, dec{nullptr};
@@ -74,19 +92,34 @@ struct HpnNet : torch::nn::Module {
   torch::nn::Linear kd1{nullptr}, kd2{nullptr}, kd3{nullptr};
 };
 
-void check_shape(const HpnShape& s) {
+void check_shape(const HpnShape& s, const HpnOptions& o) {
   if (s.channels < 1 || s.height < 1 || s.width < 1 || s.k_rows < 1 || s.window < 1 || s.latent < 1) {
     throw std::invalid_argument("HPN shape: every size must be at least 1");
   }
+  if (!std::isfinite(o.vehicle_weight) || !(o.vehicle_weight > 0)) {
+    throw std::invalid_argument("HPN options: vehicle_weight must be finite and > 0, got " +
+                                std::to_string(o.vehicle_weight));
+  }
+}
+
+/// Per-pixel loss weights (HpnOptions::vehicle_weight): `weight` on layers >= 1 where the target
+/// or the last input frame is nonzero, 1 elsewhere. target and last: B x C x H x W.
+torch::Tensor vehicle_weights(const torch::Tensor& target, const torch::Tensor& last, double weight) {
+  auto w = torch::ones_like(target);
+  if (target.size(1) > 1) {
+    const auto vehicle = (target.slice(1, 1) > 0).logical_or(last.slice(1, 1) > 0);
+    w.slice(1, 1).masked_fill_(vehicle, weight);
+  }
+  return w;
 }
 
 }  // namespace
 
 struct HybridPredictiveNetwork::Impl {
-  Impl(const HpnShape& s, double lr, uint64_t seed) : shape(s) {
-    check_shape(s);
+  Impl(const HpnShape& s, double lr, uint64_t seed, const HpnOptions& o) : shape(s), options(o) {
+    check_shape(s, o);
     torch::manual_seed(seed);
-    net = std::make_shared<HpnNet>(s);
+    net = std::make_shared<HpnNet>(s, o.residual);
     optimizer = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(lr));
   }
 
@@ -109,12 +142,23 @@ struct HybridPredictiveNetwork::Impl {
                                  torch::kFloat32);
     auto k_t = torch::from_blob(const_cast<float*>(batch.k_out), {b, static_cast<int64_t>(shape.k_floats())},
                                 torch::kFloat32);
+    const auto vm_in = vm_window(batch.vm_in, b);
+    // The VM loss: mean over pixels of weight x squared error (the plain MSE for weight 1).
+    auto vm_loss = [&](const torch::Tensor& pred, torch::Tensor* mse) {
+      const auto se = (pred - vm_t).square();
+      *mse = se.mean();
+      if (options.vehicle_weight == 1.0) return *mse;
+      const int64_t c = shape.channels;
+      const auto last = vm_in.slice(1, (shape.window - 1) * c, shape.window * c);
+      return (se * vehicle_weights(vm_t, last, options.vehicle_weight)).mean();
+    };
     HpnLoss out;
+    torch::Tensor mse;
     if (train) {
       net->train();
       optimizer->zero_grad();
-      auto [vm_p, k_p] = net->forward(vm_window(batch.vm_in, b), k_window(batch.k_in, b));
-      auto lv = torch::mse_loss(vm_p, vm_t);
+      auto [vm_p, k_p] = net->forward(vm_in, k_window(batch.k_in, b));
+      auto lv = vm_loss(vm_p, &mse);
       auto lk = torch::mse_loss(k_p, k_t);
       auto total = lv + lk;
       total.backward();
@@ -124,24 +168,28 @@ struct HybridPredictiveNetwork::Impl {
     } else {
       torch::NoGradGuard ng;
       net->eval();
-      auto [vm_p, k_p] = net->forward(vm_window(batch.vm_in, b), k_window(batch.k_in, b));
-      out.vm = torch::mse_loss(vm_p, vm_t).item<double>();
+      auto [vm_p, k_p] = net->forward(vm_in, k_window(batch.k_in, b));
+      out.vm = vm_loss(vm_p, &mse).item<double>();
       out.k = torch::mse_loss(k_p, k_t).item<double>();
     }
+    out.vm_mse = mse.item<double>();
     out.total = out.vm + out.k;
     return out;
   }
 
   HpnShape shape;
+  HpnOptions options;
   std::shared_ptr<HpnNet> net;
   std::unique_ptr<torch::optim::Adam> optimizer;
 };
 
-HybridPredictiveNetwork::HybridPredictiveNetwork(const HpnShape& shape, double learning_rate, uint64_t seed)
-    : impl_(std::make_unique<Impl>(shape, learning_rate, seed)) {}
+HybridPredictiveNetwork::HybridPredictiveNetwork(const HpnShape& shape, double learning_rate, uint64_t seed,
+                                                 const HpnOptions& options)
+    : impl_(std::make_unique<Impl>(shape, learning_rate, seed, options)) {}
 HybridPredictiveNetwork::~HybridPredictiveNetwork() = default;
 
 const HpnShape& HybridPredictiveNetwork::shape() const { return impl_->shape; }
+const HpnOptions& HybridPredictiveNetwork::options() const { return impl_->options; }
 
 int64_t HybridPredictiveNetwork::parameter_count() const {
   int64_t n = 0;
@@ -229,8 +277,10 @@ void HybridPredictiveNetwork::save(const std::string& path) const {
   impl_->net->save(archive);
   archive.save_to(path);
   const HpnShape& s = impl_->shape;
-  nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 1}, {"channels", s.channels}, {"height", s.height},
-                      {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent}};
+  const HpnOptions& o = impl_->options;
+  nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 2}, {"channels", s.channels}, {"height", s.height},
+                      {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent},
+                      {"vehicle_weight", o.vehicle_weight}, {"residual", o.residual}};
   std::ofstream out(path + ".json");
   out << meta.dump(1) << "\n";
   if (!out) throw std::runtime_error(path + ".json: write failed");
@@ -239,6 +289,7 @@ void HybridPredictiveNetwork::save(const std::string& path) const {
 std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std::string& path) {
   const nlohmann::json meta = load_json_file(path + ".json");
   HpnShape s;
+  HpnOptions o = HpnOptions::legacy();  // a file from before the options: the original HPN
   try {
     s.channels = meta.at("channels").get<int>();
     s.height = meta.at("height").get<int>();
@@ -246,10 +297,17 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
     s.k_rows = meta.at("k_rows").get<int>();
     s.window = meta.at("window").get<int>();
     s.latent = meta.at("latent").get<int>();
+    if (meta.contains("vehicle_weight")) o.vehicle_weight = meta.at("vehicle_weight").get<double>();
+    if (meta.contains("residual")) o.residual = meta.at("residual").get<bool>();
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(path + ".json: " + e.what());
   }
-  auto model = std::make_unique<HybridPredictiveNetwork>(s);
+  std::unique_ptr<HybridPredictiveNetwork> model;
+  try {
+    model = std::make_unique<HybridPredictiveNetwork>(s, 1e-3, 0, o);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(path + ".json: " + e.what());
+  }
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path);

@@ -11,7 +11,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -21,14 +23,18 @@ namespace foresight::predictor {
 
 namespace {
 
+namespace fs = std::filesystem;
+
 const char* kChainStripHelp =
     "Runs the HPN chain of MODEL (written by `train`) for M steps from the window of W frames ending\n"
     "at frame T (default W-1, the first full window) of the N-th sequence (in index order) of DIR's\n"
     "split that has at least T+M+1 frames, and writes STRIP.png: the true VMs t, t+1..t+M above the\n"
-    "predicted t+1..t+M, each pixel S x S. Prints the per-step VM and K mean squared errors.";
+    "predicted t+1..t+M, each pixel S x S. Prints the per-step VM and K mean squared errors. With\n"
+    "several models (comma-separated; W is the largest window), one predicted row per model, labelled\n"
+    "with --labels (default: the model files' names).";
 
 struct ChainStripArgs {
-  std::string data, model, out, split = "test";
+  std::string data, model, out, split = "test", labels;
   int sample = 0, steps = 4, frame = 0, scale = 3;
   CLI::Option* frame_opt = nullptr;
 };
@@ -59,9 +65,26 @@ int chain_strip(const ChainStripArgs& a) {
   const int steps = a.steps;
   const int scale = a.scale;
 
-  const auto net = HybridPredictiveNetwork::load(a.model);
-  const HpnShape& s = net->shape();
-  const int window = s.window;
+  const std::vector<std::string> paths = cli::split_list(a.model);
+  if (paths.empty()) throw cli::UsageError("--model: no model given");
+  std::vector<std::string> labels = cli::split_list(a.labels);
+  if (!labels.empty() && labels.size() != paths.size()) {
+    throw cli::UsageError("--labels: " + std::to_string(labels.size()) + " labels for " + std::to_string(paths.size()) +
+                          " models");
+  }
+  std::vector<std::unique_ptr<HybridPredictiveNetwork>> nets;
+  int window = 1;
+  for (size_t i = 0; i < paths.size(); ++i) {
+    nets.push_back(HybridPredictiveNetwork::load(paths[i]));
+    window = std::max(window, nets.back()->shape().window);
+    if (labels.size() < paths.size()) labels.push_back(fs::path(paths[i]).filename().string());
+    const HpnShape& a0 = nets.front()->shape();
+    const HpnShape& ai = nets.back()->shape();
+    if (ai.channels != a0.channels || ai.height != a0.height || ai.width != a0.width || ai.k_rows != a0.k_rows) {
+      throw std::invalid_argument(paths[i] + ": VM/K shape differs from " + paths[0] + "'s");
+    }
+  }
+  const HpnShape& s = nets.front()->shape();
   const int t = a.frame_opt->count() ? a.frame : window - 1;
   if (t < window - 1) {
     throw cli::UsageError("--frame: must be " + cli::integer_range(window - 1, 1000000) + " for this window-" +
@@ -98,49 +121,61 @@ int chain_strip(const ChainStripArgs& a) {
   }
 
   const size_t ff = s.frame_floats(), kf = s.k_floats();
-  const size_t first = static_cast<size_t>(t - window + 1);
-  const std::vector<float> vm_window(seq->vm.begin() + static_cast<std::ptrdiff_t>(first * ff),
-                                     seq->vm.begin() + static_cast<std::ptrdiff_t>((first + window) * ff));
-  const std::vector<float> k_window(seq->k.begin() + static_cast<std::ptrdiff_t>(first * kf),
-                                    seq->k.begin() + static_cast<std::ptrdiff_t>((first + window) * kf));
-  const ChainResult chain = net->predict_chain(vm_window.data(), k_window.data(), steps);
-
-  std::printf("sequence %d (vehicle %d, %d frames), window of %d frames ending at t = %d, %d steps of %g s\n",
-              seq_index, seq->vehicle_id, seq->frames, window, t, steps, interval);
-  std::vector<double> vm_mse(static_cast<size_t>(steps));
-  for (int m = 0; m < steps; ++m) {
-    const float* truth_vm = seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff;
-    const float* truth_k = seq->k.data() + static_cast<size_t>(t + 1 + m) * kf;
-    vm_mse[m] = mse(chain.vm.data() + static_cast<size_t>(m) * ff, truth_vm, ff);
-    std::printf("step %d (%s): VM MSE %.6f, K MSE %.6f\n", m + 1, step_label(m + 1, interval).c_str(), vm_mse[m],
-                mse(chain.k.data() + static_cast<size_t>(m) * kf, truth_k, kf));
+  std::printf("sequence %d (vehicle %d, %d frames), window ending at t = %d, %d steps of %g s\n", seq_index,
+              seq->vehicle_id, seq->frames, t, steps, interval);
+  std::vector<ChainResult> chains;
+  std::vector<std::vector<double>> vm_mse;
+  for (size_t i = 0; i < nets.size(); ++i) {
+    const int w = nets[i]->shape().window;
+    const size_t first = static_cast<size_t>(t - w + 1);
+    const std::vector<float> vm_window(seq->vm.begin() + static_cast<std::ptrdiff_t>(first * ff),
+                                       seq->vm.begin() + static_cast<std::ptrdiff_t>((first + w) * ff));
+    const std::vector<float> k_window(seq->k.begin() + static_cast<std::ptrdiff_t>(first * kf),
+                                      seq->k.begin() + static_cast<std::ptrdiff_t>((first + w) * kf));
+    chains.push_back(nets[i]->predict_chain(vm_window.data(), k_window.data(), steps));
+    const ChainResult& chain = chains.back();
+    vm_mse.emplace_back(static_cast<size_t>(steps));
+    std::printf("%s (window %d):\n", labels[i].c_str(), w);
+    for (int m = 0; m < steps; ++m) {
+      const float* truth_vm = seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff;
+      const float* truth_k = seq->k.data() + static_cast<size_t>(t + 1 + m) * kf;
+      vm_mse[i][static_cast<size_t>(m)] = mse(chain.vm.data() + static_cast<size_t>(m) * ff, truth_vm, ff);
+      std::printf("step %d (%s): VM MSE %.6f, K MSE %.6f\n", m + 1, step_label(m + 1, interval).c_str(),
+                  vm_mse[i][static_cast<size_t>(m)], mse(chain.k.data() + static_cast<size_t>(m) * kf, truth_k, kf));
+    }
   }
 
   // Layout: a label column, then M + 1 picture columns (t, t+1..t+M); a title line above each
-  // column, the true row, the predicted row, and an MSE line below each prediction.
+  // column, the true row, then per model a predicted row with an MSE line below each prediction.
   const int pw = s.width * scale, ph = s.height * scale;
-  const int gap = 8, left = 100, top = 26, bottom = 24;
-  const int width = left + (steps + 1) * (pw + gap), height = top + 2 * ph + gap + bottom;
+  const int gap = 8, left = 140, top = 26, bottom = 24;
+  const int rows = static_cast<int>(nets.size());
+  const int width = left + (steps + 1) * (pw + gap), height = top + ph + rows * (gap + ph + bottom);
   std::vector<unsigned char> canvas(static_cast<size_t>(width) * height * 3, 0);
   auto column_x = [&](int c) { return left + c * (pw + gap); };
   auto picture = [&](const float* vm) { return sim::velocity_map_picture(vm, s.channels, s.width, s.height, scale); };
   sim::paste(&canvas, width, height, picture(seq->vm.data() + static_cast<size_t>(t) * ff), pw, ph, column_x(0), top);
+  auto row_y = [&](int r) { return top + ph + gap + r * (ph + bottom + gap); };
   for (int m = 0; m < steps; ++m) {
     sim::paste(&canvas, width, height, picture(seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff), pw, ph,
                column_x(m + 1), top);
-    sim::paste(&canvas, width, height, picture(chain.vm.data() + static_cast<size_t>(m) * ff), pw, ph, column_x(m + 1),
-               top + ph + gap);
+    for (int r = 0; r < rows; ++r) {
+      sim::paste(&canvas, width, height, picture(chains[static_cast<size_t>(r)].vm.data() + static_cast<size_t>(m) * ff),
+                 pw, ph, column_x(m + 1), row_y(r));
+    }
   }
   cv::Mat img(height, width, CV_8UC3, canvas.data());  // a view: the text goes into `canvas`
   put_text(&img, "t (observed)", column_x(0), top - 8);
-  for (int m = 0; m < steps; ++m) {
-    put_text(&img, step_label(m + 1, interval), column_x(m + 1), top - 8);
-    char buf[48];
-    std::snprintf(buf, sizeof buf, "MSE %.5f", vm_mse[m]);
-    put_text(&img, buf, column_x(m + 1), top + 2 * ph + gap + 18, 0.45);
-  }
   put_text(&img, "true", 8, top + ph / 2 + 5);
-  put_text(&img, "predicted", 8, top + ph + gap + ph / 2 + 5);
+  for (int m = 0; m < steps; ++m) put_text(&img, step_label(m + 1, interval), column_x(m + 1), top - 8);
+  for (int r = 0; r < rows; ++r) {
+    for (int m = 0; m < steps; ++m) {
+      char buf[48];
+      std::snprintf(buf, sizeof buf, "MSE %.5f", vm_mse[static_cast<size_t>(r)][static_cast<size_t>(m)]);
+      put_text(&img, buf, column_x(m + 1), row_y(r) + ph + 18, 0.45);
+    }
+    put_text(&img, rows == 1 ? "predicted" : labels[static_cast<size_t>(r)], 8, row_y(r) + ph / 2 + 5, 0.45);
+  }
   sim::write_png(a.out, canvas, width, height);
   std::printf("wrote %s (%d x %d)\n", a.out.c_str(), width, height);
   return 0;
@@ -153,7 +188,8 @@ CommandRun add_chain_strip(CLI::App& app) {
   auto* c = app.add_subcommand("chain-strip", "draw the true and predicted VMs of one prediction chain");
   c->footer(kChainStripHelp);
   add_data_option(*c, a->data, false);
-  c->add_option("--model", a->model, "HPN model (train)")->required()->type_name("MODEL");
+  c->add_option("--model", a->model, "HPN model(s) (train)")->required()->type_name("MODEL[,MODEL...]");
+  c->add_option("--labels", a->labels, "row labels, one per model")->type_name("L1,L2,...");
   c->add_option("--out", a->out, "picture")->required()->type_name("STRIP.png");
   cli::add_choice(*c, "--split", a->split, {"train", "validation", "test", "all"}, "dataset split");
   cli::add_integer(*c, "--sample", a->sample, 0, 1000000, "sequence N of the split");

@@ -9,7 +9,7 @@
 //  * VelocityMaps: the HPN's VM prediction error PRE (mean squared error per pixel) with a history
 //    window against the current observation only, one step and along the prediction chain; the
 //    persistence baseline (next = current) and a blank (all-zero) prediction beside them, and the
-//    first step's error per VM channel (layer); pre.csv, pre.md.
+//    error per VM channel (layer) at every chain step; pre.csv, pre.md.
 #include "foresight/common/config.hpp"
 #include "foresight/predictor/dataset.hpp"
 #include "foresight/predictor/hpn.hpp"
@@ -242,9 +242,16 @@ struct PreRow {
   std::string scenario, model;
   int samples = 0;
   std::vector<double> vm_mse;       ///< per chain step
-  std::vector<double> channel_mse;  ///< first step, per VM channel (the mean of them is vm_mse[0])
+  std::vector<double> channel_mse;  ///< steps x channels: per chain step and VM channel (their mean is vm_mse[step])
   double k_mse = 0;                 ///< first step
+  bool persistence = false;         ///< the persistence baseline's row
 };
+
+/// The VM layers' names for the 4-layer observation (DESIGN.md "Observations"), else "channel N".
+std::string layer_name(size_t c, size_t channels) {
+  static const char* const names[] = {"road", "AVs", "HVs", "mission"};
+  return channels == 4 ? names[c] : "channel " + std::to_string(c);
+}
 
 double mean_squared_error(const float* a, const float* b, size_t n) {
   double e = 0;
@@ -260,23 +267,25 @@ struct PrePrediction {
 using PrePredictor = std::function<PrePrediction(const SampleRef&, const AgentSequence&)>;
 
 /// PRE of `predict` on every sample of `data` that has `steps` recorded frames after it: VM MSE
-/// per chain step against frames t+1..t+steps, the first step's MSE per VM channel and its K MSE.
+/// per chain step against frames t+1..t+steps, per step and VM channel, and the first step's K MSE.
 PreRow score_pre(const Dataset& data, int steps, const PrePredictor& predict) {
   PreRow row;
   const size_t ff = data.shape.frame_floats(), kf = data.shape.k_floats();
   const size_t channels = static_cast<size_t>(data.shape.channels), per = ff / channels;
   row.vm_mse.assign(static_cast<size_t>(steps), 0.0);
-  row.channel_mse.assign(channels, 0.0);
+  row.channel_mse.assign(static_cast<size_t>(steps) * channels, 0.0);
   for (const SampleRef& ref : sample_refs(data)) {
     const AgentSequence& q = data.sequences[static_cast<size_t>(ref.sequence)];
     if (ref.t + steps >= q.frames) continue;
     const PrePrediction p = predict(ref, q);
     for (int m = 0; m < steps; ++m) {
+      const size_t sm = static_cast<size_t>(m);
       const float* truth = q.vm.data() + static_cast<size_t>(ref.t + 1 + m) * ff;
-      row.vm_mse[static_cast<size_t>(m)] += mean_squared_error(p.vm[static_cast<size_t>(m)], truth, ff);
+      row.vm_mse[sm] += mean_squared_error(p.vm[sm], truth, ff);
+      for (size_t c = 0; c < channels; ++c) {
+        row.channel_mse[sm * channels + c] += mean_squared_error(p.vm[sm] + c * per, truth + c * per, per);
+      }
     }
-    const float* next = q.vm.data() + static_cast<size_t>(ref.t + 1) * ff;
-    for (size_t c = 0; c < channels; ++c) row.channel_mse[c] += mean_squared_error(p.vm[0] + c * per, next + c * per, per);
     row.k_mse += mean_squared_error(p.k, q.k.data() + static_cast<size_t>(ref.t + 1) * kf, kf);
     ++row.samples;
   }
@@ -315,6 +324,7 @@ PreRow baseline_pre(const Dataset& data, int steps, bool blank) {
     return p;
   });
   row.model = blank ? "blank (all-zero VM and K)" : "persistence (next = current)";
+  row.persistence = !blank;
   return row;
 }
 
@@ -328,10 +338,10 @@ void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, 
     csv << ",vm_mse_step" << m;
     md << " step " << m << " |";
   }
-  const size_t channels = rows.empty() ? 0 : rows[0].channel_mse.size();
-  for (size_t c = 0; c < channels; ++c) {
-    csv << ",vm_mse_step1_channel" << c;
-    md << " step 1 channel " << c << " |";
+  const size_t channels = rows.empty() ? 0 : rows[0].channel_mse.size() / static_cast<size_t>(steps);
+  for (size_t c = 0; c < channels; ++c) md << " step 1 " << layer_name(c, channels) << " |";
+  for (int m = 1; m <= steps; ++m) {
+    for (size_t c = 0; c < channels; ++c) csv << ",vm_mse_step" << m << "_channel" << c;
   }
   csv << ",k_mse_step1\n";
   md << " K MSE step 1 |\n|---|---|---|";
@@ -341,16 +351,46 @@ void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, 
   for (const PreRow& r : rows) {
     csv << r.scenario << "," << r.model << "," << r.samples;
     md << "| " << r.scenario << " | " << r.model << " | " << r.samples << " |";
-    for (const std::vector<double>* v : {&r.vm_mse, &r.channel_mse}) {
-      for (double e : *v) {
-        std::snprintf(buf, sizeof buf, "%.6f", e);
-        csv << "," << buf;
-        md << " " << buf << " |";
-      }
+    for (double e : r.vm_mse) {
+      std::snprintf(buf, sizeof buf, "%.6f", e);
+      csv << "," << buf;
+      md << " " << buf << " |";
+    }
+    for (size_t i = 0; i < r.channel_mse.size(); ++i) {
+      std::snprintf(buf, sizeof buf, "%.6f", r.channel_mse[i]);
+      csv << "," << buf;
+      if (i < channels) md << " " << buf << " |";
     }
     std::snprintf(buf, sizeof buf, "%.6f", r.k_mse);
     csv << "," << buf << "\n";
     md << " " << buf << " |\n";
+  }
+  // Per layer at every chain step; * marks a model's layer error below persistence's (the
+  // scenario's persistence row) at that step.
+  md << "\nPRE by VM layer at each chain step (* = below persistence at that step and layer)\n\n"
+        "| scenario | model | step |";
+  for (size_t c = 0; c < channels; ++c) md << " " << layer_name(c, channels) << " |";
+  md << " all layers |\n|---|---|---|";
+  for (size_t c = 0; c <= channels; ++c) md << "---|";
+  md << "\n";
+  for (const PreRow& r : rows) {
+    const PreRow* base = nullptr;
+    for (const PreRow& b : rows) {
+      if (b.scenario == r.scenario && b.persistence) base = &b;
+    }
+    for (int m = 0; m < steps; ++m) {
+      const size_t sm = static_cast<size_t>(m);
+      md << "| " << r.scenario << " | " << r.model << " | " << m + 1 << " |";
+      for (size_t c = 0; c < channels; ++c) {
+        const double e = r.channel_mse[sm * channels + c];
+        const bool below = base && base != &r && e < base->channel_mse[sm * channels + c];
+        std::snprintf(buf, sizeof buf, "%.6f%s", e, below ? "*" : "");
+        md << " " << buf << " |";
+      }
+      const bool below = base && base != &r && r.vm_mse[sm] < base->vm_mse[sm];
+      std::snprintf(buf, sizeof buf, "%.6f%s", r.vm_mse[sm], below ? "*" : "");
+      md << " " << buf << " |\n";
+    }
   }
   if (!csv || !md) throw std::runtime_error(out + ": writing pre.csv / pre.md failed");
 }
@@ -360,6 +400,7 @@ struct EvalArgs {
   int history = 11, stride = 5, chain_steps = 4;
   double horizon = 4.0;
   long long max_windows = 0;
+  bool pre_only = false;
 };
 
 int eval(const EvalArgs& a) {
@@ -379,8 +420,8 @@ int eval(const EvalArgs& a) {
   const long long max_windows = a.max_windows;
   const int chain_steps = a.chain_steps;
   const std::string& vehicles = a.vehicles;
-  if (a.hpn.empty() != a.hpn_current.empty()) {
-    throw cli::UsageError("--hpn and --hpn-current go together (the model with history and the one without)");
+  if (a.pre_only && a.hpn.empty() && a.hpn_current.empty()) {
+    throw cli::UsageError("--pre-only needs --hpn or --hpn-current");
   }
   PredictorOptions options;
   if (!a.config.empty()) {
@@ -388,28 +429,36 @@ int eval(const EvalArgs& a) {
     options = read_predictor_options(ConfigSection(&cfg, a.config));
   }
   // Load the HPNs before the long kinematic part: a bad path fails at once.
-  std::unique_ptr<HybridPredictiveNetwork> hpn, hpn_current;
-  if (!a.hpn.empty()) {
-    hpn = HybridPredictiveNetwork::load(a.hpn);
-    hpn_current = HybridPredictiveNetwork::load(a.hpn_current);
-  }
+  // --hpn's models (any number), then --hpn-current's.
+  std::vector<std::string> hpn_paths = cli::split_list(a.hpn);
+  if (!a.hpn_current.empty()) hpn_paths.push_back(a.hpn_current);
+  std::vector<std::unique_ptr<HybridPredictiveNetwork>> hpns;
+  for (const std::string& path : hpn_paths) hpns.push_back(HybridPredictiveNetwork::load(path));
   fs::create_directories(a.out);
   const std::string& models = a.models;
   const auto t0 = Clock::now();
-  std::vector<ScenarioResult> results;
-  for (const std::string& dir : dirs) {
-    results.push_back(evaluate_kinematics(dir, methods, options, models, history, horizon, stride, vehicles, max_windows));
+  std::vector<std::string> scenarios;
+  if (!a.pre_only) {
+    std::vector<ScenarioResult> results;
+    for (const std::string& dir : dirs) {
+      results.push_back(evaluate_kinematics(dir, methods, options, models, history, horizon, stride, vehicles, max_windows));
+      scenarios.push_back(results.back().scenario);
+    }
+    write_kinematic_reports(a.out, results, history, horizon, stride, vehicles);
+    std::printf("wrote %s/pe.csv, pe.md, pe.png (%.1f s)\n", a.out.c_str(),
+                std::chrono::duration<double>(Clock::now() - t0).count());
+  } else {
+    for (const std::string& dir : dirs) {
+      scenarios.push_back(load_json_file((fs::path(dir) / "index.json").string()).at("scenario").get<std::string>());
+    }
   }
-  write_kinematic_reports(a.out, results, history, horizon, stride, vehicles);
-  std::printf("wrote %s/pe.csv, pe.md, pe.png (%.1f s)\n", a.out.c_str(),
-              std::chrono::duration<double>(Clock::now() - t0).count());
-  if (hpn) {
+  if (!hpns.empty()) {
     std::vector<PreRow> rows;
     for (size_t d = 0; d < dirs.size(); ++d) {
       const std::string& dir = dirs[d];
-      const std::string& scenario = results[d].scenario;
+      const std::string& scenario = scenarios[d];
       const Dataset test = load_dataset(dir, "test");
-      for (HybridPredictiveNetwork* net : {hpn.get(), hpn_current.get()}) {
+      for (const auto& net : hpns) {
         const HpnShape& s = net->shape();
         if (s.channels != test.shape.channels || s.height != test.shape.height || s.width != test.shape.width ||
             s.k_rows != test.shape.k_rows) {
@@ -420,19 +469,21 @@ int eval(const EvalArgs& a) {
       base.scenario = scenario;
       PreRow blank = baseline_pre(test, chain_steps, true);
       blank.scenario = scenario;
-      PreRow with = evaluate_pre(test, hpn.get(), chain_steps);
-      with.scenario = scenario;
-      with.model = "HPN window " + std::to_string(hpn->shape().window) + " (" + a.hpn + ")";
-      PreRow current = evaluate_pre(test, hpn_current.get(), chain_steps);
-      current.scenario = scenario;
-      current.model = "HPN window " + std::to_string(hpn_current->shape().window) + " (" + a.hpn_current + ")";
-      std::printf("%s PRE step 1: history %.6f, current only %.6f (%+.1f %%), persistence %.6f; %d samples\n",
-                  scenario.c_str(), with.vm_mse[0], current.vm_mse[0],
-                  100.0 * (with.vm_mse[0] - current.vm_mse[0]) / current.vm_mse[0], base.vm_mse[0], with.samples);
       rows.push_back(base);
       rows.push_back(blank);
-      rows.push_back(with);
-      rows.push_back(current);
+      std::printf("%s PRE step 1: persistence %.6f, blank %.6f; %d samples\n", scenario.c_str(), base.vm_mse[0],
+                  blank.vm_mse[0], base.samples);
+      for (size_t i = 0; i < hpns.size(); ++i) {
+        PreRow row = evaluate_pre(test, hpns[i].get(), chain_steps);
+        row.scenario = scenario;
+        const HpnOptions& o = hpns[i]->options();
+        char what[160];
+        std::snprintf(what, sizeof what, "HPN window %d, latent %d, vehicle weight %g, residual %s (", hpns[i]->shape().window,
+                      hpns[i]->shape().latent, o.vehicle_weight, o.residual ? "on" : "off");
+        row.model = what + hpn_paths[i] + ")";
+        std::printf("%s PRE step 1: %.6f, %s\n", scenario.c_str(), row.vm_mse[0], row.model.c_str());
+        rows.push_back(row);
+      }
     }
     write_pre_reports(a.out, rows, chain_steps);
     std::printf("wrote %s/pre.csv, pre.md\n", a.out.c_str());
@@ -450,9 +501,10 @@ CommandRun add_eval(CLI::App& app) {
       "dataset's test split (windows of H samples every S), with its longitudinal and lateral parts:\n"
       "OUTDIR/pe.csv, pe.md, pe.png. Diagnostic methods (only when named): gp-indirect-hold-psi,\n"
       "gp-indirect-hold-v. lstm/ae models are looked up as MODELS/SCENARIO/METHOD, then MODELS/METHOD\n"
-      "(skipped when absent). With --hpn (a window > 1 model) and --hpn-current (window 1): the VM\n"
-      "prediction error PRE along a chain of M steps against the persistence and blank (all-zero)\n"
-      "baselines, with the first step's error per VM layer: OUTDIR/pre.csv, pre.md.");
+      "(skipped when absent). With --hpn (one or more models, comma-separated) and/or --hpn-current\n"
+      "(one more model, e.g. window 1): the VM prediction error PRE along a chain of M steps against the\n"
+      "persistence and blank (all-zero) baselines, in total and per VM layer at every step:\n"
+      "OUTDIR/pre.csv, pre.md. --pre-only skips the PE part.");
   add_data_option(*c, a->data, true);
   c->add_option("--out", a->out, "report folder")->required()->type_name("OUTDIR");
   c->add_option("--models", a->models, "folder of lstm/ae models (train-kinematic)")->type_name("MODELS");
@@ -463,8 +515,9 @@ CommandRun add_eval(CLI::App& app) {
   add_vehicles_option(*c, a->vehicles);
   cli::add_integer(*c, "--max-windows", a->max_windows, 0, 1000000000, "windows per dataset, 0: all");
   cli::add_config(*c, a->config, false, "GP options (JSON), e.g. from fit-gp");
-  c->add_option("--hpn", a->hpn, "HPN with a window > 1 (train)")->type_name("MODEL");
-  c->add_option("--hpn-current", a->hpn_current, "HPN with window 1 (train)")->type_name("MODEL");
+  c->add_option("--hpn", a->hpn, "HPN models (train)")->type_name("MODEL[,MODEL...]");
+  c->add_option("--hpn-current", a->hpn_current, "one more HPN, e.g. with window 1 (train)")->type_name("MODEL");
+  c->add_flag("--pre-only", a->pre_only, "only PRE of the HPN models (no PE)");
   cli::add_integer(*c, "--chain-steps", a->chain_steps, 1, 64, "PRE chain steps M");
   return [a] { return eval(*a); };
 }

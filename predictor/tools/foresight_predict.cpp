@@ -138,6 +138,9 @@ struct TrainArgs {
   int epochs = 1, window = 3, batch = 32;
   long long max_samples = 0, seed = 0;
   double lr = 1e-3;
+  int latent = HpnShape{}.latent;
+  HpnOptions options;  // the defaults for new HPNs
+  std::string residual = HpnOptions{}.residual ? "on" : "off";
 };
 
 int train(const TrainArgs& a) {
@@ -158,8 +161,12 @@ int train(const TrainArgs& a) {
   shape.width = train_data.shape.width;
   shape.k_rows = train_data.shape.k_rows;
   shape.window = window;
-  HybridPredictiveNetwork net(shape, lr, seed);
-  std::cout << "HPN: window " << window << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
+  shape.latent = a.latent;
+  HpnOptions options = a.options;
+  options.residual = a.residual == "on";
+  HybridPredictiveNetwork net(shape, lr, seed, options);
+  std::cout << "HPN: window " << window << ", latent " << shape.latent << ", vehicle weight " << options.vehicle_weight
+            << ", residual " << a.residual << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
             << "; " << train_refs.size() << " train / " << val_refs.size() << " validation samples\n";
   SampleSet buf;
   {
@@ -194,7 +201,7 @@ int train(const TrainArgs& a) {
   const std::string loss_path = a.out + ".losses.csv";
   std::ofstream losses(loss_path);
   if (!losses) throw std::invalid_argument(loss_path + ": cannot open for writing");
-  losses << "epoch,train,train_vm,train_k,validation,validation_vm,validation_k,seconds\n";
+  losses << "epoch,train,train_vm,train_k,validation,validation_vm,validation_k,seconds,train_vm_mse,validation_vm_mse\n";
   // --keep best (with validation samples): the model files hold the epoch of lowest validation loss.
   const bool keep_best = keep == "best" && !val_refs.empty();
   double best_validation = INFINITY;
@@ -203,17 +210,19 @@ int train(const TrainArgs& a) {
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<size_t>(rng.integer(static_cast<int>(i)))]);
     const size_t n = max_samples > 0 ? std::min(order.size(), static_cast<size_t>(max_samples)) : order.size();
-    double tr = 0, tr_vm = 0, tr_k = 0;
+    double tr = 0, tr_vm = 0, tr_k = 0, tr_mse = 0;
     for (size_t b = 0; b < n; b += static_cast<size_t>(batch)) {
       const size_t e = std::min(n, b + static_cast<size_t>(batch));
       const HpnLoss l = net.train_step(batch_of(train_data, window, train_refs, order, b, e, &buf));
-      tr += l.total * static_cast<double>(e - b), tr_vm += l.vm * static_cast<double>(e - b), tr_k += l.k * static_cast<double>(e - b);
+      const double w = static_cast<double>(e - b);
+      tr += l.total * w, tr_vm += l.vm * w, tr_k += l.k * w, tr_mse += l.vm_mse * w;
     }
-    double va = 0, va_vm = 0, va_k = 0;
+    double va = 0, va_vm = 0, va_k = 0, va_mse = 0;
     for (size_t b = 0; b < val_order.size(); b += 256) {
       const size_t e = std::min(val_order.size(), b + 256);
       const HpnLoss l = net.evaluate(batch_of(val_data, window, val_refs, val_order, b, e, &buf));
-      va += l.total * static_cast<double>(e - b), va_vm += l.vm * static_cast<double>(e - b), va_k += l.k * static_cast<double>(e - b);
+      const double w = static_cast<double>(e - b);
+      va += l.total * w, va_vm += l.vm * w, va_k += l.k * w, va_mse += l.vm_mse * w;
     }
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double nv = std::max<double>(1, static_cast<double>(val_order.size()));
@@ -222,14 +231,15 @@ int train(const TrainArgs& a) {
     if (val_order.empty()) {
       std::printf("validation: no samples  %.1f s\n", secs);
     } else {
-      std::printf("validation loss %.6f (vm %.6f, k %.6f)  %.1f s\n", va / nv, va_vm / nv, va_k / nv, secs);
+      std::printf("validation loss %.6f (vm %.6f, k %.6f; vm mse %.6f)  %.1f s\n", va / nv, va_vm / nv, va_k / nv,
+                  va_mse / nv, secs);
     }
     std::fflush(stdout);
     const double nt = static_cast<double>(n);
-    char row[256];
-    std::snprintf(row, sizeof row, "%d,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.3f\n", epoch, tr / nt, tr_vm / nt, tr_k / nt,
-                  val_order.empty() ? NAN : va / nv, val_order.empty() ? NAN : va_vm / nv,
-                  val_order.empty() ? NAN : va_k / nv, secs);
+    char row[320];
+    std::snprintf(row, sizeof row, "%d,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.3f,%.8g,%.8g\n", epoch, tr / nt, tr_vm / nt,
+                  tr_k / nt, val_order.empty() ? NAN : va / nv, val_order.empty() ? NAN : va_vm / nv,
+                  val_order.empty() ? NAN : va_k / nv, secs, tr_mse / nt, val_order.empty() ? NAN : va_mse / nv);
     losses << row << std::flush;
     if (keep_best && va / nv < best_validation) {
       best_validation = va / nv;
@@ -250,10 +260,12 @@ CommandRun add_train(CLI::App& app) {
   auto* c = app.add_subcommand("train", "train the HPN on a recorded dataset");
   c->footer(
       "Trains the HPN on DIR's train split (window W frames; 1 = current observation only) with Adam on\n"
-      "MSE(VM) + MSE(K), printing train and validation loss per epoch; writes MODEL (torch archive),\n"
-      "MODEL.json (shape) and MODEL.losses.csv (losses per epoch). MODEL holds the epoch of lowest\n"
-      "validation loss (--keep best; the last epoch without validation samples) or the last epoch\n"
-      "(--keep last).");
+      "the VM loss (MSE with vehicle pixels weighted by --vehicle-weight) + MSE(K), printing train and\n"
+      "validation loss per epoch; writes MODEL (torch archive), MODEL.json (shape and options) and\n"
+      "MODEL.losses.csv (losses per epoch). MODEL holds the epoch of lowest validation loss (--keep best;\n"
+      "the last epoch without validation samples) or the last epoch (--keep last). --residual on: the VM\n"
+      "head predicts the change from the last input frame. --vehicle-weight 1 --residual off is the\n"
+      "original HPN (plain MSE, sigmoid head).");
   add_data_option(*c, a->data, false);
   cli::add_integer_opt(*c, "--epochs", a->epochs, 1, 1000000, "epochs")->required();
   c->add_option("--out", a->out, "model file")->required()->type_name("MODEL");
@@ -263,6 +275,10 @@ CommandRun add_train(CLI::App& app) {
   cli::add_integer(*c, "--seed", a->seed, 0, cli::kMaxSeed, "random seed");
   cli::add_integer(*c, "--max-samples", a->max_samples, 0, 1000000000, "train samples per epoch, 0: all");
   cli::add_choice(*c, "--keep", a->keep, {"best", "last"}, "which epoch the model holds");
+  cli::add_integer(*c, "--latent", a->latent, 1, 1000000, "latent width");
+  cli::add_number(*c, "--vehicle-weight", a->options.vehicle_weight, 1e-6, 1e6,
+                  "VM loss weight of vehicle pixels (layers >= 1, nonzero in the target or last frame)");
+  cli::add_choice(*c, "--residual", a->residual, {"on", "off"}, "VM head: last frame + change (on) or sigmoid (off)");
   return [a] { return train(*a); };
 }
 
@@ -295,9 +311,13 @@ int plot_losses(const PlotLossesArgs& a) {
       if (line.empty()) continue;
       std::vector<double> v;
       for (const std::string& c : cli::split_list(line)) v.push_back(std::strtod(c.c_str(), nullptr));
-      if (v.size() != 8) throw std::invalid_argument(path + ":" + std::to_string(line_no) + ": expected 8 columns");
+      // 8 columns (files from before the vehicle weight) or 10: the VM panel shows the unweighted MSE.
+      if (v.size() != 8 && v.size() != 10) {
+        throw std::invalid_argument(path + ":" + std::to_string(line_no) + ": expected 8 or 10 columns");
+      }
+      const bool mse = v.size() == 10;
       tr.x.push_back(v[0]), tr.y.push_back(v[1]), va.x.push_back(v[0]), va.y.push_back(v[4]);
-      trv.x.push_back(v[0]), trv.y.push_back(v[2]), vav.x.push_back(v[0]), vav.y.push_back(v[5]);
+      trv.x.push_back(v[0]), trv.y.push_back(mse ? v[8] : v[2]), vav.x.push_back(v[0]), vav.y.push_back(mse ? v[9] : v[5]);
     }
     if (tr.x.empty()) throw std::invalid_argument(path + ": no epochs");
     total.series.push_back(tr), total.series.push_back(va);

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <unistd.h>
@@ -118,4 +119,163 @@ TEST(Hpn, SaveLoadRoundTrip) {
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".json");
   EXPECT_THROW(HybridPredictiveNetwork::load(path), std::exception);
+}
+
+namespace {
+
+std::string temp_model_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("foresight_hpn_" + name + "_" + std::to_string(::getpid()) + ".pt"))
+      .string();
+}
+
+}  // namespace
+
+TEST(Hpn, DefaultOptionsAreResidualAndVehicleWeightedLegacyIsOriginal) {
+  const HpnOptions d;
+  EXPECT_TRUE(d.residual);
+  EXPECT_GT(d.vehicle_weight, 1.0);
+  const HpnOptions old = HpnOptions::legacy();
+  EXPECT_FALSE(old.residual);
+  EXPECT_EQ(old.vehicle_weight, 1.0);
+  HybridPredictiveNetwork net(small_shape(1));
+  EXPECT_EQ(net.options().residual, d.residual);
+  EXPECT_EQ(net.options().vehicle_weight, d.vehicle_weight);
+  for (double bad : {0.0, -1.0, std::nan(""), static_cast<double>(INFINITY)}) {
+    EXPECT_THROW(HybridPredictiveNetwork(small_shape(1), 1e-3, 0, HpnOptions{bad, true}), std::invalid_argument) << bad;
+  }
+}
+
+TEST(Hpn, UntrainedResidualHeadIsTheLastFrame) {
+  // D starts at 0: every step of the chain reproduces the window's newest frame (persistence).
+  const HpnShape s = small_shape(3);
+  HybridPredictiveNetwork net(s, 1e-3, 11, HpnOptions{5.0, true});
+  const Synthetic d = synthetic(s, 4, 12);
+  const size_t ff = s.frame_floats();
+  std::vector<float> vm(4 * ff), k(4 * s.k_floats());
+  net.predict(d.vi.data(), d.ki.data(), 4, vm.data(), k.data());
+  for (size_t b = 0; b < 4; ++b) {
+    const float* last = d.vi.data() + (b * s.window + (s.window - 1)) * ff;
+    for (size_t i = 0; i < ff; ++i) ASSERT_EQ(vm[b * ff + i], last[i]) << "sample " << b << " cell " << i;
+  }
+  const ChainResult r = net.predict_chain(d.vi.data(), d.ki.data(), 3);
+  const float* last = d.vi.data() + (s.window - 1) * ff;
+  for (int m = 0; m < 3; ++m) {
+    for (size_t i = 0; i < ff; ++i) ASSERT_EQ(r.vm[static_cast<size_t>(m) * ff + i], last[i]);
+  }
+  // The original head (sigmoid of a random decoder) does not.
+  HybridPredictiveNetwork old(s, 1e-3, 11, HpnOptions::legacy());
+  old.predict(d.vi.data(), d.ki.data(), 4, vm.data(), k.data());
+  EXPECT_NE(vm[0], d.vi[(s.window - 1) * ff]);
+}
+
+TEST(Hpn, ResidualHeadClampsToUnitRange) {
+  const HpnShape s = small_shape(2);
+  HybridPredictiveNetwork net(s, 1e-2, 13, HpnOptions{1.0, true});
+  Synthetic d = synthetic(s, 8, 14);
+  for (float& v : d.vo) v = v > 0 ? 1.f : 0.f;  // push the change towards the range's ends
+  for (int i = 0; i < 30; ++i) net.train_step(d.batch(8));
+  std::vector<float> vm(8 * s.frame_floats()), k(8 * s.k_floats());
+  net.predict(d.vi.data(), d.ki.data(), 8, vm.data(), k.data());
+  bool moved = false;
+  for (size_t i = 0; i < vm.size(); ++i) {
+    ASSERT_GE(vm[i], 0.f);
+    ASSERT_LE(vm[i], 1.f);
+  }
+  const size_t ff = s.frame_floats();
+  for (size_t i = 0; i < ff && !moved; ++i) moved = vm[i] != d.vi[(s.window - 1) * ff + i];
+  EXPECT_TRUE(moved) << "training changed nothing";
+}
+
+TEST(Hpn, VehicleWeightedLossOnAHandComputedCase) {
+  // Untrained residual HPN: the prediction is exactly the last frame, so the loss is known.
+  HpnShape s = small_shape(2);  // 2 channels: road (0) and one vehicle layer (1), 16 x 30
+  const size_t ff = s.frame_floats(), per = ff / 2;
+  std::vector<float> vi(2 * ff, 0.f), ki(2 * s.k_floats(), 0.f), vo(ff, 0.f), ko(s.k_floats(), 0.f);
+  // The older frame has a vehicle that neither the last frame nor the target has: not weighted.
+  vi[per + 7] = 0.9f;
+  // Last frame: a vehicle at cell 0 of layer 1; it moved to cell 1 in the target.
+  vi[ff + per + 0] = 0.5f;
+  vo[per + 1] = 0.75f;
+  // The road layer changes at cell 2 (weight 1 whatever its value).
+  vo[2] = 1.0f;
+  // Layer 1, cell 3: a vehicle in both (error 0.25, weighted).
+  vi[ff + per + 3] = 0.25f;
+  vo[per + 3] = 0.5f;
+  const double n = static_cast<double>(ff);
+  const double w = 4.0;
+  const double plain = (0.25 + 0.5625 + 1.0 + 0.0625) / n;
+  const double weighted = (w * 0.25 + w * 0.5625 + 1.0 + w * 0.0625) / n;
+  HpnBatch batch{1, vi.data(), ki.data(), vo.data(), ko.data()};
+  HybridPredictiveNetwork net(s, 1e-3, 0, HpnOptions{w, true});
+  const HpnLoss l = net.evaluate(batch);
+  EXPECT_NEAR(l.vm, weighted, 1e-7);
+  EXPECT_NEAR(l.vm_mse, plain, 1e-7);
+  EXPECT_NEAR(l.total, l.vm + l.k, 1e-12);
+  // Weight 1 is the plain MSE, and the loss train_step reports is the same as evaluate's.
+  HybridPredictiveNetwork unweighted(s, 1e-3, 0, HpnOptions{1.0, true});
+  const HpnLoss u = unweighted.evaluate(batch);
+  EXPECT_NEAR(u.vm, plain, 1e-7);
+  EXPECT_NEAR(u.vm_mse, plain, 1e-7);
+  EXPECT_NEAR(net.train_step(batch).vm, weighted, 1e-7);
+  // One channel (summed layers): no vehicle layer, nothing is weighted.
+  s.channels = 1;
+  std::vector<float> vi1(2 * s.frame_floats(), 0.f), vo1(s.frame_floats(), 0.f);
+  vi1[s.frame_floats()] = 0.5f;
+  HybridPredictiveNetwork one(s, 1e-3, 0, HpnOptions{w, true});
+  const HpnLoss o = one.evaluate(HpnBatch{1, vi1.data(), ki.data(), vo1.data(), ko.data()});
+  EXPECT_NEAR(o.vm, 0.25 / static_cast<double>(s.frame_floats()), 1e-7);
+}
+
+TEST(Hpn, OptionsRoundTripThroughSaveAndLoad) {
+  const HpnShape s = small_shape(2);
+  for (const HpnOptions& o : {HpnOptions{3.5, true}, HpnOptions{1.0, false}, HpnOptions{20.0, false}}) {
+    HybridPredictiveNetwork net(s, 1e-3, 21, o);
+    const Synthetic d = synthetic(s, 2, 22);
+    net.train_step(d.batch(2));
+    const std::string path = temp_model_path("options");
+    net.save(path);
+    auto loaded = HybridPredictiveNetwork::load(path);
+    EXPECT_EQ(loaded->options().vehicle_weight, o.vehicle_weight);
+    EXPECT_EQ(loaded->options().residual, o.residual);
+    std::vector<float> a(2 * s.frame_floats()), ka(2 * s.k_floats()), b(a.size()), kb(ka.size());
+    net.predict(d.vi.data(), d.ki.data(), 2, a.data(), ka.data());
+    loaded->predict(d.vi.data(), d.ki.data(), 2, b.data(), kb.data());
+    EXPECT_EQ(a, b);
+    EXPECT_EQ(ka, kb);
+    std::filesystem::remove(path);
+    std::filesystem::remove(path + ".json");
+  }
+}
+
+TEST(Hpn, ModelFileWithoutOptionsLoadsAsTheOriginalHpn) {
+  // A PATH.json as written before the options existed (version 1, shape only).
+  const HpnShape s = small_shape(3);
+  HybridPredictiveNetwork net(s, 1e-3, 31, HpnOptions::legacy());
+  const Synthetic d = synthetic(s, 2, 32);
+  net.train_step(d.batch(2));
+  const std::string path = temp_model_path("v1");
+  net.save(path);
+  {
+    std::ofstream json(path + ".json", std::ios::trunc);
+    json << R"({"format": "foresight-hpn", "version": 1, "channels": 2, "height": 16, "width": 30, "k_rows": 3,)"
+         << R"( "window": 3, "latent": 512})" << "\n";
+  }
+  auto loaded = HybridPredictiveNetwork::load(path);
+  EXPECT_FALSE(loaded->options().residual);
+  EXPECT_EQ(loaded->options().vehicle_weight, 1.0);
+  EXPECT_EQ(loaded->shape().window, 3);
+  std::vector<float> a(2 * s.frame_floats()), ka(2 * s.k_floats()), b(a.size()), kb(ka.size());
+  net.predict(d.vi.data(), d.ki.data(), 2, a.data(), ka.data());
+  loaded->predict(d.vi.data(), d.ki.data(), 2, b.data(), kb.data());
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(ka, kb);
+  // A bad option value in the file is an error naming the file.
+  {
+    std::ofstream json(path + ".json", std::ios::trunc);
+    json << R"({"format": "foresight-hpn", "version": 2, "channels": 2, "height": 16, "width": 30, "k_rows": 3,)"
+         << R"( "window": 3, "latent": 512, "vehicle_weight": -2, "residual": false})" << "\n";
+  }
+  EXPECT_THROW(HybridPredictiveNetwork::load(path), std::runtime_error);
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".json");
 }

@@ -31,8 +31,26 @@ struct HpnBatch {
   const float* k_out = nullptr;
 };
 
+/// How the HPN is trained and what its VM head outputs (docs/predictor.md "HPN: predicting the
+/// other vehicles"). The defaults are the best configuration measured there and apply to new
+/// HPNs; a model file written before these options existed loads as HpnOptions::legacy().
+struct HpnOptions {
+  /// Loss weight of a vehicle pixel: a pixel of a layer >= 1 (AVs, HVs, mission vehicle) that is
+  /// nonzero in the target VM_{t+1} or in the window's last frame VM_t; every other pixel (the
+  /// road layer, empty cells) weighs 1. The VM loss is the mean of weight x squared error over all
+  /// pixels, so 1 is the plain MSE. With one VM channel (summed layers) no pixel is weighted.
+  double vehicle_weight = 10.0;
+  /// true: the VM head predicts the change from the last input frame, VM_{t+1} = clamp(VM_t + D,
+  /// 0, 1), and D starts at 0 (the untrained HPN is the persistence baseline); false: VM_{t+1} =
+  /// sigmoid(decoder), the original head.
+  bool residual = true;
+  /// The behaviour of the original HPN (plain MSE, sigmoid head): models saved without options.
+  static HpnOptions legacy() { return HpnOptions{1.0, false}; }
+};
+
 struct HpnLoss {
-  double total = 0, vm = 0, k = 0;  ///< total = vm + k (mean squared errors)
+  double total = 0, vm = 0, k = 0;  ///< total = vm + k; vm is the (vehicle-weighted) VM loss, k the K MSE
+  double vm_mse = 0;                ///< the unweighted VM MSE per pixel (= vm when vehicle_weight is 1)
 };
 
 /// The GP correction of the chain's K (paper: "the GP-corrected K'", DESIGN.md "Prediction"):
@@ -54,17 +72,21 @@ struct ChainResult {
 
 class HybridPredictiveNetwork {
  public:
-  HybridPredictiveNetwork(const HpnShape& shape, double learning_rate = 1e-3, uint64_t seed = 0);
+  /// Throws std::invalid_argument for a size below 1 or a vehicle_weight that is not finite and > 0.
+  HybridPredictiveNetwork(const HpnShape& shape, double learning_rate = 1e-3, uint64_t seed = 0,
+                          const HpnOptions& options = HpnOptions{});
   ~HybridPredictiveNetwork();
   HybridPredictiveNetwork(const HybridPredictiveNetwork&) = delete;
   HybridPredictiveNetwork& operator=(const HybridPredictiveNetwork&) = delete;
 
   const HpnShape& shape() const;
+  const HpnOptions& options() const;
   int64_t parameter_count() const;
   /// Width of the flattened CNN output (= the K branch's last layer).
   int64_t flat_features() const;
 
-  /// One Adam step on the MSE of VM_{t+1} plus the MSE of K_{t+1}; returns the loss before it.
+  /// One Adam step on the VM loss of VM_{t+1} (vehicle-weighted MSE, HpnOptions) plus the MSE of
+  /// K_{t+1}; returns the loss before it.
   HpnLoss train_step(const HpnBatch& batch);
   /// The loss without any update (no gradient).
   HpnLoss evaluate(const HpnBatch& batch);
@@ -77,8 +99,10 @@ class HybridPredictiveNetwork {
   ChainResult predict_chain(const float* vm_window, const float* k_window, int steps,
                             const KCorrection* correction = nullptr);
 
-  void save(const std::string& path) const;  ///< weights (torch archive) and PATH.json (shape)
-  /// Loads a model saved by save(); throws std::runtime_error.
+  /// Weights (torch archive) and PATH.json (shape and options).
+  void save(const std::string& path) const;
+  /// Loads a model saved by save(); a PATH.json without the options' keys (older files) loads with
+  /// HpnOptions::legacy() values for them. Throws std::runtime_error.
   static std::unique_ptr<HybridPredictiveNetwork> load(const std::string& path);
 
  private:
