@@ -99,7 +99,7 @@ int run(const Args& a) {
     if (needs_chain && !chain) {
       if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
       hpn = std::make_unique<predictor::HybridPredictiveNetwork>(
-          predictor::hpn_shape_for(oc, en.history_length(), fc.prediction.latent), 1e-3, seed);
+          predictor::hpn_shape_for(oc, en.history_length(), fc.prediction.latent, fc.prediction.maps), 1e-3, seed);
       if (!hpn_weights.empty()) nets::load_hpn_weights(*hpn, hpn_weights);
       chain = std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps, 1.0 / en.config().scenario.policy_frequency,
                                                     safety_config.gp);

@@ -18,20 +18,21 @@ bool held_out_stream(uint64_t stream, double share) {
 }
 
 HpnTrainee::HpnTrainee(const fleet::FleetConfig& c, int window) : cfg_(c.prediction), window_(window) {
-  const predictor::HpnShape shape = predictor::hpn_shape_for(c.env.observation, window, cfg_.latent);
+  const predictor::HpnShape shape = predictor::hpn_shape_for(c.env.observation, window, cfg_.latent, cfg_.maps);
   hpn_ = std::make_unique<predictor::HybridPredictiveNetwork>(shape, cfg_.learning_rate, 2024);
   if (!cfg_.init_model.empty()) {
     auto init = predictor::HybridPredictiveNetwork::load(cfg_.init_model);
     const predictor::HpnShape& s = init->shape();
     if (s.channels != shape.channels || s.height != shape.height || s.width != shape.width || s.k_rows != shape.k_rows ||
-        s.window != shape.window || s.latent != shape.latent) {
+        s.window != shape.window || s.latent != shape.latent || s.maps != shape.maps) {
       throw std::runtime_error("prediction.init_model " + cfg_.init_model + ": an HPN of " + std::to_string(s.channels) +
                                "x" + std::to_string(s.height) + "x" + std::to_string(s.width) + ", K " +
                                std::to_string(s.k_rows) + " rows, window " + std::to_string(s.window) + ", latent " +
-                               std::to_string(s.latent) + "; the fleet needs " + std::to_string(shape.channels) + "x" +
+                               std::to_string(s.latent) + ", maps " + std::to_string(s.maps) + "; the fleet needs " + std::to_string(shape.channels) + "x" +
                                std::to_string(shape.height) + "x" + std::to_string(shape.width) + ", K " +
                                std::to_string(shape.k_rows) + " rows, window " + std::to_string(shape.window) +
-                               ", latent " + std::to_string(shape.latent));
+                               ", latent " + std::to_string(shape.latent) + ", maps " + std::to_string(shape.maps) +
+                               " (prediction.latent, prediction.maps)");
     }
     nets::load_hpn_weights(*hpn_, nets::hpn_weights(*init, 0));  // the weights; the optimizer starts afresh
     log::info("learner: HPN starts from ", cfg_.init_model);

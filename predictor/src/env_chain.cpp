@@ -7,7 +7,7 @@
 
 namespace foresight::predictor {
 
-HpnShape hpn_shape_for(const env::ObservationConfig& oc, int window, int latent) {
+HpnShape hpn_shape_for(const env::ObservationConfig& oc, int window, int latent, int maps) {
   HpnShape s;
   s.channels = oc.channels();
   s.height = oc.height;
@@ -15,6 +15,7 @@ HpnShape hpn_shape_for(const env::ObservationConfig& oc, int window, int latent)
   s.k_rows = oc.k_rows();
   s.window = window;
   s.latent = latent;
+  s.maps = maps;
   return s;
 }
 

@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     if (fc.prediction.enabled) {  // VFN+P: the HPN chain for every AV, its frames in the VFN's input
       const int history = envs[0]->history_length();
       policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(
-                                   predictor::hpn_shape_for(oc, history, fc.prediction.latent)),
+                                   predictor::hpn_shape_for(oc, history, fc.prediction.latent, fc.prediction.maps)),
                                std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
                                                                      1.0 / fc.env.scenario.policy_frequency, fc.safety.gp));
       recorder.send_predictions(policy.chain());

@@ -71,6 +71,7 @@ PredictionConfig read_prediction(ConfigSection s) {
   c.enabled = s.boolean("enabled", c.enabled);
   c.horizon_steps = s.integer("horizon_steps", c.horizon_steps, 1, 20);
   c.latent = s.integer("latent", c.latent, 8, 8192);
+  c.maps = s.integer("maps", c.maps, 1, 256);
   c.learning_rate = s.number("learning_rate", c.learning_rate, 1e-7, 1);
   c.batch_size = s.integer("batch_size", c.batch_size, 1, 4096);
   c.updates_per_vfn_update = s.number("updates_per_vfn_update", c.updates_per_vfn_update, 0, 100);

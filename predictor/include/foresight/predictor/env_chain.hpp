@@ -17,8 +17,8 @@
 namespace foresight::predictor {
 
 /// The HPN shape an environment's observations need: its layers, raster and K rows, a window of
-/// `window` frames (its history length), `latent`.
-HpnShape hpn_shape_for(const env::ObservationConfig& observation, int window, int latent);
+/// `window` frames (its history length), `latent` and `maps` (HpnShape).
+HpnShape hpn_shape_for(const env::ObservationConfig& observation, int window, int latent, int maps = 32);
 
 /// VFN+P's input for one agent (paper: s_t = [o_{t-N..t}, o'_{t+1..t+M}]): the history stack
 /// oldest first (MultiAgentEnv::copy_vm_stack), then the chain's predicted frames in time order,

@@ -67,6 +67,9 @@ struct PredictionConfig {
   bool enabled = false;
   int horizon_steps = 4;                 ///< M predicted frames o'_{t+1..t+M} (paper: 4 s at 1 Hz)
   int latent = 512;                      ///< the HPN's latent width
+  /// the HPN's feature maps (HpnShape::maps: maps, 2 maps, 2 maps; the paper's 32, 64, 64 is 32).
+  /// 8 keeps an actor's VFN+P step with 3 AVs within 10 ms on one core (docs/prediction.md)
+  int maps = 8;
   double learning_rate = 1e-3;           ///< the HPN's Adam
   int batch_size = 32;
   double updates_per_vfn_update = 0.25;  ///< HPN updates per VFN update (the training ratio)
