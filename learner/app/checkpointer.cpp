@@ -59,6 +59,12 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
   a.dt(p.recent_dt);
   announcements_->write(&a);
   log::info("learner: checkpoint v", p.version, " (", why, ") -> ", where);
+  if (hpn_ != nullptr && std::string(why) == "final") {
+    // the HPN as a model file of its own, for `foresight-predict eval --hpn` (PRE, chain strips)
+    const std::string model = dir_ + "/hpn-final.pt";
+    hpn_->network().save(model);
+    log::info("learner: HPN (", hpn_->updates(), " updates) -> ", model);
+  }
 }
 
 }  // namespace foresight::learner_app

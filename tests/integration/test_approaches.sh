@@ -15,7 +15,7 @@ EVAL=$BUILD/actors/foresight-eval
 source "$(dirname "$0")/fleet_lib.sh"
 cd "$work"
 
-for approach in conv3d-dqn safe-dqn vfn; do
+for approach in conv3d-dqn safe-dqn vfn vfn-p; do
   echo "== $approach"
   python3 -c '
 import json, sys
@@ -52,20 +52,22 @@ json.dump(c, open(sys.argv[2] + ".json", "w"))
   else
     check "$approach: the prioritizer masked actions in training ($masked)" test "$masked" -gt 0
     check "$approach: evaluated with its prioritizer" test "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = True
-    want=cs; [ "$approach" = vfn ] && want=gp-indirect
+    want=cs; [ "$approach" = vfn ] && want=gp-indirect; [ "$approach" = vfn-p ] && want=hpn-gp
     check "$approach: look-ahead $want" test "$(json "$approach-eval.json" 'd["safety_config"]["look_ahead"]')" = "$want"
     "$EVAL" --config "$approach.json" --episodes 2 --safety off --json "$approach-eval-off.json" > /dev/null 2>&1
     check "$approach: --safety off unwraps it" test "$(json "$approach-eval-off.json" 'd["rows"][0]["safety"]')" = False
   fi
 done
 
-echo "== an approach that is not built yet is refused before anything starts"
-python3 -c '
-import json, sys
-c = json.load(open(sys.argv[1])); c["approach"] = "vfn-p"; json.dump(c, open("vfnp.json", "w"))' "$BASE"
-"$LEARNER" --config vfnp.json --check-config > vfnp.out 2>&1; rc=$?
-check "vfn-p: exit 1 (a config error) (rc $rc)" test "$rc" = 1
-check "vfn-p: the message says what is missing" grep -q "not implemented yet" vfnp.out
+echo "== vfn-p: the HPN trained by the learner reached the actor, and the checkpoint holds it"
+check "vfn-p: the learner trained the HPN ($(json vfn-p-learner.json 'd["hpn_updates"]') updates)" \
+  test "$(json vfn-p-learner.json 'd["hpn_updates"]')" -gt 0
+check "vfn-p: the actor received HPN weights ($(json vfn-p-actor.json 'd["hpn_versions_received"]'))" \
+  test "$(json vfn-p-actor.json 'd["hpn_versions_received"]')" -gt 0
+meta=$(ls vfn-p/checkpoints/vfn-*.json | sort -V | tail -1)
+check "vfn-p: the checkpoint records the HPN's updates" test "$(json "$meta" '"hpn_updates" in d["metrics"]')" = True
+check "vfn-p: the VFN sees 3 history + 4 predicted frames" test "$(json "$meta" 'd["shape"]["frames"]')" = 7
+check "vfn-p: the learner exported the HPN for foresight-predict" test -s vfn-p/checkpoints/hpn-final.pt.json
 
 echo "passed $passed, failed $failed"
 [ "$failed" = 0 ]

@@ -110,11 +110,12 @@ BENCHMARK(BM_ReplaySample)->Args({0, 0})->Args({0, 30})->Unit(benchmark::kMicros
 
 }  // namespace
 
-// VFN+P's HPN in the learner (fast preset: 4 x 32 x 128, K 9 x 5, window 3, latent 512): one Adam
+// VFN+P's HPN in the learner (fast preset: 4 x 32 x 128, K 9 x 5, window 3, latent 512, maps 8 =
+// the fleet's default or 32 = the paper's widths): one Adam
 // step on a batch of 32 pairs, and what recomputing the predicted frames at the learner would cost
 // instead of carrying them in the transitions: the M = 4 chain for the 64 states and 64 next states
 // of one VFN batch (batch:128), one batched HPN call per chain step.
-predictor::HpnShape fast_hpn() {
+predictor::HpnShape fast_hpn(int maps) {
   predictor::HpnShape s;
   s.channels = 4;
   s.height = 32;
@@ -122,11 +123,12 @@ predictor::HpnShape fast_hpn() {
   s.k_rows = 9;
   s.window = 3;
   s.latent = 512;
+  s.maps = maps;
   return s;
 }
 
 void BM_HpnTrainStep(benchmark::State& state) {
-  predictor::HybridPredictiveNetwork net(fast_hpn(), 1e-3, 1);
+  predictor::HybridPredictiveNetwork net(fast_hpn(static_cast<int>(state.range(0))), 1e-3, 1);
   const auto& s = net.shape();
   const int b = 32;
   RandomStream rng(3, 1);
@@ -140,10 +142,10 @@ void BM_HpnTrainStep(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * b);
   state.counters["parameters"] = static_cast<double>(net.parameter_count());
 }
-BENCHMARK(BM_HpnTrainStep)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+BENCHMARK(BM_HpnTrainStep)->ArgName("maps")->Arg(8)->Arg(32)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 void BM_RecomputeChain(benchmark::State& state) {
-  predictor::HybridPredictiveNetwork net(fast_hpn(), 1e-3, 1);
+  predictor::HybridPredictiveNetwork net(fast_hpn(static_cast<int>(state.range(1))), 1e-3, 1);
   const auto& s = net.shape();
   const int b = static_cast<int>(state.range(0));
   RandomStream rng(4, 1);
@@ -154,6 +156,6 @@ void BM_RecomputeChain(benchmark::State& state) {
   for (auto _ : state) net.predict_chain_batch(vm.data(), k.data(), b, 4, nullptr, &out);
   state.SetItemsProcessed(state.iterations() * b);
 }
-BENCHMARK(BM_RecomputeChain)->ArgName("batch")->Arg(128)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+BENCHMARK(BM_RecomputeChain)->ArgNames({"batch", "maps"})->Args({128, 8})->Args({128, 32})->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 BENCHMARK_MAIN();
