@@ -5,7 +5,7 @@
 # runs deploy/run-fleet.sh on it (runs/approaches/NAME/), and then prints one table of the
 # trained agents, with and without their prioritizer, beside always-IDLE.
 # Usage: bash deploy/compare-approaches.sh [--duration S] [--episodes E] [--base CONFIG] [NAME ...]
-# Default: 240 s each, 50 episodes, deploy/config/local.json, conv3d-dqn safe-dqn vfn.
+# Default: 240 s each, 50 episodes, deploy/config/local.json, conv3d-dqn safe-dqn vfn vfn-p.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DURATION=240 EPISODES=50 BASE=deploy/config/local.json BIN=build
@@ -20,9 +20,9 @@ while [ $# -gt 0 ]; do
     *) names+=("$1"); shift ;;
   esac
 done
-[ ${#names[@]} -gt 0 ] || names=(conv3d-dqn safe-dqn vfn)
+[ ${#names[@]} -gt 0 ] || names=(conv3d-dqn safe-dqn vfn vfn-p)
 for n in "${names[@]}"; do
-  case $n in conv3d-dqn|safe-dqn|vfn|vfn-norebalance) ;; *) echo "compare-approaches: unknown approach '$n'" >&2; exit 2 ;; esac
+  case $n in conv3d-dqn|safe-dqn|vfn|vfn-p|vfn-norebalance) ;; *) echo "compare-approaches: unknown approach '$n'" >&2; exit 2 ;; esac
 done
 mkdir -p runs/approaches
 for n in "${names[@]}"; do
