@@ -64,7 +64,12 @@ for line in sys.stdin:
     print("t=%4.0fs  actors %d: %6.0f env steps/s  learner: %5.1f updates/s  replay %5d/%d  loss %.4f  eps %.2f  v%d  lag %s  C %.0f%%  DT %.0f m  masked/ep %.1f"
           % (snap["time"], len(a), sum(p["env_steps_per_s"] for p in a), l["updates_per_s"], l["replay_size"],
              l["replay_capacity"], l["loss"], l["epsilon"], l["version"], max(lag) if lag else "-",
-             l["recent_crash_percent"], l["recent_dt"], l.get("recent_masked_per_episode", 0)), flush=True)
+             l["recent_crash_percent"], l["recent_dt"], l.get("recent_masked_per_episode", 0)), end="", flush=True)
+    if l.get("hpn_version", -1) >= 0:  # VFN+P: the HPN the learner trains, and the one each actor predicts with
+        val = l.get("hpn_validation_loss", -1)
+        print("  HPN v%d (val %s) actors %s" % (l["hpn_version"], "%.4f" % val if val >= 0 else "-",
+              "/".join("v%d" % p.get("hpn_version", -1) for p in sorted(a, key=lambda p: p["actor"]))), end="")
+    print(flush=True)
 ' &
 monitor=$!
 learner_rc=0

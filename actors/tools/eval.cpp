@@ -29,15 +29,35 @@ using namespace foresight;
 namespace {
 
 struct Args {
-  std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json, safety;
+  std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json, safety, export_hpn;
   long updates = -1;
   int episodes = 20;
   long long seed = 1000000;
   CLI::Option* episodes_opt = nullptr;
 };
 
+/// --export-hpn: the checkpoint's HPN as a model file of foresight-predict (eval, chain-strip).
+int export_hpn(const fleet::FleetConfig& fc, const Args& a) {
+  if (!fc.prediction.enabled) throw std::runtime_error("--export-hpn: the config's prediction section is not enabled");
+  const std::string dir = !a.checkpoint_dir.empty() ? a.checkpoint_dir : fc.learner.checkpoint_dir;
+  std::vector<uint8_t> weights, hpn_weights;
+  nlohmann::json meta;
+  if (!nets::load_checkpoint_weights(dir, a.updates, fleet::network_shape(fc), &weights, &meta, &hpn_weights))
+    throw std::runtime_error("no valid checkpoint with an HPN in '" + dir + "'");
+  const env::MultiAgentEnv en(fc.env);
+  predictor::HybridPredictiveNetwork hpn(
+      predictor::hpn_shape_for(fc.env.observation, en.history_length(), fc.prediction.latent, fc.prediction.maps));
+  nets::load_hpn_weights(hpn, hpn_weights);
+  hpn.save(a.export_hpn);
+  const nlohmann::json& m = meta.contains("metrics") ? meta["metrics"] : meta;
+  std::printf("HPN of checkpoint %s (%ld VFN updates, %ld HPN updates) -> %s\n", dir.c_str(), meta.value("updates", 0L),
+              m.value("hpn_updates", 0L), a.export_hpn.c_str());
+  return 0;
+}
+
 int run(const Args& a) {
   const fleet::FleetConfig fc = fleet::read_fleet_config(a.config);
+  if (!a.export_hpn.empty()) return export_hpn(fc, a);
   std::vector<std::string> scenarios = fc.eval.scenarios.empty() ? std::vector<std::string>{fc.scenario} : fc.eval.scenarios;
   const int episodes = a.episodes_opt->count() ? a.episodes : fc.eval.episodes;
   if (!a.scenarios.empty()) {
@@ -201,5 +221,8 @@ int main(int argc, char** argv) {
                   "default: a checkpoint as it was trained, the other policies off");
   cli::add_integer(app, "--seed", a.seed, 0, cli::kMaxSeed, "seed of episode 0 (episode e uses seed + e)");
   app.add_option("--json", a.json, "also write the table as JSON")->type_name("OUT.json");
+  app.add_option("--export-hpn", a.export_hpn,
+                 "VFN+P: write the checkpoint's HPN (newest, or --updates N) as a foresight-predict model file and exit")
+      ->type_name("OUT.pt");
   return cli::run_cli("foresight-eval", app, argc, argv, [&] { return run(a); });
 }

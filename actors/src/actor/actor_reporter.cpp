@@ -85,6 +85,9 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                                 WeightsInbox& inbox) const {
   log::info("actor ", actor_, ": sent ", out.sent_batches(), " batches, ", out.sent_steps(), " steps, ", episodes_,
             " episodes; dropped ", out.dropped(), ", still held ", out.held());
+  if (policy.chain() != nullptr)
+    log::info("actor ", actor_, ": predicted with HPN v", policy.hpn_version(), " at the end; ", inbox.completed(0),
+              " HPN version(s) received");
   if (path.empty()) return;
   const nlohmann::json stats{{"actor", actor_},
                              {"batches", out.sent_batches()},

@@ -51,7 +51,7 @@ void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
     if (v < 0) return;
     try {
       nets::load_hpn_weights(*hpn_, blob_);
-      if (hpn_version_ < 0) log::info("actor ", actor_id_, ": HPN weights v", v, " arrived: the chain predicts with them");
+      log::info("actor ", actor_id_, ": HPN weights v", v, hpn_version_ < 0 ? " arrived: the chain predicts with them" : "");
       hpn_version_ = v;
     } catch (const std::exception& e) {
       log::warn("actor ", actor_id_, ": rejected HPN weights v", v, ": ", e.what());
