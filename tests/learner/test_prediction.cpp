@@ -368,3 +368,25 @@ TEST(ChainLookAhead, putsTheRowsWhereKPrimeDoesAndInterpolatesBetween) {
   en.step(std::vector<sim::MetaAction>(2, sim::MetaAction::kIdle).data());
   EXPECT_THROW(look->predict(en, 0, {en.simulation().time() + 1}, &out), std::logic_error);  // stale chain
 }
+
+TEST(VfnPlusPInitModel, anOfflineHpnIsTheStartingPointAndAMismatchIsAnError) {
+  TempDir dir("vfnp_init");
+  fleet::FleetConfig fc = vfnp_config(dir.str());
+  // an HPN as `foresight-predict train` writes it, for the fleet's observation
+  predictor::HybridPredictiveNetwork offline(
+      predictor::hpn_shape_for(fc.env.observation, 3, fc.prediction.latent, fc.prediction.maps), 1e-3, 99);
+  const std::string model = dir.str() + "/offline.pt";
+  offline.save(model);
+  fc.prediction.init_model = model;
+  learner_app::HpnTrainee hpn(fc, 3);
+  const HpnData d = hpn_data(hpn.network().shape(), 1, 4);
+  EXPECT_EQ(predict_one(hpn.network(), d), predict_one(offline, d));
+  // another latent: a clear error naming the keys
+  fc.prediction.latent = 32;
+  try {
+    learner_app::HpnTrainee other(fc, 3);
+    FAIL() << "a mismatched init_model was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("prediction.latent"), std::string::npos) << e.what();
+  }
+}
