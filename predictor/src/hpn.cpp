@@ -15,7 +15,8 @@ namespace {
 int conv_out(int n) { return (n + 2 - 3) / 2 + 1; }  // kernel 3, stride 2, padding 1
 
 struct HpnNet : torch::nn::Module {
-  HpnNet(const HpnShape& s, bool residual_head) : shape(s), residual(residual_head) {
+  HpnNet(const HpnShape& s, VmHead vm_head)
+      : shape(s), head(s.channels == 1 && vm_head == VmHead::kResidualVehicles ? VmHead::kSigmoid : vm_head) {
     h1 = s.height;
     w1 = s.width;
     h2 = conv_out(h1), w2 = conv_out(w1);
@@ -42,11 +43,13 @@ struct HpnNet : torch::nn::Module {
     kd1 = register_module("kd1", torch::nn::Linear(s.latent, 128));
     kd2 = register_module("kd2", torch::nn::Linear(128, 128));
     kd3 = register_module("kd3", torch::nn::Linear(128, static_cast<int64_t>(s.k_floats())));
-    if (residual) {
-      // The change D starts at exactly 0: the untrained residual HPN is the persistence baseline.
+    if (head != VmHead::kSigmoid) {
+      // The change D starts at exactly 0 on the residual layers: the untrained HPN is the
+      // persistence baseline there (ConvTranspose2d's weight is in x out x 3 x 3).
+      const int64_t first = head == VmHead::kResidual ? 0 : 1;
       torch::NoGradGuard ng;
-      d1->weight.zero_();
-      d1->bias.zero_();
+      d1->weight.slice(1, first).zero_();
+      d1->bias.slice(0, first).zero_();
     }
   }
 
@@ -67,15 +70,24 @@ struct HpnNet : torch::nn::Module {
     v = torch::relu(d3->forward(v, std::vector<int64_t>{h3, w3}));
     v = torch::relu(d2->forward(v, std::vector<int64_t>{h2, w2}));
     v = d1->forward(v, std::vector<int64_t>{h1, w1});
-    if (residual) {
-      // VM_{t+1} = clamp(VM_t + D, 0, 1), VM_t the window's newest frame. The clamp's gradient is
-      // passed through unchanged (straight-through): a cell whose unclamped value went below 0
-      // can still learn to draw a vehicle that appears there.
-      const int64_t c = shape.channels;
-      const auto sum = vm.slice(1, (shape.window - 1) * c, shape.window * c) + v;
-      v = sum + (sum.clamp(0.0, 1.0) - sum).detach();
-    } else {
-      v = torch::sigmoid(v);
+    // Residual layers: VM_{t+1} = clamp(VM_t + D, 0, 1), VM_t the window's newest frame. The
+    // clamp's gradient is passed through unchanged (straight-through): a cell whose unclamped
+    // value went below 0 can still learn to draw a vehicle that appears there.
+    const int64_t c = shape.channels;
+    auto residual = [&](const torch::Tensor& d, int64_t first) {
+      const auto sum = vm.slice(1, (shape.window - 1) * c + first, shape.window * c) + d;
+      return sum + (sum.clamp(0.0, 1.0) - sum).detach();
+    };
+    switch (head) {
+      case VmHead::kSigmoid:
+        v = torch::sigmoid(v);
+        break;
+      case VmHead::kResidual:
+        v = residual(v, 0);
+        break;
+      case VmHead::kResidualVehicles:
+        v = torch::cat({torch::sigmoid(v.slice(1, 0, 1)), residual(v.slice(1, 1), 1)}, 1);
+        break;
     }
     auto kk = torch::relu(kd1->forward(z));
     kk = torch::relu(kd2->forward(kk));
@@ -84,7 +96,7 @@ struct HpnNet : torch::nn::Module {
   }
 
   HpnShape shape;
-  bool residual = false;
+  VmHead head = VmHead::kSigmoid;
   int64_t h1, w1, h2, w2, h3, w3, h4, w4, flat;
   torch::nn::Conv2d c1{nullptr}, c2{nullptr}, c3{nullptr};
   torch::nn::Linear k1{nullptr}, k2{nullptr}, k3{nullptr}, enc{nullptr}, dec{nullptr};
@@ -115,11 +127,30 @@ torch::Tensor vehicle_weights(const torch::Tensor& target, const torch::Tensor& 
 
 }  // namespace
 
+const char* vm_head_name(VmHead head) {
+  switch (head) {
+    case VmHead::kSigmoid:
+      return "sigmoid";
+    case VmHead::kResidual:
+      return "residual";
+    case VmHead::kResidualVehicles:
+      return "residual-vehicles";
+  }
+  return "?";
+}
+
+VmHead vm_head_from_name(const std::string& name) {
+  for (VmHead h : {VmHead::kSigmoid, VmHead::kResidual, VmHead::kResidualVehicles}) {
+    if (name == vm_head_name(h)) return h;
+  }
+  throw std::invalid_argument("unknown VM head '" + name + "' (sigmoid, residual, residual-vehicles)");
+}
+
 struct HybridPredictiveNetwork::Impl {
   Impl(const HpnShape& s, double lr, uint64_t seed, const HpnOptions& o) : shape(s), options(o) {
     check_shape(s, o);
     torch::manual_seed(seed);
-    net = std::make_shared<HpnNet>(s, o.residual);
+    net = std::make_shared<HpnNet>(s, o.vm_head);
     optimizer = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(lr));
   }
 
@@ -205,7 +236,9 @@ HpnLoss HybridPredictiveNetwork::evaluate(const HpnBatch& batch) { return impl_-
 void HybridPredictiveNetwork::predict(const float* vm_window, const float* k_window, int batch, float* vm_next,
                                       float* k_next) {
   if (batch < 1) throw std::invalid_argument("HPN predict: batch must be at least 1");
-  torch::NoGradGuard ng;
+  // Inference mode: no autograd graph and no version counting on the temporaries (cheaper than a
+  // no-grad guard); the outputs are copied out, so no inference tensor leaves this function.
+  c10::InferenceMode guard;
   impl_->net->eval();
   auto [v, k] = impl_->net->forward(impl_->vm_window(vm_window, batch), impl_->k_window(k_window, batch));
   v = v.contiguous();
@@ -280,7 +313,7 @@ void HybridPredictiveNetwork::save(const std::string& path) const {
   const HpnOptions& o = impl_->options;
   nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 2}, {"channels", s.channels}, {"height", s.height},
                       {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent},
-                      {"vehicle_weight", o.vehicle_weight}, {"residual", o.residual}};
+                      {"vehicle_weight", o.vehicle_weight}, {"vm_head", vm_head_name(o.vm_head)}};
   std::ofstream out(path + ".json");
   out << meta.dump(1) << "\n";
   if (!out) throw std::runtime_error(path + ".json: write failed");
@@ -298,8 +331,10 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
     s.window = meta.at("window").get<int>();
     s.latent = meta.at("latent").get<int>();
     if (meta.contains("vehicle_weight")) o.vehicle_weight = meta.at("vehicle_weight").get<double>();
-    if (meta.contains("residual")) o.residual = meta.at("residual").get<bool>();
+    if (meta.contains("vm_head")) o.vm_head = vm_head_from_name(meta.at("vm_head").get<std::string>());
   } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path + ".json: " + e.what());
+  } catch (const std::invalid_argument& e) {
     throw std::runtime_error(path + ".json: " + e.what());
   }
   std::unique_ptr<HybridPredictiveNetwork> model;

@@ -478,8 +478,8 @@ int eval(const EvalArgs& a) {
         row.scenario = scenario;
         const HpnOptions& o = hpns[i]->options();
         char what[160];
-        std::snprintf(what, sizeof what, "HPN window %d, latent %d, vehicle weight %g, residual %s (", hpns[i]->shape().window,
-                      hpns[i]->shape().latent, o.vehicle_weight, o.residual ? "on" : "off");
+        std::snprintf(what, sizeof what, "HPN W %d, latent %d, vehicle weight %g, %s head (", hpns[i]->shape().window,
+                      hpns[i]->shape().latent, o.vehicle_weight, vm_head_name(o.vm_head));
         row.model = what + hpn_paths[i] + ")";
         std::printf("%s PRE step 1: %.6f, %s\n", scenario.c_str(), row.vm_mse[0], row.model.c_str());
         rows.push_back(row);

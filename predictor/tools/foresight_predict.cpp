@@ -140,7 +140,7 @@ struct TrainArgs {
   double lr = 1e-3;
   int latent = HpnShape{}.latent;
   HpnOptions options;  // the defaults for new HPNs
-  std::string residual = HpnOptions{}.residual ? "on" : "off";
+  std::string vm_head = vm_head_name(HpnOptions{}.vm_head);
 };
 
 int train(const TrainArgs& a) {
@@ -163,10 +163,10 @@ int train(const TrainArgs& a) {
   shape.window = window;
   shape.latent = a.latent;
   HpnOptions options = a.options;
-  options.residual = a.residual == "on";
+  options.vm_head = vm_head_from_name(a.vm_head);
   HybridPredictiveNetwork net(shape, lr, seed, options);
   std::cout << "HPN: window " << window << ", latent " << shape.latent << ", vehicle weight " << options.vehicle_weight
-            << ", residual " << a.residual << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
+            << ", VM head " << a.vm_head << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
             << "; " << train_refs.size() << " train / " << val_refs.size() << " validation samples\n";
   SampleSet buf;
   {
@@ -263,9 +263,9 @@ CommandRun add_train(CLI::App& app) {
       "the VM loss (MSE with vehicle pixels weighted by --vehicle-weight) + MSE(K), printing train and\n"
       "validation loss per epoch; writes MODEL (torch archive), MODEL.json (shape and options) and\n"
       "MODEL.losses.csv (losses per epoch). MODEL holds the epoch of lowest validation loss (--keep best;\n"
-      "the last epoch without validation samples) or the last epoch (--keep last). --residual on: the VM\n"
-      "head predicts the change from the last input frame. --vehicle-weight 1 --residual off is the\n"
-      "original HPN (plain MSE, sigmoid head).");
+      "the last epoch without validation samples) or the last epoch (--keep last). --vm-head residual: the\n"
+      "VM head predicts the change from the last input frame (residual-vehicles: on the vehicle layers,\n"
+      "sigmoid on the road layer). --vehicle-weight 1 --vm-head sigmoid is the original HPN.");
   add_data_option(*c, a->data, false);
   cli::add_integer_opt(*c, "--epochs", a->epochs, 1, 1000000, "epochs")->required();
   c->add_option("--out", a->out, "model file")->required()->type_name("MODEL");
@@ -278,7 +278,8 @@ CommandRun add_train(CLI::App& app) {
   cli::add_integer(*c, "--latent", a->latent, 1, 1000000, "latent width");
   cli::add_number(*c, "--vehicle-weight", a->options.vehicle_weight, 1e-6, 1e6,
                   "VM loss weight of vehicle pixels (layers >= 1, nonzero in the target or last frame)");
-  cli::add_choice(*c, "--residual", a->residual, {"on", "off"}, "VM head: last frame + change (on) or sigmoid (off)");
+  cli::add_choice(*c, "--vm-head", a->vm_head, {"sigmoid", "residual", "residual-vehicles"},
+                  "VM output: sigmoid, last frame + change, or the change on the vehicle layers only");
   return [a] { return train(*a); };
 }
 

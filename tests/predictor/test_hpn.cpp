@@ -132,23 +132,23 @@ std::string temp_model_path(const std::string& name) {
 
 TEST(Hpn, DefaultOptionsAreResidualAndVehicleWeightedLegacyIsOriginal) {
   const HpnOptions d;
-  EXPECT_TRUE(d.residual);
+  EXPECT_EQ(d.vm_head, VmHead::kResidualVehicles);
   EXPECT_GT(d.vehicle_weight, 1.0);
   const HpnOptions old = HpnOptions::legacy();
-  EXPECT_FALSE(old.residual);
+  EXPECT_EQ(old.vm_head, VmHead::kSigmoid);
   EXPECT_EQ(old.vehicle_weight, 1.0);
   HybridPredictiveNetwork net(small_shape(1));
-  EXPECT_EQ(net.options().residual, d.residual);
+  EXPECT_EQ(net.options().vm_head, d.vm_head);
   EXPECT_EQ(net.options().vehicle_weight, d.vehicle_weight);
   for (double bad : {0.0, -1.0, std::nan(""), static_cast<double>(INFINITY)}) {
-    EXPECT_THROW(HybridPredictiveNetwork(small_shape(1), 1e-3, 0, HpnOptions{bad, true}), std::invalid_argument) << bad;
+    EXPECT_THROW(HybridPredictiveNetwork(small_shape(1), 1e-3, 0, HpnOptions{bad, VmHead::kResidual}), std::invalid_argument) << bad;
   }
 }
 
 TEST(Hpn, UntrainedResidualHeadIsTheLastFrame) {
   // D starts at 0: every step of the chain reproduces the window's newest frame (persistence).
   const HpnShape s = small_shape(3);
-  HybridPredictiveNetwork net(s, 1e-3, 11, HpnOptions{5.0, true});
+  HybridPredictiveNetwork net(s, 1e-3, 11, HpnOptions{5.0, VmHead::kResidual});
   const Synthetic d = synthetic(s, 4, 12);
   const size_t ff = s.frame_floats();
   std::vector<float> vm(4 * ff), k(4 * s.k_floats());
@@ -162,6 +162,21 @@ TEST(Hpn, UntrainedResidualHeadIsTheLastFrame) {
   for (int m = 0; m < 3; ++m) {
     for (size_t i = 0; i < ff; ++i) ASSERT_EQ(r.vm[static_cast<size_t>(m) * ff + i], last[i]);
   }
+  // Residual on the vehicle layers only: those are the last frame, the road layer is a sigmoid.
+  HybridPredictiveNetwork veh(s, 1e-3, 11, HpnOptions{5.0, VmHead::kResidualVehicles});
+  veh.predict(d.vi.data(), d.ki.data(), 4, vm.data(), k.data());
+  const size_t per = ff / static_cast<size_t>(s.channels);
+  for (size_t b = 0; b < 4; ++b) {
+    const float* last_b = d.vi.data() + (b * s.window + (s.window - 1)) * ff;
+    for (size_t i = 0; i < per; ++i) {
+      ASSERT_GT(vm[b * ff + i], 0.f);
+      ASSERT_LT(vm[b * ff + i], 1.f);
+    }
+    for (size_t i = per; i < ff; ++i) ASSERT_EQ(vm[b * ff + i], last_b[i]) << "sample " << b << " cell " << i;
+  }
+  EXPECT_STREQ(vm_head_name(VmHead::kResidualVehicles), "residual-vehicles");
+  EXPECT_EQ(vm_head_from_name("residual"), VmHead::kResidual);
+  EXPECT_THROW(vm_head_from_name("linear"), std::invalid_argument);
   // The original head (sigmoid of a random decoder) does not.
   HybridPredictiveNetwork old(s, 1e-3, 11, HpnOptions::legacy());
   old.predict(d.vi.data(), d.ki.data(), 4, vm.data(), k.data());
@@ -170,7 +185,7 @@ TEST(Hpn, UntrainedResidualHeadIsTheLastFrame) {
 
 TEST(Hpn, ResidualHeadClampsToUnitRange) {
   const HpnShape s = small_shape(2);
-  HybridPredictiveNetwork net(s, 1e-2, 13, HpnOptions{1.0, true});
+  HybridPredictiveNetwork net(s, 1e-2, 13, HpnOptions{1.0, VmHead::kResidual});
   Synthetic d = synthetic(s, 8, 14);
   for (float& v : d.vo) v = v > 0 ? 1.f : 0.f;  // push the change towards the range's ends
   for (int i = 0; i < 30; ++i) net.train_step(d.batch(8));
@@ -206,13 +221,13 @@ TEST(Hpn, VehicleWeightedLossOnAHandComputedCase) {
   const double plain = (0.25 + 0.5625 + 1.0 + 0.0625) / n;
   const double weighted = (w * 0.25 + w * 0.5625 + 1.0 + w * 0.0625) / n;
   HpnBatch batch{1, vi.data(), ki.data(), vo.data(), ko.data()};
-  HybridPredictiveNetwork net(s, 1e-3, 0, HpnOptions{w, true});
+  HybridPredictiveNetwork net(s, 1e-3, 0, HpnOptions{w, VmHead::kResidual});
   const HpnLoss l = net.evaluate(batch);
   EXPECT_NEAR(l.vm, weighted, 1e-7);
   EXPECT_NEAR(l.vm_mse, plain, 1e-7);
   EXPECT_NEAR(l.total, l.vm + l.k, 1e-12);
   // Weight 1 is the plain MSE, and the loss train_step reports is the same as evaluate's.
-  HybridPredictiveNetwork unweighted(s, 1e-3, 0, HpnOptions{1.0, true});
+  HybridPredictiveNetwork unweighted(s, 1e-3, 0, HpnOptions{1.0, VmHead::kResidual});
   const HpnLoss u = unweighted.evaluate(batch);
   EXPECT_NEAR(u.vm, plain, 1e-7);
   EXPECT_NEAR(u.vm_mse, plain, 1e-7);
@@ -221,14 +236,15 @@ TEST(Hpn, VehicleWeightedLossOnAHandComputedCase) {
   s.channels = 1;
   std::vector<float> vi1(2 * s.frame_floats(), 0.f), vo1(s.frame_floats(), 0.f);
   vi1[s.frame_floats()] = 0.5f;
-  HybridPredictiveNetwork one(s, 1e-3, 0, HpnOptions{w, true});
+  HybridPredictiveNetwork one(s, 1e-3, 0, HpnOptions{w, VmHead::kResidual});
   const HpnLoss o = one.evaluate(HpnBatch{1, vi1.data(), ki.data(), vo1.data(), ko.data()});
   EXPECT_NEAR(o.vm, 0.25 / static_cast<double>(s.frame_floats()), 1e-7);
 }
 
 TEST(Hpn, OptionsRoundTripThroughSaveAndLoad) {
   const HpnShape s = small_shape(2);
-  for (const HpnOptions& o : {HpnOptions{3.5, true}, HpnOptions{1.0, false}, HpnOptions{20.0, false}}) {
+  for (const HpnOptions& o : {HpnOptions{3.5, VmHead::kResidual}, HpnOptions{1.0, VmHead::kSigmoid},
+                              HpnOptions{20.0, VmHead::kResidualVehicles}}) {
     HybridPredictiveNetwork net(s, 1e-3, 21, o);
     const Synthetic d = synthetic(s, 2, 22);
     net.train_step(d.batch(2));
@@ -236,7 +252,7 @@ TEST(Hpn, OptionsRoundTripThroughSaveAndLoad) {
     net.save(path);
     auto loaded = HybridPredictiveNetwork::load(path);
     EXPECT_EQ(loaded->options().vehicle_weight, o.vehicle_weight);
-    EXPECT_EQ(loaded->options().residual, o.residual);
+    EXPECT_EQ(loaded->options().vm_head, o.vm_head);
     std::vector<float> a(2 * s.frame_floats()), ka(2 * s.k_floats()), b(a.size()), kb(ka.size());
     net.predict(d.vi.data(), d.ki.data(), 2, a.data(), ka.data());
     loaded->predict(d.vi.data(), d.ki.data(), 2, b.data(), kb.data());
@@ -261,7 +277,7 @@ TEST(Hpn, ModelFileWithoutOptionsLoadsAsTheOriginalHpn) {
          << R"( "window": 3, "latent": 512})" << "\n";
   }
   auto loaded = HybridPredictiveNetwork::load(path);
-  EXPECT_FALSE(loaded->options().residual);
+  EXPECT_EQ(loaded->options().vm_head, VmHead::kSigmoid);
   EXPECT_EQ(loaded->options().vehicle_weight, 1.0);
   EXPECT_EQ(loaded->shape().window, 3);
   std::vector<float> a(2 * s.frame_floats()), ka(2 * s.k_floats()), b(a.size()), kb(ka.size());
@@ -273,7 +289,7 @@ TEST(Hpn, ModelFileWithoutOptionsLoadsAsTheOriginalHpn) {
   {
     std::ofstream json(path + ".json", std::ios::trunc);
     json << R"({"format": "foresight-hpn", "version": 2, "channels": 2, "height": 16, "width": 30, "k_rows": 3,)"
-         << R"( "window": 3, "latent": 512, "vehicle_weight": -2, "residual": false})" << "\n";
+         << R"( "window": 3, "latent": 512, "vehicle_weight": -2, "vm_head": "sigmoid"})" << "\n";
   }
   EXPECT_THROW(HybridPredictiveNetwork::load(path), std::runtime_error);
   std::filesystem::remove(path);

@@ -31,6 +31,19 @@ struct HpnBatch {
   const float* k_out = nullptr;
 };
 
+/// The HPN's VM output layer. kSigmoid: VM_{t+1} = sigmoid(decoder) (the original HPN).
+/// kResidual: the decoder predicts the change D from the window's newest frame VM_t,
+/// VM_{t+1} = clamp(VM_t + D, 0, 1), D starting at 0 (the untrained HPN is the persistence
+/// baseline). kResidualVehicles: residual on the vehicle layers (>= 1: AVs, HVs, mission vehicle),
+/// sigmoid on the road layer (0), whose lane markings move with the ego and which persistence
+/// predicts worse than an empty frame (with one VM channel, summed layers, it is kSigmoid).
+enum class VmHead { kSigmoid, kResidual, kResidualVehicles };
+
+/// VmHead's names in MODEL.json and on the command line: sigmoid, residual, residual-vehicles.
+const char* vm_head_name(VmHead head);
+/// Throws std::invalid_argument for an unknown name.
+VmHead vm_head_from_name(const std::string& name);
+
 /// How the HPN is trained and what its VM head outputs (docs/predictor.md "HPN: predicting the
 /// other vehicles"). The defaults are the best configuration measured there and apply to new
 /// HPNs; a model file written before these options existed loads as HpnOptions::legacy().
@@ -40,12 +53,9 @@ struct HpnOptions {
   /// road layer, empty cells) weighs 1. The VM loss is the mean of weight x squared error over all
   /// pixels, so 1 is the plain MSE. With one VM channel (summed layers) no pixel is weighted.
   double vehicle_weight = 10.0;
-  /// true: the VM head predicts the change from the last input frame, VM_{t+1} = clamp(VM_t + D,
-  /// 0, 1), and D starts at 0 (the untrained HPN is the persistence baseline); false: VM_{t+1} =
-  /// sigmoid(decoder), the original head.
-  bool residual = true;
+  VmHead vm_head = VmHead::kResidualVehicles;
   /// The behaviour of the original HPN (plain MSE, sigmoid head): models saved without options.
-  static HpnOptions legacy() { return HpnOptions{1.0, false}; }
+  static HpnOptions legacy() { return HpnOptions{1.0, VmHead::kSigmoid}; }
 };
 
 struct HpnLoss {
