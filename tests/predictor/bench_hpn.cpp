@@ -132,6 +132,27 @@ void BM_PredictBatch(benchmark::State& state) {
 }
 BENCHMARK(BM_PredictBatch)->ArgName("batch")->Arg(1)->Arg(6)->Unit(benchmark::kMillisecond);
 
+// BM_PredictBatch with VM head range(0) (0 sigmoid, the original HPN; 1 residual; 2
+// residual-vehicles, the default) for range(1) AVs: the options' inference cost.
+void BM_PredictHead(benchmark::State& state) {
+  Scene& s = scene();
+  const VmHead head = state.range(0) == 0 ? VmHead::kSigmoid
+                                           : (state.range(0) == 1 ? VmHead::kResidual : VmHead::kResidualVehicles);
+  HybridPredictiveNetwork net(s.shape, 1e-3, 0, HpnOptions{1.0, head});
+  const int batch = static_cast<int>(state.range(1));
+  std::vector<float> vm, k;
+  for (int b = 0; b < batch; ++b) s.window(b % s.env->agent_count(), &vm, &k);
+  std::vector<float> vm_next(batch * s.shape.frame_floats()), k_next(batch * s.shape.k_floats());
+  for (auto _ : state) {
+    net.predict(vm.data(), k.data(), batch, vm_next.data(), k_next.data());
+    benchmark::DoNotOptimize(vm_next.data());
+  }
+}
+BENCHMARK(BM_PredictHead)
+    ->ArgNames({"head", "batch"})
+    ->ArgsProduct({{0, 1, 2}, {1, 6}})
+    ->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
 int main(int argc, char** argv) {
