@@ -15,8 +15,10 @@ namespace {
 int conv_out(int n) { return (n + 2 - 3) / 2 + 1; }  // kernel 3, stride 2, padding 1
 
 struct HpnNet : torch::nn::Module {
-  HpnNet(const HpnShape& s, VmHead vm_head)
-      : shape(s), head(s.channels == 1 && vm_head == VmHead::kResidualVehicles ? VmHead::kSigmoid : vm_head) {
+  HpnNet(const HpnShape& s, VmHead vm_head, double vehicle_floor)
+      : shape(s),
+        head(s.channels == 1 && vm_head == VmHead::kResidualVehicles ? VmHead::kSigmoid : vm_head),
+        floor(vehicle_floor) {
     h1 = s.height;
     w1 = s.width;
     h2 = conv_out(h1), w2 = conv_out(w1);
@@ -89,6 +91,10 @@ struct HpnNet : torch::nn::Module {
         v = torch::cat({torch::sigmoid(v.slice(1, 0, 1)), residual(v.slice(1, 1), 1)}, 1);
         break;
     }
+    if (floor > 0 && !is_training() && c > 1) {
+      auto veh = v.slice(1, 1);
+      v = torch::cat({v.slice(1, 0, 1), veh.masked_fill(veh < floor, 0.0)}, 1);
+    }
     auto kk = torch::relu(kd1->forward(z));
     kk = torch::relu(kd2->forward(kk));
     kk = kd3->forward(kk);
@@ -97,6 +103,7 @@ struct HpnNet : torch::nn::Module {
 
   HpnShape shape;
   VmHead head = VmHead::kSigmoid;
+  double floor = 0;
   int64_t h1, w1, h2, w2, h3, w3, h4, w4, flat;
   torch::nn::Conv2d c1{nullptr}, c2{nullptr}, c3{nullptr};
   torch::nn::Linear k1{nullptr}, k2{nullptr}, k3{nullptr}, enc{nullptr}, dec{nullptr};
@@ -111,6 +118,9 @@ void check_shape(const HpnShape& s, const HpnOptions& o) {
   if (!std::isfinite(o.vehicle_weight) || !(o.vehicle_weight > 0)) {
     throw std::invalid_argument("HPN options: vehicle_weight must be finite and > 0, got " +
                                 std::to_string(o.vehicle_weight));
+  }
+  if (!(o.vehicle_floor >= 0 && o.vehicle_floor < 1)) {
+    throw std::invalid_argument("HPN options: vehicle_floor must be in [0, 1), got " + std::to_string(o.vehicle_floor));
   }
 }
 
@@ -150,7 +160,7 @@ struct HybridPredictiveNetwork::Impl {
   Impl(const HpnShape& s, double lr, uint64_t seed, const HpnOptions& o) : shape(s), options(o) {
     check_shape(s, o);
     torch::manual_seed(seed);
-    net = std::make_shared<HpnNet>(s, o.vm_head);
+    net = std::make_shared<HpnNet>(s, o.vm_head, o.vehicle_floor);
     optimizer = std::make_unique<torch::optim::Adam>(net->parameters(), torch::optim::AdamOptions(lr));
   }
 
@@ -313,7 +323,8 @@ void HybridPredictiveNetwork::save(const std::string& path) const {
   const HpnOptions& o = impl_->options;
   nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 2}, {"channels", s.channels}, {"height", s.height},
                       {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent},
-                      {"vehicle_weight", o.vehicle_weight}, {"vm_head", vm_head_name(o.vm_head)}};
+                      {"vehicle_weight", o.vehicle_weight}, {"vm_head", vm_head_name(o.vm_head)},
+                      {"vehicle_floor", o.vehicle_floor}};
   std::ofstream out(path + ".json");
   out << meta.dump(1) << "\n";
   if (!out) throw std::runtime_error(path + ".json: write failed");
@@ -332,6 +343,7 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
     s.latent = meta.at("latent").get<int>();
     if (meta.contains("vehicle_weight")) o.vehicle_weight = meta.at("vehicle_weight").get<double>();
     if (meta.contains("vm_head")) o.vm_head = vm_head_from_name(meta.at("vm_head").get<std::string>());
+    if (meta.contains("vehicle_floor")) o.vehicle_floor = meta.at("vehicle_floor").get<double>();
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(path + ".json: " + e.what());
   } catch (const std::invalid_argument& e) {

@@ -477,9 +477,10 @@ int eval(const EvalArgs& a) {
         PreRow row = evaluate_pre(test, hpns[i].get(), chain_steps);
         row.scenario = scenario;
         const HpnOptions& o = hpns[i]->options();
-        char what[160];
-        std::snprintf(what, sizeof what, "HPN W %d, latent %d, vehicle weight %g, %s head (", hpns[i]->shape().window,
-                      hpns[i]->shape().latent, o.vehicle_weight, vm_head_name(o.vm_head));
+        char what[192];
+        std::snprintf(what, sizeof what, "HPN W %d, latent %d, vehicle weight %g, %s head, floor %g (",
+                      hpns[i]->shape().window, hpns[i]->shape().latent, o.vehicle_weight, vm_head_name(o.vm_head),
+                      o.vehicle_floor);
         row.model = what + hpn_paths[i] + ")";
         std::printf("%s PRE step 1: %.6f, %s\n", scenario.c_str(), row.vm_mse[0], row.model.c_str());
         rows.push_back(row);

@@ -265,7 +265,8 @@ CommandRun add_train(CLI::App& app) {
       "MODEL.losses.csv (losses per epoch). MODEL holds the epoch of lowest validation loss (--keep best;\n"
       "the last epoch without validation samples) or the last epoch (--keep last). --vm-head residual: the\n"
       "VM head predicts the change from the last input frame (residual-vehicles: on the vehicle layers,\n"
-      "sigmoid on the road layer). --vehicle-weight 1 --vm-head sigmoid is the original HPN.");
+      "sigmoid on the road layer); --vehicle-floor: outside training, vehicle cells below it are 0.\n"
+      "--vehicle-weight 1 --vm-head sigmoid --vehicle-floor 0 is the original HPN.");
   add_data_option(*c, a->data, false);
   cli::add_integer_opt(*c, "--epochs", a->epochs, 1, 1000000, "epochs")->required();
   c->add_option("--out", a->out, "model file")->required()->type_name("MODEL");
@@ -278,6 +279,8 @@ CommandRun add_train(CLI::App& app) {
   cli::add_integer(*c, "--latent", a->latent, 1, 1000000, "latent width");
   cli::add_number(*c, "--vehicle-weight", a->options.vehicle_weight, 1e-6, 1e6,
                   "VM loss weight of vehicle pixels (layers >= 1, nonzero in the target or last frame)");
+  cli::add_number(*c, "--vehicle-floor", a->options.vehicle_floor, 0, 0.999,
+                  "vehicle-layer cells predicted below this are 0 outside training (0: off)");
   cli::add_choice(*c, "--vm-head", a->vm_head, {"sigmoid", "residual", "residual-vehicles"},
                   "VM output: sigmoid, last frame + change, or the change on the vehicle layers only");
   return [a] { return train(*a); };

@@ -243,7 +243,7 @@ TEST(Hpn, VehicleWeightedLossOnAHandComputedCase) {
 
 TEST(Hpn, OptionsRoundTripThroughSaveAndLoad) {
   const HpnShape s = small_shape(2);
-  for (const HpnOptions& o : {HpnOptions{3.5, VmHead::kResidual}, HpnOptions{1.0, VmHead::kSigmoid},
+  for (const HpnOptions& o : {HpnOptions{3.5, VmHead::kResidual, 0.2}, HpnOptions{1.0, VmHead::kSigmoid},
                               HpnOptions{20.0, VmHead::kResidualVehicles}}) {
     HybridPredictiveNetwork net(s, 1e-3, 21, o);
     const Synthetic d = synthetic(s, 2, 22);
@@ -253,6 +253,7 @@ TEST(Hpn, OptionsRoundTripThroughSaveAndLoad) {
     auto loaded = HybridPredictiveNetwork::load(path);
     EXPECT_EQ(loaded->options().vehicle_weight, o.vehicle_weight);
     EXPECT_EQ(loaded->options().vm_head, o.vm_head);
+    EXPECT_EQ(loaded->options().vehicle_floor, o.vehicle_floor);
     std::vector<float> a(2 * s.frame_floats()), ka(2 * s.k_floats()), b(a.size()), kb(ka.size());
     net.predict(d.vi.data(), d.ki.data(), 2, a.data(), ka.data());
     loaded->predict(d.vi.data(), d.ki.data(), 2, b.data(), kb.data());
@@ -278,6 +279,7 @@ TEST(Hpn, ModelFileWithoutOptionsLoadsAsTheOriginalHpn) {
   }
   auto loaded = HybridPredictiveNetwork::load(path);
   EXPECT_EQ(loaded->options().vm_head, VmHead::kSigmoid);
+  EXPECT_EQ(loaded->options().vehicle_floor, 0.0);
   EXPECT_EQ(loaded->options().vehicle_weight, 1.0);
   EXPECT_EQ(loaded->shape().window, 3);
   std::vector<float> a(2 * s.frame_floats()), ka(2 * s.k_floats()), b(a.size()), kb(ka.size());
@@ -294,4 +296,32 @@ TEST(Hpn, ModelFileWithoutOptionsLoadsAsTheOriginalHpn) {
   EXPECT_THROW(HybridPredictiveNetwork::load(path), std::runtime_error);
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".json");
+}
+
+TEST(Hpn, VehicleFloorZeroesFaintVehicleCellsOutsideTraining) {
+  // Untrained residual head: the prediction is the last frame, then cells of the vehicle layers
+  // below the floor are 0; the road layer and cells at or above the floor are kept.
+  const HpnShape s = small_shape(1);
+  const size_t ff = s.frame_floats(), per = ff / 2;
+  std::vector<float> vi(ff, 0.f), ki(s.k_floats(), 0.f), vo(ff, 0.f), ko(s.k_floats(), 0.f);
+  vi[0] = 0.05f;        // road: kept
+  vi[per + 0] = 0.05f;  // vehicle layer, below the floor: 0
+  vi[per + 1] = 0.1f;   // at the floor: kept
+  vi[per + 2] = 0.6f;   // a vehicle: kept
+  HybridPredictiveNetwork net(s, 1e-3, 0, HpnOptions{1.0, VmHead::kResidual, 0.1});
+  std::vector<float> vm(ff), k(s.k_floats());
+  net.predict(vi.data(), ki.data(), 1, vm.data(), k.data());
+  EXPECT_EQ(vm[0], 0.05f);
+  EXPECT_EQ(vm[per + 0], 0.f);
+  EXPECT_EQ(vm[per + 1], 0.1f);
+  EXPECT_EQ(vm[per + 2], 0.6f);
+  // evaluate() scores the floored prediction: the target is the input without the faint cell.
+  vo = vi;
+  vo[per + 0] = 0.f;
+  EXPECT_EQ(net.evaluate(HpnBatch{1, vi.data(), ki.data(), vo.data(), ko.data()}).vm_mse, 0.0);
+  // Training sees the unfloored output (error 0.05^2 on that cell).
+  EXPECT_NEAR(net.train_step(HpnBatch{1, vi.data(), ki.data(), vo.data(), ko.data()}).vm_mse,
+              0.0025 / static_cast<double>(ff), 1e-9);
+  EXPECT_THROW(HybridPredictiveNetwork(s, 1e-3, 0, HpnOptions{1.0, VmHead::kResidual, 1.0}), std::invalid_argument);
+  EXPECT_THROW(HybridPredictiveNetwork(s, 1e-3, 0, HpnOptions{1.0, VmHead::kResidual, -0.1}), std::invalid_argument);
 }

@@ -54,8 +54,13 @@ struct HpnOptions {
   /// pixels, so 1 is the plain MSE. With one VM channel (summed layers) no pixel is weighted.
   double vehicle_weight = 10.0;
   VmHead vm_head = VmHead::kResidualVehicles;
+  /// Outside training (predict, predict_chain, evaluate): cells of the vehicle layers (>= 1)
+  /// predicted below this value are set to 0, so faint changes on empty cells do not pile up
+  /// along the chain (a vehicle's cell is lmap(relative speed, [-20, 20] m/s -> [0, 1]), about
+  /// 0.5). 0 = off; in [0, 1).
+  double vehicle_floor = 0.15;
   /// The behaviour of the original HPN (plain MSE, sigmoid head): models saved without options.
-  static HpnOptions legacy() { return HpnOptions{1.0, VmHead::kSigmoid}; }
+  static HpnOptions legacy() { return HpnOptions{1.0, VmHead::kSigmoid, 0.0}; }
 };
 
 struct HpnLoss {
