@@ -4,8 +4,11 @@
 
 #include <torch/torch.h>
 
+#include <c10/core/InferenceMode.h>
+
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace foresight::predictor {
@@ -24,24 +27,25 @@ struct HpnNet : torch::nn::Module {
     h2 = conv_out(h1), w2 = conv_out(w1);
     h3 = conv_out(h2), w3 = conv_out(w2);
     h4 = conv_out(h3), w4 = conv_out(w3);
-    flat = 64LL * h4 * w4;
+    const int64_t m1 = s.maps, m2 = 2LL * s.maps;  // the paper: 32, 64, 64 (maps = 32)
+    flat = m2 * h4 * w4;
     const int64_t in_c = static_cast<int64_t>(s.channels) * s.window;
     const int64_t k_in = static_cast<int64_t>(s.k_floats()) * s.window;
     auto conv = [](int64_t i, int64_t o) { return torch::nn::Conv2dOptions(i, o, 3).stride(2).padding(1); };
     auto deconv = [](int64_t i, int64_t o) {
       return torch::nn::ConvTranspose2dOptions(i, o, 3).stride(2).padding(1);
     };
-    c1 = register_module("c1", torch::nn::Conv2d(conv(in_c, 32)));
-    c2 = register_module("c2", torch::nn::Conv2d(conv(32, 64)));
-    c3 = register_module("c3", torch::nn::Conv2d(conv(64, 64)));
+    c1 = register_module("c1", torch::nn::Conv2d(conv(in_c, m1)));
+    c2 = register_module("c2", torch::nn::Conv2d(conv(m1, m2)));
+    c3 = register_module("c3", torch::nn::Conv2d(conv(m2, m2)));
     k1 = register_module("k1", torch::nn::Linear(k_in, 128));
     k2 = register_module("k2", torch::nn::Linear(128, 128));
     k3 = register_module("k3", torch::nn::Linear(128, flat));
     enc = register_module("enc", torch::nn::Linear(flat, s.latent));
     dec = register_module("dec", torch::nn::Linear(s.latent, flat));
-    d3 = register_module("d3", torch::nn::ConvTranspose2d(deconv(64, 64)));
-    d2 = register_module("d2", torch::nn::ConvTranspose2d(deconv(64, 32)));
-    d1 = register_module("d1", torch::nn::ConvTranspose2d(deconv(32, s.channels)));
+    d3 = register_module("d3", torch::nn::ConvTranspose2d(deconv(m2, m2)));
+    d2 = register_module("d2", torch::nn::ConvTranspose2d(deconv(m2, m1)));
+    d1 = register_module("d1", torch::nn::ConvTranspose2d(deconv(m1, s.channels)));
     kd1 = register_module("kd1", torch::nn::Linear(s.latent, 128));
     kd2 = register_module("kd2", torch::nn::Linear(128, 128));
     kd3 = register_module("kd3", torch::nn::Linear(128, static_cast<int64_t>(s.k_floats())));
@@ -68,7 +72,7 @@ struct HpnNet : torch::nn::Module {
     // output K_{t+1}, in predict_chain: the paper corrects the predicted K' and that K' is what
     // the next chain step reads, so the fusion always sees observed or already-corrected K.
     auto z = torch::relu(enc->forward(x + y));
-    auto v = torch::relu(dec->forward(z)).reshape({b, 64, h4, w4});
+    auto v = torch::relu(dec->forward(z)).reshape({b, 2LL * shape.maps, h4, w4});
     v = torch::relu(d3->forward(v, std::vector<int64_t>{h3, w3}));
     v = torch::relu(d2->forward(v, std::vector<int64_t>{h2, w2}));
     v = d1->forward(v, std::vector<int64_t>{h1, w1});
@@ -112,7 +116,7 @@ struct HpnNet : torch::nn::Module {
 };
 
 void check_shape(const HpnShape& s, const HpnOptions& o) {
-  if (s.channels < 1 || s.height < 1 || s.width < 1 || s.k_rows < 1 || s.window < 1 || s.latent < 1) {
+  if (s.channels < 1 || s.height < 1 || s.width < 1 || s.k_rows < 1 || s.window < 1 || s.latent < 1 || s.maps < 1) {
     throw std::invalid_argument("HPN shape: every size must be at least 1");
   }
   if (!std::isfinite(o.vehicle_weight) || !(o.vehicle_weight > 0)) {
@@ -157,7 +161,8 @@ VmHead vm_head_from_name(const std::string& name) {
 }
 
 struct HybridPredictiveNetwork::Impl {
-  Impl(const HpnShape& s, double lr, uint64_t seed, const HpnOptions& o) : shape(s), options(o) {
+  Impl(const HpnShape& s, double lr, uint64_t init_seed, const HpnOptions& o)
+      : shape(s), options(o), learning_rate(lr), seed(init_seed) {
     check_shape(s, o);
     torch::manual_seed(seed);
     net = std::make_shared<HpnNet>(s, o.vm_head, o.vehicle_floor);
@@ -202,7 +207,18 @@ struct HybridPredictiveNetwork::Impl {
       auto lv = vm_loss(vm_p, &mse);
       auto lk = torch::mse_loss(k_p, k_t);
       auto total = lv + lk;
+      const double value = total.item<double>();
+      if (!std::isfinite(value)) {
+        optimizer->zero_grad();
+        throw HpnNonFiniteLoss("HPN loss is " + std::to_string(value) + "; no step taken");
+      }
       total.backward();
+      for (const auto& p : net->parameters()) {
+        if (p.grad().defined() && !torch::isfinite(p.grad()).all().item<bool>()) {
+          optimizer->zero_grad();
+          throw HpnNonFiniteLoss("HPN gradient is not finite; no step taken");
+        }
+      }
       optimizer->step();
       out.vm = lv.item<double>();
       out.k = lk.item<double>();
@@ -220,6 +236,8 @@ struct HybridPredictiveNetwork::Impl {
 
   HpnShape shape;
   HpnOptions options;
+  double learning_rate;
+  uint64_t seed;
   std::shared_ptr<HpnNet> net;
   std::unique_ptr<torch::optim::Adam> optimizer;
 };
@@ -246,8 +264,6 @@ HpnLoss HybridPredictiveNetwork::evaluate(const HpnBatch& batch) { return impl_-
 void HybridPredictiveNetwork::predict(const float* vm_window, const float* k_window, int batch, float* vm_next,
                                       float* k_next) {
   if (batch < 1) throw std::invalid_argument("HPN predict: batch must be at least 1");
-  // Inference mode: no autograd graph and no version counting on the temporaries (cheaper than a
-  // no-grad guard); the outputs are copied out, so no inference tensor leaves this function.
   c10::InferenceMode guard;
   impl_->net->eval();
   auto [v, k] = impl_->net->forward(impl_->vm_window(vm_window, batch), impl_->k_window(k_window, batch));
@@ -323,7 +339,7 @@ void HybridPredictiveNetwork::save(const std::string& path) const {
   const HpnOptions& o = impl_->options;
   nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 2}, {"channels", s.channels}, {"height", s.height},
                       {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent},
-                      {"vehicle_weight", o.vehicle_weight}, {"vm_head", vm_head_name(o.vm_head)},
+                      {"maps", s.maps}, {"vehicle_weight", o.vehicle_weight}, {"vm_head", vm_head_name(o.vm_head)},
                       {"vehicle_floor", o.vehicle_floor}};
   std::ofstream out(path + ".json");
   out << meta.dump(1) << "\n";
@@ -341,8 +357,14 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
     s.k_rows = meta.at("k_rows").get<int>();
     s.window = meta.at("window").get<int>();
     s.latent = meta.at("latent").get<int>();
+    if (meta.contains("maps")) s.maps = meta.at("maps").get<int>();  // older files: the paper's 32
     if (meta.contains("vehicle_weight")) o.vehicle_weight = meta.at("vehicle_weight").get<double>();
-    if (meta.contains("vm_head")) o.vm_head = vm_head_from_name(meta.at("vm_head").get<std::string>());
+    if (meta.contains("vm_head")) {
+      o.vm_head = vm_head_from_name(meta.at("vm_head").get<std::string>());
+    } else if (meta.contains("residual")) {
+      // Files of the first options version (a bool): residual on all layers or the sigmoid.
+      o.vm_head = meta.at("residual").get<bool>() ? VmHead::kResidual : VmHead::kSigmoid;
+    }
     if (meta.contains("vehicle_floor")) o.vehicle_floor = meta.at("vehicle_floor").get<double>();
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(path + ".json: " + e.what());
@@ -363,6 +385,88 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
     throw std::runtime_error(path + ": cannot load HPN weights: " + e.what_without_backtrace());
   }
   return model;
+}
+
+void HybridPredictiveNetwork::predict_chain_batch(const float* vm_windows, const float* k_windows, int batch, int steps,
+                                                  const KCorrection* const* corrections, std::vector<ChainResult>* out) {
+  if (batch < 1) throw std::invalid_argument("prediction chain: batch must be at least 1");
+  if (steps < 1) throw std::invalid_argument("prediction chain: steps must be at least 1");
+  const HpnShape& s = impl_->shape;
+  for (int b = 0; corrections && b < batch; ++b)
+    if (corrections[b]) check_correction(*corrections[b], steps, s.k_rows);
+  const size_t ff = s.frame_floats(), kf = s.k_floats(), w = static_cast<size_t>(s.window);
+  const size_t bn = static_cast<size_t>(batch);
+  std::vector<float> vw(vm_windows, vm_windows + ff * w * bn), kw(k_windows, k_windows + kf * w * bn);
+  std::vector<float> vo(ff * bn), ko(kf * bn);
+  out->resize(bn);
+  for (ChainResult& r : *out) {
+    r.vm.resize(ff * static_cast<size_t>(steps));
+    r.k.resize(kf * static_cast<size_t>(steps));
+    r.k_raw.resize(kf * static_cast<size_t>(steps));
+  }
+  for (int m = 0; m < steps; ++m) {
+    predict(vw.data(), kw.data(), batch, vo.data(), ko.data());
+    for (size_t b = 0; b < bn; ++b) {
+      ChainResult& r = (*out)[b];
+      float* v = vo.data() + ff * b;
+      float* k = ko.data() + kf * b;
+      std::copy(k, k + kf, r.k_raw.data() + kf * m);
+      const KCorrection* c = corrections ? corrections[b] : nullptr;
+      for (int row = 0; c && row < s.k_rows; ++row) {
+        const size_t cell = static_cast<size_t>(m) * s.k_rows + row;
+        if (c->mask[cell])
+          std::copy(c->k.begin() + static_cast<std::ptrdiff_t>(cell * 5), c->k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5),
+                    k + static_cast<size_t>(row) * 5);
+      }
+      std::copy(v, v + ff, r.vm.data() + ff * m);
+      std::copy(k, k + kf, r.k.data() + kf * m);
+      // slide window b: drop its oldest frame, append the prediction (VM and K') as the newest
+      float* wv = vw.data() + ff * w * b;
+      float* wk = kw.data() + kf * w * b;
+      std::copy(wv + ff, wv + ff * w, wv);
+      std::copy(v, v + ff, wv + ff * (w - 1));
+      std::copy(wk + kf, wk + kf * w, wk);
+      std::copy(k, k + kf, wk + kf * (w - 1));
+    }
+  }
+}
+
+std::vector<HybridPredictiveNetwork::ParameterView> HybridPredictiveNetwork::parameters() {
+  std::vector<ParameterView> views;
+  for (auto& item : impl_->net->named_parameters()) {
+    torch::Tensor& t = item.value();
+    if (!t.is_contiguous() || t.scalar_type() != torch::kFloat32 || !t.device().is_cpu())
+      throw std::logic_error("HPN parameter " + item.key() + " is not a contiguous CPU float tensor");
+    views.push_back({item.key(), t.sizes().vec(), t.data_ptr<float>(), t.numel()});
+  }
+  return views;
+}
+
+std::string HybridPredictiveNetwork::save_state() const {
+  torch::serialize::OutputArchive net_archive, opt_archive, archive;
+  impl_->net->save(net_archive);
+  impl_->optimizer->save(opt_archive);
+  archive.write("net", net_archive);
+  archive.write("optimizer", opt_archive);
+  std::ostringstream os;
+  archive.save_to(os);
+  return os.str();
+}
+
+void HybridPredictiveNetwork::load_state(const std::string& bytes) {
+  auto fresh = std::make_unique<Impl>(impl_->shape, impl_->learning_rate, impl_->seed, impl_->options);
+  try {
+    torch::serialize::InputArchive archive, net_archive, opt_archive;
+    std::istringstream is(bytes);
+    archive.load_from(is);
+    if (!archive.try_read("net", net_archive) || !archive.try_read("optimizer", opt_archive))
+      throw std::runtime_error("not an HPN state (no 'net' and 'optimizer' parts)");
+    fresh->net->load(net_archive);
+    fresh->optimizer->load(opt_archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(std::string("HPN state does not load: ") + e.what_without_backtrace());
+  }
+  impl_ = std::move(fresh);
 }
 
 }  // namespace foresight::predictor

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,9 @@ struct HpnShape {
   int k_rows = 9;    ///< K is k_rows x 5
   int window = 3;    ///< frames in the input (1 = only the current observation)
   int latent = 512;
+  /// Feature maps of the encoder's convolutions: maps, 2 maps, 2 maps (the decoder mirrors them).
+  /// The paper's 32, 64, 64 is maps = 32; a smaller value cuts the chain's cost on a CPU.
+  int maps = 32;
   size_t frame_floats() const { return static_cast<size_t>(channels) * height * width; }
   size_t k_floats() const { return static_cast<size_t>(k_rows) * 5; }
 };
@@ -29,6 +33,12 @@ struct HpnBatch {
   const float* k_in = nullptr;
   const float* vm_out = nullptr;
   const float* k_out = nullptr;
+};
+
+/// Thrown by train_step when the loss or a gradient is NaN or infinite; nothing was applied.
+class HpnNonFiniteLoss : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 /// The HPN's VM output layer. kSigmoid: VM_{t+1} = sigmoid(decoder) (the original HPN).
@@ -102,6 +112,7 @@ class HybridPredictiveNetwork {
 
   /// One Adam step on the VM loss of VM_{t+1} (vehicle-weighted MSE, HpnOptions) plus the MSE of
   /// K_{t+1}; returns the loss before it.
+  /// Throws HpnNonFiniteLoss (no step taken) for a NaN/infinite loss or gradient.
   HpnLoss train_step(const HpnBatch& batch);
   /// The loss without any update (no gradient).
   HpnLoss evaluate(const HpnBatch& batch);
@@ -113,6 +124,28 @@ class HybridPredictiveNetwork {
   /// HPN's). Throws std::invalid_argument if the correction's steps, rows or sizes do not match.
   ChainResult predict_chain(const float* vm_window, const float* k_window, int steps,
                             const KCorrection* correction = nullptr);
+
+  /// Algorithm 1 for `batch` windows at once, one batched HPN call per step (the AVs of a scene):
+  /// vm_windows batch x window x C x H x W, k_windows batch x window x rows x 5 (oldest first);
+  /// corrections nullptr or `batch` pointers (each nullptr: none for that window). out[b] as
+  /// predict_chain would return it for window b; `out` is resized to `batch`, its buffers reused.
+  void predict_chain_batch(const float* vm_windows, const float* k_windows, int batch, int steps,
+                           const KCorrection* const* corrections, std::vector<ChainResult>* out);
+
+  /// One trainable tensor of the network, in registration order, as a view into its (CPU) data:
+  /// what the weight blob of the weights topic carries (learner/nets/hpn_weights.hpp).
+  struct ParameterView {
+    std::string name;
+    std::vector<int64_t> shape;
+    float* data;
+    int64_t numel;
+  };
+  std::vector<ParameterView> parameters();
+  /// The network and its Adam moments as bytes (a torch archive): a learner checkpoint's HPN part.
+  std::string save_state() const;
+  /// Replaces the network and the optimizer from save_state() bytes; throws std::runtime_error on
+  /// bytes that do not load (another shape, truncated) and then changes nothing.
+  void load_state(const std::string& bytes);
 
   /// Weights (torch archive) and PATH.json (shape and options).
   void save(const std::string& path) const;
