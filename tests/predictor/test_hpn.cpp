@@ -325,3 +325,22 @@ TEST(Hpn, VehicleFloorZeroesFaintVehicleCellsOutsideTraining) {
   EXPECT_THROW(HybridPredictiveNetwork(s, 1e-3, 0, HpnOptions{1.0, VmHead::kResidual, 1.0}), std::invalid_argument);
   EXPECT_THROW(HybridPredictiveNetwork(s, 1e-3, 0, HpnOptions{1.0, VmHead::kResidual, -0.1}), std::invalid_argument);
 }
+
+TEST(Hpn, ModelFileOfTheFirstOptionsVersionLoads) {
+  // Files written between the first options and the VM head enum hold "residual": true/false.
+  const HpnShape s = small_shape(2);
+  HybridPredictiveNetwork net(s, 1e-3, 41, HpnOptions{10.0, VmHead::kResidual, 0.0});
+  const std::string path = temp_model_path("residual_bool");
+  net.save(path);
+  {
+    std::ofstream json(path + ".json", std::ios::trunc);
+    json << R"({"format": "foresight-hpn", "version": 2, "channels": 2, "height": 16, "width": 30, "k_rows": 3,)"
+         << R"( "window": 2, "latent": 512, "maps": 32, "vehicle_weight": 10.0, "residual": true})" << "\n";
+  }
+  auto loaded = HybridPredictiveNetwork::load(path);
+  EXPECT_EQ(loaded->options().vm_head, VmHead::kResidual);
+  EXPECT_EQ(loaded->options().vehicle_weight, 10.0);
+  EXPECT_EQ(loaded->options().vehicle_floor, 0.0);
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".json");
+}
