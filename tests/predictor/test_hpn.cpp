@@ -148,7 +148,7 @@ TEST(Hpn, DefaultOptionsAreResidualAndVehicleWeightedLegacyIsOriginal) {
 TEST(Hpn, UntrainedResidualHeadIsTheLastFrame) {
   // D starts at 0: every step of the chain reproduces the window's newest frame (persistence).
   const HpnShape s = small_shape(3);
-  HybridPredictiveNetwork net(s, 1e-3, 11, HpnOptions{5.0, VmHead::kResidual});
+  HybridPredictiveNetwork net(s, 1e-3, 11, HpnOptions{5.0, VmHead::kResidual, 0.0});  // no floor: every cell kept
   const Synthetic d = synthetic(s, 4, 12);
   const size_t ff = s.frame_floats();
   std::vector<float> vm(4 * ff), k(4 * s.k_floats());
@@ -163,7 +163,7 @@ TEST(Hpn, UntrainedResidualHeadIsTheLastFrame) {
     for (size_t i = 0; i < ff; ++i) ASSERT_EQ(r.vm[static_cast<size_t>(m) * ff + i], last[i]);
   }
   // Residual on the vehicle layers only: those are the last frame, the road layer is a sigmoid.
-  HybridPredictiveNetwork veh(s, 1e-3, 11, HpnOptions{5.0, VmHead::kResidualVehicles});
+  HybridPredictiveNetwork veh(s, 1e-3, 11, HpnOptions{5.0, VmHead::kResidualVehicles, 0.0});
   veh.predict(d.vi.data(), d.ki.data(), 4, vm.data(), k.data());
   const size_t per = ff / static_cast<size_t>(s.channels);
   for (size_t b = 0; b < 4; ++b) {
