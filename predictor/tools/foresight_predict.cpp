@@ -138,7 +138,7 @@ struct TrainArgs {
   int epochs = 1, window = 3, batch = 32;
   long long max_samples = 0, seed = 0;
   double lr = 1e-3;
-  int latent = HpnShape{}.latent;
+  int latent = HpnShape{}.latent, maps = HpnShape{}.maps;
   HpnOptions options;  // the defaults for new HPNs
   std::string vm_head = vm_head_name(HpnOptions{}.vm_head);
 };
@@ -162,6 +162,7 @@ int train(const TrainArgs& a) {
   shape.k_rows = train_data.shape.k_rows;
   shape.window = window;
   shape.latent = a.latent;
+  shape.maps = a.maps;
   HpnOptions options = a.options;
   options.vm_head = vm_head_from_name(a.vm_head);
   HybridPredictiveNetwork net(shape, lr, seed, options);
@@ -277,6 +278,7 @@ CommandRun add_train(CLI::App& app) {
   cli::add_integer(*c, "--max-samples", a->max_samples, 0, 1000000000, "train samples per epoch, 0: all");
   cli::add_choice(*c, "--keep", a->keep, {"best", "last"}, "which epoch the model holds");
   cli::add_integer(*c, "--latent", a->latent, 1, 1000000, "latent width");
+  cli::add_integer(*c, "--maps", a->maps, 1, 4096, "feature maps of the first conv layer (then 2x; the paper: 32)");
   cli::add_number(*c, "--vehicle-weight", a->options.vehicle_weight, 1e-6, 1e6,
                   "VM loss weight of vehicle pixels (layers >= 1, nonzero in the target or last frame)");
   cli::add_number(*c, "--vehicle-floor", a->options.vehicle_floor, 0, 0.999,
