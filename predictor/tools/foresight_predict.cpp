@@ -138,9 +138,9 @@ struct TrainArgs {
   int epochs = 1, window = 3, batch = 32;
   long long max_samples = 0, seed = 0;
   double lr = 1e-3;
-  int latent = HpnShape{}.latent;
+  int latent = HpnShape{}.latent, maps = HpnShape{}.maps;
   HpnOptions options;  // the defaults for new HPNs
-  std::string residual = HpnOptions{}.residual ? "on" : "off";
+  std::string vm_head = vm_head_name(HpnOptions{}.vm_head);
 };
 
 int train(const TrainArgs& a) {
@@ -162,11 +162,12 @@ int train(const TrainArgs& a) {
   shape.k_rows = train_data.shape.k_rows;
   shape.window = window;
   shape.latent = a.latent;
+  shape.maps = a.maps;
   HpnOptions options = a.options;
-  options.residual = a.residual == "on";
+  options.vm_head = vm_head_from_name(a.vm_head);
   HybridPredictiveNetwork net(shape, lr, seed, options);
   std::cout << "HPN: window " << window << ", latent " << shape.latent << ", vehicle weight " << options.vehicle_weight
-            << ", residual " << a.residual << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
+            << ", VM head " << a.vm_head << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
             << "; " << train_refs.size() << " train / " << val_refs.size() << " validation samples\n";
   SampleSet buf;
   {
@@ -263,9 +264,10 @@ CommandRun add_train(CLI::App& app) {
       "the VM loss (MSE with vehicle pixels weighted by --vehicle-weight) + MSE(K), printing train and\n"
       "validation loss per epoch; writes MODEL (torch archive), MODEL.json (shape and options) and\n"
       "MODEL.losses.csv (losses per epoch). MODEL holds the epoch of lowest validation loss (--keep best;\n"
-      "the last epoch without validation samples) or the last epoch (--keep last). --residual on: the VM\n"
-      "head predicts the change from the last input frame. --vehicle-weight 1 --residual off is the\n"
-      "original HPN (plain MSE, sigmoid head).");
+      "the last epoch without validation samples) or the last epoch (--keep last). --vm-head residual: the\n"
+      "VM head predicts the change from the last input frame (residual-vehicles: on the vehicle layers,\n"
+      "sigmoid on the road layer); --vehicle-floor: outside training, vehicle cells below it are 0.\n"
+      "--vehicle-weight 1 --vm-head sigmoid --vehicle-floor 0 is the original HPN.");
   add_data_option(*c, a->data, false);
   cli::add_integer_opt(*c, "--epochs", a->epochs, 1, 1000000, "epochs")->required();
   c->add_option("--out", a->out, "model file")->required()->type_name("MODEL");
@@ -276,9 +278,13 @@ CommandRun add_train(CLI::App& app) {
   cli::add_integer(*c, "--max-samples", a->max_samples, 0, 1000000000, "train samples per epoch, 0: all");
   cli::add_choice(*c, "--keep", a->keep, {"best", "last"}, "which epoch the model holds");
   cli::add_integer(*c, "--latent", a->latent, 1, 1000000, "latent width");
+  cli::add_integer(*c, "--maps", a->maps, 1, 4096, "feature maps of the first conv layer (then 2x; the paper: 32)");
   cli::add_number(*c, "--vehicle-weight", a->options.vehicle_weight, 1e-6, 1e6,
                   "VM loss weight of vehicle pixels (layers >= 1, nonzero in the target or last frame)");
-  cli::add_choice(*c, "--residual", a->residual, {"on", "off"}, "VM head: last frame + change (on) or sigmoid (off)");
+  cli::add_number(*c, "--vehicle-floor", a->options.vehicle_floor, 0, 0.999,
+                  "vehicle-layer cells predicted below this are 0 outside training (0: off)");
+  cli::add_choice(*c, "--vm-head", a->vm_head, {"sigmoid", "residual", "residual-vehicles"},
+                  "VM output: sigmoid, last frame + change, or the change on the vehicle layers only");
   return [a] { return train(*a); };
 }
 
