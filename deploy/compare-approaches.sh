@@ -5,7 +5,9 @@
 # runs deploy/run-fleet.sh on it (runs/approaches/NAME/), and then prints one table of the
 # trained agents, with and without their prioritizer, beside always-IDLE.
 # Usage: bash deploy/compare-approaches.sh [--duration S] [--episodes E] [--base CONFIG] [NAME ...]
-# Default: 240 s each, 50 episodes, deploy/config/local.json, conv3d-dqn safe-dqn vfn.
+# Default: 240 s each, 50 episodes, deploy/config/local.json, conv3d-dqn safe-dqn vfn. Names:
+# conv2d-dqn conv3d-a2c conv3d-dqn safe-dqn vfn vfn-norebalance. For conv3d-a2c the table also gives
+# the learner's A2C counters (samples used, stale dropped).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DURATION=240 EPISODES=50 BASE=deploy/config/local.json BIN=build
@@ -22,7 +24,7 @@ while [ $# -gt 0 ]; do
 done
 [ ${#names[@]} -gt 0 ] || names=(conv3d-dqn safe-dqn vfn)
 for n in "${names[@]}"; do
-  case $n in conv3d-dqn|safe-dqn|vfn|vfn-norebalance) ;; *) echo "compare-approaches: unknown approach '$n'" >&2; exit 2 ;; esac
+  case $n in conv2d-dqn|conv3d-a2c|conv3d-dqn|safe-dqn|vfn|vfn-norebalance) ;; *) echo "compare-approaches: unknown approach '$n'" >&2; exit 2 ;; esac
 done
 mkdir -p runs/approaches
 for n in "${names[@]}"; do
@@ -46,6 +48,7 @@ done
 python3 - "${names[@]}" <<'PY'
 import json, sys
 print("\napproach            policy                 safety  C (%)  AV C (%)  DT (m)  masked/ep   updates")
+a2c = []
 for n in sys.argv[1:]:
     d = "runs/approaches/%s" % n
     for f in ["eval_checkpoint", "eval_checkpoint_safety_off", "eval_untrained", "eval_idle_safety_off", "eval_idle_safety_on"]:
@@ -57,4 +60,14 @@ for n in sys.argv[1:]:
         upd = j.get("checkpoint", {}).get("updates", "") if f.startswith("eval_checkpoint") else ""
         print("%-19s %-22s %-6s %6.1f %8.1f %7.1f %10.2f %9s" % (n, f[5:], "on" if r["safety"] else "off", r["crash_percent"],
               r["av_crash_percent"], r["dt_mean"], r["masked_per_episode"], upd))
+    try:
+        st = json.load(open("%s/learner_stats.json" % d))
+    except OSError:
+        continue
+    if "a2c_used" in st:
+        a2c.append("%s: A2C samples used %d (%d updates), stale dropped %d, incomplete %d, overflow %d, received %d steps"
+                   % (n, st["a2c_used"], st["updates"], st["a2c_stale_dropped"], st["a2c_incomplete_dropped"],
+                      st["a2c_overflow_dropped"], st["steps"]))
+for line in a2c:
+    print(line)
 PY

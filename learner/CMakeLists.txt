@@ -1,7 +1,7 @@
 # Networks and learner core (libtorch): see learner/README.md.
 #   foresight_nets  — nets/: what actors and the learner share (foresight::nets): the VFN, QPolicy,
 #                     the weight blob format, the checkpoint reader (no replay, no optimizer).
-#   foresight_learn — replay, double DQN trainer, checkpoints, config readers.
+#   foresight_learn — replay, double DQN trainer, on-policy buffer and A2C trainer, checkpoints.
 # libtorch is a PRIVATE dependency of both: no public header includes a torch header, and its
 # headers are SYSTEM includes (they do not build warning-free under our flags).
 find_package(Torch REQUIRED)
@@ -12,6 +12,9 @@ add_subdirectory(fleet)
 add_library(foresight_learn
   src/replay_buffer.cpp
   src/dqn_trainer.cpp
+  src/trainer.cpp
+  src/on_policy_buffer.cpp
+  src/a2c_trainer.cpp
   src/schedule.cpp
 )
 target_include_directories(foresight_learn PUBLIC include PRIVATE src nets/src)

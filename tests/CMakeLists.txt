@@ -55,7 +55,7 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
-# Each approach preset (conv3d-dqn, safe-dqn, vfn) trains for seconds and is evaluated
+# Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn) trains for seconds and is evaluated
 add_test(NAME fleet_approaches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_approaches.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_approaches PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)

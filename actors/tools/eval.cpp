@@ -108,7 +108,7 @@ int run(const Args& a) {
             }
             order = safety::exploration_order(no_q.data(), 1.0, rng);
           } else if (policy != "idle") {
-            en.copy_vm_stack(k, stack.data());
+            en.copy_vm_stack(k, stack.data(), shape.frames);
             q.q_values(stack.data(), 1, q_values.data());
             order = safety::exploration_order(q_values.data(), 0.0, rng);
           }

@@ -9,7 +9,7 @@
 
 namespace foresight::learner_app {
 
-Checkpointer::Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
+Checkpointer::Checkpointer(learner::Trainer& trainer, std::string dir, double every_s, std::string scenario,
                            uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run)
     : trainer_(trainer), dir_(std::move(dir)), run_(std::move(run)), every_s_(every_s), scenario_(std::move(scenario)),
       config_hash_(config_hash), announcements_(announcements) {}

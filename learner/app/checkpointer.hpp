@@ -1,9 +1,9 @@
 // The learner's checkpoints: periodic and final, with the run's progress (version, phase,
 // transitions, recent crash rate and DT, config hash) in the record, announced on the checkpoints
-// topic. The files themselves are DqnTrainer::save_checkpoint's (atomic, nets/checkpoint.hpp).
+// topic. The files themselves are the trainer's save_checkpoint (atomic, nets/checkpoint.hpp).
 #pragma once
 
-#include "foresight/learner/dqn_trainer.hpp"
+#include "foresight/learner/trainer.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -28,7 +28,7 @@ class Checkpointer {
  public:
   /// `run` is written into every record as it is (the approach and its safety section: what
   /// foresight-eval needs to run the checkpoint as it was trained).
-  Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
+  Checkpointer(learner::Trainer& trainer, std::string dir, double every_s, std::string scenario,
                uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run = {});
   /// Resumes the trainer from the newest valid checkpoint; its progress goes to `progress`.
   bool resume(RunProgress* progress);
@@ -38,7 +38,7 @@ class Checkpointer {
   void save(const char* why, const RunProgress& p);
 
  private:
-  learner::DqnTrainer& trainer_;
+  learner::Trainer& trainer_;
   std::string dir_;
   nlohmann::json run_;
   double every_s_;

@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
     t.transitions_at_start = progress.transitions;
     while (!stop_requested() && monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates)) {
       take_queued();
-      if (t.train_once()) {
+      if (t.train_once(progress.version)) {
         const learner::ScheduleStep step = schedule.after_update(t.trainer.updates());
         if (step.publish_online) {
           const std::vector<uint8_t> w = t.trainer.online_weights();

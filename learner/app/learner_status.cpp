@@ -100,10 +100,12 @@ int write_learner_stats(const std::string& path, nlohmann::json stats, const Tra
   stats["replay_crash_transitions"] = rs.crash_transitions;
   stats["replay_sampled"] = rs.sampled;
   stats["replay_crash_sampled"] = rs.crash_sampled;
+  stats.update(t.algorithm_stats());
   log::info("learner: ", t.trainer.updates(), " updates, version ", p.version, ", received ",
             stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>(), "; replay ",
             rs.transitions, " (", rs.crash_transitions, " crash-related), drawn ", rs.sampled, " (", rs.crash_sampled,
             " crash-related)");
+  if (!t.algorithm_summary().empty()) log::info("learner: ", t.algorithm_summary());
   if (path.empty()) return 0;
   const std::string text = stats.dump(2) + "\n";
   write_file_atomic(path, text.data(), text.size());

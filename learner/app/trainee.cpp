@@ -14,7 +14,7 @@ std::string device_of(const fleet::FleetConfig& c) {
 
 learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
   learner::ReplayConfig r;
-  r.capacity = c.learner.replay_capacity;
+  r.capacity = c.learner.algorithm == "a2c" ? 1 : c.learner.replay_capacity;  // A2C does not replay
   r.frame_value_max = c.env.observation.frame_value_max();
   r.crash_share = c.learner.rebalance.crash_share;
   r.crash_steps_before = c.learner.rebalance.crash_steps_before;
@@ -25,7 +25,10 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
 
 Trainee::Trainee(const fleet::FleetConfig& c)
     : shape(fleet::network_shape(c)),
-      trainer(shape, c.learner.dqn, device_of(c), 12345),
+      dqn_(c.learner.algorithm == "a2c" ? nullptr
+                                        : std::make_unique<learner::DqnTrainer>(shape, c.learner.dqn, device_of(c), 12345)),
+      a2c_(c.learner.algorithm == "a2c" ? std::make_unique<OnPolicyTrainee>(c, shape, device_of(c)) : nullptr),
+      trainer(dqn_ ? static_cast<learner::Trainer&>(*dqn_) : a2c_->trainer),
       replay(shape, replay_of(c)),
       prefill_(c.learner.prefill),
       batch_size_(c.learner.dqn.batch_size),
@@ -33,17 +36,23 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       device_(device_of(c)) {}
 
 void Trainee::push(const msg::AgentStep& s) {
+  if (a2c_) {
+    a2c_->push(s);
+    ++received;
+    return;
+  }
   replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
                       s.done(), s.unsafe(), s.crashed());
   ++received;
 }
 
-bool Trainee::train_once() {
+bool Trainee::train_once(int64_t policy_version) {
+  if (a2c_) return a2c_->train_once(policy_version, &loss);
   const bool ready = replay.sampleable() >= static_cast<size_t>(prefill_) &&
                      static_cast<double>(sampled) < max_replay_ratio_ * static_cast<double>(received);
   if (!ready || !replay.sample(batch_size_, rng_, &batch_)) return false;
   try {
-    loss = trainer.update(batch_);
+    loss = dqn_->update(batch_);
   } catch (const learner::NonFiniteLossError& e) {
     log::warn("learner: skipped an update: ", e.what());
   }
@@ -55,7 +64,15 @@ FrameSpec Trainee::frame_spec() const {
   return FrameSpec{shape.channels, shape.height, shape.width, replay.codec().value_max(), shape.actions};
 }
 
+nlohmann::json Trainee::algorithm_stats() const { return a2c_ ? a2c_->stats() : nlohmann::json::object(); }
+std::string Trainee::algorithm_summary() const { return a2c_ ? a2c_->summary() : std::string(); }
+
 void Trainee::log_start(const fleet::FleetConfig& c) const {
+  log::info("learner: ", nets::network_name(shape), " network (", c.learner.algorithm, "), ",
+            nets::describe(nets::plan_vfn(shape)));
+  if (a2c_)
+    log::info("learner: A2C, n-step ", c.learner.a2c.n_steps, ", batch ", c.learner.a2c.batch_size,
+              " fresh samples per update, data at most ", c.learner.a2c.max_policy_lag, " policy version(s) old");
   log::info("learner: shape ", shape.channels, "x", shape.frames, "x", shape.height, "x", shape.width, ", replay ",
             c.learner.replay_capacity, ", device ", device_, ", ", c.env.scenario.n_avs, " AV slot(s), crash share ",
             c.learner.rebalance.crash_share, " (", c.learner.rebalance.crash_steps_before, " steps before a crash)");

@@ -4,13 +4,12 @@
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/weights.hpp"
+#include "optimizer_state.hpp"
 #include "vfn.hpp"
 
 #include <torch/nn/functional/loss.h>
 #include <torch/nn/utils/clip_grad.h>
 #include <torch/optim/adam.h>
-#include <torch/serialize/input-archive.h>
-#include <torch/serialize/output-archive.h>
 #include <torch/utils.h>
 
 #if defined(__GLIBC__)
@@ -21,16 +20,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
-#include <filesystem>
 #include <limits>
 #include <mutex>
 #include <sstream>
 
 namespace foresight::learner {
 namespace {
-
-namespace fs = std::filesystem;
 
 /// An update allocates and frees tens of MB of activations and gradients. glibc returns such
 /// blocks to the OS on free (mmap threshold, heap trimming), so every update page-faults them
@@ -54,6 +49,8 @@ struct DqnTrainer::Impl {
       : shape(s), config(c), device(nets::parse_device(dev)) {
     if (c.target_update < 1 || c.batch_size < 1 || !(c.learning_rate > 0.0) || c.gamma < 0.0 || c.gamma > 1.0)
       throw std::invalid_argument("DqnTrainer: invalid config");
+    if (s.head != nets::Head::kQ)
+      throw std::invalid_argument("DqnTrainer: needs a Q network, got " + nets::network_name(s));
     keep_freed_memory_in_heap();
     torch::manual_seed(seed);
     online = nets::make_vfn(shape, &parameters);
@@ -134,23 +131,8 @@ double DqnTrainer::update(const Batch& batch) {
                                  ? torch::huber_loss(q, y, at::Reduction::Mean, m.config.huber_delta)
                                  : torch::mse_loss(q, y);
   const double loss_value = loss.item<double>();
-  if (!std::isfinite(loss_value)) {
-    ++m.skipped;
-    throw NonFiniteLossError("DqnTrainer::update: non-finite loss " + std::to_string(loss_value) +
-                             " (update " + std::to_string(m.updates) + " not applied)");
-  }
-  m.adam->zero_grad();
-  loss.backward();
-  const double max_norm = m.config.grad_clip_norm > 0.0 ? m.config.grad_clip_norm
-                                                         : std::numeric_limits<double>::infinity();
-  const double grad_norm = torch::nn::utils::clip_grad_norm_(m.online->parameters(), max_norm);
-  if (!std::isfinite(grad_norm)) {
-    m.adam->zero_grad();
-    ++m.skipped;
-    throw NonFiniteLossError("DqnTrainer::update: non-finite gradient norm (update " + std::to_string(m.updates) +
-                             " not applied)");
-  }
-  m.adam->step();
+  const double grad_norm = guarded_step(loss, loss_value, *m.adam, m.online->parameters(), m.config.grad_clip_norm,
+                                        "DqnTrainer", m.updates, &m.skipped);
   ++m.updates;
   if (m.updates % m.config.target_update == 0) {
     nets::copy_weights(m.online, m.target);  // hard copy w- = w+
@@ -197,85 +179,43 @@ std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::
   nets::CheckpointContents contents;
   contents.online = online_weights();
   contents.target = target_weights();
-  {
-    torch::serialize::OutputArchive archive;
-    m.adam->save(archive);
-    std::ostringstream os;
-    archive.save_to(os);
-    contents.optimizer = os.str();
-  }
-  const nlohmann::json meta = {
-      {"format", nets::kCheckpointFormat},
-      {"model", "vfn"},
-      {"version", m.updates},
-      {"updates", m.updates},
-      {"target_version", m.target_version},
-      {"skipped_updates", m.skipped},
-      {"shape", nets::shape_json(m.shape)},
-      {"config", to_json(m.config)},
-      {"config_hash", nets::hex64(config_hash(m.config, m.shape))},
-      {"created_unix", static_cast<int64_t>(std::time(nullptr))},
-      {"metrics", metadata},
-  };
-  const std::string meta_path = nets::write_checkpoint(dir, m.updates, contents, meta);
-
-  // Retention: keep the keep_checkpoints newest of those up to this one (the one just written
-  // counts) and drop the older ones, metadata first, so a half-deleted one is simply invisible.
-  // Checkpoints numbered above this one (another run's, or corrupt leftovers) are not this run's
-  // to delete; counting them would delete the checkpoint just written (issue 12, item 2).
-  std::error_code ec;
-  size_t kept = 0;
-  for (const auto& [updates, path] : nets::list_checkpoints(dir)) {
-    if (updates > m.updates) continue;
-    if (++kept <= static_cast<size_t>(m.config.keep_checkpoints)) continue;
-    fs::remove(path, ec);
-    fs::path data = path;
-    data.replace_extension(".ckpt");
-    fs::remove(data, ec);
-  }
-  return meta_path;
+  contents.optimizer = save_optimizer_state(*m.adam);
+  TrainerRecord record;
+  record.model = "vfn";
+  record.updates = m.updates;
+  record.target_version = m.target_version;
+  record.skipped_updates = m.skipped;
+  record.shape = m.shape;
+  record.config = to_json(m.config);
+  record.config_hash = config_hash(m.config, m.shape);
+  record.keep_checkpoints = m.config.keep_checkpoints;
+  return write_trainer_checkpoint(dir, record, contents, metadata);
 }
 
 bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) {
   Impl& m = *impl_;
-  for (const auto& [updates, meta_path] : nets::list_checkpoints(dir)) {
-    try {
-      const nets::Checkpoint ck = nets::read_checkpoint(meta_path, m.shape);
-      const nlohmann::json& meta = ck.meta;
-      const nets::CheckpointContents& c = ck.contents;
-      const nets::StagedWeights online = nets::stage_weights(m.online, c.online);
-      const nets::StagedWeights target = nets::stage_weights(m.target, c.target);
-      // A fresh optimizer over the same parameter tensors takes the saved moments; it replaces
-      // the current one only once the whole checkpoint has loaded.
-      std::unique_ptr<torch::optim::Adam> adam = m.make_optimizer();
-      {
-        torch::serialize::InputArchive archive;
-        std::istringstream is(c.optimizer);
-        archive.load_from(is, m.device);
-        adam->load(archive);
-      }
-      nets::apply_weights(m.online, online);
-      nets::apply_weights(m.target, target);
-      m.adam = std::move(adam);
-      // read_checkpoint has checked these values (nothing of a bad record is applied)
-      m.updates = meta.at("updates").get<int64_t>();
-      m.target_version = meta.at("target_version").get<int64_t>();
-      m.skipped = meta.value("skipped_updates", int64_t{0});
-      const std::string hash = nets::hex64(config_hash(m.config, m.shape));
-      if (meta.value("config_hash", std::string()) != hash)
-        log::warn("checkpoint ", meta_path, " was written with another DQN config (hash ",
-                  meta.value("config_hash", std::string("?")), ", now ", hash, "); resuming with the current one");
-      if (metadata != nullptr) *metadata = meta;
-      log::info("resumed VFN trainer from ", meta_path, " at update ", m.updates);
-      return true;
-    } catch (const nets::CheckpointShapeMismatch&) {
-      throw;
-    } catch (const std::exception& e) {
-      log::error("checkpoint ", meta_path, " (update ", updates, ") is unusable: ", e.what(),
-                 "; trying the previous one");
-    }
-  }
-  return false;
+  return resume_newest_checkpoint(dir, m.shape, [&](const nets::Checkpoint& ck) {
+    const nlohmann::json& meta = ck.meta;
+    const nets::CheckpointContents& c = ck.contents;
+    const nets::StagedWeights online = nets::stage_weights(m.online, c.online);
+    const nets::StagedWeights target = nets::stage_weights(m.target, c.target);
+    // A fresh optimizer over the same parameter tensors takes the saved moments; it replaces
+    // the current one only once the whole checkpoint has loaded.
+    std::unique_ptr<torch::optim::Adam> adam = m.make_optimizer();
+    load_optimizer_state(*adam, c.optimizer, m.device);
+    nets::apply_weights(m.online, online);
+    nets::apply_weights(m.target, target);
+    m.adam = std::move(adam);
+    // read_checkpoint has checked these values (nothing of a bad record is applied)
+    m.updates = meta.at("updates").get<int64_t>();
+    m.target_version = meta.at("target_version").get<int64_t>();
+    m.skipped = meta.value("skipped_updates", int64_t{0});
+    const std::string hash = nets::hex64(config_hash(m.config, m.shape));
+    if (meta.value("config_hash", std::string()) != hash)
+      log::warn("checkpoint ", ck.json_path, " was written with another DQN config (hash ",
+                meta.value("config_hash", std::string("?")), ", now ", hash, "); resuming with the current one");
+    log::info("resumed VFN trainer from ", ck.json_path, " at update ", m.updates);
+  }, metadata);
 }
 
 }  // namespace foresight::learner

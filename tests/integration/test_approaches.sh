@@ -4,7 +4,10 @@
 # Checks: the learner trained, the checkpoint records the approach and its safety section, the
 # evaluator reads the approach from the checkpoint and runs it with the prioritizer it was trained
 # with, the prioritizer masked actions in training (safe approaches) and none without it, and
-# `--safety on|off` overrides it. Usage: test_approaches.sh BUILD_DIR BASE_CONFIG.json
+# `--safety on|off` overrides it. The baselines without a prioritizer: conv2d-dqn trains the 2D CNN
+# on the current frame (a one-frame checkpoint), conv3d-a2c the on-policy actor-critic (each
+# fresh sample used once, stale data dropped and counted).
+# Usage: test_approaches.sh BUILD_DIR BASE_CONFIG.json
 set -uo pipefail
 BUILD=$1
 BASE=$2
@@ -15,18 +18,24 @@ EVAL=$BUILD/actors/foresight-eval
 source "$(dirname "$0")/fleet_lib.sh"
 cd "$work"
 
-for approach in conv3d-dqn safe-dqn vfn; do
+for approach in conv2d-dqn conv3d-a2c conv3d-dqn safe-dqn vfn; do
   echo "== $approach"
   python3 -c '
 import json, sys
 c = json.load(open(sys.argv[1]))
 c["approach"] = sys.argv[2]
 c["learner"]["checkpoint_dir"] = sys.argv[2] + "/checkpoints"
+if sys.argv[2] == "conv3d-a2c":
+    # the preset publishes after every update, each one a phase; small batches for a short run
+    for k in ("publish_every", "phase_updates"):
+        c["learner"].pop(k, None)
+    c["learner"]["a2c"] = {"batch_size": 16}
 json.dump(c, open(sys.argv[2] + ".json", "w"))
 ' "$BASE" "$approach"
   "$LEARNER" --config "$approach.json" --duration 60 --stats "$approach-learner.json" > "$approach-learner.log" 2>&1 &
   lpid=$!; pids+=("$lpid")
-  "$ACTOR" --config "$approach.json" --actor-id 1 --duration 12 --stats "$approach-actor.json" > "$approach-actor.log" 2>&1 &
+  secs=12; case $approach in conv2d-dqn|conv3d-a2c) secs=8 ;; esac  # the suite's time: the baselines train less
+  "$ACTOR" --config "$approach.json" --actor-id 1 --duration "$secs" --stats "$approach-actor.json" > "$approach-actor.log" 2>&1 &
   apid=$!; pids+=("$apid")
   wait "$apid"; arc=$?
   kill -INT "$lpid"; wait "$lpid"; lrc=$?
@@ -43,7 +52,21 @@ json.dump(c, open(sys.argv[2] + ".json", "w"))
   for key in av_crash_percent hv_only_crash_percent dt_all masked_per_episode; do
     check "$approach: eval row has $key" test "$(json "$approach-eval.json" "'$key' in d['rows'][0]")" = True
   done
-  if [ "$approach" = conv3d-dqn ]; then
+  if [ "$approach" = conv2d-dqn ]; then
+    check "$approach: no prioritizer in training (masked $masked) or evaluation" \
+      test "$masked" = 0 -a "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = False
+    check "$approach: a conv2d network over one frame in the checkpoint" \
+      test "$(json "$meta" 'd["shape"]["network"], d["shape"]["frames"], d["config"]["double_dqn"]')" = "('conv2d-q', 1, False)"
+  elif [ "$approach" = conv3d-a2c ]; then
+    check "$approach: no prioritizer in training (masked $masked) or evaluation" \
+      test "$masked" = 0 -a "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = False
+    check "$approach: an actor-critic checkpoint of the A2C trainer" \
+      test "$(json "$meta" 'd["model"], d["shape"]["network"], d["shape"]["frames"]')" = "('a2c', 'conv3d-actor-critic', 3)"
+    used=$(json "$approach-learner.json" 'd["a2c_used"]')
+    check "$approach: each fresh sample trained on once ($used used = 16 x $updates updates)" test "$used" = $((16 * updates))
+    check "$approach: stale data is counted" test "$(json "$approach-learner.json" '"a2c_stale_dropped" in d')" = True
+    check "$approach: the exit line has the A2C counters" grep -q "a2c: .* samples used $used, stale dropped" "$approach-learner.log"
+  elif [ "$approach" = conv3d-dqn ]; then
     check "$approach: no prioritizer in training (masked $masked) or evaluation" \
       test "$masked" = 0 -a "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = False
     check "$approach: double_dqn off in the checkpoint" test "$(json "$meta" 'd["config"]["double_dqn"]')" = False

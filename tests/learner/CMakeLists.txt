@@ -8,8 +8,9 @@ if(FORESIGHT_BUILD_TESTS)
     test_replay_buffer.cpp
     test_dqn_trainer.cpp
     test_checkpoint.cpp
-    test_schedule.cpp)
-  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/nets/src)
+    test_schedule.cpp
+    test_a2c.cpp)
+  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/nets/src ${CMAKE_SOURCE_DIR}/learner/src)
   target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(foresight_learner_tests PRIVATE foresight_learn foresight_nets ${TORCH_LIBRARIES}
                                                         GTest::gtest GTest::gtest_main)

@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <limits>
 #include <map>
 #include <vector>
@@ -203,6 +205,59 @@ TEST(FleetConfig, defaultsAndTheRunDirectory) {
             std::string::npos);
   EXPECT_NE(error_of({{"learner", {{"rebalance", {{"crash_steps_before", 101}}}}}}).find("crash_steps_before"),
             std::string::npos);
+}
+
+TEST(FleetConfig, theBaselinePresetsPickTheirNetworkAndAlgorithm) {
+  const auto c2 = read({{"approach", "conv2d-dqn"}});
+  EXPECT_EQ(c2.learner.network, "conv2d");
+  EXPECT_EQ(c2.learner.algorithm, "dqn");
+  EXPECT_FALSE(c2.learner.dqn.double_dqn);
+  EXPECT_EQ(c2.learner.rebalance.crash_share, 0.0);
+  EXPECT_FALSE(c2.safety.enabled);
+  const nets::NetworkShape s2 = fleet::network_shape(c2);
+  EXPECT_EQ(s2.frames, 1);  // the current frame only
+  EXPECT_EQ(s2.trunk, nets::Trunk::kConv2d);
+  EXPECT_EQ(s2.head, nets::Head::kQ);
+  const auto a2c = read({{"approach", "conv3d-a2c"}});
+  EXPECT_EQ(a2c.learner.network, "conv3d");
+  EXPECT_EQ(a2c.learner.algorithm, "a2c");
+  EXPECT_FALSE(a2c.safety.enabled);
+  EXPECT_EQ(a2c.learner.publish_every, 1);
+  EXPECT_EQ(a2c.learner.phase_updates, 1);
+  const nets::NetworkShape sa = fleet::network_shape(a2c);
+  EXPECT_EQ(sa.frames, fleet::network_shape(read({{"approach", "conv3d-dqn"}})).frames);
+  EXPECT_EQ(sa.head, nets::Head::kActorCritic);
+  EXPECT_EQ(a2c.learner.a2c.n_steps, 5);
+  EXPECT_EQ(a2c.learner.a2c.max_policy_lag, 2);
+  // the keys, validated; a file's value wins over the preset's
+  const auto mine = read({{"approach", "conv3d-a2c"},
+                          {"learner", {{"network", "conv2d"}, {"a2c", {{"n_steps", 3}, {"entropy_coef", 0.05}}}}}});
+  EXPECT_EQ(fleet::network_shape(mine).trunk, nets::Trunk::kConv2d);
+  EXPECT_EQ(mine.learner.a2c.n_steps, 3);
+  EXPECT_EQ(mine.learner.a2c.entropy_coef, 0.05);
+  EXPECT_NE(error_of({{"learner", {{"network", "conv4d"}}}}).find("learner.network"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"algorithm", "ppo"}}}}).find("learner.algorithm"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"a2c", {{"n_step", 3}}}}}}).find("learner.a2c.n_step"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"a2c", {{"max_policy_lag", -1}}}}}}).find("max_policy_lag"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"a2c", {{"batch_size", 64}, {"buffer_capacity", 10}}}}}}).find("buffer_capacity"),
+            std::string::npos);
+}
+
+TEST(PolicyRunner, anActorCriticSamplesItsActionsFromTheSoftmaxOfItsLogits) {
+  // logits ln(1, 2, 3, 4, 10): pi = (1, 2, 3, 4, 10) / 20; epsilon has no part in it
+  const float logits[5] = {0.0f, std::log(2.0f), std::log(3.0f), std::log(4.0f), std::log(10.0f)};
+  RandomStream rng(17, 3);
+  std::array<int, 5> first{};
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const auto order = safety::sampled_order(logits, rng);
+    ++first[static_cast<size_t>(order[0])];
+    std::array<int, 5> seen{};
+    for (auto a : order) ++seen[static_cast<size_t>(a)];
+    for (int c : seen) ASSERT_EQ(c, 1);  // a permutation: every action proposed once
+  }
+  const double want[5] = {0.05, 0.10, 0.15, 0.20, 0.50};
+  for (int a = 0; a < 5; ++a) EXPECT_NEAR(first[static_cast<size_t>(a)] / static_cast<double>(n), want[a], 0.012) << a;
 }
 
 TEST(FleetConfig, aTypoInAnySectionNamesTheFileTheKeyAndWhatIsKnown) {

@@ -61,14 +61,20 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
   const size_t stack = static_cast<size_t>(shape_.stack_floats());
   stacks_.resize(stack * slots.size());
   q_.resize(static_cast<size_t>(shape_.actions) * slots.size());
-  for (size_t j = 0; j < slots.size(); ++j) env.copy_vm_stack(slots[j], stacks_.data() + j * stack);
+  for (size_t j = 0; j < slots.size(); ++j) env.copy_vm_stack(slots[j], stacks_.data() + j * stack, shape_.frames);
   if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
+  // An actor-critic's policy is stochastic (A2C, on-policy): its actions are drawn from
+  // softmax(logits), epsilon is not used; without weights yet the logits are 0 (uniform).
+  const bool sampled = shape_.head == nets::Head::kActorCritic;
+  if (sampled && version < 0) std::fill(q_.begin(), q_.end(), 0.0f);
   if (prioritizer != nullptr) {
     if (version < 0) std::fill(q_.begin(), q_.end(), 0.0f);  // no weights yet: every proposal is random
     for (size_t j = 0; j < slots.size(); ++j) {
       const int k = slots[j];
       if (env.agent(k).done) continue;  // the environment ignores its action
-      const auto order = safety::exploration_order(q_.data() + j * shape_.actions, version < 0 ? 1.0 : epsilon, rng);
+      const float* scores = q_.data() + j * shape_.actions;
+      const auto order = sampled ? safety::sampled_order(scores, rng)
+                                 : safety::exploration_order(scores, version < 0 ? 1.0 : epsilon, rng);
       prioritizer->choose(env, k, order, &(*choices)[k]);
       (*actions)[k] = (*choices)[k].action;
     }
@@ -76,7 +82,9 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
   }
   for (size_t j = 0; j < slots.size(); ++j) {
     int a;
-    if (version < 0 || rng.uniform() < epsilon) {
+    if (sampled) {
+      a = static_cast<int>(safety::sampled_order(q_.data() + j * shape_.actions, rng)[0]);
+    } else if (version < 0 || rng.uniform() < epsilon) {
       a = rng.integer(sim::kActionCount);
     } else {
       const float* qs = q_.data() + j * shape_.actions;

@@ -3,7 +3,9 @@
 // arrived); each acts epsilon-greedily, uniformly at random until it has weights at all. With a
 // safety prioritizer (paper Algorithm 3, training mode) the epsilon-greedy policy proposes the
 // actions in turn (safety::exploration_order) and the first safe one is taken; the masked ones
-// are returned for the replay (Algorithm 4: stored with r_unsafe and no next state).
+// are returned for the replay (Algorithm 4: stored with r_unsafe and no next state). An
+// actor-critic network (A2C) acts on-policy instead: actions drawn from softmax(logits), epsilon
+// unused; with a prioritizer, its proposals in the order sampled (safety::sampled_order).
 #pragma once
 
 #include "weights_inbox.hpp"

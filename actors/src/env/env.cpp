@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 namespace foresight::env {
 using sim::MetaAction;
@@ -132,9 +134,14 @@ const float* MultiAgentEnv::k_frame(int k, int age) const {
   return k_[k].data() + static_cast<size_t>(config_.observation.k_rows()) * ObservationConfig::kColumns * slot;
 }
 
-void MultiAgentEnv::copy_vm_stack(int k, float* out) const {
+void MultiAgentEnv::copy_vm_stack(int k, float* out) const { copy_vm_stack(k, out, history_); }
+
+void MultiAgentEnv::copy_vm_stack(int k, float* out, int frames) const {
+  if (frames < 1 || frames > history_)
+    throw std::invalid_argument("copy_vm_stack: " + std::to_string(frames) + " frames of a history of " +
+                                std::to_string(history_));
   const size_t frame = config_.observation.frame_floats();
-  for (int age = history_ - 1; age >= 0; --age) {
+  for (int age = frames - 1; age >= 0; --age) {
     std::memcpy(out, vm_frame(k, age), frame * sizeof(float));
     out += frame;
   }

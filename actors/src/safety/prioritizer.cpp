@@ -246,4 +246,38 @@ std::array<sim::MetaAction, sim::kActionCount> exploration_order(const float* q,
   return order;
 }
 
+std::array<sim::MetaAction, sim::kActionCount> sampled_order(const float* logits, RandomStream& rng) {
+  double top = logits[0];
+  for (int a = 1; a < sim::kActionCount; ++a) top = std::max(top, static_cast<double>(logits[a]));
+  std::array<double, sim::kActionCount> w{};
+  for (int a = 0; a < sim::kActionCount; ++a) w[static_cast<size_t>(a)] = std::exp(logits[a] - top);  // stable softmax
+  std::array<sim::MetaAction, sim::kActionCount> order{};
+  for (int pos = 0; pos < sim::kActionCount; ++pos) {
+    double total = 0;
+    for (double x : w) total += x > 0 ? x : 0.0;
+    double u = rng.uniform() * total;
+    int pick = -1, last = -1;
+    for (int a = 0; a < sim::kActionCount; ++a) {
+      if (w[static_cast<size_t>(a)] <= 0) continue;
+      last = a;
+      if (u < w[static_cast<size_t>(a)]) {
+        pick = a;
+        break;
+      }
+      u -= w[static_cast<size_t>(a)];
+    }
+    if (pick < 0) pick = last;  // rounding at the right edge
+    if (pick < 0) {  // every remaining weight underflowed to 0: the lowest index not yet listed
+      for (int a = 0; a < sim::kActionCount && pick < 0; ++a) {
+        bool listed = false;
+        for (int j = 0; j < pos; ++j) listed |= static_cast<int>(order[static_cast<size_t>(j)]) == a;
+        if (!listed) pick = a;
+      }
+    }
+    order[static_cast<size_t>(pos)] = static_cast<sim::MetaAction>(pick);
+    w[static_cast<size_t>(pick)] = -1;  // listed
+  }
+  return order;
+}
+
 }  // namespace foresight::safety

@@ -7,20 +7,33 @@ namespace {
 
 using json = nlohmann::json;
 
+/// The network and algorithm of an approach, with the values every DQN preset shares.
+json dqn_values(const char* network, bool double_dqn, double crash_share) {
+  return json{{"network", network},
+              {"algorithm", "dqn"},
+              {"dqn", {{"double_dqn", double_dqn}}},
+              {"rebalance", {{"crash_share", crash_share}}}};
+}
+
 std::vector<ApproachPreset> make_presets() {
   std::vector<ApproachPreset> p;
-  p.push_back({"conv2d-dqn", "Conv2D+DQN", "conv2d", "dqn", "history", "", false,
-               "the 2D CNN over the current frame (issue 11)", json::object()});
-  p.push_back({"conv3d-a2c", "Conv3D+A2C", "conv3d", "a2c", "history", "", false,
-               "the advantage actor-critic learner (issue 11)", json::object()});
-  p.push_back({"conv3d-dqn", "Conv3D+DQN", "conv3d", "dqn", "history", "", true, "",
-               json{{"learner", {{"dqn", {{"double_dqn", false}}}, {"rebalance", {{"crash_share", 0.0}}}}},
+  p.push_back({"conv2d-dqn", "Conv2D+DQN", "conv2d", "dqn", "current frame", "", true, "",
+               json{{"learner", dqn_values("conv2d", false, 0.0)}, {"safety", {{"enabled", false}}}}});
+  // On-policy: every AV acts with the newest w+ (a phase per update, so w- = w+ is published each
+  // time) and the actors get it after every update; otherwise most data would be older than
+  // a2c.max_policy_lag and dropped (docs/approaches.md).
+  p.push_back({"conv3d-a2c", "Conv3D+A2C", "conv3d", "a2c", "history", "", true, "",
+               json{{"learner",
+                     {{"network", "conv3d"}, {"algorithm", "a2c"}, {"publish_every", 1}, {"phase_updates", 1},
+                      {"rebalance", {{"crash_share", 0.0}}}}},
                     {"safety", {{"enabled", false}}}}});
+  p.push_back({"conv3d-dqn", "Conv3D+DQN", "conv3d", "dqn", "history", "", true, "",
+               json{{"learner", dqn_values("conv3d", false, 0.0)}, {"safety", {{"enabled", false}}}}});
   p.push_back({"safe-dqn", "Safe DQN", "conv3d", "ddqn", "history", "cs", true, "",
-               json{{"learner", {{"dqn", {{"double_dqn", true}}}, {"rebalance", {{"crash_share", 0.0}}}}},
+               json{{"learner", dqn_values("conv3d", true, 0.0)},
                     {"safety", {{"enabled", true}, {"look_ahead", "cs"}}}}});
   p.push_back({"vfn", "VFN", "conv3d", "ddqn", "history", "gp-indirect", true, "",
-               json{{"learner", {{"dqn", {{"double_dqn", true}}}, {"rebalance", {{"crash_share", 0.25}}}}},
+               json{{"learner", dqn_values("conv3d", true, 0.25)},
                     {"safety", {{"enabled", true}, {"look_ahead", "gp-indirect"}}}}});
   p.push_back({"vfn-p", "VFN+P", "conv3d", "ddqn", "history+predicted", "hpn-gp", false,
                "the HPN's predicted frames as VFN input and the HPN chain's look-ahead (issue 11)", json::object()});

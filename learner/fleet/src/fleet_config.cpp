@@ -47,6 +47,8 @@ RebalanceConfig read_rebalance(ConfigSection s) {
 
 LearnerConfig read_learner(ConfigSection s) {
   LearnerConfig c;
+  c.network = s.choice("network", c.network, {"conv3d", "conv2d"});
+  c.algorithm = s.choice("algorithm", c.algorithm, {"dqn", "a2c"});
   c.replay_capacity = s.integer("replay_capacity", c.replay_capacity, 64, 10000000);
   // at most the capacity: the replay never holds more, so a larger prefill would never train
   c.prefill = s.integer("prefill", std::min(c.prefill, c.replay_capacity), 1, c.replay_capacity);
@@ -62,6 +64,7 @@ LearnerConfig read_learner(ConfigSection s) {
   c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
   c.rebalance = read_rebalance(s.section("rebalance"));
   c.dqn = learner::read_dqn_config(s.section("dqn"));
+  c.a2c = learner::read_a2c_config(s.section("a2c"));
   s.finish();
   return c;
 }
@@ -115,8 +118,16 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
 
 nets::NetworkShape network_shape(const FleetConfig& c) {
   const auto& oc = c.env.observation;
-  const int frames = 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency));
-  return nets::NetworkShape{oc.channels(), frames, oc.height, oc.width, sim::kActionCount};
+  const bool conv2d = c.learner.network == "conv2d";
+  const int frames =
+      conv2d ? 1 : 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency));
+  return nets::NetworkShape{oc.channels(),
+                            frames,
+                            oc.height,
+                            oc.width,
+                            sim::kActionCount,
+                            conv2d ? nets::Trunk::kConv2d : nets::Trunk::kConv3d,
+                            c.learner.algorithm == "a2c" ? nets::Head::kActorCritic : nets::Head::kQ};
 }
 
 env::EnvConfig FleetConfig::env_for(const std::string& scenario_name) const {

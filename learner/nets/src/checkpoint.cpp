@@ -101,8 +101,11 @@ std::vector<std::pair<int64_t, std::string>> list_checkpoints(const std::string&
 }
 
 nlohmann::json shape_json(const NetworkShape& s) {
-  return {{"channels", s.channels}, {"frames", s.frames}, {"height", s.height}, {"width", s.width},
-          {"actions", s.actions}};
+  nlohmann::json j{{"channels", s.channels}, {"frames", s.frames}, {"height", s.height}, {"width", s.width},
+                   {"actions", s.actions}};
+  // The VFN's records (written before other networks existed) have no "network": it is implied.
+  if (s.trunk != Trunk::kConv3d || s.head != Head::kQ) j["network"] = network_name(s);
+  return j;
 }
 
 std::vector<uint8_t> encode_checkpoint(const CheckpointContents& c) {

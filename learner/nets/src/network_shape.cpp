@@ -19,8 +19,18 @@ constexpr Nominal kLayers[3] = {
     {64, {3, 4, 4}, {1, 2, 2}},
     {64, {3, 3, 3}, {1, 1, 1}},
 };
+// The Atari-DQN-like 2D CNN (Conv2D+DQN), as (time, height, width) with time 1.
+constexpr Nominal kLayers2d[3] = {
+    {32, {1, 8, 8}, {1, 4, 4}},
+    {64, {1, 4, 4}, {1, 2, 2}},
+    {64, {1, 3, 3}, {1, 1, 1}},
+};
 
 }  // namespace
+
+std::string trunk_name(Trunk trunk) { return trunk == Trunk::kConv2d ? "conv2d" : "conv3d"; }
+std::string head_name(Head head) { return head == Head::kActorCritic ? "actor-critic" : "q"; }
+std::string network_name(const NetworkShape& shape) { return trunk_name(shape.trunk) + "-" + head_name(shape.head); }
 
 VfnPlan plan_vfn(const NetworkShape& shape) {
   if (shape.channels < 1 || shape.frames < 1 || shape.height < 1 || shape.width < 1 || shape.actions < 1) {
@@ -29,19 +39,25 @@ VfnPlan plan_vfn(const NetworkShape& shape) {
       << " height " << shape.height << " width " << shape.width << " actions " << shape.actions;
     throw std::invalid_argument(s.str());
   }
+  if (shape.trunk == Trunk::kConv2d && shape.frames != 1)
+    throw std::invalid_argument("the conv2d network reads the current frame only (frames 1), got frames " +
+                                std::to_string(shape.frames));
+  const Nominal* layers = shape.trunk == Trunk::kConv2d ? kLayers2d : kLayers;
   VfnPlan plan{};
+  plan.trunk = shape.trunk;
+  plan.head = shape.head;
   std::array<int, 3> size = {shape.frames, shape.height, shape.width};
   int in_channels = shape.channels;
   int64_t params = 0;
   for (int l = 0; l < 3; ++l) {
     Conv3dPlan& c = plan.conv[l];
     c.in_channels = in_channels;
-    c.out_channels = kLayers[l].out_channels;
+    c.out_channels = layers[l].out_channels;
     c.in_size = size;
     c.clamped = false;
     for (int d = 0; d < 3; ++d) {
-      int k = kLayers[l].kernel[d];
-      int s = kLayers[l].stride[d];
+      int k = layers[l].kernel[d];
+      int s = layers[l].stride[d];
       if (size[d] < k) {  // does not fit: span the whole extent
         k = size[d];
         s = 1;
@@ -61,21 +77,32 @@ VfnPlan plan_vfn(const NetworkShape& shape) {
   plan.actions = shape.actions;
   params += static_cast<int64_t>(plan.flat_features) * kHidden + kHidden;
   params += static_cast<int64_t>(kHidden) * shape.actions + shape.actions;
+  if (shape.head == Head::kActorCritic) params += kHidden + 1;  // the value head
   plan.parameters = params;
   return plan;
 }
 
 std::string describe(const VfnPlan& plan) {
   std::ostringstream s;
+  const bool two_d = plan.trunk == Trunk::kConv2d;
+  const int first = two_d ? 1 : 0;  // a Conv2d layer prints (height, width) only
+  auto dims = [&](const std::array<int, 3>& d) {
+    for (int i = first; i < 3; ++i) s << (i > first ? "," : "") << d[i];
+  };
+  if (two_d) s << "2d: ";
   for (int l = 0; l < 3; ++l) {
     const Conv3dPlan& c = plan.conv[l];
-    s << "conv" << l + 1 << ' ' << c.in_channels << "->" << c.out_channels << " k(" << c.kernel[0] << ','
-      << c.kernel[1] << ',' << c.kernel[2] << ") s(" << c.stride[0] << ',' << c.stride[1] << ',' << c.stride[2]
-      << ") out(" << c.out_size[0] << ',' << c.out_size[1] << ',' << c.out_size[2] << ')'
-      << (c.clamped ? " clamped" : "") << "; ";
+    s << "conv" << l + 1 << ' ' << c.in_channels << "->" << c.out_channels << " k(";
+    dims(c.kernel);
+    s << ") s(";
+    dims(c.stride);
+    s << ") out(";
+    dims(c.out_size);
+    s << ')' << (c.clamped ? " clamped" : "") << "; ";
   }
-  s << "fc " << plan.flat_features << "->" << plan.hidden << "; fc " << plan.hidden << "->" << plan.actions
-    << "; " << plan.parameters << " parameters";
+  s << "fc " << plan.flat_features << "->" << plan.hidden << "; fc " << plan.hidden << "->" << plan.actions;
+  if (plan.head == Head::kActorCritic) s << " (policy logits); fc " << plan.hidden << "->1 (value)";
+  s << "; " << plan.parameters << " parameters";
   return s.str();
 }
 

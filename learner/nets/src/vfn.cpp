@@ -18,6 +18,11 @@ torch::nn::Conv3dOptions conv_options(const Conv3dPlan& c) {
       .stride({c.stride[0], c.stride[1], c.stride[2]});
 }
 
+torch::nn::Conv2dOptions conv2d_options(const Conv3dPlan& c) {
+  return torch::nn::Conv2dOptions(c.in_channels, c.out_channels, /*kernel_size=*/{c.kernel[1], c.kernel[2]})
+      .stride({c.stride[1], c.stride[2]});
+}
+
 std::string shape_string(const std::vector<int64_t>& s) {
   std::string r = "[";
   for (size_t i = 0; i < s.size(); ++i) r += (i ? "," : "") + std::to_string(s[i]);
@@ -53,29 +58,51 @@ torch::Tensor space_to_depth_conv1(const torch::Tensor& x, const torch::Tensor& 
 }  // namespace
 
 VfnImpl::VfnImpl(const NetworkShape& s) : shape(s), plan(plan_vfn(s)) {
-  const Conv3dPlan& c = plan.conv[0];
-  // Only with several input channels: with one (the summed VM, the paper's input) the direct
-  // convolution measured faster (docs/learner.md).
-  conv1_space_to_depth = c.in_channels > 1 && c.kernel[0] == 1 && c.stride[0] == 1 &&
-                         (c.stride[1] > 1 || c.stride[2] > 1) && c.kernel[1] % c.stride[1] == 0 &&
-                         c.kernel[2] % c.stride[2] == 0;
-  conv1 = register_module("conv1", torch::nn::Conv3d(conv_options(plan.conv[0])));
-  conv2 = register_module("conv2", torch::nn::Conv3d(conv_options(plan.conv[1])));
-  conv3 = register_module("conv3", torch::nn::Conv3d(conv_options(plan.conv[2])));
+  if (s.trunk == Trunk::kConv2d) {
+    conv2d_1 = register_module("conv2d_1", torch::nn::Conv2d(conv2d_options(plan.conv[0])));
+    conv2d_2 = register_module("conv2d_2", torch::nn::Conv2d(conv2d_options(plan.conv[1])));
+    conv2d_3 = register_module("conv2d_3", torch::nn::Conv2d(conv2d_options(plan.conv[2])));
+  } else {
+    const Conv3dPlan& c = plan.conv[0];
+    // Only with several input channels: with one (the summed VM, the paper's input) the direct
+    // convolution measured faster (docs/learner.md).
+    conv1_space_to_depth = c.in_channels > 1 && c.kernel[0] == 1 && c.stride[0] == 1 &&
+                           (c.stride[1] > 1 || c.stride[2] > 1) && c.kernel[1] % c.stride[1] == 0 &&
+                           c.kernel[2] % c.stride[2] == 0;
+    conv1 = register_module("conv1", torch::nn::Conv3d(conv_options(plan.conv[0])));
+    conv2 = register_module("conv2", torch::nn::Conv3d(conv_options(plan.conv[1])));
+    conv3 = register_module("conv3", torch::nn::Conv3d(conv_options(plan.conv[2])));
+  }
   fc1 = register_module("fc1", torch::nn::Linear(plan.flat_features, plan.hidden));
-  fc2 = register_module("fc2", torch::nn::Linear(plan.hidden, plan.actions));
+  const bool actor_critic = s.head == Head::kActorCritic;
+  fc2 = register_module(actor_critic ? "policy" : "fc2", torch::nn::Linear(plan.hidden, plan.actions));
+  if (actor_critic) value = register_module("value", torch::nn::Linear(plan.hidden, 1));
 }
 
-torch::Tensor VfnImpl::forward(torch::Tensor x) {
-  if (conv1_space_to_depth && torch::GradMode::is_enabled())
-    x = torch::relu(space_to_depth_conv1(x, conv1->weight, conv1->bias, plan.conv[0]));
-  else
-    x = torch::relu(conv1->forward(x));
-  x = torch::relu(conv2->forward(x));
-  x = torch::relu(conv3->forward(x));
+torch::Tensor VfnImpl::features(torch::Tensor x) {
+  if (shape.trunk == Trunk::kConv2d) {
+    x = x.squeeze(2);  // (B, C, 1, H, W) -> (B, C, H, W)
+    x = torch::relu(conv2d_1->forward(x));
+    x = torch::relu(conv2d_2->forward(x));
+    x = torch::relu(conv2d_3->forward(x));
+  } else {
+    if (conv1_space_to_depth && torch::GradMode::is_enabled())
+      x = torch::relu(space_to_depth_conv1(x, conv1->weight, conv1->bias, plan.conv[0]));
+    else
+      x = torch::relu(conv1->forward(x));
+    x = torch::relu(conv2->forward(x));
+    x = torch::relu(conv3->forward(x));
+  }
   x = x.flatten(1);
-  x = torch::relu(fc1->forward(x));
-  return fc2->forward(x);
+  return torch::relu(fc1->forward(x));
+}
+
+torch::Tensor VfnImpl::forward(torch::Tensor x) { return fc2->forward(features(std::move(x))); }
+
+std::pair<torch::Tensor, torch::Tensor> VfnImpl::forward_actor_critic(torch::Tensor x) {
+  if (shape.head != Head::kActorCritic) throw std::logic_error("forward_actor_critic on a Q network");
+  const torch::Tensor h = features(std::move(x));
+  return {fc2->forward(h), value->forward(h).squeeze(1)};
 }
 
 Vfn make_vfn(const NetworkShape& shape, int64_t* parameter_count) {

@@ -12,22 +12,35 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace foresight::nets {
 
-/// The authors' ConvNet3D (Conv3D+DQN / VFN): input (B, C, frames, H, W) float, output (B, actions).
+/// The decision networks, by shape.trunk and shape.head (network_shape.hpp). Input (B, C, frames,
+/// H, W) float. Trunk: the authors' ConvNet3D (conv1..conv3, Conv3D+DQN / VFN / Conv3D+A2C) or the
+/// 2D CNN over the one frame (conv2d_1..conv2d_3, Conv2D+DQN); then fc1 (512) and the head: fc2
+/// (Q-values, B x actions) or, for an actor-critic, "policy" (logits, B x actions) and "value"
+/// (B x 1). The parameter names differ between the networks, so a blob of one never loads into
+/// another.
 struct VfnImpl : torch::nn::Module {
   explicit VfnImpl(const NetworkShape& shape);
+  /// Q-values, or an actor-critic's policy logits.
   torch::Tensor forward(torch::Tensor x);
+  /// An actor-critic's (logits B x actions, value B); std::logic_error for a Q network.
+  std::pair<torch::Tensor, torch::Tensor> forward_actor_critic(torch::Tensor x);
+  /// The trunk and fc1: (B, hidden) features after the ReLU.
+  torch::Tensor features(torch::Tensor x);
 
   NetworkShape shape;
   VfnPlan plan;
   /// conv1 has a time kernel of 1 and spatial kernels that are multiples of their strides, so
   /// while training it runs as the equivalent space-to-depth convolution (see vfn.cpp).
   bool conv1_space_to_depth = false;
-  torch::nn::Conv3d conv1{nullptr}, conv2{nullptr}, conv3{nullptr};
-  torch::nn::Linear fc1{nullptr}, fc2{nullptr};
+  torch::nn::Conv3d conv1{nullptr}, conv2{nullptr}, conv3{nullptr};      ///< conv3d trunk
+  torch::nn::Conv2d conv2d_1{nullptr}, conv2d_2{nullptr}, conv2d_3{nullptr};  ///< conv2d trunk
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr};  ///< fc2: Q-values or (registered "policy") logits
+  torch::nn::Linear value{nullptr};               ///< actor-critic only
 };
 TORCH_MODULE(Vfn);
 

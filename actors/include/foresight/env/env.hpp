@@ -86,6 +86,10 @@ class MultiAgentEnv {
   const int* k_row_ids(int k) const { return k_ids_.data() + static_cast<size_t>(config_.observation.k_rows()) * k; }
   /// The whole VM stack oldest first: history_length() * frame_floats() floats.
   void copy_vm_stack(int k, float* out) const;
+  /// The newest `frames` frames of it, oldest first (what a network that reads fewer frames than
+  /// the history takes, e.g. the conv2d network's current frame). std::invalid_argument unless
+  /// 1 <= frames <= history_length().
+  void copy_vm_stack(int k, float* out, int frames) const;
   /// Kinematic history of a vehicle (oldest first, at kinematic_rate over history_seconds);
   /// returns the number of samples written (at most max).
   int kinematic_track(int vehicle_id, KinematicSample* out, int max) const;

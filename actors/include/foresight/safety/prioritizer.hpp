@@ -136,4 +136,9 @@ class SafetyPrioritizer {
 /// epsilon 0: the Q order (no draws).
 std::array<sim::MetaAction, sim::kActionCount> exploration_order(const float* q, double epsilon, RandomStream& rng);
 
+/// A stochastic policy's order (A2C's actor, on-policy): each position is drawn from softmax(logits)
+/// over the actions not yet listed (sampling without replacement), so the first is a sample of
+/// pi(.|s) and a prioritizer, if one is on, gets the policy's further proposals in order.
+std::array<sim::MetaAction, sim::kActionCount> sampled_order(const float* logits, RandomStream& rng);
+
 }  // namespace foresight::safety

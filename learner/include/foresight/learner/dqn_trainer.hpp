@@ -6,6 +6,7 @@
 #include "foresight/learner/dqn_config.hpp"
 #include "foresight/nets/network_shape.hpp"
 #include "foresight/learner/replay_buffer.hpp"
+#include "foresight/learner/trainer.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -17,26 +18,19 @@
 
 namespace foresight::learner {
 
-/// Thrown by DqnTrainer::update when the loss or the gradient norm is NaN or infinite; the
-/// update was not applied.
-class NonFiniteLossError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
 struct UpdateStats {
   double loss = 0.0;
   double grad_norm = 0.0;  ///< before clipping
   double mean_q = 0.0;     ///< mean Q_online(s, a) of the batch
 };
 
-class DqnTrainer {
+class DqnTrainer : public Trainer {
  public:
   /// Seeds libtorch's global generator with `seed` before initialising w+ (w- = w+). Throws
   /// std::invalid_argument for an unknown/unavailable device or an invalid shape.
   DqnTrainer(const nets::NetworkShape& shape, const DqnConfig& config, const std::string& device,
              uint64_t seed);
-  ~DqnTrainer();
+  ~DqnTrainer() override;
   DqnTrainer(DqnTrainer&&) noexcept;
   DqnTrainer& operator=(DqnTrainer&&) noexcept;
 
@@ -52,16 +46,16 @@ class DqnTrainer {
 
   /// Weight blobs (foresight/nets/weights.hpp) with version = updates() for w+ and the
   /// update count of the last hard copy for w-.
-  std::vector<uint8_t> online_weights() const;
-  std::vector<uint8_t> target_weights() const;
+  std::vector<uint8_t> online_weights() const override;
+  std::vector<uint8_t> target_weights() const override;
   /// Replaces both networks (the optimizer's moments are kept). Both blobs are checked before
   /// either is applied; throws std::runtime_error and changes nothing if one is bad.
   void set_weights(const std::vector<uint8_t>& online, const std::vector<uint8_t>& target);
 
-  int64_t updates() const;
-  int64_t skipped_updates() const;  ///< updates refused for a non-finite loss
+  int64_t updates() const override;
+  int64_t skipped_updates() const override;  ///< updates refused for a non-finite loss
   int64_t parameter_count() const;
-  const nets::NetworkShape& shape() const;
+  const nets::NetworkShape& shape() const override;
   const DqnConfig& config() const;
   std::string device() const;
 
@@ -71,13 +65,13 @@ class DqnTrainer {
   /// crash leaves either a whole checkpoint or none. Creates `dir`; keeps the newest
   /// `keep_checkpoints`. Returns the path of the .json. Throws std::runtime_error on failure
   /// (after removing what it wrote).
-  std::string save_checkpoint(const std::string& dir, const nlohmann::json& metadata);
+  std::string save_checkpoint(const std::string& dir, const nlohmann::json& metadata) override;
   /// Resumes from the newest valid checkpoint in `dir`: false if there is none. A checkpoint
   /// whose metadata does not parse, whose file is missing or fails its checksum, or whose
   /// contents do not load is logged and skipped in favour of the previous one. Throws
   /// std::runtime_error if a checkpoint was written for another network shape. On success the
   /// full metadata JSON goes to `metadata` (may be null).
-  bool load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata);
+  bool load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) override;
 
  private:
   struct Impl;

@@ -18,7 +18,7 @@ struct ApproachPreset {
   std::string paper_name;   ///< as in the paper's Table III, e.g. "VFN"
   std::string network;      ///< conv3d | conv2d
   std::string algorithm;    ///< dqn | ddqn | a2c
-  std::string inputs;       ///< history | history+predicted
+  std::string inputs;       ///< current frame | history | history+predicted
   std::string look_ahead;   ///< the safety prioritizer's look-ahead, "" = no prioritizer
   bool implemented = false; ///< false: reading a config with it is a ConfigError naming the issue
   std::string missing;      ///< what is not built yet (when not implemented)

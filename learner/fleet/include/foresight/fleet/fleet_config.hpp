@@ -13,6 +13,7 @@
 
 #include "foresight/env/env.hpp"
 #include "foresight/fleet/approach.hpp"
+#include "foresight/learner/a2c_config.hpp"
 #include "foresight/learner/dqn_config.hpp"
 #include "foresight/nets/network_shape.hpp"
 #include "foresight/safety/prioritizer.hpp"
@@ -42,8 +43,11 @@ struct RebalanceConfig {
   int crash_steps_before = 3;  ///< real steps before a crash step that count as crash-related
 };
 
-/// "learner": the learner process (its "dqn" subsection is learner::DqnConfig).
+/// "learner": the learner process (its "dqn" subsection is learner::DqnConfig, "a2c" is
+/// learner::A2cConfig).
 struct LearnerConfig {
+  std::string network = "conv3d";        ///< conv3d (ConvNet3D over the history) | conv2d (2D CNN, current frame)
+  std::string algorithm = "dqn";         ///< dqn (double or not: dqn.double_dqn) | a2c (on-policy actor-critic)
   int replay_capacity = 8000;            ///< transitions kept (paper: 8,000)
   int prefill = 500;                     ///< transitions before the first update (paper's E_ini)
   double max_replay_ratio = 4.0;         ///< sampled per received transition, at most
@@ -57,6 +61,7 @@ struct LearnerConfig {
   std::string device = "auto";
   RebalanceConfig rebalance;
   learner::DqnConfig dqn;
+  learner::A2cConfig a2c;
 };
 
 /// "fleet": what deploy/run-fleet.sh starts.
@@ -91,10 +96,11 @@ struct FleetConfig {
   uint64_t hash() const;
 };
 
-/// The VFN input every process of the fleet builds (learner, actors, evaluator): the observation's
-/// channels, height and width, and as frames the history stack (history_seconds *
-/// policy_frequency + 1) of the training scenario. One function, so that the processes of a fleet
-/// cannot disagree on it.
+/// The network input every process of the fleet builds (learner, actors, evaluator): the
+/// observation's channels, height and width, and as frames the history stack (history_seconds *
+/// policy_frequency + 1) of the training scenario, or 1 (the current frame) for learner.network
+/// conv2d; trunk from learner.network, head from learner.algorithm (a2c: actor-critic). One
+/// function, so that the processes of a fleet cannot disagree on it.
 nets::NetworkShape network_shape(const FleetConfig& config);
 
 /// Reads and validates every section of `path`. Throws ConfigError (file, key, what is allowed).

@@ -41,6 +41,8 @@ class CheckpointShapeMismatch : public std::runtime_error {
 std::string checkpoint_stem(int64_t updates);
 /// Metadata files (vfn-<digits>.json exactly) in `dir`, newest (most updates) first.
 std::vector<std::pair<int64_t, std::string>> list_checkpoints(const std::string& dir);
+/// {channels, frames, height, width, actions} and, for any network but the VFN (conv3d-q),
+/// "network": network_name(shape); a checkpoint of another network is a CheckpointShapeMismatch.
 nlohmann::json shape_json(const NetworkShape& shape);
 
 std::vector<uint8_t> encode_checkpoint(const CheckpointContents& contents);

@@ -9,15 +9,24 @@
 
 namespace foresight::nets {
 
+/// The network's convolutional trunk: the authors' ConvNet3D over the history stack (VFN,
+/// Conv3D+DQN, Conv3D+A2C), or the Atari-DQN-like 2D CNN over the current frame (Conv2D+DQN).
+enum class Trunk : uint8_t { kConv3d = 0, kConv2d = 1 };
+/// What the network outputs: one Q-value per action (DQN), or an actor-critic's policy logits
+/// per action and a state value (A2C).
+enum class Head : uint8_t { kQ = 0, kActorCritic = 1 };
+
 /// What the VFN sees: a stack of `frames` VelocityMap frames of `channels` x `height` x `width`
-/// pixels, and how many Q-values it returns (5 meta-actions: LANE_LEFT, IDLE, LANE_RIGHT,
-/// FASTER, SLOWER).
+/// pixels, and how many Q-values (or policy logits) it returns (5 meta-actions: LANE_LEFT, IDLE,
+/// LANE_RIGHT, FASTER, SLOWER); `trunk` and `head` say which network reads it.
 struct NetworkShape {
   int channels;
   int frames;
   int height;
   int width;
   int actions = 5;
+  Trunk trunk = Trunk::kConv3d;
+  Head head = Head::kQ;
 
   /// Floats in one frame, [C][H][W].
   int64_t frame_floats() const { return static_cast<int64_t>(channels) * height * width; }
@@ -25,7 +34,7 @@ struct NetworkShape {
   int64_t stack_floats() const { return frame_floats() * frames; }
   bool operator==(const NetworkShape& o) const {
     return channels == o.channels && frames == o.frames && height == o.height && width == o.width &&
-           actions == o.actions;
+           actions == o.actions && trunk == o.trunk && head == o.head;
   }
   bool operator!=(const NetworkShape& o) const { return !(*this == o); }
 };
@@ -46,8 +55,18 @@ struct Conv3dPlan {
   bool clamped;  ///< the nominal kernel or stride did not fit in at least one dimension
 };
 
-/// The whole network: three Conv3d + ReLU, flatten, FC 512 + ReLU, FC actions.
+/// "conv3d" | "conv2d", "q" | "actor-critic", and the network's name: "conv3d-q" (the VFN),
+/// "conv2d-q", "conv3d-actor-critic", "conv2d-actor-critic".
+std::string trunk_name(Trunk trunk);
+std::string head_name(Head head);
+std::string network_name(const NetworkShape& shape);
+
+/// The whole network: three convolutions + ReLU, flatten, FC 512 + ReLU, then FC actions (Q-values
+/// or policy logits) and, for an actor-critic, FC 1 (the state value) beside it. A Conv2d layer is
+/// planned as a Conv3dPlan with time kernel, stride and extent 1.
 struct VfnPlan {
+  Trunk trunk = Trunk::kConv3d;
+  Head head = Head::kQ;
   std::array<Conv3dPlan, 3> conv;
   int flat_features;  ///< conv3 out_channels * T * H * W
   int hidden;         ///< 512
@@ -56,7 +75,9 @@ struct VfnPlan {
 };
 
 /// Nominal kernels and strides (the authors' ConvNet3D): conv1 k(1,8,8) s(1,4,4) -> 32 maps,
-/// conv2 k(3,4,4) s(1,2,2) -> 64 maps, conv3 k(3,3,3) s(1,1,1) -> 64 maps, no padding.
+/// conv2 k(3,4,4) s(1,2,2) -> 64 maps, conv3 k(3,3,3) s(1,1,1) -> 64 maps, no padding. The 2D
+/// trunk (Atari DQN): conv1 k8 s4 -> 32, conv2 k4 s2 -> 64, conv3 k3 s1 -> 64, no padding, over
+/// one frame (frames must be 1: std::invalid_argument otherwise).
 /// Clamping rule, per layer and per dimension with input extent n: if n < k the kernel becomes
 /// n and the stride 1 (the layer then spans that dimension and outputs 1); otherwise k and s are
 /// kept and the output is floor((n - k) / s) + 1. Nothing is padded, so no layer ever sees

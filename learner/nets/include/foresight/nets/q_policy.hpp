@@ -1,5 +1,7 @@
-// What an actor runs: the VFN's Q-values for observation stacks, with weights received from the
-// learner. libtorch stays behind a pimpl so that actor code compiles without its headers.
+// What an actor runs: the network's outputs for observation stacks, with weights received from the
+// learner — the VFN's (or the Conv2D DQN's) Q-values, or an actor-critic's policy logits, as the
+// shape's trunk and head say. libtorch stays behind a pimpl so that actor code compiles without
+// its headers.
 #pragma once
 
 #include "foresight/nets/network_shape.hpp"
@@ -33,9 +35,10 @@ class QPolicy {
   void load_weights(const std::vector<uint8_t>& bytes);
 
   /// `stacks`: batch x (frames x [C][H][W]) floats, frames oldest first (the environment's
-  /// layout); `out`: batch x actions Q-values. Throws std::invalid_argument for batch < 1.
+  /// layout); `out`: batch x actions Q-values (an actor-critic: policy logits, pi = softmax).
+  /// Throws std::invalid_argument for batch < 1.
   void q_values(const float* stacks, int batch, float* out);
-  /// argmax of the Q-values of one stack (the lowest index on ties).
+  /// argmax of the Q-values (logits) of one stack (the lowest index on ties).
   int greedy(const float* stack);
 
   /// The policy version carried by the last loaded blob (the trainer's update count), -1 before.
