@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Trains each approach preset for a few minutes from the same base config and evaluates every one
 # on the same seeds (docs/approaches.md "Measured"). For each NAME it writes the config with
-# "approach": NAME (and, for NAME=vfn-norebalance, vfn with learner.rebalance.crash_share 0),
-# runs deploy/run-fleet.sh on it (runs/approaches/NAME/), and then prints one table of the
+# "approach": NAME (for NAME=vfn-norebalance: vfn with learner.rebalance.crash_share 0; for
+# conv3d-a2c: without the base's learner.publish_every and phase_updates, so that the preset's
+# hold), runs deploy/run-fleet.sh on it (runs/approaches/NAME/), and then prints one table of the
 # trained agents, with and without their prioritizer, beside always-IDLE.
 # Usage: bash deploy/compare-approaches.sh [--duration S] [--episodes E] [--base CONFIG] [NAME ...]
 # Default: 240 s each, 50 episodes, deploy/config/local.json, conv3d-dqn safe-dqn vfn. Names:
@@ -36,12 +37,17 @@ c = json.load(open(base))
 c["approach"] = "vfn" if name == "vfn-norebalance" else name
 if name == "vfn-norebalance":
     c["learner"].setdefault("rebalance", {})["crash_share"] = 0.0
+if name == "conv3d-a2c":
+    # the base's DQN cadence would override the preset's (publish after every update, a phase
+    # per update: on-policy data must come from the newest weights, docs/approaches.md)
+    for k in ("publish_every", "phase_updates"):
+        c["learner"].pop(k, None)
 c["learner"]["checkpoint_dir"] = "runs/approaches/%s/checkpoints" % name
 c.setdefault("fleet", {})["duration_s"] = float(duration)
 c.setdefault("eval", {})["episodes"] = int(episodes)
 json.dump(c, open(out, "w"), indent=1)
 PY
-  rm -rf "runs/approaches/$n/checkpoints"
+  rm -rf "runs/approaches/$n/checkpoints" "runs/approaches/$n/episodes.csv"  # a fresh learning curve
   echo "== $n: training ${DURATION}s"
   bash deploy/run-fleet.sh "$cfg" "$BIN" | tee "runs/approaches/$n.log" | grep -E "^fleet|^t=" | tail -4
 done

@@ -63,12 +63,12 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.updates_per_s(static_cast<double>(t.trainer.updates() - last_updates_) / dt);
   st.transitions_per_s(static_cast<double>(t.received - last_received_) / dt);
   st.transitions_total(t.received);
-  st.replay_size(t.replay.size());
-  st.replay_capacity(static_cast<uint64_t>(t.replay.capacity()));
+  st.replay_size(t.held());
+  st.replay_capacity(static_cast<uint64_t>(t.held_capacity()));
   st.loss(t.loss);
   st.epsilon(s.epsilon(t.trainer.updates()));
   st.version(p.version);
-  st.rejected(rejected + t.replay.rejected());
+  st.rejected(rejected + t.rejected_steps());
   st.recent_crash_percent(p.recent_crash_percent);
   st.recent_dt(p.recent_dt);
   st.recent_masked_per_episode(p.recent_masked);

@@ -28,17 +28,22 @@ bool OnPolicyTrainee::train_once(int64_t version, double* loss) {
   return true;
 }
 
+uint64_t OnPolicyTrainee::rejected() const {
+  const learner::OnPolicyStats s = buffer.stats();
+  uint64_t n = 0;
+  for (int i = 1; i < learner::kPushResultCount; ++i) n += s.rejected[i];
+  return n;
+}
+
 nlohmann::json OnPolicyTrainee::stats() const {
   const learner::OnPolicyStats s = buffer.stats();
-  uint64_t rejected = 0;
-  for (int i = 1; i < learner::kPushResultCount; ++i) rejected += s.rejected[i];
   const learner::A2cUpdateStats& u = trainer.last_update();
   return {{"a2c_samples", s.samples},
           {"a2c_used", s.used},
           {"a2c_stale_dropped", s.stale_dropped},
           {"a2c_incomplete_dropped", s.incomplete_dropped},
           {"a2c_overflow_dropped", s.overflow_dropped},
-          {"a2c_rejected", rejected},
+          {"a2c_rejected", rejected()},
           {"a2c_ready", s.ready},
           {"a2c_waiting", s.waiting},
           {"a2c_skipped_updates", trainer.skipped_updates()},

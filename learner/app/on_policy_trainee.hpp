@@ -29,6 +29,8 @@ class OnPolicyTrainee {
   nlohmann::json stats() const;
   /// One line for the learner's log.
   std::string summary() const;
+  uint64_t rejected() const;  ///< pushes the buffer refused (learner::PushResult)
+  int buffer_capacity() const { return trainer.config().buffer_capacity; }
 
   learner::A2cTrainer trainer;
   learner::OnPolicyBuffer buffer;

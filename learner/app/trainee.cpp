@@ -67,6 +67,16 @@ FrameSpec Trainee::frame_spec() const {
 nlohmann::json Trainee::algorithm_stats() const { return a2c_ ? a2c_->stats() : nlohmann::json::object(); }
 std::string Trainee::algorithm_summary() const { return a2c_ ? a2c_->summary() : std::string(); }
 
+size_t Trainee::held() const {
+  if (!a2c_) return replay.size();
+  const learner::OnPolicyStats s = a2c_->buffer.stats();
+  return s.ready + s.waiting;
+}
+size_t Trainee::held_capacity() const {
+  return a2c_ ? static_cast<size_t>(a2c_->buffer_capacity()) : static_cast<size_t>(replay.capacity());
+}
+uint64_t Trainee::rejected_steps() const { return a2c_ ? a2c_->rejected() : replay.rejected(); }
+
 void Trainee::log_start(const fleet::FleetConfig& c) const {
   log::info("learner: ", nets::network_name(shape), " network (", c.learner.algorithm, "), ",
             nets::describe(nets::plan_vfn(shape)));

@@ -32,6 +32,11 @@ class Trainee {
   /// The on-policy learner's counters for the --stats file ({} for DQN), and its log line ("").
   nlohmann::json algorithm_stats() const;
   std::string algorithm_summary() const;
+  /// What the status shows as the replay: its transitions, capacity and rejected pushes, or the
+  /// on-policy buffer's samples held (waiting and ready), a2c.buffer_capacity and rejected pushes.
+  size_t held() const;
+  size_t held_capacity() const;
+  uint64_t rejected_steps() const;
 
   nets::NetworkShape shape;
 

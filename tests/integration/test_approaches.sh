@@ -66,6 +66,9 @@ json.dump(c, open(sys.argv[2] + ".json", "w"))
     check "$approach: each fresh sample trained on once ($used used = 16 x $updates updates)" test "$used" = $((16 * updates))
     check "$approach: stale data is counted" test "$(json "$approach-learner.json" '"a2c_stale_dropped" in d')" = True
     check "$approach: the exit line has the A2C counters" grep -q "a2c: .* samples used $used, stale dropped" "$approach-learner.log"
+    "$EVAL" --config "$approach.json" --episodes 1 --safety on --json "$approach-eval-on.json" > /dev/null 2>&1
+    check "$approach: --safety on wraps the actor-critic's greedy policy" \
+      test "$(json "$approach-eval-on.json" 'd["rows"][0]["safety"]')" = True
   elif [ "$approach" = conv3d-dqn ]; then
     check "$approach: no prioritizer in training (masked $masked) or evaluation" \
       test "$masked" = 0 -a "$(json "$approach-eval.json" 'd["rows"][0]["safety"]')" = False

@@ -14,6 +14,7 @@
 #include "foresight/common/config.hpp"
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/nets/q_policy.hpp"
 
 #include <gtest/gtest.h>
 
@@ -54,8 +55,7 @@ struct ActorSide {
   explicit ActorSide(const fleet::FleetConfig& fc)
       : env(fc.env),
         codec(fc.env.observation.frame_value_max()),
-        shape{fc.env.observation.channels(), env.history_length(), fc.env.observation.height,
-              fc.env.observation.width, sim::kActionCount},
+        shape(fleet::network_shape(fc)),
         policy(shape, "cpu", 0),
         recorder(0, codec),
         out({0, static_cast<uint16_t>(shape.channels), static_cast<uint16_t>(shape.height),
@@ -448,6 +448,55 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
     for (const auto& info : batch.info) crash_drawn += info.crash;
   }
   EXPECT_NEAR(crash_drawn / 2048.0, 0.5, 0.05);  // learner.rebalance.crash_share
+}
+
+// The on-policy path from the actor's recorder through the ingest into the A2C learner: steps of
+// an actor without weights (policy version -1) are refused and counted, the same steps as if
+// chosen by version 0 train, each sample once, and the learner's weights run in QPolicy.
+TEST(OnPolicyTrainee, trainsOnFreshStepsOnlyAndCountsTheStaleOnes) {
+  const nlohmann::json root = {{"approach", "conv3d-a2c"},
+                               {"highway", {{"n_avs", 2}, {"n_hvs", 4}}},
+                               {"learner", {{"a2c", {{"batch_size", 8}, {"n_steps", 2}}}}}};
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "a2c.json");
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
+  ASSERT_EQ(shape.head, nets::Head::kActorCritic);
+  env.reset(5);
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kIdle);
+  std::vector<int> online(env.agent_count(), 1);
+  for (int step = 0; step < 8 && !env.episode_done(); ++step) {
+    recorder.before(env, 0, 0, actions);
+    env.step(actions.data());
+    recorder.after(env, online, policy, &out);
+  }
+  out.close_batch();
+  ASSERT_EQ(policy.online_version(), -1);  // no weights: every step says -1
+  learner_app::Trainee stale(fc);
+  learner_app::Ingest ingest(stale.frame_spec());
+  ingest_all(wire, &ingest, &stale);
+  ASSERT_EQ(ingest.rejected(), 0u);
+  EXPECT_FALSE(stale.train_once(0));
+  nlohmann::json st = stale.algorithm_stats();
+  EXPECT_GT(st["a2c_samples"].get<uint64_t>(), 8u);
+  EXPECT_EQ(st["a2c_stale_dropped"], st["a2c_samples"]);
+  EXPECT_EQ(st["a2c_used"], 0u);
+  EXPECT_EQ(stale.trainer.updates(), 0);
+
+  for (auto& b : wire)
+    for (auto& s : b.steps()) s.policy_version(0);
+  learner_app::Trainee fresh(fc);
+  learner_app::Ingest ingest2(fresh.frame_spec());
+  ingest_all(wire, &ingest2, &fresh);
+  ASSERT_TRUE(fresh.train_once(0));
+  EXPECT_EQ(fresh.trainer.updates(), 1);
+  st = fresh.algorithm_stats();
+  EXPECT_EQ(st["a2c_used"], 8u);
+  EXPECT_EQ(st["a2c_stale_dropped"], 0u);
+  EXPECT_FALSE(fresh.train_once(3));  // three versions later the rest is stale (lag 2)
+  EXPECT_EQ(fresh.algorithm_stats()["a2c_stale_dropped"], st["a2c_ready"]);
+  nets::QPolicy q(shape, "cpu");
+  q.load_weights(fresh.trainer.online_weights());
+  EXPECT_EQ(q.version(), 1);
 }
 
 TEST(StepRecorder, aMaskedActionBecomesAnUnsafeTransitionWithRUnsafeInTheReplay) {
