@@ -55,7 +55,7 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
-# Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn) trains for seconds and is evaluated
+# Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn, vfn-p) trains for seconds and is evaluated
 add_test(NAME fleet_approaches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_approaches.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_approaches PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
@@ -72,6 +72,8 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   target_link_libraries(foresight_bench_sim PRIVATE foresight_env benchmark::benchmark)
   target_compile_definitions(foresight_bench_sim PRIVATE FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
   # The safety prioritizer in an actor's policy step (VFN forward + checks + env.step): docs/safety.md.
+  add_executable(foresight_bench_vfnp bench/bench_vfnp.cpp)
+  target_link_libraries(foresight_bench_vfnp PRIVATE foresight_safety foresight_nets foresight_env_chain benchmark::benchmark)
   add_executable(foresight_bench_safety bench/bench_safety.cpp)
   target_link_libraries(foresight_bench_safety PRIVATE foresight_safety foresight_nets benchmark::benchmark)
 endif()

@@ -4,6 +4,7 @@
 // actor-critic (on_policy_trainee.hpp), the replay then unused.
 #pragma once
 
+#include "hpn_trainee.hpp"
 #include "ingest.hpp"
 #include "on_policy_trainee.hpp"
 
@@ -47,6 +48,7 @@ class Trainee {
  public:
   learner::Trainer& trainer;
   learner::ReplayBuffer replay;
+  std::unique_ptr<HpnTrainee> hpn;  ///< VFN+P: the HPN trained beside the VFN (null without prediction)
   uint64_t received = 0, sampled = 0, transitions_at_start = 0;
   double loss = 0;
 
