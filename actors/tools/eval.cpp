@@ -158,7 +158,7 @@ int run(const Args& a) {
             if (fc.prediction.enabled) {  // s_t = [o_{t-N..t}, o'_{t+1..t+M}]
               predictor::write_vfn_input(en, k, chain->predictions()[static_cast<size_t>(k)], stack.data());
             } else {
-              en.copy_vm_stack(k, stack.data());
+              en.copy_vm_stack(k, stack.data(), shape.frames);
             }
             q.q_values(stack.data(), 1, q_values.data());
             order = safety::exploration_order(q_values.data(), 0.0, rng);

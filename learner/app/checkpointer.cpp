@@ -7,19 +7,28 @@
 
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
+#include <stdexcept>
+
 namespace foresight::learner_app {
 
-Checkpointer::Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
+Checkpointer::Checkpointer(learner::Trainer& trainer, std::string dir, double every_s, std::string scenario,
                            uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run)
     : trainer_(trainer), dir_(std::move(dir)), run_(std::move(run)), every_s_(every_s), scenario_(std::move(scenario)),
       config_hash_(config_hash), announcements_(announcements) {}
+
+learner::DqnTrainer& Checkpointer::dqn() {
+  // the fleet config allows prediction only with the conv3d DQN (read_fleet_config)
+  auto* d = dynamic_cast<learner::DqnTrainer*>(&trainer_);
+  if (d == nullptr) throw std::logic_error("Checkpointer: the HPN is checkpointed with the DQN trainer only");
+  return *d;
+}
 
 bool Checkpointer::resume(RunProgress* p) {
   nlohmann::json meta;
   if (hpn_ == nullptr) {
     if (!trainer_.load_latest_checkpoint(dir_, &meta)) return false;
   } else {
-    if (!trainer_.load_latest_checkpoint(dir_, &meta, [this](const nets::CheckpointContents& c) { hpn_->stage(c); }))
+    if (!dqn().load_latest_checkpoint(dir_, &meta, [this](const nets::CheckpointContents& c) { hpn_->stage(c); }))
       return false;
     hpn_->apply_staged();
   }
@@ -50,7 +59,7 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
     m["hpn_validation_loss"] = hpn_->validation_loss();
   }
   const std::string where =
-      hpn_ != nullptr ? trainer_.save_checkpoint(dir_, m, hpn_->checkpoint_blocks()) : trainer_.save_checkpoint(dir_, m);
+      hpn_ != nullptr ? dqn().save_checkpoint(dir_, m, hpn_->checkpoint_blocks()) : trainer_.save_checkpoint(dir_, m);
   msg::CheckpointAnnouncement a;
   a.version(p.version);
   a.updates(static_cast<uint64_t>(trainer_.updates()));

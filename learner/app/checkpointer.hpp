@@ -1,11 +1,12 @@
 // The learner's checkpoints: periodic and final, with the run's progress (version, phase,
 // transitions, recent crash rate and DT, config hash) in the record, announced on the checkpoints
-// topic. The files themselves are DqnTrainer::save_checkpoint's (atomic, nets/checkpoint.hpp).
+// topic. The files themselves are the trainer's save_checkpoint (atomic, nets/checkpoint.hpp).
 #pragma once
 
 #include "hpn_trainee.hpp"
 
 #include "foresight/learner/dqn_trainer.hpp"
+#include "foresight/learner/trainer.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -30,7 +31,7 @@ class Checkpointer {
  public:
   /// `run` is written into every record as it is (the approach and its safety section: what
   /// foresight-eval needs to run the checkpoint as it was trained).
-  Checkpointer(learner::DqnTrainer& trainer, std::string dir, double every_s, std::string scenario,
+  Checkpointer(learner::Trainer& trainer, std::string dir, double every_s, std::string scenario,
                uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run = {});
   /// VFN+P: the HPN is saved in the same checkpoint file, and a checkpoint resumes only with it.
   void also_hpn(HpnTrainee* hpn) { hpn_ = hpn; }
@@ -42,7 +43,7 @@ class Checkpointer {
   void save(const char* why, const RunProgress& p);
 
  private:
-  learner::DqnTrainer& trainer_;
+  learner::Trainer& trainer_;
   std::string dir_;
   nlohmann::json run_;
   double every_s_;
@@ -51,6 +52,7 @@ class Checkpointer {
   uint64_t config_hash_;
   eprosima::fastdds::dds::DataWriter* announcements_;
   HpnTrainee* hpn_ = nullptr;
+  learner::DqnTrainer& dqn();  ///< the trainer as the DQN (the HPN is checkpointed with it)
 };
 
 }  // namespace foresight::learner_app

@@ -63,12 +63,12 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.updates_per_s(static_cast<double>(t.trainer.updates() - last_updates_) / dt);
   st.transitions_per_s(static_cast<double>(t.received - last_received_) / dt);
   st.transitions_total(t.received);
-  st.replay_size(t.replay.size());
-  st.replay_capacity(static_cast<uint64_t>(t.replay.capacity()));
+  st.replay_size(t.held());
+  st.replay_capacity(static_cast<uint64_t>(t.held_capacity()));
   st.loss(t.loss);
   st.epsilon(s.epsilon(t.trainer.updates()));
   st.version(p.version);
-  st.rejected(rejected + t.replay.rejected());
+  st.rejected(rejected + t.rejected_steps());
   st.recent_crash_percent(p.recent_crash_percent);
   st.recent_dt(p.recent_dt);
   st.recent_masked_per_episode(p.recent_masked);
@@ -105,6 +105,7 @@ int write_learner_stats(const std::string& path, nlohmann::json stats, const Tra
   stats["replay_crash_transitions"] = rs.crash_transitions;
   stats["replay_sampled"] = rs.sampled;
   stats["replay_crash_sampled"] = rs.crash_sampled;
+  stats.update(t.algorithm_stats());
   if (t.hpn) {
     stats["hpn_updates"] = t.hpn->updates();
     stats["hpn_skipped_updates"] = t.hpn->skipped();
@@ -117,6 +118,7 @@ int write_learner_stats(const std::string& path, nlohmann::json stats, const Tra
             stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>(), "; replay ",
             rs.transitions, " (", rs.crash_transitions, " crash-related), drawn ", rs.sampled, " (", rs.crash_sampled,
             " crash-related)");
+  if (!t.algorithm_summary().empty()) log::info("learner: ", t.algorithm_summary());
   if (path.empty()) return 0;
   const std::string text = stats.dump(2) + "\n";
   write_file_atomic(path, text.data(), text.size());

@@ -14,9 +14,12 @@
 #include "foresight/common/config.hpp"
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/nets/q_policy.hpp"
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <limits>
 #include <map>
 #include <vector>
@@ -52,8 +55,7 @@ struct ActorSide {
   explicit ActorSide(const fleet::FleetConfig& fc)
       : env(fc.env),
         codec(fc.env.observation.frame_value_max()),
-        shape{fc.env.observation.channels(), env.history_length(), fc.env.observation.height,
-              fc.env.observation.width, sim::kActionCount},
+        shape(fleet::network_shape(fc)),
         policy(shape, "cpu", 0),
         recorder(0, codec),
         out({0, static_cast<uint16_t>(shape.channels), static_cast<uint16_t>(shape.height),
@@ -206,6 +208,64 @@ TEST(FleetConfig, defaultsAndTheRunDirectory) {
             std::string::npos);
   EXPECT_NE(error_of({{"learner", {{"rebalance", {{"crash_steps_before", 101}}}}}}).find("crash_steps_before"),
             std::string::npos);
+}
+
+TEST(FleetConfig, theBaselinePresetsPickTheirNetworkAndAlgorithm) {
+  const auto c2 = read({{"approach", "conv2d-dqn"}});
+  EXPECT_EQ(c2.learner.network, "conv2d");
+  EXPECT_EQ(c2.learner.algorithm, "dqn");
+  EXPECT_FALSE(c2.learner.dqn.double_dqn);
+  EXPECT_EQ(c2.learner.rebalance.crash_share, 0.0);
+  EXPECT_FALSE(c2.safety.enabled);
+  const nets::NetworkShape s2 = fleet::network_shape(c2);
+  EXPECT_EQ(s2.frames, 1);  // the current frame only
+  EXPECT_EQ(s2.trunk, nets::Trunk::kConv2d);
+  EXPECT_EQ(s2.head, nets::Head::kQ);
+  const auto a2c = read({{"approach", "conv3d-a2c"}});
+  EXPECT_EQ(a2c.learner.network, "conv3d");
+  EXPECT_EQ(a2c.learner.algorithm, "a2c");
+  EXPECT_FALSE(a2c.safety.enabled);
+  EXPECT_EQ(a2c.learner.publish_every, 1);
+  EXPECT_EQ(a2c.learner.phase_updates, 1);
+  const nets::NetworkShape sa = fleet::network_shape(a2c);
+  EXPECT_EQ(sa.frames, fleet::network_shape(read({{"approach", "conv3d-dqn"}})).frames);
+  EXPECT_EQ(sa.head, nets::Head::kActorCritic);
+  EXPECT_EQ(a2c.learner.a2c.n_steps, 5);
+  EXPECT_EQ(a2c.learner.a2c.max_policy_lag, 2);
+  // the keys, validated; a file's value wins over the preset's
+  const auto mine = read({{"approach", "conv3d-a2c"},
+                          {"learner", {{"network", "conv2d"}, {"a2c", {{"n_steps", 3}, {"entropy_coef", 0.05}}}}}});
+  EXPECT_EQ(fleet::network_shape(mine).trunk, nets::Trunk::kConv2d);
+  EXPECT_EQ(mine.learner.a2c.n_steps, 3);
+  EXPECT_EQ(mine.learner.a2c.entropy_coef, 0.05);
+  EXPECT_NE(error_of({{"learner", {{"network", "conv4d"}}}}).find("learner.network"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"algorithm", "ppo"}}}}).find("learner.algorithm"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"a2c", {{"n_step", 3}}}}}}).find("learner.a2c.n_step"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"a2c", {{"max_policy_lag", -1}}}}}}).find("max_policy_lag"), std::string::npos);
+  EXPECT_NE(error_of({{"learner", {{"a2c", {{"batch_size", 64}, {"buffer_capacity", 10}}}}}}).find("buffer_capacity"),
+            std::string::npos);
+  // the HPN's predicted frames are built for the conv3d DQN only
+  EXPECT_NE(error_of({{"approach", "conv3d-a2c"}, {"prediction", {{"enabled", true}}}}).find("prediction.enabled"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"approach", "conv2d-dqn"}, {"prediction", {{"enabled", true}}}}).find("prediction.enabled"),
+            std::string::npos);
+}
+
+TEST(PolicyRunner, anActorCriticSamplesItsActionsFromTheSoftmaxOfItsLogits) {
+  // logits ln(1, 2, 3, 4, 10): pi = (1, 2, 3, 4, 10) / 20; epsilon has no part in it
+  const float logits[5] = {0.0f, std::log(2.0f), std::log(3.0f), std::log(4.0f), std::log(10.0f)};
+  RandomStream rng(17, 3);
+  std::array<int, 5> first{};
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const auto order = safety::sampled_order(logits, rng);
+    ++first[static_cast<size_t>(order[0])];
+    std::array<int, 5> seen{};
+    for (auto a : order) ++seen[static_cast<size_t>(a)];
+    for (int c : seen) ASSERT_EQ(c, 1);  // a permutation: every action proposed once
+  }
+  const double want[5] = {0.05, 0.10, 0.15, 0.20, 0.50};
+  for (int a = 0; a < 5; ++a) EXPECT_NEAR(first[static_cast<size_t>(a)] / static_cast<double>(n), want[a], 0.012) << a;
 }
 
 TEST(FleetConfig, aTypoInAnySectionNamesTheFileTheKeyAndWhatIsKnown) {
@@ -404,6 +464,55 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
     for (const auto& info : batch.info) crash_drawn += info.crash;
   }
   EXPECT_NEAR(crash_drawn / 2048.0, 0.5, 0.05);  // learner.rebalance.crash_share
+}
+
+// The on-policy path from the actor's recorder through the ingest into the A2C learner: steps of
+// an actor without weights (policy version -1) are refused and counted, the same steps as if
+// chosen by version 0 train, each sample once, and the learner's weights run in QPolicy.
+TEST(OnPolicyTrainee, trainsOnFreshStepsOnlyAndCountsTheStaleOnes) {
+  const nlohmann::json root = {{"approach", "conv3d-a2c"},
+                               {"highway", {{"n_avs", 2}, {"n_hvs", 4}}},
+                               {"learner", {{"a2c", {{"batch_size", 8}, {"n_steps", 2}}}}}};
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "a2c.json");
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
+  ASSERT_EQ(shape.head, nets::Head::kActorCritic);
+  env.reset(5);
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kIdle);
+  std::vector<int> online(env.agent_count(), 1);
+  for (int step = 0; step < 8 && !env.episode_done(); ++step) {
+    recorder.before(env, 0, 0, actions);
+    env.step(actions.data());
+    recorder.after(env, online, policy, &out);
+  }
+  out.close_batch();
+  ASSERT_EQ(policy.online_version(), -1);  // no weights: every step says -1
+  learner_app::Trainee stale(fc);
+  learner_app::Ingest ingest(stale.frame_spec());
+  ingest_all(wire, &ingest, &stale);
+  ASSERT_EQ(ingest.rejected(), 0u);
+  EXPECT_FALSE(stale.train_once(0));
+  nlohmann::json st = stale.algorithm_stats();
+  EXPECT_GT(st["a2c_samples"].get<uint64_t>(), 8u);
+  EXPECT_EQ(st["a2c_stale_dropped"], st["a2c_samples"]);
+  EXPECT_EQ(st["a2c_used"], 0u);
+  EXPECT_EQ(stale.trainer.updates(), 0);
+
+  for (auto& b : wire)
+    for (auto& s : b.steps()) s.policy_version(0);
+  learner_app::Trainee fresh(fc);
+  learner_app::Ingest ingest2(fresh.frame_spec());
+  ingest_all(wire, &ingest2, &fresh);
+  ASSERT_TRUE(fresh.train_once(0));
+  EXPECT_EQ(fresh.trainer.updates(), 1);
+  st = fresh.algorithm_stats();
+  EXPECT_EQ(st["a2c_used"], 8u);
+  EXPECT_EQ(st["a2c_stale_dropped"], 0u);
+  EXPECT_FALSE(fresh.train_once(3));  // three versions later the rest is stale (lag 2)
+  EXPECT_EQ(fresh.algorithm_stats()["a2c_stale_dropped"], st["a2c_ready"]);
+  nets::QPolicy q(shape, "cpu");
+  q.load_weights(fresh.trainer.online_weights());
+  EXPECT_EQ(q.version(), 1);
 }
 
 TEST(StepRecorder, aMaskedActionBecomesAnUnsafeTransitionWithRUnsafeInTheReplay) {

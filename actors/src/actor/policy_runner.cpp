@@ -100,7 +100,7 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
   for (size_t j = 0; j < slots.size(); ++j) {
     float* out = stacks_.data() + j * stack;
     if (!chain_) {
-      env.copy_vm_stack(slots[j], out);
+      env.copy_vm_stack(slots[j], out, shape_.frames);
     } else if (env.agent(slots[j]).done) {  // not predicted, and the environment ignores its action
       std::fill(out, out + stack, 0.0f);
     } else {  // s_t = [o_{t-N..t}, o'_{t+1..t+M}]
@@ -108,12 +108,18 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
     }
   }
   if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
+  // An actor-critic's policy is stochastic (A2C, on-policy): its actions are drawn from
+  // softmax(logits), epsilon is not used; without weights yet the logits are 0 (uniform).
+  const bool sampled = shape_.head == nets::Head::kActorCritic;
+  if (sampled && version < 0) std::fill(q_.begin(), q_.end(), 0.0f);
   if (prioritizer != nullptr) {
     if (version < 0) std::fill(q_.begin(), q_.end(), 0.0f);  // no weights yet: every proposal is random
     for (size_t j = 0; j < slots.size(); ++j) {
       const int k = slots[j];
       if (env.agent(k).done) continue;  // the environment ignores its action
-      const auto order = safety::exploration_order(q_.data() + j * shape_.actions, version < 0 ? 1.0 : epsilon, rng);
+      const float* scores = q_.data() + j * shape_.actions;
+      const auto order = sampled ? safety::sampled_order(scores, rng)
+                                 : safety::exploration_order(scores, version < 0 ? 1.0 : epsilon, rng);
       prioritizer->choose(env, k, order, &(*choices)[k]);
       (*actions)[k] = (*choices)[k].action;
     }
@@ -121,7 +127,9 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
   }
   for (size_t j = 0; j < slots.size(); ++j) {
     int a;
-    if (version < 0 || rng.uniform() < epsilon) {
+    if (sampled) {
+      a = static_cast<int>(safety::sampled_order(q_.data() + j * shape_.actions, rng)[0]);
+    } else if (version < 0 || rng.uniform() < epsilon) {
       a = rng.integer(sim::kActionCount);
     } else {
       const float* qs = q_.data() + j * shape_.actions;
