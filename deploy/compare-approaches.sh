@@ -18,7 +18,7 @@ while [ $# -gt 0 ]; do
     --duration) DURATION=$2; shift 2 ;;
     --episodes) EPISODES=$2; shift 2 ;;
     --base) BASE=$2; shift 2 ;;
-    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,11p "$0"; exit 0 ;;
     -*) echo "compare-approaches: unknown option $1" >&2; exit 2 ;;
     *) names+=("$1"); shift ;;
   esac

@@ -349,7 +349,10 @@ void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, 
   md << "\n";
   char buf[64];
   for (const PreRow& r : rows) {
-    csv << r.scenario << "," << r.model << "," << r.samples;
+    // the model's label holds commas: quoted (RFC 4180, inner quotes doubled)
+    std::string quoted = "\"";
+    for (char ch : r.model) quoted += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+    csv << r.scenario << "," << quoted << "\"," << r.samples;
     md << "| " << r.scenario << " | " << r.model << " | " << r.samples << " |";
     for (double e : r.vm_mse) {
       std::snprintf(buf, sizeof buf, "%.6f", e);

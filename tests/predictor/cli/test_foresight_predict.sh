@@ -66,7 +66,8 @@ done
 expect_error 2 "--data is required" eval --out "$work/e"
 expect_error 1 "index.json" eval --data "$work/nodata" --out "$work/e"
 expect_error 2 "unknown method 'kalman'" eval --data "$work/nodata" --out "$work/e" --methods cs,kalman
-expect_error 2 "--hpn and --hpn-current go together" eval --data "$work/nodata" --out "$work/e" --hpn "$work/m"
+expect_error 1 "m.json: cannot open file" eval --data "$work/nodata" --out "$work/e" --hpn "$work/m"  # checked before any work
+expect_error 2 "--pre-only needs --hpn or --hpn-current" eval --data "$work/nodata" --out "$work/e" --pre-only
 expect_error 2 "--chain-steps: must be an integer in \[1, 64\], got '65'" eval --data "$work/nodata" --out "$work/e" \
   --chain-steps 65
 expect_error 2 "--vehicles: must be hv, av or all, got 'cars'" eval --data "$work/nodata" --out "$work/e" --vehicles cars

@@ -40,6 +40,9 @@ grep -q "lstm-direct.*not evaluated: no trained model" "$work/eval/pe.md" || fai
 awk -F, 'NR > 1 { for (i = 4; i <= 7; ++i) if (!($i >= 0 && $i < 1000)) { print "bad PE " $0; exit 1 } }
   $2 == "cs" && !($4 <= $7) { print "CS PE not growing " $0; exit 1 }' "$work/eval/pe.csv" || fail "pe.csv values"
 [ "$(wc -l < "$work/eval/pre.csv")" -eq 5 ] || fail "pre.csv: $(cat "$work/eval/pre.csv")"
+# every pre.csv row has the header's fields (the HPN's label holds commas: quoted)
+python3 -c 'import csv, sys; r = list(csv.reader(open(sys.argv[1]))); sys.exit(any(len(x) != len(r[0]) for x in r))' \
+  "$work/eval/pre.csv" || fail "pre.csv rows differ from its header: $(cat "$work/eval/pre.csv")"
 # fit-gp: shared hyperparameters as a predictor config, then eval in online mode with the
 # diagnostic variants; holding the heading leaves exactly CS's lateral error.
 "$BIN" fit-gp --data "$work/data" --out "$work/gp.json" --max-windows 50 --restarts 1 > "$work/fit.out" 2>&1 \
