@@ -44,9 +44,7 @@ int export_hpn(const fleet::FleetConfig& fc, const Args& a) {
   nlohmann::json meta;
   if (!nets::load_checkpoint_weights(dir, a.updates, fleet::network_shape(fc), &weights, &meta, &hpn_weights))
     throw std::runtime_error("no valid checkpoint with an HPN in '" + dir + "'");
-  const env::MultiAgentEnv en(fc.env);
-  predictor::HybridPredictiveNetwork hpn(
-      predictor::hpn_shape_for(fc.env.observation, en.history_length(), fc.prediction.latent, fc.prediction.maps));
+  predictor::HybridPredictiveNetwork hpn(fleet::hpn_shape(fc));
   nets::load_hpn_weights(hpn, hpn_weights);
   hpn.save(a.export_hpn);
   const nlohmann::json& m = meta.contains("metrics") ? meta["metrics"] : meta;
@@ -118,8 +116,7 @@ int run(const Args& a) {
     const bool needs_chain = fc.prediction.enabled || (use_safety && safety_config.look_ahead == "hpn-gp");
     if (needs_chain && !chain) {
       if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
-      hpn = std::make_unique<predictor::HybridPredictiveNetwork>(
-          predictor::hpn_shape_for(oc, en.history_length(), fc.prediction.latent, fc.prediction.maps), 1e-3, seed);
+      hpn = std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc), 1e-3, seed);
       if (!hpn_weights.empty()) nets::load_hpn_weights(*hpn, hpn_weights);
       chain = std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps, 1.0 / en.config().scenario.policy_frequency,
                                                     safety_config.gp);
@@ -132,19 +129,13 @@ int run(const Args& a) {
                         : std::make_unique<safety::SafetyPrioritizer>(safety_config);
     }
     if (policy == "checkpoint") q.load_weights(weights);
-    std::vector<int> driving;
     std::vector<float> stack(oc.frame_floats() * shape.frames);
     safety::EpisodeSafety counts;
     for (int e = 0; e < episodes; ++e) {
       en.reset(seed + static_cast<uint64_t>(e));
       std::vector<sim::MetaAction> actions(en.agent_count(), sim::MetaAction::kIdle);
       while (!en.episode_done()) {
-        if (chain) {
-          driving.clear();
-          for (int k = 0; k < en.agent_count(); ++k)
-            if (!en.agent(k).done) driving.push_back(k);
-          chain->run(en, hpn.get(), driving, hpn_weights.empty() ? -1 : 0);
-        }
+        if (chain) chain->run(en, hpn.get(), hpn_weights.empty() ? -1 : 0);
         for (int k = 0; k < en.agent_count(); ++k) {
           if (en.agent(k).done) continue;
           std::array<sim::MetaAction, sim::kActionCount> order = idle_order;

@@ -17,8 +17,8 @@ bool held_out_stream(uint64_t stream, double share) {
   return static_cast<double>(z % 1000000ULL) < share * 1e6;
 }
 
-HpnTrainee::HpnTrainee(const fleet::FleetConfig& c, int window) : cfg_(c.prediction), window_(window) {
-  const predictor::HpnShape shape = predictor::hpn_shape_for(c.env.observation, window, cfg_.latent, cfg_.maps);
+HpnTrainee::HpnTrainee(const fleet::FleetConfig& c) : cfg_(c.prediction) {
+  const predictor::HpnShape shape = fleet::hpn_shape(c);
   hpn_ = std::make_unique<predictor::HybridPredictiveNetwork>(shape, cfg_.learning_rate, 2024);
   if (!cfg_.init_model.empty()) {
     auto init = predictor::HybridPredictiveNetwork::load(cfg_.init_model);
@@ -64,7 +64,7 @@ predictor::HpnBatch as_hpn_batch(const learner::PredictionBatch& b) {
 
 bool HpnTrainee::train_once(const learner::ReplayBuffer& replay) {
   const double share = cfg_.validation_share;
-  if (!replay.sample_prediction(cfg_.batch_size, window_, rng_, [share](uint64_t s) { return !held_out_stream(s, share); },
+  if (!replay.sample_prediction(cfg_.batch_size, hpn_->shape().window, rng_, [share](uint64_t s) { return !held_out_stream(s, share); },
                                 &batch_))
     return false;
   try {
@@ -83,7 +83,7 @@ double HpnTrainee::validate(const learner::ReplayBuffer& replay) {
   double sum = 0;
   int n = 0;
   for (int b = 0; b < cfg_.validation_batches; ++b) {
-    if (!replay.sample_prediction(cfg_.batch_size, window_, rng_, [share](uint64_t s) { return held_out_stream(s, share); },
+    if (!replay.sample_prediction(cfg_.batch_size, hpn_->shape().window, rng_, [share](uint64_t s) { return held_out_stream(s, share); },
                                   &batch_))
       break;
     sum += hpn_->evaluate(as_hpn_batch(batch_)).total;

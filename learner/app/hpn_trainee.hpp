@@ -23,9 +23,9 @@ bool held_out_stream(uint64_t stream, double share);
 
 class HpnTrainee {
  public:
-  /// An HPN for the fleet's observation with a window of `window` frames (the history length);
-  /// from prediction.init_model when given (its shape must match; throws std::runtime_error).
-  HpnTrainee(const fleet::FleetConfig& config, int window);
+  /// The fleet's HPN (fleet::hpn_shape); from prediction.init_model when given (its shape must
+  /// match; throws std::runtime_error).
+  explicit HpnTrainee(const fleet::FleetConfig& config);
   ~HpnTrainee();
 
   /// After one VFN update: the HPN updates it is owed (the ratio accumulates); returns how many ran.
@@ -55,7 +55,6 @@ class HpnTrainee {
 
  private:
   fleet::PredictionConfig cfg_;
-  int window_;
   std::unique_ptr<predictor::HybridPredictiveNetwork> hpn_;
   RandomStream rng_{4242, 3};
   learner::PredictionBatch batch_;

@@ -38,7 +38,7 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       batch_size_(c.learner.dqn.batch_size),
       max_replay_ratio_(c.learner.max_replay_ratio),
       device_(device_of(c)) {
-  if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c, shape.frames - c.prediction.horizon_steps);
+  if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c);
 }
 
 void Trainee::push(const msg::AgentStep& s) {

@@ -4,4 +4,4 @@
 add_library(foresight_fleet_config src/fleet_config.cpp src/approach.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../src/dqn_config.cpp
                                    ${CMAKE_CURRENT_SOURCE_DIR}/../src/a2c_config.cpp)
 target_include_directories(foresight_fleet_config PUBLIC include ${CMAKE_CURRENT_SOURCE_DIR}/../include)
-target_link_libraries(foresight_fleet_config PUBLIC foresight_env foresight_nets foresight_safety foresight_common)
+target_link_libraries(foresight_fleet_config PUBLIC foresight_env foresight_nets foresight_safety foresight_env_chain foresight_common)

@@ -37,6 +37,13 @@ EnvChain::EnvChain(int steps, double interval, const PredictorOptions& gp) : ste
 
 EnvChain::~EnvChain() = default;
 
+void EnvChain::run(const env::MultiAgentEnv& env, HybridPredictiveNetwork* hpn, int64_t hpn_version) {
+  driving_.clear();
+  for (int k = 0; k < env.agent_count(); ++k)
+    if (!env.agent(k).done) driving_.push_back(k);
+  run(env, hpn, driving_, hpn_version);
+}
+
 void EnvChain::run(const env::MultiAgentEnv& env, HybridPredictiveNetwork* hpn, const std::vector<int>& agents,
                    int64_t hpn_version) {
   const env::ObservationConfig& oc = env.config().observation;
@@ -97,11 +104,7 @@ void EnvChain::run(const env::MultiAgentEnv& env, HybridPredictiveNetwork* hpn, 
     for (int m = 0; m < steps_; ++m) {
       std::copy(current, current + ff, p.vm.data() + ff * m);
       std::copy(k_now, k_now + kf, p.k.data() + kf * m);
-      for (int r = 0; r < oc.k_rows(); ++r) {
-        const size_t cell = static_cast<size_t>(m) * oc.k_rows() + r;
-        if (c.mask[cell]) std::copy(c.k.begin() + static_cast<std::ptrdiff_t>(cell * 5), c.k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5),
-                                    p.k.data() + kf * m + static_cast<size_t>(r) * 5);
-      }
+      apply_correction(c, m, p.k.data() + kf * m);
     }
   }
 }

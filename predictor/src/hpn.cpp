@@ -297,38 +297,20 @@ void check_correction(const KCorrection& c, int steps, int rows) {
 
 }  // namespace
 
+void apply_correction(const KCorrection& c, int step, float* k) {
+  for (int row = 0; row < c.rows; ++row) {
+    const size_t cell = static_cast<size_t>(step) * c.rows + row;
+    if (c.mask[cell])
+      std::copy(c.k.begin() + static_cast<std::ptrdiff_t>(cell * 5), c.k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5),
+                k + static_cast<size_t>(row) * 5);
+  }
+}
+
 ChainResult HybridPredictiveNetwork::predict_chain(const float* vm_window, const float* k_window, int steps,
                                                    const KCorrection* correction) {
-  if (steps < 1) throw std::invalid_argument("prediction chain: steps must be at least 1");
-  const HpnShape& s = impl_->shape;
-  if (correction) check_correction(*correction, steps, s.k_rows);
-  const size_t ff = s.frame_floats(), kf = s.k_floats();
-  std::vector<float> vw(vm_window, vm_window + ff * s.window), kw(k_window, k_window + kf * s.window);
-  ChainResult r;
-  r.vm.resize(ff * static_cast<size_t>(steps));
-  r.k.resize(kf * static_cast<size_t>(steps));
-  r.k_raw.resize(kf * static_cast<size_t>(steps));
-  for (int m = 0; m < steps; ++m) {
-    float* vo = r.vm.data() + ff * m;
-    float* ko = r.k.data() + kf * m;
-    predict(vw.data(), kw.data(), 1, vo, ko);
-    std::copy(ko, ko + kf, r.k_raw.data() + kf * m);
-    if (correction) {
-      // K' = the HPN's K with the corrected rows replaced (paper: "the GP-corrected K'").
-      for (int row = 0; row < s.k_rows; ++row) {
-        const size_t cell = static_cast<size_t>(m) * s.k_rows + row;
-        if (!correction->mask[cell]) continue;
-        std::copy(correction->k.begin() + static_cast<std::ptrdiff_t>(cell * 5),
-                  correction->k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5), ko + static_cast<size_t>(row) * 5);
-      }
-    }
-    // Slide the window: drop the oldest frame, append the prediction (VM and K') as the newest.
-    std::copy(vw.begin() + static_cast<std::ptrdiff_t>(ff), vw.end(), vw.begin());
-    std::copy(vo, vo + ff, vw.end() - static_cast<std::ptrdiff_t>(ff));
-    std::copy(kw.begin() + static_cast<std::ptrdiff_t>(kf), kw.end(), kw.begin());
-    std::copy(ko, ko + kf, kw.end() - static_cast<std::ptrdiff_t>(kf));
-  }
-  return r;
+  std::vector<ChainResult> out;
+  predict_chain_batch(vm_window, k_window, 1, steps, &correction, &out);
+  return std::move(out[0]);
 }
 
 void HybridPredictiveNetwork::save(const std::string& path) const {
@@ -411,13 +393,8 @@ void HybridPredictiveNetwork::predict_chain_batch(const float* vm_windows, const
       float* v = vo.data() + ff * b;
       float* k = ko.data() + kf * b;
       std::copy(k, k + kf, r.k_raw.data() + kf * m);
-      const KCorrection* c = corrections ? corrections[b] : nullptr;
-      for (int row = 0; c && row < s.k_rows; ++row) {
-        const size_t cell = static_cast<size_t>(m) * s.k_rows + row;
-        if (c->mask[cell])
-          std::copy(c->k.begin() + static_cast<std::ptrdiff_t>(cell * 5), c->k.begin() + static_cast<std::ptrdiff_t>(cell * 5 + 5),
-                    k + static_cast<size_t>(row) * 5);
-      }
+      // K' = the HPN's K with the corrected rows replaced (paper: "the GP-corrected K'")
+      if (corrections && corrections[b]) apply_correction(*corrections[b], m, k);
       std::copy(v, v + ff, r.vm.data() + ff * m);
       std::copy(k, k + kf, r.k.data() + kf * m);
       // slide window b: drop its oldest frame, append the prediction (VM and K') as the newest

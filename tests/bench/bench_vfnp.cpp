@@ -70,7 +70,7 @@ static void BM_PolicyStep(benchmark::State& state) {
     driving.clear();
     for (int k = 0; k < n; ++k)
       if (!e.agent(k).done) driving.push_back(k);
-    if (vfnp) chain.run(e, &hpn, driving, 0);
+    if (vfnp) chain.run(e, &hpn, 0);
     for (int k = 0; k < n; ++k) {
       float* out = stacks.data() + static_cast<size_t>(shape.stack_floats()) * k;
       if (vfnp && !e.agent(k).done)

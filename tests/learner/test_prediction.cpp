@@ -299,7 +299,7 @@ TEST(VfnPlusPCheckpoint, holdsBothNetworksAndResumesBothOrNeither) {
   const nets::NetworkShape shape = fleet::network_shape(fc);
   EXPECT_EQ(shape.frames, 3 + 4);  // 2 s of history at 1 Hz + the current frame, then M = 4
   DqnTrainer dqn(shape, fc.learner.dqn, "cpu", 1);
-  learner_app::HpnTrainee hpn(fc, 3);
+  learner_app::HpnTrainee hpn(fc);
   const auto& s = hpn.network().shape();
   const HpnData d = hpn_data(s, 4, 5);
   for (int i = 0; i < 3; ++i) hpn.network().train_step(d.batch(4));
@@ -308,7 +308,7 @@ TEST(VfnPlusPCheckpoint, holdsBothNetworksAndResumesBothOrNeither) {
 
   // a fresh pair resumes both from the one file
   DqnTrainer dqn2(shape, fc.learner.dqn, "cpu", 2);
-  learner_app::HpnTrainee hpn2(fc, 3);
+  learner_app::HpnTrainee hpn2(fc);
   ASSERT_NE(predict_one(hpn2.network(), d), trained);
   ASSERT_TRUE(dqn2.load_latest_checkpoint(dir.str(), nullptr,
                                           [&](const nets::CheckpointContents& c) { hpn2.stage(c); }));
@@ -321,7 +321,7 @@ TEST(VfnPlusPCheckpoint, holdsBothNetworksAndResumesBothOrNeither) {
   DqnTrainer other(shape, fc.learner.dqn, "cpu", 3);
   other.save_checkpoint(plain.str(), nlohmann::json{{"version", 0}});
   DqnTrainer dqn3(shape, fc.learner.dqn, "cpu", 4);
-  learner_app::HpnTrainee hpn3(fc, 3);
+  learner_app::HpnTrainee hpn3(fc);
   const auto before = dqn3.online_weights();
   EXPECT_FALSE(dqn3.load_latest_checkpoint(plain.str(), nullptr,
                                            [&](const nets::CheckpointContents& c) { hpn3.stage(c); }));
@@ -378,13 +378,13 @@ TEST(VfnPlusPInitModel, anOfflineHpnIsTheStartingPointAndAMismatchIsAnError) {
   const std::string model = dir.str() + "/offline.pt";
   offline.save(model);
   fc.prediction.init_model = model;
-  learner_app::HpnTrainee hpn(fc, 3);
+  learner_app::HpnTrainee hpn(fc);
   const HpnData d = hpn_data(hpn.network().shape(), 1, 4);
   EXPECT_EQ(predict_one(hpn.network(), d), predict_one(offline, d));
   // another latent: a clear error naming the keys
   fc.prediction.latent = 32;
   try {
-    learner_app::HpnTrainee other(fc, 3);
+    learner_app::HpnTrainee other(fc);
     FAIL() << "a mismatched init_model was accepted";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("prediction.latent"), std::string::npos) << e.what();

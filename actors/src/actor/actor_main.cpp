@@ -69,13 +69,12 @@ int main(int argc, char** argv) {
 
     StepRecorder recorder(static_cast<uint32_t>(actor_id), codec);
     if (fc.prediction.enabled) {  // VFN+P: the HPN chain for every AV, its frames in the VFN's input
-      const int history = envs[0]->history_length();
-      policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(
-                                   predictor::hpn_shape_for(oc, history, fc.prediction.latent, fc.prediction.maps)),
+      const predictor::HpnShape hpn_shape = fleet::hpn_shape(fc);
+      policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(hpn_shape),
                                std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
                                                                      1.0 / fc.env.scenario.policy_frequency, fc.safety.gp));
       recorder.send_predictions(policy.chain());
-      log::info("actor ", actor_id, ": VFN+P: ", history, " history + ", fc.prediction.horizon_steps,
+      log::info("actor ", actor_id, ": VFN+P: ", hpn_shape.window, " history + ", fc.prediction.horizon_steps,
                 " predicted frames (persistence until the learner's HPN arrives)");
     }
     std::unique_ptr<safety::SafetyPrioritizer> prioritizer;

@@ -75,12 +75,8 @@ void PolicyRunner::choose(env::MultiAgentEnv& env, uint32_t training_slot, doubl
   } else if (choices != nullptr) {
     choices->clear();
   }
-  if (chain_) {  // VFN+P: one batched chain for every AV still driving
-    driving_.clear();
-    for (int k = 0; k < n; ++k)
-      if (!env.agent(k).done) driving_.push_back(k);
-    chain_->run(env, hpn_version_ >= 0 ? hpn_.get() : nullptr, driving_, hpn_version_);
-  }
+  // VFN+P: one batched chain for every AV still driving
+  if (chain_) chain_->run(env, hpn_version_ >= 0 ? hpn_.get() : nullptr, hpn_version_);
   std::vector<int> with_online, with_frozen;
   for (int k = 0; k < n; ++k) {
     (*online)[k] = acts_online(k, training_slot, n, frozen_version_ >= 0);

@@ -63,7 +63,6 @@ class PolicyRunner {
   std::unique_ptr<predictor::HybridPredictiveNetwork> hpn_;
   std::unique_ptr<predictor::EnvChain> chain_;
   int64_t hpn_version_ = -1;
-  std::vector<int> driving_;
   std::vector<float> stacks_, q_;
   std::vector<uint8_t> blob_;
 };

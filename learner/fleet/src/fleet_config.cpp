@@ -2,6 +2,7 @@
 
 #include "foresight/common/checksum.hpp"
 #include "foresight/common/log.hpp"
+#include "foresight/predictor/env_chain.hpp"
 #include "foresight/sim/scenario.hpp"
 
 #include <algorithm>
@@ -154,6 +155,11 @@ nets::NetworkShape network_shape(const FleetConfig& c) {
                             sim::kActionCount,
                             conv2d ? nets::Trunk::kConv2d : nets::Trunk::kConv3d,
                             c.learner.algorithm == "a2c" ? nets::Head::kActorCritic : nets::Head::kQ};
+}
+
+predictor::HpnShape hpn_shape(const FleetConfig& c) {
+  const int history = network_shape(c).frames - (c.prediction.enabled ? c.prediction.horizon_steps : 0);
+  return predictor::hpn_shape_for(c.env.observation, history, c.prediction.latent, c.prediction.maps);
 }
 
 env::EnvConfig FleetConfig::env_for(const std::string& scenario_name) const {

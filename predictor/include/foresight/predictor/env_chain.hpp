@@ -40,6 +40,8 @@ class EnvChain {
   /// history length).
   void run(const env::MultiAgentEnv& env, HybridPredictiveNetwork* hpn, const std::vector<int>& agents,
            int64_t hpn_version = -1);
+  /// The same for every agent still driving (the actors', the evaluator's call each policy step).
+  void run(const env::MultiAgentEnv& env, HybridPredictiveNetwork* hpn, int64_t hpn_version = -1);
   /// Indexed by agent (sized to the environment's agent count at the last run).
   const std::vector<ChainPrediction>& predictions() const { return predictions_; }
   std::vector<ChainPrediction>* mutable_predictions() { return &predictions_; }
@@ -53,6 +55,7 @@ class EnvChain {
   std::vector<float> vm_windows_, k_windows_;
   std::vector<KCorrection> corrections_;
   std::vector<const KCorrection*> correction_ptrs_;
+  std::vector<int> driving_;
   std::vector<ChainResult> results_;
 };
 

@@ -89,6 +89,9 @@ struct KCorrection {
   std::vector<uint8_t> mask;   ///< steps x rows, 1 (any nonzero) = replace the row, 0 = keep the HPN's
 };
 
+/// Replaces the rows of chain step `step`'s K (rows x 5 floats at `k`) that `correction` masks.
+void apply_correction(const KCorrection& correction, int step, float* k);
+
 struct ChainResult {
   std::vector<float> vm;     ///< M x C x H x W (the HPN's)
   std::vector<float> k;      ///< M x rows x 5: K' (the corrected K where a correction was given)

@@ -16,6 +16,7 @@
 #include "foresight/learner/a2c_config.hpp"
 #include "foresight/learner/dqn_config.hpp"
 #include "foresight/nets/network_shape.hpp"
+#include "foresight/predictor/hpn.hpp"
 #include "foresight/safety/prioritizer.hpp"
 
 #include <nlohmann/json.hpp>
@@ -125,6 +126,10 @@ struct FleetConfig {
 /// frame) for learner.network conv2d; trunk from learner.network, head from learner.algorithm
 /// (a2c: actor-critic). One function, so that the processes of a fleet cannot disagree on it.
 nets::NetworkShape network_shape(const FleetConfig& config);
+/// VFN+P: the HPN every process of the fleet builds (learner, actors, evaluator): the
+/// observation's layers, raster and K rows, a window of the history frames of network_shape(),
+/// prediction.latent and prediction.maps.
+predictor::HpnShape hpn_shape(const FleetConfig& config);
 
 /// Reads and validates every section of `path`. Throws ConfigError (file, key, what is allowed).
 FleetConfig read_fleet_config(const std::string& path);
