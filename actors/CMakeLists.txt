@@ -41,7 +41,7 @@ target_link_libraries(foresight-curve PRIVATE foresight_common foresight_plot)
 add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor/weights_inbox.cpp
                                     src/actor/policy_runner.cpp src/actor/step_recorder.cpp src/actor/actor_reporter.cpp)
 target_include_directories(foresight_actor_process PUBLIC src/actor)
-target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_nets foresight_safety foresight_dds foresight_idl foresight_env_chain)
+target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_nets foresight_safety foresight_dds foresight_idl foresight_env_chain foresight_fleet_msg)
 add_executable(foresight-actor src/actor/actor_main.cpp)
 target_link_libraries(foresight-actor PRIVATE foresight_actor_process foresight_fleet_config)
 add_executable(foresight-eval tools/eval.cpp)

@@ -1,4 +1,4 @@
-add_library(foresight_common src/config.cpp src/log.cpp src/atomic_file.cpp src/checksum.cpp src/chunks.cpp src/frame_codec.cpp
+add_library(foresight_common src/config.cpp src/log.cpp src/rejections.cpp src/atomic_file.cpp src/checksum.cpp src/chunks.cpp src/frame_codec.cpp
                              src/npy.cpp)
 target_include_directories(foresight_common PUBLIC include)
 # CLI11 (header-only) for foresight/common/cli.hpp, the command-line conventions of every program.
@@ -7,7 +7,7 @@ target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json CLI11
 # Line plots as PNG (plot.hpp): OpenCV stays out of foresight_common and of the header.
 add_library(foresight_plot src/plot.cpp)
 target_include_directories(foresight_plot PUBLIC include)
-target_link_libraries(foresight_plot PRIVATE ${OpenCV_LIBS})
+target_link_libraries(foresight_plot PRIVATE ${OpenCV_LIBS} foresight_common)
 target_include_directories(foresight_plot SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # DDS participant and QoS helpers: only the processes at the transport edge link this.

@@ -39,7 +39,7 @@ target_link_libraries(foresight_predict_data PUBLIC foresight_predictor foresigh
 # The HPN and the prediction chain. libtorch is PRIVATE with SYSTEM includes (as in learner/):
 # no public header includes a torch header.
 find_package(Torch REQUIRED)
-add_library(foresight_hpn src/hpn.cpp src/sequence_predictors.cpp)
+add_library(foresight_hpn src/hpn.cpp src/sequence_predictors.cpp src/model_file.cpp)
 target_include_directories(foresight_hpn PUBLIC include)
 target_include_directories(foresight_hpn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(foresight_hpn PUBLIC foresight_common foresight_predictor PRIVATE nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})

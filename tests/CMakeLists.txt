@@ -62,7 +62,7 @@ set_tests_properties(fleet_approaches PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
 
 # test utility: malformed samples for the learner's fault tests
 add_executable(foresight-inject tools/inject.cpp)
-target_link_libraries(foresight-inject PRIVATE foresight_dds foresight_idl)
+target_link_libraries(foresight-inject PRIVATE foresight_dds foresight_idl foresight_common)
 
 if(FORESIGHT_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -1,13 +1,28 @@
 #include "foresight/sim/render.hpp"
 
+#include "foresight/common/atomic_file.hpp"
+
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace foresight::sim {
+
+namespace {
+/// Encodes by the path's extension and writes whole or not at all (a failure names the file).
+void write_image(const std::string& path, const cv::Mat& img) {
+  std::vector<uchar> bytes;
+  const std::string ext = std::filesystem::path(path).extension().string();
+  if (!cv::imencode(ext.empty() ? ".png" : ext, img, bytes)) throw std::runtime_error("cannot encode image '" + path + "'");
+  write_file_atomic(path, bytes.data(), bytes.size());
+}
+}  // namespace
 namespace {
 
 cv::Point to_pixel(const View& view, Vec2 p) {
@@ -66,7 +81,7 @@ void render_top_down(const Road& road, const View& view, std::vector<unsigned ch
 
 void write_png(const std::string& path, const std::vector<unsigned char>& bgr, int width, int height) {
   cv::Mat img(height, width, CV_8UC3, const_cast<unsigned char*>(bgr.data()));
-  if (!cv::imwrite(path, img)) throw std::runtime_error("cannot write image '" + path + "'");
+  write_image(path, img);
 }
 
 std::vector<unsigned char> velocity_map_picture(const float* vm, int channels, int width, int height, int scale) {
@@ -100,7 +115,7 @@ void write_plane_png(const std::string& path, const float* plane, int width, int
   img.convertTo(grey, CV_8U, 255.0);
   cv::Mat big;
   cv::resize(grey, big, cv::Size(width * scale, height * scale), 0, 0, cv::INTER_NEAREST);
-  if (!cv::imwrite(path, big)) throw std::runtime_error("cannot write image '" + path + "'");
+  write_image(path, big);
 }
 
 void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const std::vector<unsigned char>& src,
@@ -121,19 +136,47 @@ void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const
 struct VideoWriter::Impl {
   cv::VideoWriter writer;
   int width, height;
+  std::string path, tmp;
+  bool finished = false;
 };
 
 VideoWriter::VideoWriter(const std::string& path, int width, int height, double fps) : impl_(new Impl) {
   impl_->width = width;
   impl_->height = height;
+  impl_->path = path;
+  impl_->tmp = temporary_beside(path);  // same extension: OpenCV picks the container by it
   const bool mp4 = path.size() > 4 && path.substr(path.size() - 4) == ".mp4";
   const int fourcc = mp4 ? cv::VideoWriter::fourcc('m', 'p', '4', 'v') : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
-  if (!impl_->writer.open(path, fourcc, fps, cv::Size(width, height))) {
-    throw std::runtime_error("cannot open video file '" + path + "' for writing (use .avi or .mp4)");
+  if (!impl_->writer.open(impl_->tmp, fourcc, fps, cv::Size(width, height))) {
+    std::remove(impl_->tmp.c_str());
+    throw std::runtime_error("cannot open video file '" + path + "' for writing (use .avi or .mp4, in a writable folder)");
   }
 }
 
-VideoWriter::~VideoWriter() = default;
+VideoWriter::~VideoWriter() {
+  if (impl_->finished) return;
+  impl_->writer.release();
+  std::remove(impl_->tmp.c_str());  // not finished: no partial video under the real name
+}
+
+void VideoWriter::finish() {
+  impl_->writer.release();
+  impl_->finished = true;
+  // OpenCV reports no write error: read the file back (a full disk leaves it short or empty)
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(impl_->tmp, ec);
+  cv::VideoCapture check;
+  const bool readable = !ec && bytes > 0 && check.open(impl_->tmp);
+  const double counted = readable ? check.get(cv::CAP_PROP_FRAME_COUNT) : 0;
+  check.release();
+  if (!readable || (frames_ > 0 && static_cast<int>(std::lround(counted)) != frames_)) {
+    std::remove(impl_->tmp.c_str());
+    throw std::runtime_error("cannot write video '" + impl_->path + "': " + std::to_string(frames_) +
+                             " frames written, the file holds " + (readable ? std::to_string(std::lround(counted)) : std::string("none readable")) +
+                             " (" + (ec ? std::string("missing") : std::to_string(bytes) + " bytes") + "; is the disk full?)");
+  }
+  commit_temporary(impl_->tmp, impl_->path);
+}
 
 void VideoWriter::write(const std::vector<unsigned char>& bgr) {
   cv::Mat img(impl_->height, impl_->width, CV_8UC3, const_cast<unsigned char*>(bgr.data()));

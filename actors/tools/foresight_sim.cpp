@@ -143,8 +143,8 @@ int cmd_observe(const Args& a) {
             oc.height * scale);
   write_npy(dir + "/vm.npy", vm, {oc.channels(), oc.height, oc.width});
   {
-    std::ofstream k(dir + "/k.csv");
-    if (!k) throw std::runtime_error("cannot write '" + dir + "/k.csv'");
+    AtomicOutput out(dir + "/k.csv");
+    std::ostream& k = out.stream();
     k << "presence,x,y,v,psi\n";
     const float* km = e.k_frame(static_cast<int>(agent), 0);
     for (int r = 0; r < oc.k_rows(); ++r) {
@@ -153,7 +153,7 @@ int cmd_observe(const Args& a) {
       }
       k << "\n";
     }
-    if (!k) throw std::runtime_error("failed writing '" + dir + "/k.csv'");
+    out.commit();
   }
   std::printf("agent %ld (vehicle %d) of %s seed %ld at t=%.0fs: %dx%d px, %d channel(s) -> %s\n", agent,
               e.agent(static_cast<int>(agent)).vehicle_id, e.config().scenario.name.c_str(), seed,
@@ -268,7 +268,10 @@ int cmd_run(const Args& a) {
     if (sim.mission_id() >= 0) std::printf(" mission=%s", success ? "success" : "not reached");
     std::printf("\n");
   }
-  if (video) std::printf("video: %s (%d frames)\n", a.video.c_str(), video->frames());
+  if (video) {
+    video->finish();
+    std::printf("video: %s (%d frames)\n", a.video.c_str(), video->frames());
+  }
   for (const auto& r : totals.rows()) {
     std::printf("summary scenario=%s behaviour=%s policy=%s episodes=%d C=%.2f%% av_crash=%.2f%% hv_only_crash=%.2f%%\n",
                 r.scenario.c_str(), r.behaviour.c_str(), policy.c_str(), r.episodes, r.crash_percent(),

@@ -81,7 +81,8 @@ int run(const Args& a) {
                          {"recent_dt", s.recent_dt()}, {"episodes", s.episodes()},
                          {"recent_masked_per_episode", s.recent_masked_per_episode()},
                          {"hpn_version", s.hpn_version()}, {"hpn_updates", s.hpn_updates()},
-                         {"hpn_loss", s.hpn_loss()}, {"hpn_validation_loss", s.hpn_validation_loss()}};
+                         {"hpn_loss", s.hpn_loss()}, {"hpn_validation_loss", s.hpn_validation_loss()},
+                         {"rejections", s.rejections()}};
         if (s.role() == "actor" && learner_version >= 0) p["policy_lag"] = learner_version - s.version();
         out["processes"].push_back(p);
       }
@@ -105,7 +106,10 @@ int run(const Args& a) {
                     s.epsilon(), (long)s.version(), lag, s.recent_crash_percent(), s.recent_dt(), s.recent_masked_per_episode(),
                     hpn_v, hpn_val, now - r.second,
                     now - r.second > 5 ? "  (silent)" : "");
-        if (s.role() == "learner" && s.rejected()) std::printf("         rejected samples: %lu\n", (unsigned long)s.rejected());
+        if (s.rejected()) {
+          std::printf("         refused messages: %lu%s%s%s\n", (unsigned long)s.rejected(), s.rejections().empty() ? "" : " (",
+                      s.rejections().c_str(), s.rejections().empty() ? "" : ")");
+        }
         if (s.role() == "actor" && (s.buffered() || s.dropped())) {
           std::printf("         holding %lu batch(es) for the learner, dropped %lu\n", (unsigned long)s.buffered(), (unsigned long)s.dropped());
         }

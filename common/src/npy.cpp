@@ -1,5 +1,7 @@
 #include "foresight/common/npy.hpp"
 
+#include "foresight/common/atomic_file.hpp"
+
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -28,17 +30,13 @@ void write_npy_raw(const std::string& path, const char* dtype, size_t item, cons
   const size_t unpadded = 10 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');
   header += '\n';
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  const char magic[8] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0};
-  out.write(magic, 8);
+  std::string bytes("\x93NUMPY\x01\x00", 8);
   const uint16_t len = static_cast<uint16_t>(header.size());
-  const char len_bytes[2] = {static_cast<char>(len & 0xff), static_cast<char>(len >> 8)};
-  out.write(len_bytes, 2);
-  out.write(header.data(), static_cast<std::streamsize>(header.size()));
-  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(static_cast<size_t>(n) * item));
-  out.close();
-  if (!out) throw std::runtime_error(path + ": write failed");
+  bytes += static_cast<char>(len & 0xff);
+  bytes += static_cast<char>(len >> 8);
+  bytes += header;
+  bytes.append(static_cast<const char*>(data), static_cast<size_t>(n) * item);
+  write_file_atomic(path, bytes.data(), bytes.size());  // whole or absent; a failure names the file
 }
 
 }  // namespace

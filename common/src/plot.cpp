@@ -1,5 +1,7 @@
 #include "foresight/common/plot.hpp"
 
+#include "foresight/common/atomic_file.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -158,7 +160,9 @@ void write_png(const std::string& path, const std::vector<Panel>& panels, int co
     const int r = static_cast<int>(i) / cols, c = static_cast<int>(i) % cols;
     draw_panel(img, panels[i], c * panel_width, r * panel_height, panel_width, panel_height);
   }
-  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write the PNG");
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", img, png)) throw std::runtime_error(path + ": cannot encode the PNG");
+  write_file_atomic(path, png.data(), png.size());  // whole or absent; a failure names the file
 }
 
 }  // namespace foresight::plot

@@ -15,7 +15,17 @@ EpisodeLog::EpisodeLog(const std::string& csv_path, size_t window) : path_(csv_p
   const bool fresh = !std::ifstream(csv_path).good();
   file_ = std::fopen(csv_path.c_str(), "a");
   if (!file_) throw std::runtime_error("cannot open '" + csv_path + "' for appending: " + std::strerror(errno));
-  if (fresh) std::fprintf(file_, "time_s,version,updates,actor,episode,crashed,dt_av,mean_return,length,masked,fallbacks,av_crash,hv_only_crash,dt_all\n");
+  if (fresh && (std::fprintf(file_, "time_s,version,updates,actor,episode,crashed,dt_av,mean_return,length,masked,fallbacks,"
+                                     "av_crash,hv_only_crash,dt_all\n") < 0 || std::fflush(file_) != 0))
+    fail("its header");
+}
+
+void EpisodeLog::fail(const char* what) {
+  failure_ = "cannot write " + std::string(what) + " to the episode log '" + path_ + "': " + std::strerror(errno) +
+             " (the log is incomplete from here on)";
+  log::error("learner: ", failure_);
+  std::fclose(file_);
+  file_ = nullptr;
 }
 
 EpisodeLog::~EpisodeLog() {
@@ -34,8 +44,7 @@ void EpisodeLog::add(const msg::EpisodeSummary& e, double time_s, int64_t versio
                              static_cast<long long>(updates), e.actor(), static_cast<unsigned long long>(e.episode()),
                              e.crashed() ? 1 : 0, e.dt_av(), e.mean_return(), e.length(), e.masked(), e.fallbacks(),
                              e.av_crash() ? 1 : 0, e.hv_only_crash() ? 1 : 0, e.dt_all());
-  if (n < 0 || std::fflush(file_) != 0)
-    throw std::runtime_error("cannot write the episode log '" + path_ + "': " + std::strerror(errno));
+  if (n < 0 || std::fflush(file_) != 0) fail("an episode");
 }
 
 }  // namespace foresight::learner_app

@@ -21,9 +21,13 @@ class EpisodeLog {
   EpisodeLog(const EpisodeLog&) = delete;
   EpisodeLog& operator=(const EpisodeLog&) = delete;
 
-  /// Throws std::runtime_error when the CSV line cannot be written. A summary with a non-finite
-  /// DT or return is counted (non_finite()) and ignored.
+  /// A CSV line that cannot be written (a full disk) is logged as an error, stops the file and
+  /// is kept in failure(): training goes on to its final checkpoint, and the learner then exits
+  /// non-zero naming the file. A summary with a non-finite DT or return is counted (non_finite())
+  /// and ignored.
   void add(const foresight::msg::EpisodeSummary& e, double time_s, int64_t version, int64_t updates);
+  /// Empty, or why the CSV is incomplete (the file and the system's error).
+  const std::string& failure() const { return failure_; }
   const RecentEpisodes& recent() const { return recent_; }
   uint64_t non_finite() const { return non_finite_; }
 
@@ -32,6 +36,8 @@ class EpisodeLog {
   std::FILE* file_ = nullptr;
   RecentEpisodes recent_;
   uint64_t non_finite_ = 0;
+  std::string failure_;
+  void fail(const char* what);
 };
 
 }  // namespace foresight::learner_app

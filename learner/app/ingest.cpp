@@ -20,20 +20,36 @@ void Ingest::on_data_available(DataReader* reader) {
   } else if (topic == net::kEpisodesTopic) {
     msg::EpisodeSummary e;
     while (reader->take_next_sample(&e, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
-      std::lock_guard<std::mutex> lock(mu_);
-      episodes_.push_back(e);
-      ++episodes_total_;
+      if (info.valid_data) accept(e);
     }
   }
 }
 
-void Ingest::reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& what) {
+void Ingest::reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& reason, const std::string& what) {
   const bool first_of_actor = a.rejected == 0;
-  rejected_ += steps;
+  const bool first_of_reason = rejections_.of(reason) == 0;
   a.rejected += steps;
-  if (first_of_actor || rejected_ % 1000 < steps)
-    log::warn("learner: rejected ", what, " (actor ", actor, ": ", a.rejected, ", all: ", rejected_, " so far)");
+  rejections_.count(reason, steps, what + " from actor " + std::to_string(actor));
+  if (!first_of_reason && (first_of_actor || rejections_.total() % 1000 < steps))
+    log::warn("learner: rejected ", what, " (actor ", actor, ": ", a.rejected, ", all: ", rejections_.total(), " so far)");
+}
+
+void Ingest::accept(const msg::EpisodeSummary& e) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const bool finite = std::isfinite(e.dt_av()) && std::isfinite(e.dt_all()) && std::isfinite(e.mean_return());
+  if (!finite) {
+    ++summaries_rejected_;
+    return rejections_.count("summary_values", 1, "an episode summary of actor " + std::to_string(e.actor()) +
+                                                      " with a non-finite DT or return");
+  }
+  if (e.scenario().size() > kMaxNameBytes || e.behaviour().size() > kMaxNameBytes) {
+    ++summaries_rejected_;
+    return rejections_.count("summary_names", 1, "an episode summary of actor " + std::to_string(e.actor()) +
+                                                     " with a scenario or behaviour name over " +
+                                                     std::to_string(kMaxNameBytes) + " bytes");
+  }
+  episodes_.push_back(e);
+  ++episodes_total_;
 }
 
 void Ingest::accept(const msg::TransitionBatch& b) {
@@ -45,7 +61,7 @@ void Ingest::accept(const msg::TransitionBatch& b) {
   a.next_sequence = b.sequence_number() + 1;
   if (b.channels() != spec_.channels || b.height() != spec_.height || b.width() != spec_.width ||
       b.frame_value_max() != static_cast<float>(spec_.value_max)) {
-    reject(a, b.actor(), b.steps().size(),
+    reject(a, b.actor(), b.steps().size(), "batch_frames",
            "a batch with frames " + std::to_string(b.channels()) + "x" + std::to_string(b.height()) + "x" +
                std::to_string(b.width()) + " coded to " + std::to_string(b.frame_value_max()) + " (the learner's: " +
                std::to_string(spec_.channels) + "x" + std::to_string(spec_.height) + "x" + std::to_string(spec_.width) +
@@ -53,18 +69,33 @@ void Ingest::accept(const msg::TransitionBatch& b) {
     return;
   }
   for (const auto& s : b.steps()) {
-    if (s.frame().size() != frame || s.action() >= spec_.actions || !std::isfinite(s.reward())) {
-      reject(a, b.actor(), 1,
-             "a step with frame bytes " + std::to_string(s.frame().size()) + " (want " + std::to_string(frame) +
-                 "), action " + std::to_string(s.action()) + ", reward " + std::to_string(s.reward()));
+    if (s.frame().size() != frame) {
+      reject(a, b.actor(), 1, "step_frame",
+             "a step with frame bytes " + std::to_string(s.frame().size()) + " (want " + std::to_string(frame) + ")");
+      continue;
+    }
+    if (s.action() >= spec_.actions) {
+      reject(a, b.actor(), 1, "step_action", "a step with action " + std::to_string(s.action()));
+      continue;
+    }
+    if (!std::isfinite(s.reward())) {
+      reject(a, b.actor(), 1, "step_reward", "a step with reward " + std::to_string(s.reward()));
+      continue;
+    }
+    if (spec_.slots > 0 && s.agent() >= spec_.slots) {
+      reject(a, b.actor(), 1, "step_slot",
+             "a step of AV slot " + std::to_string(s.agent()) + " (the learner has " + std::to_string(spec_.slots) + ")");
       continue;
     }
     const size_t k = static_cast<size_t>(spec_.k_floats), predicted = frame * static_cast<size_t>(spec_.predicted_frames);
-    if (s.k().size() != k || s.predicted().size() != predicted) {
-      reject(a, b.actor(), 1,
+    bool k_finite = true;
+    for (const float v : s.k()) k_finite &= std::isfinite(v);
+    if (s.k().size() != k || s.predicted().size() != predicted || !k_finite) {
+      reject(a, b.actor(), 1, "step_prediction",
              "a step with " + std::to_string(s.k().size()) + " K floats and " + std::to_string(s.predicted().size()) +
-                 " predicted-frame bytes (the learner's prediction section wants " + std::to_string(k) + " and " +
-                 std::to_string(predicted) + "): do the actor and the learner read the same \"prediction\" section?");
+                 " predicted-frame bytes" + (k_finite ? "" : " (K not finite)") + " (the learner's prediction section wants " +
+                 std::to_string(k) + " and " + std::to_string(predicted) +
+                 "): do the actor and the learner read the same \"prediction\" section?");
       continue;
     }
     queue_.push_back(s);
@@ -79,12 +110,18 @@ nlohmann::json Ingest::stats() {
   for (const auto& [id, a] : actors_) {
     per_actor[std::to_string(id)] = {{"batches", a.batches}, {"steps", a.steps}, {"gaps", a.gaps}, {"rejected", a.rejected}};
   }
-  return {{"actors", per_actor}, {"steps", steps_total_}, {"rejected", rejected_}, {"episodes", episodes_total_}};
+  return {{"actors", per_actor}, {"steps", steps_total_}, {"rejected", rejections_.total() - summaries_rejected_},
+          {"episodes", episodes_total_}, {"episodes_rejected", summaries_rejected_}, {"rejections", rejections_.by_reason()}};
 }
 
 uint64_t Ingest::rejected() {
   std::lock_guard<std::mutex> lock(mu_);
-  return rejected_;
+  return rejections_.total();
+}
+
+Rejections Ingest::rejections() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return rejections_;
 }
 
 }  // namespace foresight::learner_app

@@ -1,8 +1,12 @@
 // The learner's intake: takes transition batches and episode summaries off the DDS readers,
 // validates them against the learner's observation (frame shape and code, action range, finite
-// rewards) and queues them for the training loop. Per-actor counters let tests and operators
-// check that nothing was lost; the first rejection of each actor is logged at once.
+// rewards, AV slot, finite K; episode summaries with finite values and short strings) and queues
+// them for the training loop. Per-actor counters let tests and operators check that nothing was
+// lost; refusals are counted per reason (common/rejections.hpp), and the first refusal of each
+// reason and of each actor is logged at once.
 #pragma once
+
+#include "foresight/common/rejections.hpp"
 
 #include "foresightPubSubTypes.h"
 
@@ -22,17 +26,23 @@ struct FrameSpec {
   int channels, height, width;
   double value_max;  ///< the frame codec's value_max the learner decodes with
   int actions;
+  int slots = 0;             ///< AV slots: a step's agent is below it (0: not checked)
   int k_floats = 0;          ///< VFN+P: K floats every step carries (0: none expected)
   int predicted_frames = 0;  ///< VFN+P: predicted frames every step carries (0: none expected)
 };
 
 class Ingest : public eprosima::fastdds::dds::DataReaderListener {
  public:
-  explicit Ingest(const FrameSpec& spec) : spec_(spec) {}
+  /// The longest scenario or behaviour name an episode summary may carry.
+  static constexpr size_t kMaxNameBytes = 64;
+
+  explicit Ingest(const FrameSpec& spec) : spec_(spec), rejections_("learner") {}
 
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
   /// Validates and queues one batch (also called directly by tests).
   void accept(const foresight::msg::TransitionBatch& batch);
+  /// Validates and queues one episode summary (also called directly by tests).
+  void accept(const foresight::msg::EpisodeSummary& episode);
 
   /// Hands every queued step to `f` (outside the lock) and moves the queued episodes to `episodes`.
   template <typename F>
@@ -47,22 +57,27 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
     for (const auto& s : q) f(s);
   }
 
-  /// {"actors": {id: {batches, steps, gaps, rejected}}, "steps", "rejected", "episodes"}
+  /// {"actors": {id: {batches, steps, gaps, rejected}}, "steps", "rejected", "episodes",
+  /// "rejections": {reason: count}}
   nlohmann::json stats();
   uint64_t rejected();
+  /// Refusals per reason: batch_frames, step_frame, step_action, step_reward, step_slot,
+  /// step_prediction, summary_values, summary_names.
+  Rejections rejections();
 
  private:
   struct PerActor {
     uint64_t batches = 0, steps = 0, gaps = 0, rejected = 0, next_sequence = 0;
   };
-  void reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& what);
+  void reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& reason, const std::string& what);
 
   FrameSpec spec_;
   std::mutex mu_;
   std::deque<foresight::msg::AgentStep> queue_;
   std::deque<foresight::msg::EpisodeSummary> episodes_;
   std::map<uint32_t, PerActor> actors_;
-  uint64_t rejected_ = 0, steps_total_ = 0, episodes_total_ = 0;
+  Rejections rejections_;
+  uint64_t steps_total_ = 0, episodes_total_ = 0, summaries_rejected_ = 0;
 };
 
 }  // namespace foresight::learner_app

@@ -6,6 +6,7 @@
 #include "checkpointer.hpp"
 #include "episode_log.hpp"
 #include "ingest.hpp"
+#include "learner_presence.hpp"
 #include "learner_status.hpp"
 #include "trainee.hpp"
 #include "weight_broadcaster.hpp"
@@ -41,17 +42,31 @@ int main(int argc, char** argv) {
     if (check_only) return print_launch_values(fc);
     if (!checkpoint_dir.empty()) fc.learner.checkpoint_dir = checkpoint_dir;
     install_stop_handlers();
+    // One writer per checkpoint directory, for the whole run (released by the kernel at any exit).
+    std::unique_ptr<DirectoryLock> dir_lock;
+    try {
+      dir_lock = std::make_unique<DirectoryLock>(fc.learner.checkpoint_dir,
+                                                 "foresight-learner on host " + host_name() + " pid " + std::to_string(getpid()));
+    } catch (const LockHeld& e) {
+      throw cli::ConflictError(std::string("checkpoint directory ") + e.what() + ": one directory has one learner");
+    }
     Trainee t(fc);  // network shape, trainer, replay, sampling gate
     RunProgress progress;
+    const uint64_t instance = new_learner_instance();
 
     Ingest ingest(t.frame_spec());  // a reader's listener outlives the participant that calls it
+    LearnerPresence presence(instance, fleet::fleet_contract(fc), fc.learner.checkpoint_dir);
     net::Participant participant("foresight-learner");
+    // Claim the domain before anything is published: an older learner there makes this one refuse.
+    presence.attach(participant);
+    presence.claim(fc.learner.claim_wait_s);
     participant.reader(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_reader", &ingest);
     participant.reader(participant.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_reader", &ingest);
     WeightBroadcaster weights(participant.writer(participant.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer"),
-                              static_cast<size_t>(fc.learner.chunk_bytes));
+                              static_cast<size_t>(fc.learner.chunk_bytes), instance);
     StatusReporter status(participant.writer(participant.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_writer"),
-                          participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));
+                          participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"),
+                          instance);
     Checkpointer ckpt(t.trainer, fc.learner.checkpoint_dir, fc.learner.checkpoint_every_s, fc.scenario, fc.hash(),
                       participant.writer(participant.topic(net::kCheckpointsTopic, new msg::CheckpointAnnouncementPubSubType()), "latest_writer"),
                       nlohmann::json{{"approach", fc.approach}, {"safety", safety::to_json(fc.safety)}});
@@ -60,8 +75,12 @@ int main(int argc, char** argv) {
     learner::SemiSequentialSchedule schedule(schedule_config(fc), progress.phase, t.trainer.updates());
     EpisodeLog episodes(episodes_path);
 
-    // the first broadcast: online and frozen weights and the schedule
-    weights.publish(Model::kOnline, progress.version, t.trainer.online_weights());
+    // the first broadcast: the announcement, online and frozen weights and the schedule
+    const std::vector<uint8_t> first = t.trainer.online_weights();
+    const int64_t hpn_first = t.hpn ? t.hpn->updates() : -1;
+    presence.announce(progress.version, hpn_first,
+                      std::max<uint64_t>(first.size(), t.hpn ? t.hpn->weights().size() : 0));
+    weights.publish(Model::kOnline, progress.version, first);
     weights.publish(Model::kFrozen, progress.version, t.trainer.target_weights());
     if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
     status.publish_schedule(schedule, t.trainer.updates(), progress.version);
@@ -78,6 +97,7 @@ int main(int argc, char** argv) {
       progress.recent_masked = episodes.recent().mean_masked();
     };
     t.transitions_at_start = progress.transitions;
+    std::string conflict;
     while (!stop_requested() && monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates)) {
       take_queued();
       if (t.train_once(progress.version)) {
@@ -94,11 +114,18 @@ int main(int argc, char** argv) {
         usleep(2000);
       }
       const double now = monotonic_seconds();
-      status.maybe_publish(now, now - t0, schedule, t, progress, ingest.rejected());
+      if (status.maybe_publish(now, now - t0, schedule, t, progress, ingest.rejections())) {
+        presence.announce(progress.version, t.hpn ? t.hpn->updates() : -1, weights.max_bytes());
+        // an older learner heard during the run (a healed partition) stops this one, checkpoint first
+        if (conflict = presence.conflict(); !conflict.empty()) break;
+      }
       ckpt.maybe_save(now, progress);
     }
     take_queued();  // what is still queued, then the final checkpoint
     ckpt.save("final", progress);
-    return write_learner_stats(stats_path, ingest.stats(), t, progress);
+    const int code = write_learner_stats(stats_path, ingest.stats(), t, progress);
+    if (!conflict.empty()) throw cli::ConflictError(conflict);
+    if (!episodes.failure().empty()) throw std::runtime_error(episodes.failure());
+    return code;
   });
 }

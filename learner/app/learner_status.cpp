@@ -1,7 +1,6 @@
 #include "learner_status.hpp"
 
 #include "foresight/common/atomic_file.hpp"
-#include "foresight/common/checksum.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 
@@ -9,7 +8,6 @@
 
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
-#include <chrono>
 #include <cstdio>
 
 namespace foresight::learner_app {
@@ -25,11 +23,9 @@ learner::ScheduleConfig schedule_config(const fleet::FleetConfig& c) {
   return s;
 }
 
-StatusReporter::StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status)
-    : schedule_(schedule), status_(status) {
-  const auto wall = std::chrono::system_clock::now().time_since_epoch().count();
-  instance_ = fnv1a64(&wall, sizeof wall, static_cast<uint64_t>(getpid()));
-}
+StatusReporter::StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status,
+                               uint64_t instance)
+    : schedule_(schedule), status_(status), instance_(instance) {}
 
 void StatusReporter::publish_schedule(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version) {
   msg::Schedule m;
@@ -46,14 +42,14 @@ void StatusReporter::phase_changed(const learner::SemiSequentialSchedule& s, int
   log::info("learner: phase ", s.phase(), ": slot ", s.training_slot(), " trains, w- = w+ (v", version, ")");
 }
 
-void StatusReporter::maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s,
-                                   const Trainee& t, const RunProgress& p, uint64_t rejected) {
+bool StatusReporter::maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s,
+                                   const Trainee& t, const RunProgress& p, const Rejections& rejected) {
   if (last_ < 0) {
     last_ = now;
     last_updates_ = t.trainer.updates();
-    return;
+    return false;
   }
-  if (now - last_ < 1.0) return;
+  if (now - last_ < 1.0) return false;
   const double dt = now - last_;
   msg::ProcessStatus st;
   st.role("learner");
@@ -68,7 +64,8 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.loss(t.loss);
   st.epsilon(s.epsilon(t.trainer.updates()));
   st.version(p.version);
-  st.rejected(rejected + t.rejected_steps());
+  st.rejected(rejected.total() + t.rejected_steps());
+  st.rejections(rejected.text());
   st.recent_crash_percent(p.recent_crash_percent);
   st.recent_dt(p.recent_dt);
   st.recent_masked_per_episode(p.recent_masked);
@@ -81,6 +78,7 @@ void StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   last_ = now;
   last_updates_ = t.trainer.updates();
   last_received_ = t.received;
+  return true;
 }
 
 int print_launch_values(const fleet::FleetConfig& c) {
@@ -114,8 +112,11 @@ int write_learner_stats(const std::string& path, nlohmann::json stats, const Tra
     log::info("learner: HPN ", t.hpn->updates(), " updates (", t.hpn->skipped(), " skipped), loss ", t.hpn->loss(),
               ", validation loss ", t.hpn->validation_loss());
   }
+  std::string reasons;
+  for (const auto& [reason, n] : stats["rejections"].items()) reasons += (reasons.empty() ? "" : " ") + reason + "=" + n.dump();
   log::info("learner: ", t.trainer.updates(), " updates, version ", p.version, ", received ",
-            stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>(), "; replay ",
+            stats["steps"].get<uint64_t>(), " steps, rejected ", stats["rejected"].get<uint64_t>(),
+            reasons.empty() ? std::string() : " (" + reasons + ")", "; replay ",
             rs.transitions, " (", rs.crash_transitions, " crash-related), drawn ", rs.sampled, " (", rs.crash_sampled,
             " crash-related)");
   if (!t.algorithm_summary().empty()) log::info("learner: ", t.algorithm_summary());

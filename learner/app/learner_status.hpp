@@ -6,6 +6,7 @@
 #include "checkpointer.hpp"
 #include "trainee.hpp"
 
+#include "foresight/common/rejections.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/learner/schedule.hpp"
 
@@ -24,14 +25,15 @@ learner::ScheduleConfig schedule_config(const fleet::FleetConfig& config);
 
 class StatusReporter {
  public:
-  StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status);
+  StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status, uint64_t instance);
   void publish_schedule(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version);
   /// Publishes the schedule and logs the phase change.
   void phase_changed(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version);
   /// Once a second: rates, replay, loss, epsilon, version, rejections, recent episodes; and the
   /// schedule again (late joiners also get it from TRANSIENT_LOCAL).
-  void maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s, const Trainee& t,
-                     const RunProgress& p, uint64_t rejected);
+  /// Returns whether it published.
+  bool maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s, const Trainee& t,
+                     const RunProgress& p, const Rejections& rejected);
 
  private:
   eprosima::fastdds::dds::DataWriter* schedule_;

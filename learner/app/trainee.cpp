@@ -36,6 +36,7 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       replay(shape, replay_of(c)),
       prefill_(c.learner.prefill),
       batch_size_(c.learner.dqn.batch_size),
+      slots_(c.env.scenario.n_avs),
       max_replay_ratio_(c.learner.max_replay_ratio),
       device_(device_of(c)) {
   if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c);
@@ -74,7 +75,7 @@ bool Trainee::train_once(int64_t policy_version) {
 }
 
 FrameSpec Trainee::frame_spec() const {
-  FrameSpec f{shape.channels, shape.height, shape.width, replay.codec().value_max(), shape.actions};
+  FrameSpec f{shape.channels, shape.height, shape.width, replay.codec().value_max(), shape.actions, slots_};
   if (hpn) {
     f.k_floats = hpn->network().shape().k_rows * env::ObservationConfig::kColumns;
     f.predicted_frames = shape.frames - hpn->network().shape().window;

@@ -53,7 +53,7 @@ class Trainee {
   double loss = 0;
 
  private:
-  int prefill_, batch_size_;
+  int prefill_, batch_size_, slots_;
   double max_replay_ratio_;
   std::string device_;
   RandomStream rng_{777, 1};

@@ -6,10 +6,12 @@
 
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
+#include <algorithm>
+
 namespace foresight::learner_app {
 
-WeightBroadcaster::WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes)
-    : writer_(writer), chunk_bytes_(chunk_bytes) {}
+WeightBroadcaster::WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes, uint64_t instance)
+    : writer_(writer), chunk_bytes_(chunk_bytes), instance_(instance) {}
 
 uint32_t WeightBroadcaster::publish(Model model, int64_t version, const std::vector<uint8_t>& blob) {
   const net::ChunkSplitter split(blob, chunk_bytes_);
@@ -19,6 +21,8 @@ uint32_t WeightBroadcaster::publish(Model model, int64_t version, const std::vec
   m.chunks(split.chunks());
   m.total_bytes(split.total_bytes());
   m.checksum(split.checksum());
+  m.learner_instance(instance_);
+  max_bytes_ = std::max<uint64_t>(max_bytes_, blob.size());
   for (uint32_t c = 0; c < split.chunks(); ++c) {
     const auto [p, n] = split.chunk(c);
     m.chunk(c);

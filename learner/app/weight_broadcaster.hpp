@@ -18,13 +18,18 @@ enum class Model : uint8_t { kHpn = 0, kOnline = 1, kFrozen = 2 };
 
 class WeightBroadcaster {
  public:
-  WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes);
+  /// `instance`: the learner instance every chunk names (actors take weights of one instance).
+  WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes, uint64_t instance);
   /// Writes every chunk of `blob` as version `version` of `model`; returns the chunk count.
   uint32_t publish(Model model, int64_t version, const std::vector<uint8_t>& blob);
+  /// The largest blob published so far [bytes] (the announcement's bound for actors).
+  uint64_t max_bytes() const { return max_bytes_; }
 
  private:
   eprosima::fastdds::dds::DataWriter* writer_;
   size_t chunk_bytes_;
+  uint64_t instance_;
+  uint64_t max_bytes_ = 0;
 };
 
 }  // namespace foresight::learner_app

@@ -5,3 +5,7 @@ add_library(foresight_fleet_config src/fleet_config.cpp src/approach.cpp ${CMAKE
                                    ${CMAKE_CURRENT_SOURCE_DIR}/../src/a2c_config.cpp)
 target_include_directories(foresight_fleet_config PUBLIC include ${CMAKE_CURRENT_SOURCE_DIR}/../include)
 target_link_libraries(foresight_fleet_config PUBLIC foresight_env foresight_nets foresight_safety foresight_env_chain foresight_common)
+
+# foresight_fleet_msg: the fleet contract on the wire (LearnerAnnouncement), for learner and actors.
+add_library(foresight_fleet_msg src/contract_msg.cpp)
+target_link_libraries(foresight_fleet_msg PUBLIC foresight_fleet_config foresight_idl)

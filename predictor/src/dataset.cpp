@@ -1,5 +1,6 @@
 #include "foresight/predictor/dataset.hpp"
 
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/common/frame_codec.hpp"
 
 #include "foresight/common/config.hpp"
@@ -214,9 +215,7 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
     index["episodes"].push_back(entry);
   }
   files.clear();  // closes the .h5 files before the index names them
-  std::ofstream out(fs::path(dir) / "index.json");
-  out << index.dump(1) << "\n";
-  if (!out) throw std::runtime_error(dir + "/index.json: write failed");
+  write_text_atomic((fs::path(dir) / "index.json").string(), index.dump(1) + "\n");
   return index;
 }
 

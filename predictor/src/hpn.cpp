@@ -1,5 +1,7 @@
 #include "foresight/predictor/hpn.hpp"
 
+#include "model_file.hpp"
+
 #include "foresight/common/config.hpp"
 
 #include <torch/torch.h>
@@ -316,16 +318,15 @@ ChainResult HybridPredictiveNetwork::predict_chain(const float* vm_window, const
 void HybridPredictiveNetwork::save(const std::string& path) const {
   torch::serialize::OutputArchive archive;
   impl_->net->save(archive);
-  archive.save_to(path);
+  const nlohmann::json sums = save_archive(archive, path);
   const HpnShape& s = impl_->shape;
   const HpnOptions& o = impl_->options;
   nlohmann::json meta{{"format", "foresight-hpn"}, {"version", 2}, {"channels", s.channels}, {"height", s.height},
                       {"width", s.width}, {"k_rows", s.k_rows}, {"window", s.window}, {"latent", s.latent},
                       {"maps", s.maps}, {"vehicle_weight", o.vehicle_weight}, {"vm_head", vm_head_name(o.vm_head)},
                       {"vehicle_floor", o.vehicle_floor}};
-  std::ofstream out(path + ".json");
-  out << meta.dump(1) << "\n";
-  if (!out) throw std::runtime_error(path + ".json: write failed");
+  meta.update(sums);
+  save_model_meta(meta, path);
 }
 
 std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std::string& path) {
@@ -359,6 +360,7 @@ std::unique_ptr<HybridPredictiveNetwork> HybridPredictiveNetwork::load(const std
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(path + ".json: " + e.what());
   }
+  check_archive(meta, path);
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path);

@@ -3,6 +3,7 @@
 #include "foresight/common/config.hpp"
 #include "foresight/common/random.hpp"
 
+#include "model_file.hpp"
 #include "predict_common.hpp"
 
 #include <torch/torch.h>
@@ -525,15 +526,16 @@ std::vector<Track> SequencePredictor::predict_windows(const std::vector<TrackWin
 void SequencePredictor::save(const std::string& path) const {
   const Impl& m = *impl_;
   m.require_ready();
+  nlohmann::json sums;
   try {
     torch::serialize::OutputArchive archive;
     m.net->save(archive);
-    archive.save_to(path);
+    sums = save_archive(archive, path);
   } catch (const c10::Error& e) {
     throw std::runtime_error(path + ": cannot write the model weights: " + e.what_without_backtrace());
   }
   const SequenceNetOptions& o = m.options;
-  const nlohmann::json meta{{"format", kFormat},
+  nlohmann::json meta{{"format", kFormat},
                             {"version", kVersion},
                             {"method", o.method},
                             {"dt", o.dt},
@@ -548,9 +550,8 @@ void SequencePredictor::save(const std::string& path) const {
                             {"input_std", m.in_std},
                             {"output_mean", m.out_mean},
                             {"output_std", m.out_std}};
-  std::ofstream out(path + ".json");
-  out << meta.dump(1) << "\n";
-  if (!out) throw std::runtime_error(path + ".json: write failed");
+  meta.update(sums);
+  save_model_meta(meta, path);
 }
 
 std::unique_ptr<SequencePredictor> SequencePredictor::load(const std::string& path) {
@@ -606,6 +607,7 @@ std::unique_ptr<SequencePredictor> SequencePredictor::load(const std::string& pa
   // InputArchive replaces a parameter whose stored shape differs instead of failing: compare.
   std::vector<std::vector<int64_t>> expected;
   for (const auto& p : impl->net->parameters()) expected.push_back(p.sizes().vec());
+  check_archive(meta, path);
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path);

@@ -1,5 +1,7 @@
 #include "foresight/predictor/track.hpp"
 
+#include "foresight/common/atomic_file.hpp"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -134,11 +136,13 @@ void write_track_csv(std::ostream& out, const Track& track) {
 }
 
 void write_track_csv(const std::string& path, const Track& track) {
-  std::ofstream out(path);
-  if (!out) throw TrackError(path + ": cannot open for writing");
-  write_track_csv(out, track);
-  out.flush();
-  if (!out) throw TrackError(path + ": write failed");
+  AtomicOutput out(path);
+  write_track_csv(out.stream(), track);
+  try {
+    out.commit();
+  } catch (const std::runtime_error& e) {
+    throw TrackError(e.what());
+  }
 }
 
 double sampling_interval(const Track& track) {

@@ -10,6 +10,7 @@
 //    window against the current observation only, one step and along the prediction chain; the
 //    persistence baseline (next = current) and a blank (all-zero) prediction beside them, and the
 //    error per VM channel (layer) at every chain step; pre.csv, pre.md.
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/common/config.hpp"
 #include "foresight/predictor/dataset.hpp"
 #include "foresight/predictor/hpn.hpp"
@@ -174,14 +175,15 @@ ScenarioResult evaluate_kinematics(const std::string& dir, const std::vector<std
 void write_kinematic_reports(const std::string& out, const std::vector<ScenarioResult>& results, int history,
                              double horizon, int stride, const std::string& vehicles) {
   const int seconds = static_cast<int>(std::floor(horizon + 1e-9));
-  std::ofstream csv(fs::path(out) / "pe.csv");
+  AtomicOutput csv_file((fs::path(out) / "pe.csv").string()), md_file((fs::path(out) / "pe.md").string());
+  std::ostream& csv = csv_file.stream();
+  std::ostream& md = md_file.stream();
   csv << "scenario,method,windows";
   for (int s = 1; s <= seconds; ++s) csv << ",pe_" << s << "s";
   for (int s = 1; s <= seconds; ++s) csv << ",lon_" << s << "s";
   for (int s = 1; s <= seconds; ++s) csv << ",lat_" << s << "s";
   for (int s = 1; s <= seconds; ++s) csv << ",lon_bias_" << s << "s";
   csv << ",us_per_window\n";
-  std::ofstream md(fs::path(out) / "pe.md");
   md << "Position error PE [m] (mean over test windows; " << vehicles << " vehicles; " << history
      << " observed samples, stride " << stride << ")\n\n| scenario | method | windows |";
   for (int s = 1; s <= seconds; ++s) md << " " << s << " s |";
@@ -235,7 +237,8 @@ void write_kinematic_reports(const std::string& out, const std::vector<ScenarioR
     panels.push_back(p);
   }
   plot::write_png((fs::path(out) / "pe.png").string(), panels, 3);
-  if (!csv || !md) throw std::runtime_error(out + ": writing pe.csv / pe.md failed");
+  csv_file.commit();
+  md_file.commit();
 }
 
 struct PreRow {
@@ -329,8 +332,9 @@ PreRow baseline_pre(const Dataset& data, int steps, bool blank) {
 }
 
 void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, int steps) {
-  std::ofstream csv(fs::path(out) / "pre.csv");
-  std::ofstream md(fs::path(out) / "pre.md");
+  AtomicOutput csv_file((fs::path(out) / "pre.csv").string()), md_file((fs::path(out) / "pre.md").string());
+  std::ostream& csv = csv_file.stream();
+  std::ostream& md = md_file.stream();
   csv << "scenario,model,samples";
   md << "VM prediction error PRE (mean squared error per pixel, test split) along the chain\n\n"
         "| scenario | model | samples |";
@@ -395,7 +399,8 @@ void write_pre_reports(const std::string& out, const std::vector<PreRow>& rows, 
       md << " " << buf << " |\n";
     }
   }
-  if (!csv || !md) throw std::runtime_error(out + ": writing pre.csv / pre.md failed");
+  csv_file.commit();
+  md_file.commit();
 }
 
 struct EvalArgs {

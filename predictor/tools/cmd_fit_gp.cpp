@@ -5,6 +5,7 @@
 // per-vehicle fit would see it). Writes a predictor config {"history": H, "fixed": {...}} that
 // `kinematics --config` and `eval --config` read, so that a prediction is one conditioning per
 // series with no optimisation.
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/predictor/dataset.hpp"
 #include "foresight/predictor/gp_fit.hpp"
 #include "foresight/predictor/gp_predictor.hpp"
@@ -107,9 +108,7 @@ int fit_gp(const FitGpArgs& args) {
   }
   // The fixed hyperparameters hold for this time origin only (the linear kernel sees t): say so.
   const nlohmann::json out = {{"gp", {{"time_origin", "first"}}}, {"history", history}, {"fixed", fixed}};
-  std::ofstream f(args.out);
-  f << out.dump(1) << "\n";
-  if (!f) throw std::runtime_error(args.out + ": cannot write");
+  write_text_atomic(args.out, out.dump(1) + "\n");
   std::printf("wrote %s (use as --config of kinematics or eval)\n", args.out.c_str());
   return 0;
 }

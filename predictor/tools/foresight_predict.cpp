@@ -242,6 +242,7 @@ int train(const TrainArgs& a) {
                   tr_k / nt, val_order.empty() ? NAN : va / nv, val_order.empty() ? NAN : va_vm / nv,
                   val_order.empty() ? NAN : va_k / nv, secs, tr_mse / nt, val_order.empty() ? NAN : va_mse / nv);
     losses << row << std::flush;
+    if (!losses) throw std::runtime_error("cannot write " + loss_path + " (is the disk full?)");
     if (keep_best && va / nv < best_validation) {
       best_validation = va / nv;
       best_epoch = epoch;

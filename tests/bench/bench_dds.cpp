@@ -135,7 +135,7 @@ int run(const std::string& role, const Args& a) {
   } else if (role == "weights-pub") {
     DataWriter* w = p.writer(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer");
     wait_matched(w, timeout);
-    learner_app::WeightBroadcaster broadcaster(w, static_cast<size_t>(chunk));
+    learner_app::WeightBroadcaster broadcaster(w, static_cast<size_t>(chunk), 1);
     std::vector<uint8_t> blob(static_cast<size_t>(mb * 1e6));
     for (size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<uint8_t>(i * 31);
     for (long v = 0; v < count; ++v) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Integration and fault tests of the actor-learner service with real processes over DDS on this
 # host: counts, weights, kill -9 of an actor, kill -9 and restart of the learner, malformed
-# samples, and /dev/shm left clean. Usage: test_fleet.sh BUILD_DIR CONFIG.json
+# samples, forged weights and schedules, a second learner, a shared checkpoint directory, an actor
+# that does not fit, and /dev/shm left clean. Usage: test_fleet.sh BUILD_DIR CONFIG.json
 set -uo pipefail
 BUILD=$1
 CONFIG=$2
@@ -66,7 +67,7 @@ echo "== 3. a killed learner restarts from its checkpoint and the actors carry o
 rm -rf checkpoints
 "$LEARNER" --config "$CONFIG" --duration 120 > learner3a.log 2>&1 &
 lpid=$!; pids+=("$lpid")
-"$ACTOR" --config "$CONFIG" --actor-id 1 --duration 40 --stats actor1c.json > actor1c.log 2>&1 &
+"$ACTOR" --config "$CONFIG" --actor-id 1 --duration 60 --stats actor1c.json > actor1c.log 2>&1 &
 a1=$!; pids+=("$a1")
 wait_for 60 grep -q "checkpoint v[1-9]" learner3a.log
 kill -9 "$lpid"
@@ -97,7 +98,52 @@ kill -INT "$lpid"; wait "$lpid"
 check "10 malformed steps rejected ($(json learner4.json 'd["rejected"]'))" test "$(json learner4.json 'd["rejected"]')" = 10
 check "no malformed step reached the replay" test "$(json learner4.json 'd["steps"]')" = 0
 
-echo "== 5. /dev/shm is left clean"
+echo "== 5. forged messages, a second learner, a shared checkpoint directory, an actor that does not fit"
+rm -rf checkpoints
+"$LEARNER" --config "$CONFIG" --duration 120 --stats learner5.json > learner5.log 2>&1 &
+lpid=$!; pids+=("$lpid")
+"$ACTOR" --config "$CONFIG" --actor-id 1 --duration 30 --stats actor5.json > actor5.log 2>&1 &
+a1=$!; pids+=("$a1")
+wait_for 60 grep -q "checkpoint v[1-9]" learner5.log
+# posing as the learner: one blob of version 2^60 (it froze every actor's policy), a NaN-epsilon
+# schedule and one with slot 999; episode summaries with a NaN DT
+"$INJECT" --kind forged-weights > inject5.log 2>&1
+"$INJECT" --kind bad-schedule >> inject5.log 2>&1
+"$INJECT" --kind nan-summary --count 3 >> inject5.log 2>&1
+check "the injector reached the actor and the learner ($(grep -c injected inject5.log) of 3)" test "$(grep -c injected inject5.log)" = 3
+# a second learner on the domain refuses to start (exit 3) and names the first; the first trains on
+rm -rf checkpoints2
+"$LEARNER" --config "$CONFIG" --checkpoint-dir checkpoints2 --duration 30 > learner5b.log 2>&1; rc2=$?
+check "a second learner on the domain exits 3 ($rc2)" test "$rc2" = 3
+check "it names the learner already there" grep -q "another learner is on DDS domain .*checkpoints in checkpoints" learner5b.log
+check "it published nothing: no checkpoint of its own" test ! -e checkpoints2/latest.json -a -z "$(ls checkpoints2 2>/dev/null | grep -v '^.lock$')"
+# one checkpoint directory has one writer, also across domains
+FORESIGHT_DOMAIN=$((FORESIGHT_DOMAIN + 1)) "$LEARNER" --config "$CONFIG" --duration 30 > learner5c.log 2>&1; rc3=$?
+check "a learner on the same checkpoint directory exits 3 ($rc3)" test "$rc3" = 3
+check "it names the holder of the directory" grep -q "checkpoints is in use by foresight-learner on host .* pid $lpid" learner5c.log
+# an actor with another history length (4 frames, the learner 3) says so and sends nothing
+python3 -c "import json,sys; c=json.load(open(sys.argv[1])); c['observation']['history_seconds']=3; json.dump(c, open('other.json','w'))" "$CONFIG"
+"$ACTOR" --config other.json --actor-id 7 --duration 30 --stats actor7.json > actor7.log 2>&1; rc7=$?
+check "an actor that does not fit the learner exits 3 ($rc7)" test "$rc7" = 3
+check "it says what differs" grep -q "does not fit the learner on host .*frames per network input (history + predicted): actor 4, learner 3" actor7.log
+check "it sent nothing ($(json actor7.json 'd["steps"]') steps)" test "$(json actor7.json 'd["steps"]')" = 0
+wait "$a1"; rc1=$?
+check "the first learner is still training" kill -0 "$lpid"
+kill -INT "$lpid"; wait "$lpid"; rcl=$?
+check "actor and learner exit cleanly ($rc1 $rcl)" test "$rc1$rcl" = "00"
+check "the forged version was refused ($(json actor5.json 'd["rejections"]'))" \
+  test "$(json actor5.json 'd["rejections"].get("weights_version", 0)')" -ge 1
+check "the actor still took the learner's real versions (v$(json actor5.json 'd["online_version"]'))" \
+  test "$(json actor5.json 'd["online_version"]')" -gt 0 -a "$(json actor5.json 'd["online_version"]')" -lt 1000000
+check "the poisoned schedules were refused" \
+  test "$(json actor5.json 'd["rejections"].get("schedule_epsilon", 0) >= 1 and d["rejections"].get("schedule_slot", 0) >= 1')" = True
+check "the NaN summaries were refused at the learner ($(json learner5.json 'd["rejections"]'))" \
+  test "$(json learner5.json 'd["rejections"].get("summary_values", 0)')" = 3
+check "the actor's steps all arrived ($(json actor5.json 'd["steps"]'))" \
+  test "$(json actor5.json 'd["steps"]')" = "$(json learner5.json "d['actors'].get('1', {}).get('steps', -1)")"
+grep -h "refused" actor5.log learner5.log | head -5
+
+echo "== 6. /dev/shm is left clean"
 pids=()
 # every process has ended, two of them by kill -9: deploy/clean-shm.sh must reclaim all they left
 wait 2>/dev/null

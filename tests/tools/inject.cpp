@@ -1,5 +1,9 @@
-// foresight-inject: publishes deliberately malformed transition batches, for the fault tests:
-// wrong frame size, NaN reward, action out of range, wrong frame dimensions.
+// foresight-inject: publishes deliberately malformed or forged messages, for the fault tests:
+// transition batches (wrong frame size, NaN reward, action out of range, wrong frame dimensions),
+// and, posing as the learner on the domain (it reads the learner's announcement for its
+// instance), weights of version 2^60, schedules with a NaN epsilon or slot 999, and episode
+// summaries with a NaN DT.
+#include "foresight/common/chunks.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/process.hpp"
@@ -8,35 +12,115 @@
 
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 
 using namespace foresight;
 using namespace eprosima::fastdds::dds;
 
+namespace {
+
+/// Waits until `wr` has a reader or `wait` seconds have passed.
+void wait_for_reader(DataWriter* wr, double wait, const char* who) {
+  const double t0 = monotonic_seconds();
+  PublicationMatchedStatus st;
+  do {
+    wr->get_publication_matched_status(st);
+    if (st.current_count > 0) return;
+    usleep(20000);
+  } while (monotonic_seconds() - t0 < wait);
+  throw std::runtime_error(std::string("no ") + who + " matched within --wait seconds");
+}
+
+/// The instance of the learner on the domain, from its announcement.
+struct LearnerSpy : DataReaderListener {
+  std::atomic<uint64_t> instance{0};
+  void on_data_available(DataReader* r) override {
+    msg::LearnerAnnouncement a;
+    SampleInfo info;
+    while (r->take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) instance = a.learner_instance();
+  }
+};
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  CLI::App app{"Publishes deliberately malformed transition batches for the learner's fault tests.", "foresight-inject"};
+  CLI::App app{"Publishes deliberately malformed or forged messages for the fleet's fault tests.", "foresight-inject"};
   std::string kind = "wrong-size";
   long count = 1;
   int c = 4, h = 32, w = 128;
   double wait = 10;
-  cli::add_choice(app, "--kind", kind, {"wrong-size", "nan", "bad-action", "wrong-dims"}, "what is wrong");
-  cli::add_integer(app, "--count", count, 1, 1000000, "malformed steps in the batch");
+  cli::add_choice(app, "--kind", kind,
+                  {"wrong-size", "nan", "bad-action", "wrong-dims", "forged-weights", "bad-schedule", "nan-summary"},
+                  "what is wrong");
+  cli::add_integer(app, "--count", count, 1, 1000000, "malformed steps in the batch (messages for the other kinds)");
   cli::add_integer(app, "--channels", c, 1, 64, "VM channels of the frames");
   cli::add_integer(app, "--height", h, 1, 4096, "VM height [px]");
   cli::add_integer(app, "--width", w, 1, 4096, "VM width [px]");
-  cli::add_number(app, "--wait", wait, 0, 600, "how long to wait for a learner [s]");
+  cli::add_number(app, "--wait", wait, 0, 600, "how long to wait for a learner / an actor [s]");
   return cli::run_cli("foresight-inject", app, argc, argv, [&] {
+    LearnerSpy spy;
     net::Participant p("foresight-inject");
+    if (kind == "forged-weights" || kind == "bad-schedule") {
+      p.reader(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_reader", &spy);
+      const double t0 = monotonic_seconds();
+      while (spy.instance == 0 && monotonic_seconds() - t0 < wait) usleep(20000);
+      if (spy.instance == 0) throw std::runtime_error("no learner announcement within --wait seconds");
+    }
+    if (kind == "forged-weights") {
+      DataWriter* wr = p.writer(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer");
+      wait_for_reader(wr, wait, "actor");
+      const std::vector<uint8_t> blob(1000, 3);
+      const net::ChunkSplitter split(blob, 1000);
+      msg::WeightsChunk m;
+      m.model(1);
+      m.version(int64_t{1} << 60);
+      m.chunk(0);
+      m.chunks(1);
+      m.total_bytes(blob.size());
+      m.checksum(split.checksum());
+      m.bytes() = blob;
+      m.learner_instance(spy.instance);
+      for (long k = 0; k < count; ++k) wr->write(&m);
+      wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+      std::printf("injected %ld weights blob(s) of version 2^60 as learner instance %llu\n", count,
+                  static_cast<unsigned long long>(spy.instance.load()));
+      return 0;
+    }
+    if (kind == "bad-schedule") {
+      DataWriter* wr = p.writer(p.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_writer");
+      wait_for_reader(wr, wait, "actor");
+      for (long k = 0; k < count; ++k) {
+        msg::Schedule s;
+        s.learner_instance(spy.instance);
+        s.epsilon(std::nanf(""));
+        wr->write(&s);
+        s.epsilon(0.5f);
+        s.training_slot(999);
+        wr->write(&s);
+      }
+      wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+      std::printf("injected %ld schedule(s) with a NaN epsilon and %ld with slot 999\n", count, count);
+      return 0;
+    }
+    if (kind == "nan-summary") {
+      DataWriter* wr = p.writer(p.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer");
+      wait_for_reader(wr, wait, "learner");
+      for (long k = 0; k < count; ++k) {
+        msg::EpisodeSummary e;
+        e.actor(4000);
+        e.episode(static_cast<uint64_t>(k));
+        e.dt_av(std::nanf(""));
+        wr->write(&e);
+      }
+      wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+      std::printf("injected %ld episode summaries with a NaN DT\n", count);
+      return 0;
+    }
     DataWriter* wr = p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
-    const double t0 = monotonic_seconds();
-    PublicationMatchedStatus st;
-    do {
-      wr->get_publication_matched_status(st);
-      if (st.current_count > 0) break;
-      usleep(20000);
-    } while (monotonic_seconds() - t0 < wait);
-    if (st.current_count == 0) throw std::runtime_error("no learner matched within --wait seconds");
+    wait_for_reader(wr, wait, "learner");
     msg::TransitionBatch b;
     b.actor(4000);
     b.channels(static_cast<uint16_t>(kind == "wrong-dims" ? c + 1 : c));

@@ -64,3 +64,24 @@ TEST(Config, malformedFileIsAConfigError) {
   EXPECT_NE(error_of([&] { load_json_file(path); }).find("malformed JSON"), std::string::npos);
   EXPECT_NE(error_of([&] { load_json_file(path + ".missing"); }).find("cannot open"), std::string::npos);
 }
+
+// Issue 12, item 5: a value nested 100,000 deep overflowed the stack of every program that read it
+TEST(Config, deepNestingIsRefusedBeforeParsing) {
+  const std::string path = ::testing::TempDir() + "/deep.json";
+  {
+    std::ofstream out(path);
+    out << "{\"highway\": {\"lanes\": " << std::string(100000, '[') << std::string(100000, ']') << "}}";
+  }
+  const std::string e = error_of([&] { load_json_file(path); });
+  EXPECT_NE(e.find(path), std::string::npos) << e;
+  EXPECT_NE(e.find("nested deeper than 64"), std::string::npos) << e;
+  // brackets inside strings do not count, and 64 levels are accepted
+  const std::string ok = "{\"s\": \"[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[\\\"{{\", \"v\": " +
+                         std::string(63, '[') + std::string(63, ']') + "}";
+  EXPECT_EQ(parse_json_bounded(ok, "ok").at("v").size(), 1u);  // 63 + the root object = 64
+  EXPECT_NE(error_of([] { parse_json_bounded("{\"v\": " + std::string(64, '[') + std::string(64, ']') + "}", "x"); })
+                .find("x: JSON nested deeper"),
+            std::string::npos);
+  // a directory is named as such, not as a libstdc++ underflow
+  EXPECT_NE(error_of([] { load_json_file(::testing::TempDir()); }).find("is a directory"), std::string::npos);
+}

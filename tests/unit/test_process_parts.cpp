@@ -4,15 +4,19 @@
 // frame code end to end.
 #include "episode_log.hpp"
 #include "ingest.hpp"
+#include "learner_presence.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
 #include "trainee.hpp"
 #include "transition_publisher.hpp"
 #include "weights_inbox.hpp"
 
+#include "foresight/common/atomic_file.hpp"
 #include "foresight/common/chunks.hpp"
+#include "foresight/common/cli.hpp"
 #include "foresight/common/config.hpp"
 #include "foresight/common/frame_codec.hpp"
+#include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/nets/q_policy.hpp"
 
@@ -352,7 +356,8 @@ TEST(FrameCodecEndToEnd, summedLayersReachTheReplayWhole) {
 
 namespace {
 /// The chunks of `blob` as the learner's broadcaster writes them.
-std::vector<msg::WeightsChunk> chunks_of(const std::vector<uint8_t>& blob, uint8_t model, int64_t version) {
+std::vector<msg::WeightsChunk> chunks_of(const std::vector<uint8_t>& blob, uint8_t model, int64_t version,
+                                         uint64_t instance = 11) {
   const net::ChunkSplitter split(blob, 100);
   std::vector<msg::WeightsChunk> out;
   for (uint32_t c = 0; c < split.chunks(); ++c) {
@@ -363,6 +368,7 @@ std::vector<msg::WeightsChunk> chunks_of(const std::vector<uint8_t>& blob, uint8
     m.chunks(split.chunks());
     m.total_bytes(split.total_bytes());
     m.checksum(split.checksum());
+    m.learner_instance(instance);
     const auto [p, n] = split.chunk(c);
     m.bytes().assign(p, p + n);
     out.push_back(m);
@@ -374,11 +380,29 @@ msg::Schedule schedule_of(uint64_t instance) {
   s.learner_instance(instance);
   return s;
 }
+/// A contract of 3 AV slots, and the announcement of a learner instance that trains it.
+fleet::FleetContract contract3() {
+  fleet::FleetContract k;
+  k.approach = "vfn";
+  k.network = nets::NetworkShape{4, 3, 32, 128, 5};
+  k.slots = 3;
+  return k;
+}
+msg::LearnerAnnouncement announcement_of(uint64_t instance, int64_t version, const fleet::FleetContract& k = contract3()) {
+  msg::LearnerAnnouncement a;
+  a.learner_instance(instance);
+  a.host("test");
+  a.version(version);
+  a.hpn_version(-1);
+  fleet::write_contract(k, &a);
+  return a;
+}
 }  // namespace
 
 TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
-  actor::WeightsInbox inbox;
+  actor::WeightsInbox inbox(contract3());
   std::vector<uint8_t> a(350, 1), b(120, 2), out;
+  inbox.add_announcement(announcement_of(11, 40), 0.0, 1);
   inbox.add_schedule(schedule_of(11));
   for (const auto& c : chunks_of(a, 1, 40)) inbox.add_chunk(c);
   for (const auto& c : chunks_of(b, 2, 40)) inbox.add_chunk(c);
@@ -390,24 +414,25 @@ TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
   // an older version of the same learner is stale
   for (const auto& c : chunks_of(b, 1, 39)) inbox.add_chunk(c);
   EXPECT_EQ(inbox.take_weights(1, &out), -1);
-  // a restarted learner (new instance) numbers from its checkpoint: accepted
+  // a restarted learner (new instance, the old one's writer gone) numbers from its checkpoint: accepted
+  inbox.add_announcement(announcement_of(12, 3), 1.0, 1);
   inbox.add_schedule(schedule_of(12));
-  for (const auto& c : chunks_of(b, 1, 3)) inbox.add_chunk(c);
+  for (const auto& c : chunks_of(b, 1, 3, 12)) inbox.add_chunk(c);
   EXPECT_EQ(inbox.take_weights(1, &out), 3);
   EXPECT_EQ(out, b);
   // a corrupted chunk is counted, not delivered; the HPN (model 0, VFN+P) has its own stream
-  auto bad = chunks_of(a, 1, 4);
+  auto bad = chunks_of(a, 1, 4, 12);
   bad[1].bytes()[5] ^= 1;
   for (const auto& c : bad) inbox.add_chunk(c);
-  for (const auto& c : chunks_of(a, 0, 5)) inbox.add_chunk(c);
+  for (const auto& c : chunks_of(a, 0, 5, 12)) inbox.add_chunk(c);
   EXPECT_EQ(inbox.take_weights(1, &out), -1);
   EXPECT_EQ(inbox.take_weights(0, &out), 5);
   EXPECT_EQ(out, a);
-  EXPECT_EQ(inbox.corrupt(), 1u);
+  EXPECT_EQ(inbox.rejections().of("weights_checksum"), 1u);
   EXPECT_EQ(inbox.completed(1), 2u);
   EXPECT_EQ(inbox.completed(0), 1u);
   // a model id beyond the three is ignored
-  for (auto c : chunks_of(a, 1, 6)) {
+  for (auto c : chunks_of(a, 1, 6, 12)) {
     c.model(7);
     inbox.add_chunk(c);
   }
@@ -612,7 +637,8 @@ TEST(PolicyRunner, withAPrioritizerEveryActionIsTheSafeChoice) {
 
 // issue 12, item 11: poisoned values at the boundary
 TEST(Boundary, aNanEpsilonScheduleANonFiniteSummaryAndAPrefillAboveTheCapacityAreRefused) {
-  actor::WeightsInbox inbox;
+  actor::WeightsInbox inbox(contract3());
+  inbox.add_announcement(announcement_of(1, 0), 0.0, 1);
   msg::Schedule s = schedule_of(1);
   s.epsilon(0.3f);
   inbox.add_schedule(s);
@@ -622,7 +648,7 @@ TEST(Boundary, aNanEpsilonScheduleANonFiniteSummaryAndAPrefillAboveTheCapacityAr
   msg::Schedule got;
   ASSERT_TRUE(inbox.schedule(&got));
   EXPECT_FLOAT_EQ(got.epsilon(), 0.3f) << "the NaN schedule was ignored";
-  EXPECT_EQ(inbox.rejected_schedules(), 1u);
+  EXPECT_EQ(inbox.rejections().of("schedule_epsilon"), 1u);
 
   learner_app::EpisodeLog log("");
   msg::EpisodeSummary e;
@@ -639,4 +665,142 @@ TEST(Boundary, aNanEpsilonScheduleANonFiniteSummaryAndAPrefillAboveTheCapacityAr
 
   EXPECT_NE(error_of({{"learner", {{"replay_capacity", 100}, {"prefill", 101}}}}).find("learner.prefill"), std::string::npos);
   EXPECT_EQ(read({{"learner", {{"replay_capacity", 100}}}}).learner.prefill, 100) << "the default prefill fits the capacity";
+}
+
+// issue 12, items 3, 7, 9: the actor's side of the handshake and its checks of weights and schedules
+TEST(Handshake, anActorFollowsOneLearnerAndRefusesForgedVersionsOtherInstancesAndBadSlots) {
+  actor::WeightsInbox inbox(contract3());
+  std::vector<uint8_t> blob(300, 4), out;
+  // the learner's first broadcast may arrive before its announcement: kept, delivered once it comes
+  for (const auto& c : chunks_of(blob, 1, 7, 21)) inbox.add_chunk(c);
+  EXPECT_FALSE(inbox.learner_fits());
+  EXPECT_EQ(inbox.take_weights(1, &out), -1) << "no weights of an unannounced learner";
+  inbox.add_announcement(announcement_of(21, 7), 0.0, 1);
+  EXPECT_TRUE(inbox.learner_fits());
+  EXPECT_EQ(inbox.take_weights(1, &out), 7);
+  // item 3: one forged blob of version 2^60 froze every actor's policy; it is refused now
+  for (const auto& c : chunks_of(blob, 1, int64_t{1} << 60, 21)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);
+  EXPECT_EQ(inbox.rejections().of("weights_version"), 3u);  // each of its 3 chunks
+  for (const auto& c : chunks_of(blob, 1, 8, 21)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), 8) << "the real versions still arrive";
+  // item 7: a second learner on the domain: its announcement, weights and schedule are refused
+  inbox.add_announcement(announcement_of(22, 500), 1.0, 2);
+  for (const auto& c : chunks_of(blob, 1, 501, 22)) inbox.add_chunk(c);
+  msg::Schedule theirs = schedule_of(22);
+  theirs.training_slot(1);
+  inbox.add_schedule(theirs);
+  inbox.add_schedule(schedule_of(21));
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);
+  msg::Schedule got;
+  ASSERT_TRUE(inbox.schedule(&got));
+  EXPECT_EQ(got.learner_instance(), 21u);
+  EXPECT_EQ(inbox.rejections().of("second_learner"), 1u);
+  EXPECT_EQ(inbox.rejections().of("weights_other_learner"), 3u);  // 300 bytes in 100-byte chunks
+  EXPECT_EQ(inbox.rejections().of("schedule_other_learner"), 1u);
+  // item 11: a training slot beyond the actor's AVs
+  msg::Schedule slot = schedule_of(21);
+  slot.training_slot(999);
+  inbox.add_schedule(slot);
+  EXPECT_EQ(inbox.rejections().of("schedule_slot"), 1u);
+  // the followed learner falls silent (killed): the other one is followed after kLearnerSilenceS
+  inbox.add_announcement(announcement_of(22, 502), 1.0 + actor::WeightsInbox::kLearnerSilenceS + 0.5, 2);
+  for (const auto& c : chunks_of(blob, 1, 503, 22)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), 503);
+  EXPECT_EQ(inbox.rejections().text(),
+            "schedule_other_learner=1 schedule_slot=1 second_learner=1 weights_other_learner=3 weights_version=3");
+}
+
+TEST(Handshake, anActorThatDoesNotFitTheLearnerSaysWhatDiffersAndSendsNothing) {
+  fleet::FleetContract learner = contract3();
+  learner.network.frames = 7;  // VFN+P: 3 history + 4 predicted
+  learner.k_floats = 45;
+  learner.predicted_frames = 4;
+  actor::WeightsInbox inbox(contract3());
+  inbox.add_announcement(announcement_of(5, 0, learner), 0.0, 1);
+  EXPECT_FALSE(inbox.learner_fits());
+  const std::string why = inbox.misfit();
+  EXPECT_NE(why.find("frames per network input (history + predicted): actor 3, learner 7"), std::string::npos) << why;
+  EXPECT_NE(why.find("predicted frames (prediction.horizon_steps): actor 0, learner 4"), std::string::npos) << why;
+  EXPECT_NE(why.find("host test"), std::string::npos) << why;
+  std::vector<uint8_t> out;
+  for (const auto& c : chunks_of(std::vector<uint8_t>(50, 1), 1, 1, 5)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1) << "weights of another shape are never loaded";
+  // slots: an actor with more AVs than the learner's slots
+  fleet::FleetContract four = contract3();
+  four.slots = 4;
+  EXPECT_EQ(fleet::contract_mismatches(contract3(), four), std::vector<std::string>{"AV slots (n_avs): actor 4, learner 3"});
+  // the contract of a config file is what every process derives from it
+  const fleet::FleetConfig vfnp = fleet::read_fleet_config(nlohmann::json{{"approach", "vfn-p"}}, "vfnp.json");
+  const fleet::FleetConfig vfn = fleet::read_fleet_config(nlohmann::json{{"approach", "vfn"}}, "vfn.json");
+  EXPECT_TRUE(fleet::contract_mismatches(fleet::fleet_contract(vfnp), fleet::fleet_contract(vfnp)).empty());
+  EXPECT_GE(fleet::contract_mismatches(fleet::fleet_contract(vfnp), fleet::fleet_contract(vfn)).size(), 4u);
+}
+
+TEST(Handshake, theYoungerOfTwoLearnersRefusesTheOlderNamesIt) {
+  learner_app::LearnerPresence me(100, contract3(), "runs/a");
+  msg::LearnerAnnouncement younger = me.self();
+  younger.learner_instance(101);
+  younger.started(me.self().started() + 5);
+  me.add(younger);
+  EXPECT_EQ(me.conflict(), "") << "the older learner keeps training";
+  me.add(me.self());  // its own announcement through the domain
+  EXPECT_EQ(me.conflict(), "");
+  msg::LearnerAnnouncement older = younger;
+  older.learner_instance(99);
+  older.started(me.self().started() - 5);
+  older.checkpoint_dir("runs/b");
+  me.add(older);
+  const std::string why = me.conflict();
+  EXPECT_NE(why.find("another learner is on DDS domain"), std::string::npos) << why;
+  EXPECT_NE(why.find("checkpoints in runs/b"), std::string::npos) << why;
+  EXPECT_THROW(me.claim(0.0), cli::ConflictError);
+  EXPECT_TRUE(learner_app::LearnerPresence::older(older, younger));
+}
+
+TEST(Handshake, oneCheckpointDirectoryHasOneWriter) {
+  const std::string dir = ::testing::TempDir() + "/lock_test_dir";
+  {
+    DirectoryLock first(dir, "learner A pid 1");
+    try {
+      DirectoryLock second(dir, "learner B pid 2");
+      ADD_FAILURE() << "a second lock on " << dir;
+    } catch (const LockHeld& e) {
+      EXPECT_NE(std::string(e.what()).find("in use by learner A pid 1"), std::string::npos) << e.what();
+    }
+  }
+  DirectoryLock again(dir, "learner C pid 3");  // released with its holder
+  EXPECT_EQ(again.path(), dir + "/.lock");
+}
+
+TEST(Ingest, refusalsAreCountedPerReason) {
+  learner_app::FrameSpec spec{1, 2, 2, 1.0, 5, 3};
+  learner_app::Ingest ingest(spec);
+  msg::TransitionBatch b;
+  b.channels(1);
+  b.height(2);
+  b.width(2);
+  b.frame_value_max(1.0f);
+  msg::AgentStep s = step_with_frame(4, 0);
+  b.steps().push_back(s);  // fine
+  s.agent(9);
+  b.steps().push_back(s);  // beyond the 3 slots
+  s.agent(0);
+  s.reward(std::numeric_limits<float>::infinity());
+  b.steps().push_back(s);
+  ingest.accept(b);
+  msg::EpisodeSummary e;
+  e.scenario(std::string(100, 'x'));
+  ingest.accept(e);
+  e.scenario("highway");
+  e.dt_all(std::numeric_limits<float>::quiet_NaN());
+  ingest.accept(e);
+  e.dt_all(10);
+  ingest.accept(e);
+  EXPECT_EQ(ingest.rejections().text(), "step_reward=1 step_slot=1 summary_names=1 summary_values=1");
+  const nlohmann::json st = ingest.stats();
+  EXPECT_EQ(st["steps"], 1);
+  EXPECT_EQ(st["rejected"], 2);
+  EXPECT_EQ(st["episodes"], 1);
+  EXPECT_EQ(st["episodes_rejected"], 2);
 }

@@ -53,13 +53,16 @@ int main(int argc, char** argv) {
     const std::string device = fc.actor.device == "auto" ? nets::default_device() : fc.actor.device;
     const FrameCodec codec(oc.frame_value_max());
 
-    WeightsInbox inbox;  // a reader's listener outlives the participant that calls it
+    WeightsInbox inbox(fleet::fleet_contract(fc));  // a reader's listener outlives the participant that calls it
     net::Participant participant("foresight-actor-" + std::to_string(actor_id));
     DataWriter* w_transitions = participant.writer(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
+    // Transitions go out once a learner that this actor fits has announced itself (the handshake).
+    TransitionSink sink = dds_sink(w_transitions);
+    sink.matched = [&inbox, dds_matched = sink.matched] { return dds_matched() && inbox.learner_fits(); };
     TransitionPublisher out({static_cast<uint32_t>(actor_id), static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
                              static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)},
-                            dds_sink(w_transitions));
+                            std::move(sink));
     ActorReporter report(participant, static_cast<uint32_t>(actor_id), fc.actor.status_period_s);
     inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
@@ -91,7 +94,9 @@ int main(int argc, char** argv) {
     std::vector<sim::MetaAction> actions;
     std::vector<int> online;
     const double t0 = monotonic_seconds();
+    std::string misfit;
     for (long long steps = 0; !stop_requested() && monotonic_seconds() - t0 < duration && (max_steps < 0 || steps < max_steps); ++steps) {
+      if (misfit = inbox.misfit(); !misfit.empty()) break;
       policy.load_new_weights(inbox);
       if (msg::Schedule sched; inbox.schedule(&sched)) {
         epsilon = sched.epsilon();
@@ -113,7 +118,11 @@ int main(int argc, char** argv) {
       }
       out.flush();
       pace(fc.actor.max_steps_per_s, t0, steps + 1);  // leave the CPU to the learner
-      report.maybe_publish_status(monotonic_seconds(), monotonic_seconds() - t0, epsilon, policy, out);
+      report.maybe_publish_status(monotonic_seconds(), monotonic_seconds() - t0, epsilon, policy, out, inbox);
+    }
+    if (!misfit.empty()) {  // nothing was sent to it; what is held is dropped with the process
+      report.write_stats(stats_path, policy, out, inbox);
+      throw cli::ConflictError(misfit);
     }
     out.drain(10.0);  // give the learner a moment to take what is held, then report
     w_transitions->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));

@@ -52,7 +52,7 @@ void ActorReporter::episode_done(const env::EpisodeMetrics& m, uint64_t episode,
 }
 
 void ActorReporter::maybe_publish_status(double now, double uptime, double epsilon, const PolicyRunner& policy,
-                                         const TransitionPublisher& out) {
+                                         const TransitionPublisher& out, WeightsInbox& inbox) {
   if (last_ < 0) last_ = now - period_s_;  // the first status at once
   if (now - last_ < period_s_) return;
   const double dt = now - last_;
@@ -75,6 +75,9 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
   st.recent_masked_per_episode(recent_.mean_masked());
   st.hpn_version(policy.hpn_version());
   st.hpn_validation_loss(-1);
+  const Rejections refused = inbox.rejections();
+  st.rejected(refused.total());
+  st.rejections(refused.text());
   status_writer_->write(&st);
   last_ = now;
   last_policy_steps_ = policy_steps_;
@@ -83,8 +86,10 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
 
 void ActorReporter::write_stats(const std::string& path, const PolicyRunner& policy, const TransitionPublisher& out,
                                 WeightsInbox& inbox) const {
+  const Rejections refused = inbox.rejections();
   log::info("actor ", actor_, ": sent ", out.sent_batches(), " batches, ", out.sent_steps(), " steps, ", episodes_,
-            " episodes; dropped ", out.dropped(), ", still held ", out.held());
+            " episodes; dropped ", out.dropped(), ", still held ", out.held(), "; refused ", refused.total(),
+            refused.total() ? " (" + refused.text() + ")" : std::string());
   if (policy.chain() != nullptr)
     log::info("actor ", actor_, ": predicted with HPN v", policy.hpn_version(), " at the end; ", inbox.completed(0),
               " HPN version(s) received");
@@ -100,8 +105,9 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"online_version", policy.online_version()},
                              {"frozen_version", policy.frozen_version()},
                              {"policy_steps", policy_steps_},
-                             {"corrupt_weights", inbox.corrupt()},
-                             {"refused_chunks", inbox.refused()},
+                             {"corrupt_weights", refused.of("weights_checksum")},
+                             {"refused_chunks", refused.of("weights_size")},
+                             {"rejections", refused.by_reason()},
                              {"versions_received", inbox.completed(1)},
                              {"hpn_version", policy.hpn_version()},
                              {"hpn_versions_received", inbox.completed(0)}};

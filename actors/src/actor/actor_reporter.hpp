@@ -35,7 +35,7 @@ class ActorReporter {
     agent_steps_ += agent_steps;
   }
   void maybe_publish_status(double now, double uptime, double epsilon, const PolicyRunner& policy,
-                            const TransitionPublisher& out);
+                            const TransitionPublisher& out, WeightsInbox& inbox);
   void write_stats(const std::string& path, const PolicyRunner& policy, const TransitionPublisher& out,
                    WeightsInbox& inbox) const;
   uint64_t episodes() const { return episodes_; }

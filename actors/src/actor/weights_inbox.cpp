@@ -2,14 +2,27 @@
 
 #include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
+#include "foresight/common/process.hpp"
+#include "foresight/fleet/contract_msg.hpp"
+
+#include <algorithm>
 
 using namespace eprosima::fastdds::dds;
 
 namespace foresight::actor {
 
+WeightsInbox::WeightsInbox(fleet::FleetContract own) : own_(std::move(own)), rejections_("actor") {}
+
 void WeightsInbox::subscribe(net::Participant& p) {
+  p.reader(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_reader", this);
   p.reader(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_reader", this);
   p.reader(p.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_reader", this);
+}
+
+void WeightsInbox::on_subscription_matched(DataReader* reader, const SubscriptionMatchedStatus& info) {
+  if (reader->get_topicdescription()->get_name() != net::kLearnerTopic) return;
+  std::lock_guard<std::mutex> lock(mu_);
+  learner_writers_ = info.current_count;
 }
 
 void WeightsInbox::on_data_available(DataReader* reader) {
@@ -25,15 +38,120 @@ void WeightsInbox::on_data_available(DataReader* reader) {
     while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
       if (info.valid_data) add_schedule(s);
     }
+  } else if (topic == net::kLearnerTopic) {
+    msg::LearnerAnnouncement a;
+    while (reader->take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      int writers;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        writers = learner_writers_;
+      }
+      add_announcement(a, monotonic_seconds(), writers);
+    }
   }
 }
 
-void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
-  // 0 HPN (VFN+P fleets publish it), 1 VFN w+, 2 VFN w-; anything else is not ours
-  if (c.model() >= kModels) return;
+void WeightsInbox::reset_models() {
+  for (auto& a : assemblers_) {
+    counted_refused_ -= a.refused;  // the counts stay in rejections_
+    counted_corrupt_ -= a.corrupt;
+    const uint64_t max_bytes = a.max_total_bytes;
+    a = net::ChunkAssembler{};
+    a.max_total_bytes = max_bytes;
+  }
+  for (int m = 0; m < kModels; ++m) {
+    pending_[m].clear();
+    pending_version_[m] = -1;
+  }
+}
+
+int64_t WeightsInbox::version_ceiling(int model) const {
+  const int64_t announced = model == 0 ? std::max<int64_t>(learner_.hpn_version(), 0) : std::max<int64_t>(learner_.version(), 0);
+  return announced + kMaxVersionLead;
+}
+
+void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
+  const bool restart = following_;
+  following_ = true;
+  learner_ = a;
+  last_heard_ = now;
+  const std::vector<std::string> differ = fleet::contract_mismatches(fleet::read_contract(a), own_);
+  misfit_.clear();
+  for (const auto& d : differ) misfit_ += (misfit_.empty() ? "" : "; ") + d;
+  if (!misfit_.empty()) {
+    misfit_ = "this actor does not fit " + fleet::describe_learner(a) + ": " + misfit_ +
+              " (do both read the same fleet config?)";
+    return;
+  }
+  if (a.config_hash() != own_.config_hash)
+    log::warn("actor: the learner's config hash differs from this actor's (", a.config_hash(), " vs ", own_.config_hash,
+              "): the contract fits, but the files are not the same");
+  // Blobs assembled before this announcement count only if they are this learner's and plausible.
+  if (assembling_instance_ != a.learner_instance()) {
+    reset_models();
+    assembling_instance_ = a.learner_instance();
+  }
+  for (int m = 0; m < kModels; ++m) {
+    if (a.max_weights_bytes() > 0) assemblers_[m].max_total_bytes = std::min(a.max_weights_bytes(), net::ChunkAssembler::kDefaultMaxTotalBytes);
+    if (pending_version_[m] > version_ceiling(m)) {
+      rejections_.count("weights_version", 1, "weights version " + std::to_string(pending_version_[m]) + " of model " +
+                                                  std::to_string(m) + " far above the learner's (" +
+                                                  std::to_string(version_ceiling(m) - kMaxVersionLead) + ")");
+      pending_[m].clear();
+      pending_version_[m] = -1;
+      assemblers_[m].completed_version = -1;
+    }
+  }
+  log::info("actor: ", restart ? "a new learner instance: now following " : "following ", fleet::describe_learner(a),
+            ", approach ", a.approach(), ", version ", a.version());
+}
+
+void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double now, int learner_writers) {
   std::lock_guard<std::mutex> lock(mu_);
+  if (!following_) return follow(a, now);
+  if (a.learner_instance() == learner_.learner_instance()) {
+    learner_ = a;  // its versions move on
+    last_heard_ = now;
+    return;
+  }
+  // Another learner instance: the restart of the one followed once that one is gone; else a
+  // second learner on the domain (it refuses to start; this actor keeps the one it follows).
+  if (learner_writers <= 1 || now - last_heard_ > kLearnerSilenceS) return follow(a, now);
+  rejections_.count("second_learner", 1, "an announcement of a second learner on the domain: " + fleet::describe_learner(a) +
+                                             "; following " + fleet::describe_learner(learner_));
+}
+
+void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
+  std::lock_guard<std::mutex> lock(mu_);
+  // 0 HPN (VFN+P fleets publish it), 1 VFN w+, 2 VFN w-; anything else is not ours
+  if (c.model() >= kModels) return rejections_.count("weights_model", 1, "a weights chunk of model " + std::to_string(c.model()));
+  if (following_ && c.learner_instance() != learner_.learner_instance()) {
+    return rejections_.count("weights_other_learner", 1, "weights of learner instance " + std::to_string(c.learner_instance()) +
+                                                           " while following " + fleet::describe_learner(learner_));
+  }
+  if (!following_ && c.learner_instance() != assembling_instance_) {  // before any announcement: the newest instance
+    reset_models();
+    assembling_instance_ = c.learner_instance();
+  }
+  if (c.version() < 0 || (following_ && c.version() > version_ceiling(c.model()))) {
+    return rejections_.count("weights_version", 1, "weights version " + std::to_string(c.version()) + " of model " +
+                                                     std::to_string(c.model()) + " (the learner announces " +
+                                                     std::to_string(version_ceiling(c.model()) - kMaxVersionLead) + ")");
+  }
+  net::ChunkAssembler& as = assemblers_[c.model()];
   std::vector<uint8_t> blob;
-  if (assemblers_[c.model()].add(c.version(), c.chunk(), c.chunks(), c.total_bytes(), c.checksum(), c.bytes(), &blob)) {
+  const bool done = as.add(c.version(), c.chunk(), c.chunks(), c.total_bytes(), c.checksum(), c.bytes(), &blob);
+  uint64_t refused = 0, corrupt = 0;
+  for (const auto& a : assemblers_) refused += a.refused, corrupt += a.corrupt;
+  rejections_.count("weights_size", refused - counted_refused_,
+                    "a weights chunk announcing " + std::to_string(c.total_bytes()) + " bytes in " + std::to_string(c.chunks()) +
+                        " chunks (at most " + std::to_string(as.max_total_bytes) + " bytes)");
+  rejections_.count("weights_checksum", corrupt - counted_corrupt_,
+                    "weights version " + std::to_string(c.version()) + " whose checksum does not match");
+  counted_refused_ = refused;
+  counted_corrupt_ = corrupt;
+  if (done) {
     pending_[c.model()] = std::move(blob);
     pending_version_[c.model()] = c.version();
     ++completed_[c.model()];
@@ -43,22 +161,33 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
 void WeightsInbox::add_schedule(const msg::Schedule& s) {
   std::lock_guard<std::mutex> lock(mu_);
   if (!(s.epsilon() >= 0.0f && s.epsilon() <= 1.0f)) {  // NaN included (issue 12, item 11)
-    if (rejected_schedules_++ == 0) log::warn("actor: ignored a schedule with epsilon ", s.epsilon(), " (not in [0, 1])");
-    return;
+    return rejections_.count("schedule_epsilon", 1, "a schedule with epsilon " + std::to_string(s.epsilon()) + " (not in [0, 1])");
   }
-  // A restarted learner numbers its versions from its checkpoint: forget the version numbers of
-  // the previous one, or its weights would be ignored as stale.
-  if (has_schedule_ && s.learner_instance() != schedule_.learner_instance()) {
-    for (auto& a : assemblers_) a = net::ChunkAssembler{};
-    log::info("actor: a new learner instance (version ", s.learner_version(), "): accepting its weights");
+  if (s.training_slot() >= static_cast<uint32_t>(std::max(own_.slots, 1))) {
+    return rejections_.count("schedule_slot", 1, "a schedule with training slot " + std::to_string(s.training_slot()) +
+                                                   " (this actor has " + std::to_string(own_.slots) + " AV slots)");
+  }
+  if (following_ && s.learner_instance() != learner_.learner_instance()) {
+    return rejections_.count("schedule_other_learner", 1, "a schedule of learner instance " + std::to_string(s.learner_instance()) +
+                                                            " while following " + fleet::describe_learner(learner_));
   }
   schedule_ = s;
   has_schedule_ = true;
 }
 
+bool WeightsInbox::learner_fits() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return following_ && misfit_.empty();
+}
+
+std::string WeightsInbox::misfit() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return misfit_;
+}
+
 int64_t WeightsInbox::take_weights(int model, std::vector<uint8_t>* out) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (pending_[model].empty()) return -1;
+  if (!following_ || !misfit_.empty() || pending_[model].empty() || assembling_instance_ != learner_.learner_instance()) return -1;
   out->swap(pending_[model]);
   pending_[model].clear();
   return pending_version_[model];
@@ -66,8 +195,9 @@ int64_t WeightsInbox::take_weights(int model, std::vector<uint8_t>* out) {
 
 bool WeightsInbox::schedule(msg::Schedule* out) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (has_schedule_) *out = schedule_;
-  return has_schedule_;
+  if (!has_schedule_ || !following_ || !misfit_.empty() || schedule_.learner_instance() != learner_.learner_instance()) return false;
+  *out = schedule_;
+  return true;
 }
 
 uint64_t WeightsInbox::completed(int model) {
@@ -75,23 +205,9 @@ uint64_t WeightsInbox::completed(int model) {
   return completed_[model];
 }
 
-uint64_t WeightsInbox::corrupt() {
+Rejections WeightsInbox::rejections() {
   std::lock_guard<std::mutex> lock(mu_);
-  uint64_t n = 0;
-  for (const auto& a : assemblers_) n += a.corrupt;
-  return n;
-}
-
-uint64_t WeightsInbox::rejected_schedules() {
-  std::lock_guard<std::mutex> lock(mu_);
-  return rejected_schedules_;
-}
-
-uint64_t WeightsInbox::refused() {
-  std::lock_guard<std::mutex> lock(mu_);
-  uint64_t n = 0;
-  for (const auto& a : assemblers_) n += a.refused;
-  return n;
+  return rejections_;
 }
 
 }  // namespace foresight::actor

@@ -1,9 +1,18 @@
-// The actor's incoming side: weight chunks (assembled per model id, checksum verified) and the
-// learner's schedule. A new learner instance (a restart renumbers versions from its checkpoint)
-// resets the assemblers so its weights are not ignored as stale. The main loop polls.
+// The actor's incoming side: the learner's announcement (the handshake), weight chunks (assembled
+// per model id, checksum verified) and the schedule. Every message is checked before it touches
+// state (docs/reliability.md): the actor follows one learner instance (the first that announced
+// itself, or a new one once the old one is gone: a restart renumbers versions from its
+// checkpoint), refuses weights and schedules of any other, weights whose version is far above the
+// version the learner announces, impossible chunk sizes, schedules with epsilon outside [0, 1] or a
+// training slot beyond its AVs. Refusals are counted per reason and the first of each is logged.
+// A learner whose contract (observation, network, AV slots, prediction) this actor does not fit
+// makes misfit() non-empty: the actor stops instead of sending what the learner would throw away.
+// The main loop polls.
 #pragma once
 
 #include "foresight/common/chunks.hpp"
+#include "foresight/common/rejections.hpp"
+#include "foresight/fleet/fleet_config.hpp"
 
 #include "foresightPubSubTypes.h"
 
@@ -11,6 +20,7 @@
 
 #include <cstdint>
 #include <mutex>
+#include <string>
 #include <vector>
 
 namespace foresight::net {
@@ -22,34 +32,63 @@ namespace foresight::actor {
 class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
  public:
   static constexpr int kModels = 3;  ///< 0 HPN, 1 VFN online w+, 2 VFN frozen w-
+  /// A weights version more than this above the learner's announced version is implausible.
+  static constexpr int64_t kMaxVersionLead = 1000;
+  /// The learner followed is gone when unheard for this long (its announcement comes at 1 Hz;
+  /// the participants' lease is 3 s, deploy/qos/foresight_qos.xml).
+  static constexpr double kLearnerSilenceS = 3.0;
 
-  /// Subscribes this inbox to the weights and schedule topics of `participant`.
+  /// `own`: this actor's contract (fleet::fleet_contract of its config).
+  explicit WeightsInbox(fleet::FleetContract own);
+
+  /// Subscribes this inbox to the learner, weights and schedule topics of `participant`.
   void subscribe(net::Participant& participant);
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
+  void on_subscription_matched(eprosima::fastdds::dds::DataReader* reader,
+                               const eprosima::fastdds::dds::SubscriptionMatchedStatus& info) override;
+  /// Takes a learner's announcement heard at `now` [s, monotonic] while `learner_writers`
+  /// announcement writers are matched (also called by tests).
+  void add_announcement(const foresight::msg::LearnerAnnouncement& a, double now, int learner_writers);
   /// Feeds one chunk (also called by tests).
   void add_chunk(const foresight::msg::WeightsChunk& c);
   /// Takes a schedule message (also called by tests).
   void add_schedule(const foresight::msg::Schedule& s);
 
-  /// Takes a newly completed blob of `model`; returns its version, or -1 if none is new.
+  /// A learner this actor fits has announced itself: transitions may go to it.
+  bool learner_fits();
+  /// Non-empty when the learner followed does not fit: what differs, naming the learner.
+  std::string misfit();
+  /// Takes a newly completed blob of `model` of the learner followed; its version, or -1 if none.
   int64_t take_weights(int model, std::vector<uint8_t>* out);
+  /// The newest schedule of the learner followed; false if none yet.
   bool schedule(foresight::msg::Schedule* out);
   uint64_t completed(int model);
-  uint64_t corrupt();
-  /// Chunks refused for an impossible size or chunk count (common/chunks.hpp).
-  uint64_t refused();
-  /// Schedules ignored for an epsilon outside [0, 1] (or NaN).
-  uint64_t rejected_schedules();
+  /// Messages refused, per reason: weights_model, weights_size, weights_checksum,
+  /// weights_other_learner, weights_version, schedule_epsilon, schedule_slot,
+  /// schedule_other_learner, second_learner.
+  Rejections rejections();
 
  private:
+  void follow(const foresight::msg::LearnerAnnouncement& a, double now);     // mu_ held
+  void reset_models();                                                       // mu_ held
+  int64_t version_ceiling(int model) const;                                  // mu_ held
+
+  fleet::FleetContract own_;
   std::mutex mu_;
+  bool following_ = false;  ///< a learner has announced itself and is followed
+  foresight::msg::LearnerAnnouncement learner_;
+  double last_heard_ = 0;
+  int learner_writers_ = 0;
+  std::string misfit_;
+  uint64_t assembling_instance_ = 0;  ///< the instance whose chunks the assemblers hold
   net::ChunkAssembler assemblers_[kModels];
   std::vector<uint8_t> pending_[kModels];
   int64_t pending_version_[kModels] = {-1, -1, -1};
   uint64_t completed_[kModels] = {0, 0, 0};
+  uint64_t counted_refused_ = 0, counted_corrupt_ = 0;  ///< of the assemblers, already in rejections_
   foresight::msg::Schedule schedule_;
   bool has_schedule_ = false;
-  uint64_t rejected_schedules_ = 0;
+  Rejections rejections_;
 };
 
 }  // namespace foresight::actor

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 
 namespace foresight::fleet {
 namespace {
@@ -62,6 +63,7 @@ LearnerConfig read_learner(ConfigSection s) {
   c.checkpoint_every_s = seconds(s, "checkpoint_every_s", "checkpoint_every", c.checkpoint_every_s, 0.1, 1e9);
   c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
   c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
+  c.claim_wait_s = s.number("claim_wait_s", c.claim_wait_s, 0, 60);
   c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
   c.rebalance = read_rebalance(s.section("rebalance"));
   c.dqn = learner::read_dqn_config(s.section("dqn"));
@@ -160,6 +162,48 @@ nets::NetworkShape network_shape(const FleetConfig& c) {
 predictor::HpnShape hpn_shape(const FleetConfig& c) {
   const int history = network_shape(c).frames - (c.prediction.enabled ? c.prediction.horizon_steps : 0);
   return predictor::hpn_shape_for(c.env.observation, history, c.prediction.latent, c.prediction.maps);
+}
+
+FleetContract fleet_contract(const FleetConfig& c) {
+  FleetContract k;
+  k.approach = c.approach;
+  k.network = network_shape(c);
+  k.frame_value_max = c.env.observation.frame_value_max();
+  k.slots = c.env.scenario.n_avs;
+  if (c.prediction.enabled) {
+    const predictor::HpnShape h = hpn_shape(c);
+    k.k_floats = static_cast<int>(h.k_floats());
+    k.predicted_frames = c.prediction.horizon_steps;
+    k.hpn_latent = h.latent;
+    k.hpn_maps = h.maps;
+  }
+  k.config_hash = c.hash();
+  return k;
+}
+
+std::vector<std::string> contract_mismatches(const FleetContract& l, const FleetContract& a) {
+  std::vector<std::string> out;
+  auto differ = [&](const char* what, const auto& actor, const auto& learner) {
+    if (actor == learner) return;
+    std::ostringstream line;
+    line << what << ": actor " << actor << ", learner " << learner;
+    out.push_back(line.str());
+  };
+  differ("approach", a.approach, l.approach);
+  differ("observation channels", a.network.channels, l.network.channels);
+  differ("observation height", a.network.height, l.network.height);
+  differ("observation width", a.network.width, l.network.width);
+  differ("frames per network input (history + predicted)", a.network.frames, l.network.frames);
+  differ("actions", a.network.actions, l.network.actions);
+  differ("network trunk (learner.network)", static_cast<int>(a.network.trunk), static_cast<int>(l.network.trunk));
+  differ("network head (learner.algorithm)", static_cast<int>(a.network.head), static_cast<int>(l.network.head));
+  differ("frame code value_max", a.frame_value_max, l.frame_value_max);
+  differ("AV slots (n_avs)", a.slots, l.slots);
+  differ("K floats per step (prediction)", a.k_floats, l.k_floats);
+  differ("predicted frames (prediction.horizon_steps)", a.predicted_frames, l.predicted_frames);
+  differ("HPN latent (prediction.latent)", a.hpn_latent, l.hpn_latent);
+  differ("HPN maps (prediction.maps)", a.hpn_maps, l.hpn_maps);
+  return out;
 }
 
 env::EnvConfig FleetConfig::env_for(const std::string& scenario_name) const {

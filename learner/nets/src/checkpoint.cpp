@@ -2,6 +2,7 @@
 
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/checksum.hpp"
+#include "foresight/common/config.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/nets/weights.hpp"
 
@@ -181,7 +182,7 @@ Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& sha
   Checkpoint c;
   c.json_path = json_path;
   const std::vector<uint8_t> meta_bytes = read_file(json_path);
-  c.meta = nlohmann::json::parse(meta_bytes.begin(), meta_bytes.end());
+  c.meta = parse_json_bounded(std::string(meta_bytes.begin(), meta_bytes.end()), json_path);
   const nlohmann::json& meta = c.meta;
   if (meta.at("format").get<int>() != kCheckpointFormat)
     throw std::runtime_error("unsupported checkpoint format " + meta.at("format").dump());

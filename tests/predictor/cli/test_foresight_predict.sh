@@ -88,7 +88,7 @@ expect_error 2 "Run with --help for more information." kinematics --method cs --
 expect_error 2 "not expected: .*--speed" kinematics --method cs --speed 3 --in "$work/track.csv" --horizon 4 --out "$work/p.csv"
 expect_error 2 "--horizon: 1 required SECONDS missing" kinematics --method cs --in "$work/track.csv" --out "$work/p.csv" --horizon
 expect_error 1 "nope.csv: cannot open" kinematics --method cs --in "$work/nope.csv" --horizon 4 --out "$work/p.csv"
-expect_error 1 "cannot open for writing" kinematics --method cs --in "$work/track.csv" --horizon 4 --out "$work/no/dir/p.csv"
+expect_error 1 "cannot create .*/no/dir/p.csv" kinematics --method cs --in "$work/track.csv" --horizon 4 --out "$work/no/dir/p.csv"
 
 # bad CSV files: name the file and the line
 bad() {  # bad NAME PATTERN CONTENT

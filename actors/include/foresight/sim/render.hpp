@@ -34,6 +34,7 @@ void paste(std::vector<unsigned char>* dst, int dst_width, int dst_height, const
            int src_width, int src_height, int x0, int y0);
 
 /// Writes frames to a video file (.avi with MJPG, .mp4 with mp4v).
+/// Writes to a temporary beside the path; finish() puts the whole video in place.
 class VideoWriter {
  public:
   VideoWriter(const std::string& path, int width, int height, double fps);
@@ -41,6 +42,9 @@ class VideoWriter {
   VideoWriter(const VideoWriter&) = delete;
   VideoWriter& operator=(const VideoWriter&) = delete;
   void write(const std::vector<unsigned char>& bgr);
+  /// Closes the video, reads it back and renames it into place; throws std::runtime_error naming
+  /// the file if it does not hold every frame (a full disk). Destroyed unfinished: no file.
+  void finish();
   int frames() const { return frames_; }
 
  private:

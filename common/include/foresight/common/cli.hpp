@@ -36,6 +36,9 @@ namespace foresight::cli {
 constexpr int kExitOk = 0;
 constexpr int kExitError = 1;
 constexpr int kExitUsage = 2;
+/// The fleet does not fit together: an actor whose observation, network or AV slots differ from
+/// the learner's, a second learner on the domain, a checkpoint directory another learner holds.
+constexpr int kExitConflict = 3;
 
 /// The largest --seed any program takes: a readable limit far above any sweep's seed count.
 constexpr long long kMaxSeed = 1000000000;
@@ -45,6 +48,12 @@ constexpr long long kMaxSeed = 1000000000;
 class UsageError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
+};
+
+/// A conflict within the fleet (kExitConflict): run_cli() prints it and returns 3.
+class ConflictError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 /// A number as a person writes it: "60", "0.05", "-3.5", "1000000" (never "1.000000e+06").
@@ -246,14 +255,17 @@ inline std::optional<int> parse_args(const char* name, CLI::App& app, int argc, 
   return std::nullopt;
 }
 
-/// main() of a program: parse_args(), then `body`. A cli::UsageError from the body returns 2, any
-/// other exception "NAME: error: what" and 1; otherwise body's own code.
+/// main() of a program: parse_args(), then `body`. A cli::UsageError from the body returns 2, a
+/// cli::ConflictError 3, any other exception "NAME: error: what" and 1; otherwise body's own code.
 inline int run_cli(const char* name, CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
   if (const std::optional<int> code = parse_args(name, app, argc, argv)) return *code;
   try {
     return body();
   } catch (const UsageError& e) {
     return usage_error(name, e.what());
+  } catch (const ConflictError& e) {
+    std::fprintf(stderr, "%s: error: %s\n", name, e.what());
+    return kExitConflict;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", name, e.what());
     return kExitError;

@@ -21,6 +21,15 @@ class ConfigError : public std::runtime_error {
 /// Reads a JSON file; a missing file or a syntax error is a ConfigError naming the file.
 nlohmann::json load_json_file(const std::string& path);
 
+/// The deepest nesting of arrays and objects any Foresight JSON input may have: a config or a
+/// checkpoint record is a few levels deep; a deeper document is refused before it is parsed (a
+/// 100,000-deep value would overflow the stack while building or hashing it).
+inline constexpr int kMaxJsonDepth = 64;
+
+/// Parses `text` (from `source`, named in errors) as JSON: ConfigError for malformed JSON or for
+/// nesting deeper than kMaxJsonDepth.
+nlohmann::json parse_json_bounded(const std::string& text, const std::string& source);
+
 class ConfigSection {
  public:
   /// `file` names the source in error messages; `path` is the dotted prefix of this section.

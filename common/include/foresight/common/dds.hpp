@@ -29,6 +29,7 @@ constexpr const char* kWeightsTopic = "foresight/weights";
 constexpr const char* kScheduleTopic = "foresight/schedule";
 constexpr const char* kStatusTopic = "foresight/status";
 constexpr const char* kCheckpointsTopic = "foresight/checkpoints";
+constexpr const char* kLearnerTopic = "foresight/learner";
 
 /// The QoS profile file: $FORESIGHT_QOS, else the one in the source tree this was built from.
 std::string qos_profile_path();

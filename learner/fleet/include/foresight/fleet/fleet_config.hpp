@@ -59,6 +59,7 @@ struct LearnerConfig {
   double checkpoint_every_s = 60;        ///< [s] between periodic checkpoints
   std::string checkpoint_dir = "runs/local/checkpoints";
   int chunk_bytes = 1 << 20;             ///< weight chunk size on the wire [bytes]
+  double claim_wait_s = 1.5;             ///< at start: listen this long for a learner already on the domain
   std::string device = "auto";
   RebalanceConfig rebalance;
   learner::DqnConfig dqn;
@@ -130,6 +131,24 @@ nets::NetworkShape network_shape(const FleetConfig& config);
 /// observation's layers, raster and K rows, a window of the history frames of network_shape(),
 /// prediction.latent and prediction.maps.
 predictor::HpnShape hpn_shape(const FleetConfig& config);
+
+/// What a learner trains, which every actor sending to it must match (the handshake of issue 12:
+/// the learner announces it on DDS, foresight/learner, and an actor that does not fit stops
+/// instead of sending data the learner would throw away or acting with weights of another shape).
+struct FleetContract {
+  std::string approach;
+  nets::NetworkShape network{1, 1, 1, 1};
+  double frame_value_max = 1.0;  ///< the frame code of transitions
+  int slots = 0;                 ///< AV slots per environment (the schedule's training slot is below it)
+  int k_floats = 0;              ///< VFN+P: K floats per step (0: prediction off)
+  int predicted_frames = 0;      ///< VFN+P: predicted frames per step
+  int hpn_latent = 0, hpn_maps = 0;
+  uint64_t config_hash = 0;      ///< FleetConfig::hash(): a difference alone is only reported
+};
+FleetContract fleet_contract(const FleetConfig& config);
+/// What makes `actor` unfit for `learner`, one entry each ("history frames: actor 4, learner 3");
+/// empty when it fits. The config hash is not compared (hosts may differ in their actor section).
+std::vector<std::string> contract_mismatches(const FleetContract& learner, const FleetContract& actor);
 
 /// Reads and validates every section of `path`. Throws ConfigError (file, key, what is allowed).
 FleetConfig read_fleet_config(const std::string& path);

@@ -1,0 +1,92 @@
+#include "learner_presence.hpp"
+
+#include "foresight/common/checksum.hpp"
+#include "foresight/common/cli.hpp"
+#include "foresight/common/dds.hpp"
+#include "foresight/common/log.hpp"
+#include "foresight/common/process.hpp"
+#include "foresight/fleet/contract_msg.hpp"
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+
+#include <chrono>
+#include <thread>
+
+using namespace eprosima::fastdds::dds;
+
+namespace foresight::learner_app {
+
+uint64_t new_learner_instance() {
+  const auto wall = std::chrono::system_clock::now().time_since_epoch().count();
+  return fnv1a64(&wall, sizeof wall, static_cast<uint64_t>(getpid()));
+}
+
+LearnerPresence::LearnerPresence(uint64_t instance, const fleet::FleetContract& contract, const std::string& checkpoint_dir) {
+  self_.learner_instance(instance);
+  self_.host(host_name());
+  self_.pid(static_cast<uint32_t>(getpid()));
+  self_.started(std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+  self_.checkpoint_dir(checkpoint_dir);
+  fleet::write_contract(contract, &self_);
+  self_.version(0);
+  self_.hpn_version(-1);
+}
+
+void LearnerPresence::attach(net::Participant& p) {
+  Topic* topic = p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType());
+  p.reader(topic, "latest_reader", this);
+  writer_ = p.writer(topic, "latest_writer");
+}
+
+void LearnerPresence::on_data_available(DataReader* reader) {
+  msg::LearnerAnnouncement a;
+  SampleInfo info;
+  while (reader->take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
+    if (info.valid_data) add(a);
+  }
+}
+
+bool LearnerPresence::older(const msg::LearnerAnnouncement& a, const msg::LearnerAnnouncement& b) {
+  if (a.started() != b.started()) return a.started() < b.started();
+  return a.learner_instance() < b.learner_instance();
+}
+
+void LearnerPresence::add(const msg::LearnerAnnouncement& other) {
+  if (other.learner_instance() == self_.learner_instance()) return;  // our own, through the domain
+  std::lock_guard<std::mutex> lock(mu_);
+  if (older(other, self_)) {
+    older_.push_back(other);
+  } else if (named_.insert(other.learner_instance()).second) {
+    log::error("learner: a second learner is on DDS domain ", net::domain_id(), ": ", fleet::describe_learner(other),
+               "; it started later and should refuse to start. This learner keeps training.");
+  }
+}
+
+void LearnerPresence::claim(double wait_s) {
+  const double until = monotonic_seconds() + wait_s;
+  std::string refusal;
+  while (refusal.empty() && monotonic_seconds() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    refusal = conflict();
+  }
+  if (refusal.empty()) refusal = conflict();
+  if (!refusal.empty()) throw cli::ConflictError(refusal);
+}
+
+std::string LearnerPresence::conflict() {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (older_.empty()) return {};
+  return "another learner is on DDS domain " + std::to_string(net::domain_id()) + ": " +
+                           fleet::describe_learner(older_.front()) +
+                           ". Two learners on one domain would mix their policies in the actors: stop it, or give this "
+                           "fleet its own FORESIGHT_DOMAIN.";
+}
+
+void LearnerPresence::announce(int64_t version, int64_t hpn_version, uint64_t max_weights_bytes) {
+  self_.version(version);
+  self_.hpn_version(hpn_version);
+  self_.max_weights_bytes(max_weights_bytes);
+  if (writer_) writer_->write(&self_);
+}
+
+}  // namespace foresight::learner_app

@@ -1,0 +1,50 @@
+#include "foresight/fleet/contract_msg.hpp"
+
+#include <ctime>
+
+namespace foresight::fleet {
+
+void write_contract(const FleetContract& k, msg::LearnerAnnouncement* m) {
+  m->approach(k.approach);
+  m->channels(static_cast<uint16_t>(k.network.channels));
+  m->height(static_cast<uint16_t>(k.network.height));
+  m->width(static_cast<uint16_t>(k.network.width));
+  m->frames(static_cast<uint16_t>(k.network.frames));
+  m->actions(static_cast<uint8_t>(k.network.actions));
+  m->trunk(static_cast<uint8_t>(k.network.trunk));
+  m->head(static_cast<uint8_t>(k.network.head));
+  m->frame_value_max(static_cast<float>(k.frame_value_max));
+  m->slots(static_cast<uint32_t>(k.slots));
+  m->k_floats(static_cast<uint32_t>(k.k_floats));
+  m->predicted_frames(static_cast<uint32_t>(k.predicted_frames));
+  m->hpn_latent(static_cast<uint32_t>(k.hpn_latent));
+  m->hpn_maps(static_cast<uint32_t>(k.hpn_maps));
+  m->config_hash(k.config_hash);
+}
+
+FleetContract read_contract(const msg::LearnerAnnouncement& m) {
+  FleetContract k;
+  k.approach = m.approach();
+  k.network = nets::NetworkShape{m.channels(), m.frames(), m.height(), m.width(), m.actions(),
+                                 static_cast<nets::Trunk>(m.trunk()), static_cast<nets::Head>(m.head())};
+  k.frame_value_max = m.frame_value_max();
+  k.slots = static_cast<int>(m.slots());
+  k.k_floats = static_cast<int>(m.k_floats());
+  k.predicted_frames = static_cast<int>(m.predicted_frames());
+  k.hpn_latent = static_cast<int>(m.hpn_latent());
+  k.hpn_maps = static_cast<int>(m.hpn_maps());
+  k.config_hash = m.config_hash();
+  return k;
+}
+
+std::string describe_learner(const msg::LearnerAnnouncement& m) {
+  const std::time_t t = static_cast<std::time_t>(m.started());
+  std::tm utc{};
+  gmtime_r(&t, &utc);
+  char when[32];
+  std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  return "the learner on host " + m.host() + " pid " + std::to_string(m.pid()) + " (started " + when +
+         ", checkpoints in " + m.checkpoint_dir() + ")";
+}
+
+}  // namespace foresight::fleet
