@@ -33,6 +33,8 @@ stop_all() {
   done
   pids=()
 }
+# Whatever ends this script (an error, a signal), no process it started is left behind.
+trap 'for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done; bash deploy/clean-shm.sh > /dev/null 2>&1 || true' EXIT
 # Ctrl-C: stop the processes (the learner writes its final checkpoint), then evaluate as usual
 trap 'echo; echo "fleet: stopping early (Ctrl-C)"; for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
 
@@ -40,10 +42,12 @@ trap 'echo; echo "fleet: stopping early (Ctrl-C)"; for p in "${pids[@]}"; do kil
   --episodes-log "$RUN_DIR/episodes.csv" > "$RUN_DIR/learner.log" 2>&1 &
 learner=$!
 pids+=("$learner")
+actor_pids=()
 for i in $(seq 0 $((ACTORS - 1))); do
   "$BIN/actors/foresight-actor" --config "$CONFIG" --actor-id "$i" --duration "$DURATION" \
     --stats "$RUN_DIR/actor_$i.json" > "$RUN_DIR/actor_$i.log" 2>&1 &
   pids+=("$!")
+  actor_pids+=("$!")
 done
 # progress: one line every 10 s from the monitor's JSON
 "$BIN/actors/foresight-monitor" --json --period 10 --duration "$DURATION" 2>/dev/null | python3 -u -c '
@@ -72,11 +76,37 @@ for line in sys.stdin:
     print(flush=True)
 ' &
 monitor=$!
+# Watch: the learner ends the run; an actor that fails (exit 3: it does not fit the learner; any
+# other non-zero code) stops the whole fleet with its exit code.
 learner_rc=0
-while kill -0 "$learner" 2>/dev/null; do wait "$learner"; learner_rc=$?; done
+while :; do
+  if ! kill -0 "$learner" 2>/dev/null; then
+    wait "$learner" || learner_rc=$?
+    break
+  fi
+  for i in "${!actor_pids[@]}"; do
+    p=${actor_pids[$i]}
+    [ -n "$p" ] && ! kill -0 "$p" 2>/dev/null || continue
+    rc=0
+    wait "$p" || rc=$?
+    actor_pids[i]=""
+    if [ "$rc" != 0 ] && [ "$rc" != 130 ]; then
+      echo "fleet: actor $i exited $rc: $(grep -m1 'error' "$RUN_DIR/actor_$i.log" || tail -1 "$RUN_DIR/actor_$i.log"); stopping the fleet" >&2
+      stop_all
+      kill "$monitor" 2>/dev/null || true
+      exit "$rc"
+    fi
+  done
+  sleep 1
+done
 stop_all
+if [ "$learner_rc" = 3 ]; then
+  echo "fleet: the learner refused to start: $(grep -m1 'error' "$RUN_DIR/learner.log")" >&2
+  kill "$monitor" 2>/dev/null || true
+  exit 3
+fi
 if [ "$learner_rc" != 0 ] && [ "$learner_rc" != 130 ]; then
-  grep -q "checkpoint v.*(final)" "$RUN_DIR/learner.log" || { echo "fleet: the learner failed, see $RUN_DIR/learner.log" >&2; exit 1; }
+  grep -q "checkpoint v.*(final)" "$RUN_DIR/learner.log" || { echo "fleet: the learner failed (exit $learner_rc), see $RUN_DIR/learner.log" >&2; exit 1; }
 fi
 kill "$monitor" 2>/dev/null || true
 wait "$monitor" 2>/dev/null || true

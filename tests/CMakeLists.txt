@@ -84,3 +84,9 @@ add_subdirectory(predictor)
 # The launcher refuses a fleet config with a misspelt key before starting anything.
 add_test(NAME fleet_config_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet_config.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+
+# No result lost: a full disk (a small tmpfs; root) and a missing folder make every result writer
+# exit non-zero naming its file, with no partial file left (skipped, code 77, without root).
+add_test(NAME no_result_lost COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_no_result_lost.sh
+         ${CMAKE_BINARY_DIR} ${FORESIGHT_TEST_DATA_DIR}/fleet_test.json)
+set_tests_properties(no_result_lost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -44,4 +44,23 @@ for c in deploy/config/local.json tests/data/fleet_test.json; do
   python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["actors"] >= 1 and d["duration_s"] > 0' "$work/out" ||
     fail "$c: launcher values"
 done
+# a fleet launched where a learner already trains: the launcher's learner refuses (exit 3), the
+# launcher says so, exits 3 and leaves none of its processes behind
+export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+"$BUILD/learner/foresight-learner" --config "$SRC/tests/data/fleet_test.json" --checkpoint-dir "$work/first" --duration 60 \
+  > "$work/first.log" 2>&1 &
+first=$!
+trap 'kill -9 $first 2>/dev/null; bash "$SRC/deploy/clean-shm.sh"; rm -rf "$work"' EXIT
+sleep 3
+cfg="$work/second.json"
+python3 -c 'import json,sys; c=json.load(open(sys.argv[1])); c["learner"]["checkpoint_dir"]=sys.argv[2]; c["fleet"]={"duration_s": 30, "actors": 2}; json.dump(c, open(sys.argv[3], "w"))' \
+  "$SRC/tests/data/fleet_test.json" "$work/second/checkpoints" "$cfg"
+(cd "$SRC" && bash deploy/run-fleet.sh "$cfg" "$BUILD") > "$work/out" 2>&1
+rc=$?
+[ "$rc" = 3 ] || { cat "$work/out"; fail "a fleet beside another learner: run-fleet exited $rc, not 3"; }
+grep -q "the learner refused to start: .*another learner is on DDS domain" "$work/out" || { cat "$work/out"; fail "no reason given"; }
+! pgrep -f -- "--config $cfg" > /dev/null || fail "the launcher left a process of its fleet behind"
+kill -0 "$first" || fail "the first learner did not survive"
+kill -INT "$first"; wait "$first"
+echo "ok: a second fleet's learner refused, the launcher exited 3 with nothing left behind"
 echo "PASS"

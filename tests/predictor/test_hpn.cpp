@@ -116,6 +116,21 @@ TEST(Hpn, SaveLoadRoundTrip) {
   loaded->predict(d.vi.data(), d.ki.data(), 2, b.data(), kb.data());
   EXPECT_EQ(a, b);
   EXPECT_EQ(ka, kb);
+  // issue 12, item 12: flipped bytes in the weights are refused at load, naming the file
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    const auto middle = static_cast<std::streamoff>(std::filesystem::file_size(path) / 2);
+    f.seekg(middle);
+    const char byte = static_cast<char>(f.get());
+    f.seekp(middle);
+    f.put(static_cast<char>(byte ^ 0x7f));
+  }
+  try {
+    HybridPredictiveNetwork::load(path);
+    ADD_FAILURE() << "a damaged weights file loaded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("do not match " + path + ".json"), std::string::npos) << e.what();
+  }
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".json");
   EXPECT_THROW(HybridPredictiveNetwork::load(path), std::exception);
