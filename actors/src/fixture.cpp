@@ -47,7 +47,9 @@ Fixture load_fixture(const nlohmann::json& scene, const std::string& source) {
   f.dt = number(scene, "dt", "scene", source);
   if (f.dt <= 0 || f.dt > 1) bad(source, "scene: 'dt' must be in (0, 1] s");
   const double steps = number_or(scene, "n_steps", 0, "scene", source);
-  if (steps < 0 || steps != std::floor(steps)) bad(source, "scene: 'n_steps' must be a non-negative integer");
+  // bounded like foresight-sim replay --steps (issue 12, item 10: 2^31 wrapped to a negative int)
+  if (!(steps >= 0 && steps <= kMaxFixtureSteps) || steps != std::floor(steps))
+    bad(source, "scene: 'n_steps' must be an integer in [0, " + std::to_string(kMaxFixtureSteps) + "]");
   f.n_steps = static_cast<int>(steps);
   const double lanes = number(scene, "lanes", "scene", source);
   if (lanes < 1 || lanes > 16 || lanes != std::floor(lanes)) bad(source, "scene: 'lanes' must be an integer in [1, 16]");

@@ -485,8 +485,7 @@ void Road::step_vehicle(Vehicle& v, double dt) {
 
 void Road::record_crash(const Vehicle& a, int b_id) {
   const uint64_t key = (static_cast<uint64_t>(static_cast<uint32_t>(a.id)) << 32) | static_cast<uint32_t>(b_id);
-  if (std::find(crashed_pairs_.begin(), crashed_pairs_.end(), key) != crashed_pairs_.end()) return;
-  crashed_pairs_.push_back(key);
+  if (!crashed_pairs_.insert(key).second) return;
   events_.crashes.push_back({a.id, b_id});
 }
 

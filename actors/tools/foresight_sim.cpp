@@ -293,7 +293,7 @@ int main(int argc, char** argv) {
       "{\"steps\": [[{x, y, speed, heading, lane, target_lane, crashed}, ...], ...]} with steps[0] the\n"
       "initial state. Without --out, prints a one-line summary.");
   replay->add_option("fixture", a.fixture, "scene file")->required()->type_name("FIXTURE.json");
-  a.steps_opt = cli::add_integer_opt(*replay, "--steps", a.steps, 0, 10000000, "steps to run, default: the file's n_steps");
+  a.steps_opt = cli::add_integer_opt(*replay, "--steps", a.steps, 0, kMaxFixtureSteps, "steps to run, default: the file's n_steps");
   replay->add_option("--out", a.out, "where to write the states")->type_name("OUT.json");
 
   auto* run = app.add_subcommand("run", "run episodes of a scenario with a simple policy");

@@ -14,7 +14,10 @@ constexpr double kPi = 3.14159265358979323846;
 /// Copies the used part of the track (the last `history` samples) into t and two columns.
 template <typename Pick>
 void extract(const Track& track, int history, Eigen::VectorXd& t, Eigen::VectorXd& a, Eigen::VectorXd& b, Pick pick) {
-  const size_t n = history > 0 ? std::min(track.size(), static_cast<size_t>(history)) : track.size();
+  // history 0: the newest kDefaultGpHistory samples (an exact GP is O(n^3): a 1,000-sample track
+  // took 21 s per prediction; issue 12, item 10)
+  const size_t window = history > 0 ? static_cast<size_t>(history) : static_cast<size_t>(kDefaultGpHistory);
+  const size_t n = std::min(track.size(), window);
   const size_t first = track.size() - n;
   t.resize(static_cast<Eigen::Index>(n));
   a.resize(t.size());

@@ -155,7 +155,13 @@ std::vector<double> horizon_times(const Track& track, double horizon) {
     throw std::invalid_argument("horizon must be a positive number of seconds, got " + std::to_string(horizon));
   }
   const double dt = sampling_interval(track);
-  const int steps = static_cast<int>(std::floor(horizon / dt + 1e-9));
+  const double intervals = std::floor(horizon / dt + 1e-9);
+  if (!(intervals <= kMaxHorizonSteps)) {  // before the cast: 1e9 s wrapped to a negative int (issue 12, item 10)
+    throw std::invalid_argument("horizon " + std::to_string(horizon) + " s is " + std::to_string(intervals) +
+                                " sampling intervals of " + std::to_string(dt) + " s; at most " +
+                                std::to_string(kMaxHorizonSteps) + " are predicted");
+  }
+  const int steps = static_cast<int>(intervals);
   if (steps < 1) {
     throw std::invalid_argument("horizon " + std::to_string(horizon) + " s is shorter than the sampling interval " +
                                 std::to_string(dt) + " s");

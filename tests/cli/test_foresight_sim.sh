@@ -102,4 +102,18 @@ echo '{"observation": {"preset": "tiny"}}' > "$work/cfg2.json"
 expect 1 "$SIM" observe --scenario highway --config "$work/cfg2.json" --out "$work/obs"
 grep -q "observation.preset" "$work/err" || fail "unclear preset error: $(cat "$work/err")"
 
+# issue 12, item 10: n_steps beyond the bound is an error naming it (2^31 wrapped to 0 steps)
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); d['n_steps']=2**31; json.dump(d, open(sys.argv[2],'w'))" \
+  "$REF/s1_free_4lane_16veh.json" "$work/steps.json"
+expect 1 "$SIM" replay "$work/steps.json"
+grep -q "'n_steps' must be an integer in \[0, 10000000\]" "$work/err" || fail "unclear n_steps error: $(cat "$work/err")"
+# 1,000 co-located vehicles: the crash bookkeeping is O(1) per contact (it was a list: 57 s per
+# frame); two steps finish well inside the 60 s limit
+python3 -c "
+import json, sys
+v = [{'x': 100.0, 'y': 0.0, 'heading': 0.0, 'speed': 10.0, 'lane': ['0', '1', 0]} for _ in range(1000)]
+json.dump({'name': 'crowd', 'dt': 1 / 15, 'n_steps': 2, 'lanes': 3, 'initial': v}, open(sys.argv[1], 'w'))" "$work/crowd.json"
+timeout 60 "$SIM" replay "$work/crowd.json" > "$work/out" 2>&1 || fail "1,000 co-located vehicles: $(tail -1 "$work/out")"
+grep -q "steps=2 vehicles=1000 crashed=1000" "$work/out" || fail "crowd replay: $(cat "$work/out")"
+
 echo "cli_sim: all checks passed"

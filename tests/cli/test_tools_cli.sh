@@ -54,4 +54,12 @@ if [ -x "$BENCH" ]; then
   expect 2 "unknown command 'latency'" "$BENCH" latency
   expect 2 "--bytes: must be an integer in \[1, 64000000\]" "$BENCH" throughput-pub --bytes 0
 fi
+# issue 12, item 12: an untrained network is the same for a fixed seed, so is its table
+SRC=$(cd "$(dirname "$0")/../.." && pwd)
+for k in 1 2; do
+  OMP_NUM_THREADS=1 FORESIGHT_LOG=error "$EVAL" --config "$SRC/tests/data/fleet_test.json" --policy untrained --episodes 4 \
+    --seed 3 --json "$work/untrained$k.json" > /dev/null 2>&1 || fail "eval --policy untrained"
+done
+python3 -c "import json,sys; a,b=(json.load(open(f))['rows'] for f in sys.argv[1:]); assert a == b, (a, b)" \
+  "$work/untrained1.json" "$work/untrained2.json" || fail "eval --policy untrained differs between two runs of one seed"
 echo "cli_tools: all checks passed"

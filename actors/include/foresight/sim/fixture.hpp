@@ -12,6 +12,9 @@
 
 namespace foresight::sim {
 
+/// The most steps a scene may ask for (n_steps; foresight-sim replay --steps has the same bound).
+inline constexpr int kMaxFixtureSteps = 10000000;
+
 struct Fixture {
   std::string name;
   double dt = 1.0 / 15;

@@ -10,6 +10,7 @@
 
 #include <array>
 #include <memory>
+#include <unordered_set>
 #include <vector>
 
 namespace foresight::sim {
@@ -189,7 +190,7 @@ class Road {
   std::vector<std::array<Vec2, 4>> corners_;
 
   FrameEvents events_;
-  std::vector<uint64_t> crashed_pairs_;
+  std::unordered_set<uint64_t> crashed_pairs_;  ///< (id, other id) already recorded: O(1) per contact (was a list: O(n^4) per frame for n co-located vehicles)
   std::vector<char> was_yielding_;  // enforce_road_rules scratch
   mutable Route scratch_route_a_, scratch_route_b_;  // is_conflict_possible for vehicles without a route
 };

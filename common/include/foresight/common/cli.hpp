@@ -26,6 +26,7 @@
 #include <iostream>
 #include <limits>
 #include <optional>
+#include <new>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -255,6 +256,15 @@ inline std::optional<int> parse_args(const char* name, CLI::App& app, int argc, 
   return std::nullopt;
 }
 
+/// A library's message as a person reads it: libtorch appends its C++ stack ("Exception raised
+/// from ..."), which is cut.
+inline std::string error_text(const std::string& what) {
+  const size_t stack = what.find("Exception raised from");
+  std::string text = stack == std::string::npos ? what : what.substr(0, stack);
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+  return text;
+}
+
 /// main() of a program: parse_args(), then `body`. A cli::UsageError from the body returns 2, a
 /// cli::ConflictError 3, any other exception "NAME: error: what" and 1; otherwise body's own code.
 inline int run_cli(const char* name, CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
@@ -266,8 +276,11 @@ inline int run_cli(const char* name, CLI::App& app, int argc, char** argv, const
   } catch (const ConflictError& e) {
     std::fprintf(stderr, "%s: error: %s\n", name, e.what());
     return kExitConflict;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "%s: error: out of memory (is a size in the config or the input beyond this machine's memory?)\n", name);
+    return kExitError;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "%s: error: %s\n", name, e.what());
+    std::fprintf(stderr, "%s: error: %s\n", name, error_text(e.what()).c_str());
     return kExitError;
   }
 }

@@ -32,10 +32,15 @@ class KinematicPredictor {
   virtual Track predict(const Track& track, const std::vector<double>& times) = 0;
 };
 
+/// The GP predictors' window when PredictorOptions::history is 0: the exact GP costs O(n^3) in
+/// the samples it conditions on, so an unbounded default made a long track take seconds.
+inline constexpr int kDefaultGpHistory = 200;
+
 struct PredictorOptions {
   GpOptions gp;
   FitOptions fit;
-  /// Use only the last `history` samples of a track (0: all) [-]. The paper's window is 2 s.
+  /// Use only the last `history` samples of a track (0: the last kDefaultGpHistory) [-]. The
+  /// paper's window is 2 s (20 samples at 10 Hz).
   int history = 0;
   /// Online mode: when set, the GP predictors condition on these fitted hyperparameters instead
   /// of fitting per vehicle. Indirect uses speed [m/s] and heading [rad] series, direct x and y [m].

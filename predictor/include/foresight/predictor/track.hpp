@@ -41,9 +41,12 @@ void write_track_csv(const std::string& path, const Track& track);
 /// Sampling interval of a uniformly sampled track [s] ((t_last - t_first) / (n - 1)).
 double sampling_interval(const Track& track);
 
+/// The most prediction times horizon_times() returns.
+inline constexpr int kMaxHorizonSteps = 100000;
+
 /// The times after the last sample at the track's sampling interval up to `horizon` [s]:
-/// t_last + k dt for k = 1 .. floor(horizon / dt). Throws std::invalid_argument if horizon <= 0
-/// or shorter than one interval.
+/// t_last + k dt for k = 1 .. floor(horizon / dt). Throws std::invalid_argument if horizon <= 0,
+/// shorter than one interval, or more than kMaxHorizonSteps intervals.
 std::vector<double> horizon_times(const Track& track, double horizon);
 
 /// A training or evaluation example cut from a longer track: `history` observed samples followed
