@@ -483,9 +483,38 @@ void Road::step_vehicle(Vehicle& v, double dt) {
   v.lane_index = network_->closest_lane_index(v.position, v.heading);
 }
 
+bool PairSet::insert(uint64_t key) {
+  if ((size_ + 1) * 2 > slots_.size()) grow();
+  const size_t mask = slots_.size() - 1;
+  uint64_t h = key ^ (key >> 33);  // a 64-bit mix (MurmurHash3's finaliser)
+  h *= 0xff51afd7ed558ccdULL;
+  h ^= h >> 33;
+  for (size_t i = static_cast<size_t>(h) & mask;; i = (i + 1) & mask) {
+    if (slots_[i] == key) return false;
+    if (slots_[i] == kEmpty) {
+      slots_[i] = key;
+      ++size_;
+      return true;
+    }
+  }
+}
+
+void PairSet::clear() {
+  std::fill(slots_.begin(), slots_.end(), kEmpty);
+  size_ = 0;
+}
+
+void PairSet::grow() {
+  std::vector<uint64_t> old(std::max<size_t>(64, slots_.size() * 2), kEmpty);
+  old.swap(slots_);
+  size_ = 0;
+  for (const uint64_t k : old)
+    if (k != kEmpty) insert(k);
+}
+
 void Road::record_crash(const Vehicle& a, int b_id) {
   const uint64_t key = (static_cast<uint64_t>(static_cast<uint32_t>(a.id)) << 32) | static_cast<uint32_t>(b_id);
-  if (!crashed_pairs_.insert(key).second) return;
+  if (!crashed_pairs_.insert(key)) return;
   events_.crashes.push_back({a.id, b_id});
 }
 

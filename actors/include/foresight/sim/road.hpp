@@ -10,7 +10,6 @@
 
 #include <array>
 #include <memory>
-#include <unordered_set>
 #include <vector>
 
 namespace foresight::sim {
@@ -49,6 +48,21 @@ struct RoadRules {
   /// Right of way: a yielding vehicle is released only when no conflict is predicted at the speed
   /// it will drive at once released (its lane's speed limit), not at its slowed-down speed.
   bool yield_until_clear = false;
+};
+
+/// A set of 64-bit keys with open addressing in one vector: O(1) insert, and clear() keeps the
+/// capacity, so that the simulation's hot loop allocates nothing once warm (tests/unit/test_alloc).
+class PairSet {
+ public:
+  /// True if `key` was not in the set (it is now).
+  bool insert(uint64_t key);
+  void clear();
+
+ private:
+  static constexpr uint64_t kEmpty = ~0ULL;
+  void grow();
+  std::vector<uint64_t> slots_;
+  size_t size_ = 0;
 };
 
 class Road {
@@ -190,7 +204,7 @@ class Road {
   std::vector<std::array<Vec2, 4>> corners_;
 
   FrameEvents events_;
-  std::unordered_set<uint64_t> crashed_pairs_;  ///< (id, other id) already recorded: O(1) per contact (was a list: O(n^4) per frame for n co-located vehicles)
+  PairSet crashed_pairs_;  ///< (id, other id) already recorded: O(1) per contact (a list was O(n^4) per frame for n co-located vehicles)
   std::vector<char> was_yielding_;  // enforce_road_rules scratch
   mutable Route scratch_route_a_, scratch_route_b_;  // is_conflict_possible for vehicles without a route
 };
