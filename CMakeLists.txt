@@ -19,6 +19,32 @@ if(FORESIGHT_WERROR)
   add_compile_options(-Werror)
 endif()
 
+# Sanitizers (docs/fuzzing.md, deploy/sanitize.sh): a list such as "address;undefined", or OFF.
+# Compile and link flags of every project target; undefined behaviour aborts (no recovery).
+set(FORESIGHT_SANITIZE OFF CACHE STRING "Sanitizers for all project targets, e.g. address;undefined (OFF: none)")
+if(FORESIGHT_SANITIZE)
+  string(REPLACE ";" "," _foresight_san "${FORESIGHT_SANITIZE}")
+  set(_foresight_san_flags -fsanitize=${_foresight_san} -fno-omit-frame-pointer)
+  if("undefined" IN_LIST FORESIGHT_SANITIZE)
+    list(APPEND _foresight_san_flags -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${_foresight_san_flags})
+  add_link_options(${_foresight_san_flags})
+  message(STATUS "foresight: sanitizers ${_foresight_san}")
+endif()
+
+# libFuzzer targets in tests/fuzz (docs/fuzzing.md, deploy/fuzz.sh): clang only.
+option(FORESIGHT_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang++)" OFF)
+if(FORESIGHT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FORESIGHT_FUZZ needs clang++ (-DCMAKE_CXX_COMPILER=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  # Every project target gets libFuzzer's coverage instrumentation and ASan + UBSan; only the
+  # fuzz targets link libFuzzer's main (tests/fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
@@ -36,4 +62,8 @@ add_subdirectory(learner/app learner_app)
 if(FORESIGHT_BUILD_TESTS OR FORESIGHT_BUILD_BENCHMARKS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(FORESIGHT_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()

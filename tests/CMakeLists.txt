@@ -19,8 +19,8 @@ if(FORESIGHT_BUILD_TESTS)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
-  add_executable(foresight_dds_unit_tests unit/test_chunks.cpp)
-  target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds GTest::gtest GTest::gtest_main)
+  add_executable(foresight_dds_unit_tests unit/test_chunks.cpp unit/test_dds_types.cpp)
+  target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds foresight_idl GTest::gtest GTest::gtest_main)
   add_executable(foresight_process_tests unit/test_process_parts.cpp)
   target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
                                                       GTest::gtest GTest::gtest_main)
@@ -31,6 +31,11 @@ if(FORESIGHT_BUILD_TESTS)
   target_compile_definitions(foresight_safety_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
+  if(FORESIGHT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # gcc -O1 -fsanitize=address sees the test's malloc-backed operator new/delete as mismatched
+    # (a false positive: both sides are the replacements); the test itself runs under ASan.
+    target_compile_options(foresight_alloc_test PRIVATE -Wno-mismatched-new-delete)
+  endif()
   include(GoogleTest)
   gtest_discover_tests(foresight_alloc_test DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_dds_unit_tests DISCOVERY_TIMEOUT 60)

@@ -44,7 +44,8 @@ bool ChunkAssembler::add(int64_t chunk_version, uint32_t chunk, uint32_t chunk_c
   const uint64_t chunk_size = (total_bytes + chunks - 1) / chunks;
   const uint64_t offset = chunk * chunk_size;
   if (offset + bytes.size() > total_bytes) return false;
-  std::memcpy(data.data() + offset, bytes.data(), bytes.size());
+  // An empty blob is one empty chunk: data() may then be null, and memcpy must not see it (UBSan).
+  if (!bytes.empty()) std::memcpy(data.data() + offset, bytes.data(), bytes.size());
   have[chunk] = 1;
   if (++received < chunks) return false;
   if (xxh3_64(data.data(), data.size()) != checksum) {

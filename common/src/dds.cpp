@@ -2,10 +2,13 @@
 
 #include "foresight/common/log.hpp"
 
+#include <fastcdr/exceptions/Exception.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 
 #include <cstdlib>
 #include <cstring>
+#include <functional>
+#include <memory>
 #include <stdexcept>
 
 namespace foresight::net {
@@ -53,8 +56,49 @@ Participant::~Participant() {
   DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
 
+namespace {
+
+class CheckedTopicDataType : public TopicDataType {
+ public:
+  explicit CheckedTopicDataType(TopicDataType* inner) : inner_(inner) {
+    setName(inner_->getName());
+    m_typeSize = inner_->m_typeSize;
+    m_isGetKeyDefined = inner_->m_isGetKeyDefined;
+    auto_fill_type_object(inner_->auto_fill_type_object());
+    auto_fill_type_information(inner_->auto_fill_type_information());
+  }
+  bool serialize(void* data, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
+    return inner_->serialize(data, payload);
+  }
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return inner_->deserialize(payload, data);
+    } catch (const eprosima::fastcdr::exception::Exception&) {
+      return false;
+    }
+  }
+  std::function<uint32_t()> getSerializedSizeProvider(void* data) override {
+    return inner_->getSerializedSizeProvider(data);
+  }
+  void* createData() override { return inner_->createData(); }
+  void deleteData(void* data) override { inner_->deleteData(data); }
+  bool getKey(void* data, eprosima::fastrtps::rtps::InstanceHandle_t* handle, bool force_md5) override {
+    return inner_->getKey(data, handle, force_md5);
+  }
+  bool is_bounded() const override { return inner_->is_bounded(); }
+  bool is_plain() const override { return inner_->is_plain(); }
+  bool construct_sample(void* memory) const override { return inner_->construct_sample(memory); }
+
+ private:
+  std::unique_ptr<TopicDataType> inner_;
+};
+
+}  // namespace
+
+TopicDataType* checked_type(TopicDataType* inner) { return new CheckedTopicDataType(inner); }
+
 Topic* Participant::topic(const std::string& name, TopicDataType* type) {
-  TypeSupport support(type);
+  TypeSupport support(checked_type(type));
   if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
     throw std::runtime_error("cannot register DDS type " + std::string(support.get_type_name()));
   }

@@ -35,6 +35,15 @@ std::string qos_profile_path();
 /// $FORESIGHT_DOMAIN or 0.
 int domain_id();
 
+/// Wraps a generated type support (ownership taken) so that a malformed sample cannot throw out of
+/// DataReader::take_next_sample: Fast CDR's BadParamException (an unknown encapsulation, a boolean
+/// byte other than 0 or 1), which the generated deserialize() does not catch, would otherwise
+/// unwind through Fast DDS into the listener's thread and end the process (std::terminate). Such
+/// a sample is then handled as a truncated one is: deserialize() returns false, and Fast DDS 2.9
+/// still hands the partly decoded sample to the reader, so handlers validate every field.
+/// Participant::topic() applies it to every type.
+eprosima::fastdds::dds::TopicDataType* checked_type(eprosima::fastdds::dds::TopicDataType* inner);
+
 class Participant {
  public:
   explicit Participant(const std::string& name);
@@ -42,7 +51,7 @@ class Participant {
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
 
-  /// Registers the type (once) and creates the topic.
+  /// Registers the type (once, wrapped by checked_type()) and creates the topic.
   eprosima::fastdds::dds::Topic* topic(const std::string& name, eprosima::fastdds::dds::TopicDataType* type);
   eprosima::fastdds::dds::DataWriter* writer(eprosima::fastdds::dds::Topic* topic, const std::string& profile,
                                              eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
