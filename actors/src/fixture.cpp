@@ -47,7 +47,10 @@ Fixture load_fixture(const nlohmann::json& scene, const std::string& source) {
   f.dt = number(scene, "dt", "scene", source);
   if (f.dt <= 0 || f.dt > 1) bad(source, "scene: 'dt' must be in (0, 1] s");
   const double steps = number_or(scene, "n_steps", 0, "scene", source);
-  if (steps < 0 || steps != std::floor(steps)) bad(source, "scene: 'n_steps' must be a non-negative integer");
+  // Bounded before the cast to int (1e300 was undefined behaviour; found with tests/fuzz/fuzz_fixture
+  // under UBSan): the range of `foresight-sim replay --steps`.
+  if (!(steps >= 0 && steps <= 1e7) || steps != std::floor(steps))
+    bad(source, "scene: 'n_steps' must be an integer in [0, 10000000]");
   f.n_steps = static_cast<int>(steps);
   const double lanes = number(scene, "lanes", "scene", source);
   if (lanes < 1 || lanes > 16 || lanes != std::floor(lanes)) bad(source, "scene: 'lanes' must be an integer in [1, 16]");

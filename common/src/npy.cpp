@@ -1,5 +1,6 @@
 #include "foresight/common/npy.hpp"
 
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -80,14 +81,33 @@ NpyArray read_npy(const std::string& path) {
   if (close == std::string::npos) throw std::runtime_error(path + ": no shape in header");
   std::string dims = header.substr(open + 10, close - open - 10);
   size_t pos = 0;
+  // Every dimension a plain non-negative integer, and the data no larger than what the file holds,
+  // checked before allocating: a shape of (-6,) or (1e18, 1e18) made the reader allocate without
+  // bound or overflow (found by tests/fuzz/fuzz_npy).
+  const std::streampos data_at = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_left = in.tellg() - data_at;
+  in.seekg(data_at);
+  uint64_t elements = 1;
   while (pos < dims.size()) {
     const size_t comma = dims.find(',', pos);
-    const std::string tok = dims.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-    if (tok.find_first_not_of(' ') != std::string::npos) a.shape.push_back(std::stoll(tok));
+    std::string tok = dims.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+    const size_t first = tok.find_first_not_of(' '), last = tok.find_last_not_of(' ');
+    if (first != std::string::npos) {
+      tok = tok.substr(first, last - first + 1);
+      if (tok.size() > 18 || tok.find_first_not_of("0123456789") != std::string::npos)
+        throw std::runtime_error(path + ": bad shape dimension '" + tok + "'");
+      const uint64_t d = std::stoull(tok);
+      if (d != 0 && elements > static_cast<uint64_t>(file_left) / d)
+        throw std::runtime_error(path + ": shape larger than the file's data");
+      elements *= d;
+      a.shape.push_back(static_cast<int64_t>(d));
+    }
     if (comma == std::string::npos) break;
     pos = comma + 1;
   }
-  a.bytes.resize(static_cast<size_t>(a.elements()) * item);
+  if (elements * item > static_cast<uint64_t>(file_left)) throw std::runtime_error(path + ": truncated data");
+  a.bytes.resize(static_cast<size_t>(elements) * item);
   in.read(reinterpret_cast<char*>(a.bytes.data()), static_cast<std::streamsize>(a.bytes.size()));
   if (!in) throw std::runtime_error(path + ": truncated data");
   return a;

@@ -151,7 +151,15 @@ std::vector<double> horizon_times(const Track& track, double horizon) {
     throw std::invalid_argument("horizon must be a positive number of seconds, got " + std::to_string(horizon));
   }
   const double dt = sampling_interval(track);
-  const int steps = static_cast<int>(std::floor(horizon / dt + 1e-9));
+  constexpr int kMaxHorizonSteps = 10000000;  // most prediction times given
+  // Bounded before the cast: a track sampled every 1e-9 s (or 1e-300 s) made horizon / dt
+  // overflow int (undefined behaviour; found by tests/fuzz/fuzz_track_csv under UBSan).
+  const double intervals = std::floor(horizon / dt + 1e-9);
+  if (!(intervals <= kMaxHorizonSteps)) {
+    throw std::invalid_argument("horizon " + std::to_string(horizon) + " s is more than " +
+                                std::to_string(kMaxHorizonSteps) + " sampling intervals of " + std::to_string(dt) + " s");
+  }
+  const int steps = static_cast<int>(intervals);
   if (steps < 1) {
     throw std::invalid_argument("horizon " + std::to_string(horizon) + " s is shorter than the sampling interval " +
                                 std::to_string(dt) + " s");

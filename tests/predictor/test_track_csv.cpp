@@ -81,4 +81,7 @@ TEST(TrackCsv, horizonTimesFollowTheSamplingInterval) {
   EXPECT_THROW(horizon_times(t, 0.0), std::invalid_argument);
   EXPECT_THROW(horizon_times(t, -1.0), std::invalid_argument);
   EXPECT_THROW(horizon_times(t, 0.05), std::invalid_argument);
+  // a track sampled every 1e-9 s: 3600 s is 3.6e12 intervals, beyond int (tests/fuzz/fuzz_track_csv, UBSan)
+  std::istringstream tiny("t,x,y,v,psi\n0,0,0,0,0\n1e-9,0,0,0,0\n2e-9,0,0,0,0\n");
+  EXPECT_THROW(horizon_times(parse_track_csv(tiny, "b"), 3600.0), std::invalid_argument);
 }

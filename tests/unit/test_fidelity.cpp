@@ -100,6 +100,8 @@ TEST(Fixture, rejectsMalformedScenes) {
   auto parse = [](const char* text) { return nlohmann::json::parse(text); };
   EXPECT_THROW(load_fixture(parse(R"({"lanes": 2})"), "t"), std::runtime_error);                       // no dt
   EXPECT_THROW(load_fixture(parse(R"({"dt": 0.1, "lanes": 2})"), "t"), std::runtime_error);            // no initial
+  // n_steps beyond int was undefined behaviour in the cast (tests/fuzz/fuzz_fixture, UBSan)
+  EXPECT_THROW(load_fixture(parse(R"({"dt": 0.1, "lanes": 2, "n_steps": 1e300, "initial": []})"), "t"), std::runtime_error);
   EXPECT_THROW(load_fixture(parse(R"({"dt": 0.1, "lanes": 2, "initial": [{"x": 1}]})"), "t"), std::runtime_error);
   EXPECT_THROW(load_fixture(parse(R"({"dt": 0.1, "lanes": 2, "initial": [{"x": 0, "y": 0, "speed": "fast"}]})"), "t"),
                std::runtime_error);

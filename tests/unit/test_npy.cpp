@@ -83,5 +83,18 @@ TEST(Npy, ReportsTheFileOnBadInput) {
     EXPECT_NE(std::string(e.what()).find("x.npy"), std::string::npos);
   }
   EXPECT_THROW(read_npy((d / "missing.npy").string()), std::runtime_error);
+  // a negative or huge shape is refused before anything is allocated (tests/fuzz/fuzz_npy)
+  for (const char* shape : {"(-6,)", "(3, -1)", "(4294967296, 4294967296)", "(2x,)", "(99999999999999999999,)"}) {
+    std::string header = std::string("{'descr': '<f4', 'fortran_order': False, 'shape': ") + shape + ", }";
+    header.append(64 - (10 + header.size() + 1) % 64, ' ');
+    header += '\n';
+    std::ofstream out(d / "shape.npy", std::ios::binary);
+    out.write("\x93NUMPY\x01\x00", 8);
+    const char len[2] = {static_cast<char>(header.size() & 0xff), static_cast<char>(header.size() >> 8)};
+    out.write(len, 2);
+    out << header << "abcdefgh";
+    out.close();
+    EXPECT_THROW(read_npy((d / "shape.npy").string()), std::runtime_error) << shape;
+  }
   fs::remove_all(d);
 }
