@@ -1,0 +1,112 @@
+// Fuzz target: what an actor does with received DDS samples of the weights and schedule topics.
+// The input is a sequence of samples {u8 kind, u16 length, length bytes}, each the serialized
+// payload (encapsulation + CDR) that a DataReader deserializes with the generated type support:
+// kind even: a WeightsChunk (WeightsInbox::add_chunk: the per-model ChunkAssembler), kind odd: a
+// Schedule (WeightsInbox::add_schedule: epsilon's range, a new learner instance resetting the
+// assemblers). After each sample the actor's main loop polls (take_weights, schedule, counters).
+#include "fuzz_dds.hpp"
+
+#include "weights_inbox.hpp"
+
+#include "foresight/common/chunks.hpp"
+
+namespace {
+using namespace foresight;
+
+void append(std::vector<uint8_t>& out, uint8_t kind, const std::vector<uint8_t>& payload) {
+  out.push_back(kind);
+  const auto n = static_cast<uint16_t>(payload.size());
+  out.push_back(static_cast<uint8_t>(n & 0xff));
+  out.push_back(static_cast<uint8_t>(n >> 8));
+  out.insert(out.end(), payload.begin(), payload.end());
+}
+
+/// FORESIGHT_FUZZ_WRITE_SEEDS=DIR: a schedule, then a blob of each model in chunks (one chunk
+/// repeated, one stale), then a new learner instance's schedule and its weights.
+void write_seeds(const std::string& dir) {
+  std::vector<uint8_t> seq;
+  auto schedule = [&](uint64_t instance, int64_t version, float epsilon) {
+    msg::Schedule s;
+    s.phase(1);
+    s.training_slot(0);
+    s.epsilon(epsilon);
+    s.learner_version(version);
+    s.learner_instance(instance);
+    append(seq, 1, fuzz::encode_sample<msg::SchedulePubSubType>(s));
+  };
+  auto blob = [&](uint8_t model, int64_t version, size_t bytes, size_t chunk_bytes) {
+    std::vector<uint8_t> b(bytes);
+    for (size_t i = 0; i < bytes; ++i) b[i] = static_cast<uint8_t>(i * 7 + model);
+    const net::ChunkSplitter split(b, chunk_bytes);
+    for (uint32_t i = 0; i < split.chunks(); ++i) {
+      const auto [p, n] = split.chunk(split.chunks() - 1 - i);  // last chunk first
+      msg::WeightsChunk c;
+      c.model(model);
+      c.version(version);
+      c.chunk(split.chunks() - 1 - i);
+      c.chunks(split.chunks());
+      c.total_bytes(split.total_bytes());
+      c.checksum(split.checksum());
+      c.bytes(std::vector<uint8_t>(p, p + n));
+      append(seq, 0, fuzz::encode_sample<msg::WeightsChunkPubSubType>(c));
+      if (i == 0) append(seq, 0, fuzz::encode_sample<msg::WeightsChunkPubSubType>(c));  // a duplicate
+    }
+  };
+  schedule(11, 5, 0.5f);
+  blob(1, 5, 100, 32);
+  blob(2, 4, 64, 64);
+  blob(0, 5, 40, 16);
+  blob(1, 3, 10, 4);  // stale
+  fuzz::write_file(dir + "/weights", seq.data(), seq.size());
+  schedule(12, 1, 0.1f);  // a restarted learner renumbers from its checkpoint
+  blob(1, 1, 50, 20);
+  schedule(12, 2, 2.0f);  // epsilon out of range: ignored
+  fuzz::write_file(dir + "/restart", seq.data(), seq.size());
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  foresight::fuzz::quiet_log();
+  if (const char* dir = std::getenv("FORESIGHT_FUZZ_WRITE_SEEDS")) {
+    write_seeds(dir);
+    std::exit(0);
+  }
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace foresight;
+  actor::WeightsInbox inbox;
+  // One sample object per topic, reused as on_data_available does (a sample that fails to decode
+  // keeps what the previous one left in the fields it did not reach).
+  msg::WeightsChunk c;
+  msg::Schedule sc;
+  fuzz::Bytes in(data, size);
+  while (!in.empty()) {
+    const uint8_t kind = in.get<uint8_t>();
+    const uint16_t length = in.get<uint16_t>();
+    const std::vector<uint8_t> payload = in.take(length);
+    if (kind % 2 == 0) {
+      (void)fuzz::decode_sample<msg::WeightsChunkPubSubType>(payload.data(), payload.size(), &c);
+      // A chunk may announce up to ChunkAssembler's 1 GiB, which the assembler then allocates and
+      // zeroes: a 50-byte sample costs ~1 s under ASan (reported in docs/fuzzing.md). Above 16 MiB
+      // the harness skips the chunk so that the fuzzer explores the rest instead of memset.
+      if (c.total_bytes() > (16u << 20)) continue;
+      inbox.add_chunk(c);
+    } else {
+      (void)fuzz::decode_sample<msg::SchedulePubSubType>(payload.data(), payload.size(), &sc);
+      inbox.add_schedule(sc);
+    }
+    for (int model = 0; model < actor::WeightsInbox::kModels; ++model) {
+      std::vector<uint8_t> blob;
+      (void)inbox.take_weights(model, &blob);
+      (void)inbox.completed(model);
+    }
+    msg::Schedule s;
+    (void)inbox.schedule(&s);
+    (void)inbox.corrupt();
+    (void)inbox.refused();
+    (void)inbox.rejected_schedules();
+  }
+  return 0;
+}
