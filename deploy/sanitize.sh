@@ -16,7 +16,7 @@ cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWI
 cmake --build "$BUILD" -j"$JOBS"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LOG=warn
 # libtorch and Fast DDS keep process-lifetime allocations: leak reports are off. ODR checks are off
-# (the Debian libtorch/protobuf shared libraries repeat some globals). new-delete-type-mismatch is
+# (a precaution for the prebuilt libtorch/protobuf shared libraries). new-delete-type-mismatch is
 # off: Debian's libfastrtps 2.9.1 deletes its StatisticsWriterImpl through a base without a virtual
 # destructor in ~RTPSWriter (every process that deletes a DataWriter; not our code).
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:detect_odr_violation=0:new_delete_type_mismatch=0:abort_on_error=1}
