@@ -30,7 +30,7 @@ nlohmann::json parse_json_bounded(const std::string& text, const std::string& so
   }
   try {
     return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, and numbers beyond a double (out_of_range)
     throw ConfigError(source + ": malformed JSON: " + e.what());
   }
 }
@@ -87,6 +87,9 @@ int ConfigSection::integer(const std::string& key, int def, int lo, int hi) {
   const auto* v = get(key);
   if (!v) return def;
   if (!v->is_number_integer()) fail(key, "expected an integer in " + range_text(lo, hi) + ", got " + v->dump());
+  // an unsigned value above LLONG_MAX would wrap in get<long long>() (found by tests/fuzz/fuzz_config)
+  if (v->is_number_unsigned() && v->get<unsigned long long>() > static_cast<unsigned long long>(hi))
+    fail(key, "value " + v->dump() + " is outside the allowed range " + range_text(lo, hi));
   const long long x = v->get<long long>();
   if (x < lo || x > hi) fail(key, "value " + v->dump() + " is outside the allowed range " + range_text(lo, hi));
   return static_cast<int>(x);

@@ -85,3 +85,13 @@ TEST(Config, deepNestingIsRefusedBeforeParsing) {
   // a directory is named as such, not as a libstdc++ underflow
   EXPECT_NE(error_of([] { load_json_file(::testing::TempDir()); }).find("is a directory"), std::string::npos);
 }
+
+// Found by tests/fuzz/fuzz_config: a number beyond double escaped as nlohmann's out_of_range, and
+// an unsigned integer above LLONG_MAX wrapped to -1
+TEST(Config, hugeNumbersAreConfigErrorsNamingTheFile) {
+  EXPECT_NE(error_of([] { parse_json_bounded(R"({"x": 9.99e4615152302909})", "cfg.json"); }).find("cfg.json: malformed JSON"),
+            std::string::npos);
+  const auto j = nlohmann::json::parse(R"({"n": 18446744073709551615})");
+  ConfigSection s(&j, "cfg.json");
+  EXPECT_NE(error_of([&] { s.integer("n", 1, -5, 5); }).find("outside the allowed range"), std::string::npos);
+}
