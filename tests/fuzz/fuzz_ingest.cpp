@@ -109,8 +109,8 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  learner_app::Ingest dqn({kC, kH, kW, 1.0, 5, 0, 0});
-  learner_app::Ingest vfnp({kC, kH, kW, 1.0, 5, kK, kPredicted});
+  learner_app::Ingest dqn({kC, kH, kW, 1.0, 5, 2, 0, 0});
+  learner_app::Ingest vfnp({kC, kH, kW, 1.0, 5, 2, kK, kPredicted});
   learner::ReplayConfig plain_config;
   plain_config.capacity = 8;
   plain_config.crash_share = 0.5;
@@ -133,6 +133,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::vector<uint8_t> payload = in.take(length);
     if (kind == 2) {
       (void)fuzz::decode_sample<msg::EpisodeSummaryPubSubType>(payload.data(), payload.size(), &e);
+      dqn.accept(e);  // the intake's checks (finite values, name lengths), then the log's
       log.add(e, 1.0, 2, 3);
       (void)log.recent().crash_percent();
       (void)log.recent().mean_dt();
@@ -164,5 +165,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   (void)dqn.stats().dump();
   (void)vfnp.stats().dump();
+  (void)dqn.rejections().text();
   return 0;
 }
