@@ -97,9 +97,13 @@ int main(int argc, char** argv) {
         s.learner_instance(spy.instance);
         s.epsilon(std::nanf(""));
         wr->write(&s);
+        // writer and reader keep the last sample only (the schedule's QoS): let this one be taken first
+        wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+        usleep(300000);
         s.epsilon(0.5f);
         s.training_slot(999);
         wr->write(&s);
+        wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
       }
       wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
       std::printf("injected %ld schedule(s) with a NaN epsilon and %ld with slot 999\n", count, count);

@@ -723,6 +723,10 @@ TEST(Handshake, anActorThatDoesNotFitTheLearnerSaysWhatDiffersAndSendsNothing) {
   EXPECT_NE(why.find("frames per network input (history + predicted): actor 3, learner 7"), std::string::npos) << why;
   EXPECT_NE(why.find("predicted frames (prediction.horizon_steps): actor 0, learner 4"), std::string::npos) << why;
   EXPECT_NE(why.find("host test"), std::string::npos) << why;
+  // a forged start time is named as unknown, not cast (2.5e184 s to time_t was undefined; fuzz_weights_inbox)
+  msg::LearnerAnnouncement odd = announcement_of(6, 0);
+  odd.started(2.5e184);
+  EXPECT_NE(fleet::describe_learner(odd).find("started an unknown time"), std::string::npos);
   std::vector<uint8_t> out;
   for (const auto& c : chunks_of(std::vector<uint8_t>(50, 1), 1, 1, 5)) inbox.add_chunk(c);
   EXPECT_EQ(inbox.take_weights(1, &out), -1) << "weights of another shape are never loaded";

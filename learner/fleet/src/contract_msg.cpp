@@ -38,11 +38,15 @@ FleetContract read_contract(const msg::LearnerAnnouncement& m) {
 }
 
 std::string describe_learner(const msg::LearnerAnnouncement& m) {
-  const std::time_t t = static_cast<std::time_t>(m.started());
-  std::tm utc{};
-  gmtime_r(&t, &utc);
-  char when[32];
-  std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  // a forged start time may be anything: only a plausible one (years 1970-2100) is converted
+  // (a cast of 2.5e184 to time_t was undefined; found by tests/fuzz/fuzz_weights_inbox)
+  char when[32] = "an unknown time";
+  if (m.started() >= 0 && m.started() < 4102444800.0) {
+    const std::time_t t = static_cast<std::time_t>(m.started());
+    std::tm utc{};
+    gmtime_r(&t, &utc);
+    std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &utc);
+  }
   return "the learner on host " + m.host() + " pid " + std::to_string(m.pid()) + " (started " + when +
          ", checkpoints in " + m.checkpoint_dir() + ")";
 }
