@@ -49,21 +49,6 @@ struct A2cTrainer::Impl {
         net->parameters(), torch::optim::AdamOptions(config.learning_rate).eps(config.adam_epsilon));
   }
 
-  void check_batch(const A2cBatch& b) const {
-    if (b.shape != shape) throw std::invalid_argument("A2cTrainer::update: batch shape differs from the network's");
-    const size_t n = static_cast<size_t>(b.size);
-    const size_t stack = static_cast<size_t>(shape.stack_floats());
-    if (b.size < 1 || b.states.size() != n * stack || b.bootstrap_states.size() != n * stack ||
-        b.actions.size() != n || b.partial_returns.size() != n || b.bootstrap_discounts.size() != n)
-      throw std::invalid_argument("A2cTrainer::update: batch vectors do not match its size");
-    for (int64_t a : b.actions)
-      if (a < 0 || a >= shape.actions) throw std::invalid_argument("A2cTrainer::update: action out of range");
-  }
-
-  torch::Tensor vector_to_device(const void* data, int64_t n, torch::Dtype type) const {
-    return torch::from_blob(const_cast<void*>(data), {n}, torch::TensorOptions().dtype(type)).to(device).clone();
-  }
-
   nets::NetworkShape shape;
   A2cConfig config;
   torch::Device device;
@@ -84,12 +69,13 @@ A2cTrainer& A2cTrainer::operator=(A2cTrainer&&) noexcept = default;
 
 double A2cTrainer::update(const A2cBatch& batch) {
   Impl& m = *impl_;
-  m.check_batch(batch);
+  check_batch("A2cTrainer", m.shape, batch.shape, batch.size, {batch.states.size(), batch.bootstrap_states.size()},
+              {batch.actions.size(), batch.partial_returns.size(), batch.bootstrap_discounts.size()}, batch.actions);
   const int64_t n = batch.size;
   const torch::Tensor s = nets::stacks_to_input(batch.states.data(), batch.size, m.shape, m.device);
-  const torch::Tensor a = m.vector_to_device(batch.actions.data(), n, torch::kInt64);
-  const torch::Tensor partial = m.vector_to_device(batch.partial_returns.data(), n, torch::kFloat32);
-  const torch::Tensor discount = m.vector_to_device(batch.bootstrap_discounts.data(), n, torch::kFloat32);
+  const torch::Tensor a = vector_to_device(batch.actions.data(), n, torch::kInt64, m.device);
+  const torch::Tensor partial = vector_to_device(batch.partial_returns.data(), n, torch::kFloat32, m.device);
+  const torch::Tensor discount = vector_to_device(batch.bootstrap_discounts.data(), n, torch::kFloat32, m.device);
   torch::Tensor g;
   {
     torch::NoGradGuard no_grad;

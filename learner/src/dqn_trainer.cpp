@@ -68,21 +68,6 @@ struct DqnTrainer::Impl {
         online->parameters(), torch::optim::AdamOptions(config.learning_rate).eps(config.adam_epsilon));
   }
 
-  void check_batch(const Batch& b) const {
-    if (b.shape != shape) throw std::invalid_argument("DqnTrainer::update: batch shape differs from the network's");
-    const size_t n = static_cast<size_t>(b.size);
-    const size_t stack = static_cast<size_t>(shape.stack_floats());
-    if (b.size < 1 || b.states.size() != n * stack || b.next_states.size() != n * stack || b.actions.size() != n ||
-        b.rewards.size() != n || b.dones.size() != n)
-      throw std::invalid_argument("DqnTrainer::update: batch vectors do not match its size");
-    for (int64_t a : b.actions)
-      if (a < 0 || a >= shape.actions) throw std::invalid_argument("DqnTrainer::update: action out of range");
-  }
-
-  torch::Tensor vector_to_device(const void* data, int64_t n, torch::Dtype type) const {
-    return torch::from_blob(const_cast<void*>(data), {n}, torch::TensorOptions().dtype(type)).to(device).clone();
-  }
-
   nets::NetworkShape shape;
   DqnConfig config;
   torch::Device device;
@@ -104,13 +89,14 @@ DqnTrainer& DqnTrainer::operator=(DqnTrainer&&) noexcept = default;
 
 double DqnTrainer::update(const Batch& batch) {
   Impl& m = *impl_;
-  m.check_batch(batch);
+  check_batch("DqnTrainer", m.shape, batch.shape, batch.size, {batch.states.size(), batch.next_states.size()},
+              {batch.actions.size(), batch.rewards.size(), batch.dones.size()}, batch.actions);
   const int64_t n = batch.size;
   const torch::Tensor s = nets::stacks_to_input(batch.states.data(), batch.size, m.shape, m.device);
   const torch::Tensor s_next = nets::stacks_to_input(batch.next_states.data(), batch.size, m.shape, m.device);
-  const torch::Tensor a = m.vector_to_device(batch.actions.data(), n, torch::kInt64).unsqueeze(1);
-  const torch::Tensor r = m.vector_to_device(batch.rewards.data(), n, torch::kFloat32);
-  const torch::Tensor done = m.vector_to_device(batch.dones.data(), n, torch::kFloat32);
+  const torch::Tensor a = vector_to_device(batch.actions.data(), n, torch::kInt64, m.device).unsqueeze(1);
+  const torch::Tensor r = vector_to_device(batch.rewards.data(), n, torch::kFloat32, m.device);
+  const torch::Tensor done = vector_to_device(batch.dones.data(), n, torch::kFloat32, m.device);
 
   torch::Tensor y;
   {

@@ -39,4 +39,13 @@ std::vector<uint8_t> encode_sample(T& sample) {
   return std::vector<uint8_t>(payload.data, payload.data + payload.length);
 }
 
+/// Appends one sample to a seed in the DDS targets' framing: {u8 kind, u16 length, length bytes}.
+inline void append_sample(std::vector<uint8_t>& out, uint8_t kind, const std::vector<uint8_t>& payload) {
+  out.push_back(kind);
+  const auto n = static_cast<uint16_t>(payload.size());
+  out.push_back(static_cast<uint8_t>(n & 0xff));
+  out.push_back(static_cast<uint8_t>(n >> 8));
+  out.insert(out.end(), payload.begin(), payload.end());
+}
+
 }  // namespace foresight::fuzz

@@ -23,14 +23,6 @@ constexpr int kC = 1, kH = 2, kW = 3, kFrames = 3, kPredicted = 1, kK = 10;
 }  // namespace
 
 namespace {
-void append(std::vector<uint8_t>& out, uint8_t kind, const std::vector<uint8_t>& payload) {
-  out.push_back(kind);
-  const auto n = static_cast<uint16_t>(payload.size());
-  out.push_back(static_cast<uint8_t>(n & 0xff));
-  out.push_back(static_cast<uint8_t>(n >> 8));
-  out.insert(out.end(), payload.begin(), payload.end());
-}
-
 msg::TransitionBatch batch(uint32_t actor, uint64_t sequence, bool with_extras, int steps) {
   msg::TransitionBatch b;
   b.actor(actor);
@@ -71,7 +63,7 @@ void write_seeds(const std::string& dir) {
     std::vector<uint8_t> seq;
     for (uint64_t n = 0; n < 2; ++n) {
       msg::TransitionBatch b = batch(1, n, extras == 1, 3);
-      append(seq, static_cast<uint8_t>(extras), fuzz::encode_sample<msg::TransitionBatchPubSubType>(b));
+      fuzz::append_sample(seq, static_cast<uint8_t>(extras), fuzz::encode_sample<msg::TransitionBatchPubSubType>(b));
     }
     file(extras ? "vfnp-batches" : "dqn-batches", seq);
   }
@@ -91,10 +83,10 @@ void write_seeds(const std::string& dir) {
   e.av_crash(true);
   e.dt_all(99.0f);
   std::vector<uint8_t> seq;
-  append(seq, 2, fuzz::encode_sample<msg::EpisodeSummaryPubSubType>(e));
+  fuzz::append_sample(seq, 2, fuzz::encode_sample<msg::EpisodeSummaryPubSubType>(e));
   file("episode", seq);
   msg::TransitionBatch b = batch(2, 5, false, 2);
-  append(seq, 0, fuzz::encode_sample<msg::TransitionBatchPubSubType>(b));
+  fuzz::append_sample(seq, 0, fuzz::encode_sample<msg::TransitionBatchPubSubType>(b));
   file("episode-then-batch", seq);
 }
 }  // namespace

@@ -16,14 +16,6 @@
 namespace {
 using namespace foresight;
 
-void append(std::vector<uint8_t>& out, uint8_t kind, const std::vector<uint8_t>& payload) {
-  out.push_back(kind);
-  const auto n = static_cast<uint16_t>(payload.size());
-  out.push_back(static_cast<uint8_t>(n & 0xff));
-  out.push_back(static_cast<uint8_t>(n >> 8));
-  out.insert(out.end(), payload.begin(), payload.end());
-}
-
 /// FORESIGHT_FUZZ_WRITE_SEEDS=DIR: a schedule, then a blob of each model in chunks (one chunk
 /// repeated, one stale), then a new learner instance's schedule and its weights.
 /// The actor's contract: 4 x 32 x 128 frames, 3 of them, 2 AV slots.
@@ -46,7 +38,7 @@ void write_seeds(const std::string& dir) {
     a.version(version);
     a.hpn_version(-1);
     a.max_weights_bytes(4096);
-    append(seq, 2, fuzz::encode_sample<msg::LearnerAnnouncementPubSubType>(a));
+    fuzz::append_sample(seq, 2, fuzz::encode_sample<msg::LearnerAnnouncementPubSubType>(a));
     seq.push_back(1);  // matched announcement writers
   };
   uint64_t chunk_instance = 11;
@@ -57,7 +49,7 @@ void write_seeds(const std::string& dir) {
     s.epsilon(epsilon);
     s.learner_version(version);
     s.learner_instance(instance);
-    append(seq, 1, fuzz::encode_sample<msg::SchedulePubSubType>(s));
+    fuzz::append_sample(seq, 1, fuzz::encode_sample<msg::SchedulePubSubType>(s));
   };
   auto blob = [&](uint8_t model, int64_t version, size_t bytes, size_t chunk_bytes) {
     std::vector<uint8_t> b(bytes);
@@ -74,8 +66,8 @@ void write_seeds(const std::string& dir) {
       c.checksum(split.checksum());
       c.bytes(std::vector<uint8_t>(p, p + n));
       c.learner_instance(chunk_instance);
-      append(seq, 0, fuzz::encode_sample<msg::WeightsChunkPubSubType>(c));
-      if (i == 0) append(seq, 0, fuzz::encode_sample<msg::WeightsChunkPubSubType>(c));  // a duplicate
+      fuzz::append_sample(seq, 0, fuzz::encode_sample<msg::WeightsChunkPubSubType>(c));
+      if (i == 0) fuzz::append_sample(seq, 0, fuzz::encode_sample<msg::WeightsChunkPubSubType>(c));  // a duplicate
     }
   };
   announce(11, 5, 3);

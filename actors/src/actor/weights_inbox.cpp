@@ -53,9 +53,7 @@ void WeightsInbox::on_data_available(DataReader* reader) {
 }
 
 void WeightsInbox::reset_models() {
-  for (auto& a : assemblers_) {
-    counted_refused_ -= a.refused;  // the counts stay in rejections_
-    counted_corrupt_ -= a.corrupt;
+  for (auto& a : assemblers_) {  // their refusals are already counted in rejections_
     const uint64_t max_bytes = a.max_total_bytes;
     a = net::ChunkAssembler{};
     a.max_total_bytes = max_bytes;
@@ -141,16 +139,13 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
   }
   net::ChunkAssembler& as = assemblers_[c.model()];
   std::vector<uint8_t> blob;
+  const uint64_t refused = as.refused, corrupt = as.corrupt;
   const bool done = as.add(c.version(), c.chunk(), c.chunks(), c.total_bytes(), c.checksum(), c.bytes(), &blob);
-  uint64_t refused = 0, corrupt = 0;
-  for (const auto& a : assemblers_) refused += a.refused, corrupt += a.corrupt;
-  rejections_.count("weights_size", refused - counted_refused_,
+  rejections_.count("weights_size", as.refused - refused,
                     "a weights chunk announcing " + std::to_string(c.total_bytes()) + " bytes in " + std::to_string(c.chunks()) +
                         " chunks (at most " + std::to_string(as.max_total_bytes) + " bytes)");
-  rejections_.count("weights_checksum", corrupt - counted_corrupt_,
+  rejections_.count("weights_checksum", as.corrupt - corrupt,
                     "weights version " + std::to_string(c.version()) + " whose checksum does not match");
-  counted_refused_ = refused;
-  counted_corrupt_ = corrupt;
   if (done) {
     pending_[c.model()] = std::move(blob);
     pending_version_[c.model()] = c.version();

@@ -85,7 +85,6 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   std::vector<uint8_t> pending_[kModels];
   int64_t pending_version_[kModels] = {-1, -1, -1};
   uint64_t completed_[kModels] = {0, 0, 0};
-  uint64_t counted_refused_ = 0, counted_corrupt_ = 0;  ///< of the assemblers, already in rejections_
   foresight::msg::Schedule schedule_;
   bool has_schedule_ = false;
   Rejections rejections_;
