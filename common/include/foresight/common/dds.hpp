@@ -30,6 +30,8 @@ constexpr const char* kScheduleTopic = "foresight/schedule";
 constexpr const char* kStatusTopic = "foresight/status";
 constexpr const char* kCheckpointsTopic = "foresight/checkpoints";
 constexpr const char* kLearnerTopic = "foresight/learner";
+constexpr const char* kCheckpointRequestTopic = "foresight/checkpoint_request";
+constexpr const char* kCheckpointDataTopic = "foresight/checkpoint_data";
 
 /// The QoS profile file: $FORESIGHT_QOS, else the one in the source tree this was built from.
 std::string qos_profile_path();
