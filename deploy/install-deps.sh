@@ -20,6 +20,8 @@ PACKAGES=(
   python3                  # test and launcher scripts (JSON checks, progress lines)
   python3-sklearn python3-numpy   # predictor.gp_sklearn_compare: GP-indirect against scikit-learn
   psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use
+  openssl                  # deploy/security/make-security.sh: the fleet's CA, identities, signed documents
+  iproute2 nftables util-linux curl   # fleets across hosts: ip netns, veth, tc; loss where tc netem is missing; unshare; scrapes
 )
 
 missing=()

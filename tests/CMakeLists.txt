@@ -95,3 +95,9 @@ add_test(NAME fleet_config_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integr
 add_test(NAME no_result_lost COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_no_result_lost.sh
          ${CMAKE_BINARY_DIR} ${FORESIGHT_TEST_DATA_DIR}/fleet_test.json)
 set_tests_properties(no_result_lost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# A fleet across network namespaces (hosts with their own addresses and /dev/shm): DDS-Security,
+# the discovery server and its backup, link cuts, netem, a killed learner, intruders, the metrics
+# endpoint and a checkpoint pulled over DDS (root only; skipped, code 77, otherwise).
+add_test(NAME fleet_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)

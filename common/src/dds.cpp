@@ -4,7 +4,9 @@
 
 #include <fastcdr/exceptions/Exception.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastrtps/utils/IPLocator.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <functional>
@@ -28,6 +30,67 @@ int domain_id() {
   return static_cast<int>(d);
 }
 
+std::string security_role(const std::string& participant_name) {
+  if (const char* env = std::getenv("FORESIGHT_SECURITY_ROLE"); env && *env) return env;
+  for (const char* role : {"learner", "actor", "monitor", "eval"}) {
+    const std::string prefix = std::string("foresight-") + role;
+    if (participant_name.compare(0, prefix.size(), prefix) == 0) return role == std::string("eval") ? "evaluator" : role;
+  }
+  for (const char* role : {"learner", "actor"}) {  // foresight-bench-learner, foresight-bench-actor
+    if (participant_name == std::string("foresight-bench-") + role) return role;
+  }
+  throw std::runtime_error("FORESIGHT_SECURITY is set but participant '" + participant_name +
+                           "' has no security role: set FORESIGHT_SECURITY_ROLE (learner, actor, monitor, evaluator)");
+}
+
+void apply_security(const std::string& dir, const std::string& role, DomainParticipantQos* qos) {
+  const auto need = [&](const std::string& file) {
+    const std::string path = dir + "/" + file;
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) throw std::runtime_error("FORESIGHT_SECURITY: cannot read " + path + " (made by deploy/security/make-security.sh)");
+    std::fclose(f);
+    return "file://" + path;
+  };
+  auto& props = qos->properties().properties();
+  const auto add = [&](const std::string& name, const std::string& value) { props.emplace_back(name, value); };
+  add("dds.sec.auth.plugin", "builtin.PKI-DH");
+  add("dds.sec.auth.builtin.PKI-DH.identity_ca", need("ca.pem"));
+  add("dds.sec.auth.builtin.PKI-DH.identity_certificate", need(role + "/cert.pem"));
+  add("dds.sec.auth.builtin.PKI-DH.private_key", need(role + "/key.pem"));
+  add("dds.sec.access.plugin", "builtin.Access-Permissions");
+  add("dds.sec.access.builtin.Access-Permissions.permissions_ca", need("ca.pem"));
+  add("dds.sec.access.builtin.Access-Permissions.governance", need("governance.p7s"));
+  add("dds.sec.access.builtin.Access-Permissions.permissions", need("permissions.p7s"));
+  add("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+std::vector<std::string> discovery_peers() {
+  std::vector<std::string> peers;
+  const char* env = std::getenv("FORESIGHT_PEERS");
+  if (!env) return peers;
+  std::string item;
+  for (const char* c = env;; ++c) {
+    if (*c == ',' || *c == ' ' || *c == '\0') {
+      if (!item.empty()) {
+        if (!eprosima::fastrtps::rtps::IPLocator::isIPv4(item)) {
+          throw std::invalid_argument("FORESIGHT_PEERS: '" + item + "' is not an IPv4 address (a comma-separated list of them)");
+        }
+        peers.push_back(item);
+      }
+      item.clear();
+      if (*c == '\0') break;
+    } else {
+      item += *c;
+    }
+  }
+  return peers;
+}
+
+std::string security_dir() {
+  const char* env = std::getenv("FORESIGHT_SECURITY");
+  return env ? env : "";
+}
+
 Participant::Participant(const std::string& name) {
   auto* factory = DomainParticipantFactory::get_instance();
   static bool loaded = false;
@@ -43,8 +106,24 @@ Participant::Participant(const std::string& name) {
     throw std::runtime_error("QoS profile 'foresight_participant' missing in " + qos_profile_path());
   }
   pqos.name(name);
+  const std::string secure = security_dir();
+  if (!secure.empty()) apply_security(secure, security_role(name), &pqos);
+  // Simple discovery by unicast to known hosts (no multicast needed): every participant id of the
+  // domain on each address (the UDP transport's maxInitialPeersRange in the QoS file)
+  for (const auto& peer : discovery_peers()) {
+    eprosima::fastrtps::rtps::Locator_t loc;
+    loc.kind = LOCATOR_KIND_UDPv4;
+    eprosima::fastrtps::rtps::IPLocator::setIPv4(loc, peer);
+    loc.port = 0;
+    pqos.wire_protocol().builtin.initialPeersList.push_back(loc);
+  }
   participant_ = factory->create_participant(domain_id(), pqos);
-  if (!participant_) throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(domain_id()));
+  if (!participant_) {
+    throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(domain_id()) +
+                             (secure.empty() ? std::string()
+                                             : " with the security of " + secure + " (role " + security_role(name) +
+                                                   "; a certificate or signed document that does not verify?)"));
+  }
   publisher_ = participant_->create_publisher(PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(SUBSCRIBER_QOS_DEFAULT);
   if (!publisher_ || !subscriber_) throw std::runtime_error("cannot create DDS publisher/subscriber");
@@ -110,13 +189,19 @@ Topic* Participant::topic(const std::string& name, TopicDataType* type) {
 
 DataWriter* Participant::writer(Topic* topic, const std::string& profile, DataWriterListener* listener) {
   DataWriter* w = publisher_->create_datawriter_with_profile(topic, profile, listener);
-  if (!w) throw std::runtime_error("cannot create DDS writer with profile '" + profile + "'");
+  if (!w) {
+    throw std::runtime_error("cannot create DDS writer on " + topic->get_name() + " with profile '" + profile + "'" +
+                             (security_dir().empty() ? std::string() : " (does this role's permission allow publishing it?)"));
+  }
   return w;
 }
 
 DataReader* Participant::reader(Topic* topic, const std::string& profile, DataReaderListener* listener) {
   DataReader* r = subscriber_->create_datareader_with_profile(topic, profile, listener);
-  if (!r) throw std::runtime_error("cannot create DDS reader with profile '" + profile + "'");
+  if (!r) {
+    throw std::runtime_error("cannot create DDS reader on " + topic->get_name() + " with profile '" + profile + "'" +
+                             (security_dir().empty() ? std::string() : " (does this role's permission allow subscribing to it?)"));
+  }
   return r;
 }
 

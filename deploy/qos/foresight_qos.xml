@@ -16,6 +16,8 @@
       <transport_descriptor>
         <transport_id>foresight_udp</transport_id>
         <type>UDPv4</type>
+        <!-- FORESIGHT_PEERS: announce to participant ids 0..31 of each peer host -->
+        <maxInitialPeersRange>32</maxInitialPeersRange>
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>

@@ -52,13 +52,39 @@ void Ingest::accept(const msg::EpisodeSummary& e) {
   ++episodes_total_;
 }
 
+bool Ingest::sequence_ok(PerActor& a, const msg::TransitionBatch& b) {
+  const uint64_t seq = b.sequence_number();
+  if (!a.seen || b.actor_instance() != a.instance) {  // the first batch of this actor process
+    a.seen = true;
+    a.instance = b.actor_instance();
+    a.next_sequence = seq;
+    a.missing.clear();
+  }
+  if (seq < a.next_sequence) {
+    if (a.missing.erase(seq) == 0) {
+      ++a.duplicates;
+      return false;
+    }
+    --a.gaps;  // late, but here
+    return true;
+  }
+  if (seq > a.next_sequence) {
+    a.gaps += seq - a.next_sequence;
+    for (uint64_t m = a.next_sequence; m < seq && a.missing.size() < kMaxMissing; ++m) a.missing.insert(m);
+  }
+  a.next_sequence = seq + 1;
+  return true;
+}
+
 void Ingest::accept(const msg::TransitionBatch& b) {
   const size_t frame = static_cast<size_t>(spec_.channels) * spec_.height * spec_.width;
   std::lock_guard<std::mutex> lock(mu_);
   auto& a = actors_[b.actor()];
+  if (!sequence_ok(a, b)) {
+    ++duplicates_total_;
+    return;
+  }
   ++a.batches;
-  if (b.sequence_number() > a.next_sequence) a.gaps += b.sequence_number() - a.next_sequence;
-  a.next_sequence = b.sequence_number() + 1;
   if (b.channels() != spec_.channels || b.height() != spec_.height || b.width() != spec_.width ||
       b.frame_value_max() != static_cast<float>(spec_.value_max)) {
     reject(a, b.actor(), b.steps().size(), "batch_frames",
@@ -108,9 +134,10 @@ nlohmann::json Ingest::stats() {
   std::lock_guard<std::mutex> lock(mu_);
   nlohmann::json per_actor = nlohmann::json::object();
   for (const auto& [id, a] : actors_) {
-    per_actor[std::to_string(id)] = {{"batches", a.batches}, {"steps", a.steps}, {"gaps", a.gaps}, {"rejected", a.rejected}};
+    per_actor[std::to_string(id)] = {{"batches", a.batches}, {"steps", a.steps}, {"gaps", a.gaps},
+                                     {"rejected", a.rejected}, {"duplicates", a.duplicates}};
   }
-  return {{"actors", per_actor}, {"steps", steps_total_}, {"rejected", rejections_.total() - summaries_rejected_},
+  return {{"actors", per_actor}, {"steps", steps_total_}, {"duplicates", duplicates_total_}, {"rejected", rejections_.total() - summaries_rejected_},
           {"episodes", episodes_total_}, {"episodes_rejected", summaries_rejected_}, {"rejections", rejections_.by_reason()}};
 }
 

@@ -17,6 +17,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -57,7 +58,7 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
     for (const auto& s : q) f(s);
   }
 
-  /// {"actors": {id: {batches, steps, gaps, rejected}}, "steps", "rejected", "episodes",
+  /// {"actors": {id: {batches, steps, gaps, rejected, duplicates}}, "steps", "rejected", "episodes",
   /// "rejections": {reason: count}}
   nlohmann::json stats();
   uint64_t rejected();
@@ -66,9 +67,20 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   Rejections rejections();
 
  private:
+  /// Sequence numbers of one actor process (instance): a batch above the next expected one leaves
+  /// gaps (remembered, at most kMaxMissing); one of them arriving late fills its gap; any other
+  /// batch below it was received already (resent after a lost link) and is dropped as a duplicate.
+  /// The first batch this learner sees of an instance starts its count (a restarted learner does not
+  /// count what its predecessor received as gaps).
   struct PerActor {
-    uint64_t batches = 0, steps = 0, gaps = 0, rejected = 0, next_sequence = 0;
+    uint64_t batches = 0, steps = 0, gaps = 0, rejected = 0, next_sequence = 0, duplicates = 0;
+    uint64_t instance = 0;
+    bool seen = false;
+    std::set<uint64_t> missing;
   };
+  static constexpr size_t kMaxMissing = 65536;
+  /// Sequence bookkeeping of `b`; false: a duplicate, to drop.
+  static bool sequence_ok(PerActor& a, const msg::TransitionBatch& b);
   void reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& reason, const std::string& what);
 
   FrameSpec spec_;
@@ -77,7 +89,7 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   std::deque<foresight::msg::EpisodeSummary> episodes_;
   std::map<uint32_t, PerActor> actors_;
   Rejections rejections_;
-  uint64_t steps_total_ = 0, episodes_total_ = 0, summaries_rejected_ = 0;
+  uint64_t steps_total_ = 0, episodes_total_ = 0, summaries_rejected_ = 0, duplicates_total_ = 0;
 };
 
 }  // namespace foresight::learner_app

@@ -7,9 +7,10 @@ export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NU
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+  if declare -F netns_cleanup > /dev/null; then netns_cleanup; fi  # netns_lib.sh: namespaces, links, mounts
   wait 2>/dev/null
   bash "$CLEAN_SHM"
-  rm -rf "$work"
+  if [ -n "${FORESIGHT_KEEP_WORK:-}" ]; then echo "kept $work (FORESIGHT_KEEP_WORK)"; else rm -rf "$work"; fi
 }
 trap cleanup EXIT
 passed=0

@@ -154,6 +154,69 @@ TEST(TransitionPublisher, keepsWhatTheWriterRefusesForTheNextFlush) {
   EXPECT_EQ(p.sent_batches(), 2u);
 }
 
+// A link that goes down: batches written but not acknowledged when the learner is unmatched are
+// sent again, before the newer ones; acknowledged ones are not kept.
+TEST(TransitionPublisher, sendsAgainWhatALostLearnerDidNotAcknowledge) {
+  FakeLearner l;
+  l.matched = true;
+  bool acked = false;
+  uint64_t unmatched = 0;
+  auto sink = l.sink();
+  sink.acknowledged = [&] { return acked; };
+  sink.unmatched = [&] { return unmatched; };
+  actor::TransitionPublisher p(small_batches(8), sink);
+  for (uint32_t t = 0; t < 4; ++t) p.add(step_with_frame(10, t));  // batches 0, 1 written
+  acked = true;
+  p.flush();
+  EXPECT_EQ(p.unacknowledged(), 0u);  // confirmed: not kept
+  acked = false;
+  for (uint32_t t = 4; t < 8; ++t) p.add(step_with_frame(10, t));  // batches 2, 3 on a dead link
+  EXPECT_EQ(p.unacknowledged(), 2u);
+  l.matched = false;
+  ++unmatched;   // the lease ran out
+  acked = true;  // a writer without readers has "everything acknowledged": not a confirmation
+  for (uint32_t t = 8; t < 10; ++t) p.add(step_with_frame(10, t));  // batch 4 held
+  EXPECT_EQ(p.held(), 3u);
+  EXPECT_EQ(p.resent_batches(), 2u);
+  l.received.clear();
+  l.matched = true;  // the link is back
+  p.flush();
+  ASSERT_EQ(l.received.size(), 3u);
+  for (uint64_t i = 0; i < 3; ++i) EXPECT_EQ(l.received[i].sequence_number(), i + 2);
+  EXPECT_EQ(p.sent_batches(), 5u);  // each batch counted once
+  EXPECT_EQ(p.sent_steps(), 10u);
+}
+
+// The learner's side of the same: a resent batch it had already received is dropped as a
+// duplicate, a late one fills its gap, and a new actor process (instance) counts from its first.
+TEST(Ingest, dropsResentDuplicatesAndFillsLateGaps) {
+  learner_app::Ingest ingest(learner_app::FrameSpec{1, 2, 5, 4.0, 5});
+  auto batch = [](uint64_t seq, uint64_t instance) {
+    msg::TransitionBatch b;
+    b.actor(3);
+    b.sequence_number(seq);
+    b.actor_instance(instance);
+    b.channels(1);
+    b.height(2);
+    b.width(5);
+    b.frame_value_max(4.0f);
+    return b;
+  };
+  for (uint64_t seq : {5, 6, 7, 6, 7, 9, 8, 10}) ingest.accept(batch(seq, 11));  // a learner that joined at 5
+  auto a = ingest.stats()["actors"]["3"];
+  EXPECT_EQ(a["batches"], 6);
+  EXPECT_EQ(a["duplicates"], 2);
+  EXPECT_EQ(a["gaps"], 0);  // 8 came late
+  ingest.accept(batch(12, 11));
+  EXPECT_EQ(ingest.stats()["actors"]["3"]["gaps"], 1);
+  ingest.accept(batch(0, 12));  // the actor restarted: its numbers start again
+  ingest.accept(batch(1, 12));
+  a = ingest.stats()["actors"]["3"];
+  EXPECT_EQ(a["batches"], 9);
+  EXPECT_EQ(a["duplicates"], 2);
+  EXPECT_EQ(ingest.stats()["duplicates"], 2);
+}
+
 TEST(PolicyRunner, theTrainingSlotActsOnlineTheOthersFrozen) {
   EXPECT_TRUE(actor::acts_online(1, 1, 3, true));
   EXPECT_FALSE(actor::acts_online(0, 1, 3, true));

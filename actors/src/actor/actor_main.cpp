@@ -61,7 +61,8 @@ int main(int argc, char** argv) {
     sink.matched = [&inbox, dds_matched = sink.matched] { return dds_matched() && inbox.learner_fits(); };
     TransitionPublisher out({static_cast<uint32_t>(actor_id), static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
-                             static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)},
+                             static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches),
+                             new_process_instance()},
                             std::move(sink));
     ActorReporter report(participant, static_cast<uint32_t>(actor_id), fc.actor.status_period_s);
     inbox.subscribe(participant);

@@ -102,6 +102,8 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"fallbacks", fallbacks_},
                              {"dropped", out.dropped()},
                              {"held", out.held()},
+                             {"resent_batches", out.resent_batches()},
+                             {"unacknowledged", out.unacknowledged()},
                              {"online_version", policy.online_version()},
                              {"frozen_version", policy.frozen_version()},
                              {"policy_steps", policy_steps_},

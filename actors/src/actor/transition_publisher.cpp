@@ -6,17 +6,30 @@
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
+#include <algorithm>
+
 #include <unistd.h>
 
 namespace foresight::actor {
 
 TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* writer) {
-  return {[writer] {
-            eprosima::fastdds::dds::PublicationMatchedStatus st;
-            writer->get_publication_matched_status(st);
-            return st.current_count > 0;
-          },
-          [writer](const msg::TransitionBatch& b) { return writer->write(const_cast<msg::TransitionBatch*>(&b)); }};
+  using eprosima::fastdds::dds::PublicationMatchedStatus;
+  TransitionSink sink{[writer] {
+                        PublicationMatchedStatus st;
+                        writer->get_publication_matched_status(st);
+                        return st.current_count > 0;
+                      },
+                      [writer](const msg::TransitionBatch& b) { return writer->write(const_cast<msg::TransitionBatch*>(&b)); }};
+  sink.acknowledged = [writer] {
+    return writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 0)) == ReturnCode_t::RETCODE_OK;
+  };
+  // the status counts matches; current_count is those still there, so the difference is the unmatches
+  sink.unmatched = [writer] {
+    PublicationMatchedStatus st;
+    writer->get_publication_matched_status(st);  // resets the *_change fields only
+    return static_cast<uint64_t>(std::max(0, st.total_count - st.current_count));
+  };
+  return sink;
 }
 
 TransitionPublisher::TransitionPublisher(const PublisherConfig& config, TransitionSink sink)
@@ -26,6 +39,7 @@ TransitionPublisher::TransitionPublisher(const PublisherConfig& config, Transiti
   batch_.height(config.height);
   batch_.width(config.width);
   batch_.frame_value_max(config.frame_value_max);
+  batch_.actor_instance(config.actor_instance);
 }
 
 void TransitionPublisher::add(msg::AgentStep&& step) {
@@ -49,7 +63,38 @@ void TransitionPublisher::close_batch() {
   flush();
 }
 
+void TransitionPublisher::requeue_unacknowledged() {
+  if (!sink_.unmatched) return;
+  const uint64_t unmatched = sink_.unmatched();
+  if (unmatched == unmatched_seen_) return;
+  unmatched_seen_ = unmatched;
+  if (unacked_.empty()) return;
+  // a learner went away with these unconfirmed: send them again, before the newer ones
+  log::warn("actor ", config_.actor, ": a learner was unmatched with ", unacked_.size(),
+            " batch(es) unacknowledged; sending them again");
+  resent_batches_ += unacked_.size();
+  for (const auto& b : unacked_) {  // counted again when they are sent again
+    sent_steps_ -= b.steps().size();
+    --sent_batches_;
+  }
+  for (auto it = unacked_.rbegin(); it != unacked_.rend(); ++it) held_.push_front(std::move(*it));
+  unacked_.clear();
+  while (held_.size() > config_.buffer_batches) {
+    held_.pop_back();  // keep the oldest: the learner counts a hole at the end as a gap, not reordering
+    ++dropped_;
+  }
+}
+
+bool TransitionPublisher::confirmed() const {
+  // "all acknowledged" is vacuous once the reader is gone: trusted only if no reader was unmatched
+  // since the last look (else requeue_unacknowledged sends them again)
+  if (!sink_.acknowledged || !sink_.acknowledged()) return false;
+  return !sink_.unmatched || sink_.unmatched() == unmatched_seen_;
+}
+
 void TransitionPublisher::flush() {
+  requeue_unacknowledged();
+  if (!unacked_.empty() && confirmed()) unacked_.clear();
   if (!sink_.matched()) {
     if (!away_reported_ && !held_.empty()) {
       log::warn("actor ", config_.actor, ": no learner matched: holding ", held_.size(), " batch(es), at most ",
@@ -66,6 +111,10 @@ void TransitionPublisher::flush() {
     if (!sink_.write(held_.front())) return;  // history full past max_blocking_time: retry later
     sent_steps_ += held_.front().steps().size();
     ++sent_batches_;
+    if (sink_.acknowledged) {
+      unacked_.push_back(std::move(held_.front()));
+      if (unacked_.size() > config_.buffer_batches) unacked_.pop_front();  // long unconfirmed: let it go
+    }
     held_.pop_front();
   }
 }
@@ -76,6 +125,11 @@ void TransitionPublisher::drain(double timeout_s) {
   while (!held_.empty() && monotonic_seconds() < until) {
     flush();
     if (!held_.empty()) usleep(50000);
+  }
+  // the last batches: wait (within the timeout) for the learner to confirm them
+  while (!unacked_.empty() && monotonic_seconds() < until) {
+    flush();
+    if (!unacked_.empty()) usleep(50000);
   }
 }
 

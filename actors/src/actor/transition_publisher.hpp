@@ -1,7 +1,11 @@
 // The actor's outgoing transitions: steps are batched until their frames reach batch_bytes, then
 // the batch is closed (numbered per actor) and queued; queued batches go to the writer while a
 // learner is matched, and are held (at most buffer_batches, oldest dropped first) while none is.
-// The sink is two functions so that the queue is testable without DDS.
+// Nothing is lost to a link that goes down: a batch written is kept until the writer reports every
+// written sample acknowledged; when a learner is unmatched (a cut link, a killed learner: its lease
+// ran out) the unacknowledged batches go back to the front of the queue and are sent again once a
+// learner is matched (the learner drops the ones it had already received: same actor instance and
+// sequence number). The sink is a few functions so that the queue is testable without DDS.
 #pragma once
 
 #include "foresightPubSubTypes.h"
@@ -23,11 +27,16 @@ struct PublisherConfig {
   float frame_value_max = 1.0f;  ///< the frame code of every batch (common/frame_codec.hpp)
   size_t batch_bytes = 100000;   ///< close a batch once its frames reach this size [bytes]
   size_t buffer_batches = 512;   ///< batches held while no learner is matched
+  uint64_t actor_instance = 0;   ///< this process (new_process_instance): a restarted actor is not a resent batch
 };
 
 struct TransitionSink {
   std::function<bool()> matched;                                         ///< a learner is there
   std::function<bool(const foresight::msg::TransitionBatch&)> write;     ///< false: try again later
+  /// Every sample written so far is acknowledged by every matched reader (empty: always).
+  std::function<bool()> acknowledged = nullptr;
+  /// How many times a reader was unmatched so far (empty: never).
+  std::function<uint64_t()> unmatched = nullptr;
 };
 
 /// The sink of a DDS writer: matched = a reader (the learner) is matched, write = DataWriter::write.
@@ -49,6 +58,8 @@ class TransitionPublisher {
   uint64_t sent_steps() const { return sent_steps_; }
   uint64_t dropped() const { return dropped_; }
   size_t held() const { return held_.size(); }
+  size_t unacknowledged() const { return unacked_.size(); }
+  uint64_t resent_batches() const { return resent_batches_; }
 
  private:
   PublisherConfig config_;
@@ -57,8 +68,12 @@ class TransitionPublisher {
   size_t batch_frame_bytes_ = 0;
   uint64_t next_sequence_ = 0;
   std::deque<foresight::msg::TransitionBatch> held_;
+  std::deque<foresight::msg::TransitionBatch> unacked_;  ///< written, not yet acknowledged by every reader
+  uint64_t unmatched_seen_ = 0;
   bool away_reported_ = false;
-  uint64_t sent_batches_ = 0, sent_steps_ = 0, dropped_ = 0;
+  uint64_t sent_batches_ = 0, sent_steps_ = 0, dropped_ = 0, resent_batches_ = 0;
+  void requeue_unacknowledged();
+  bool confirmed() const;
 };
 
 }  // namespace foresight::actor

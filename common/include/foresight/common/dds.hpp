@@ -37,6 +37,17 @@ constexpr const char* kCheckpointDataTopic = "foresight/checkpoint_data";
 std::string qos_profile_path();
 /// $FORESIGHT_DOMAIN or 0.
 int domain_id();
+/// $FORESIGHT_SECURITY: a directory made by deploy/security/make-security.sh, or "" (security off).
+/// When set, every Participant authenticates with its role's identity (ROLE/cert.pem, key.pem),
+/// is access-controlled by the signed permissions and encrypts (docs/distributed.md "Security").
+std::string security_dir();
+/// $FORESIGHT_PEERS: IPv4 addresses (comma-separated) that simple discovery announces to by
+/// unicast, for networks without multicast where the discovery server cannot be used (a secured
+/// fleet: Fast DDS 2.9 has no secure discovery server). Empty when unset.
+std::vector<std::string> discovery_peers();
+/// The role whose identity a participant takes: $FORESIGHT_SECURITY_ROLE, else from its name
+/// (foresight-learner, foresight-actor-N, foresight-monitor, foresight-eval...); throws if neither.
+std::string security_role(const std::string& participant_name);
 
 /// Wraps a generated type support (ownership taken) so that a malformed sample cannot throw out of
 /// DataReader::take_next_sample: Fast CDR's BadParamException (an unknown encapsulation, a boolean
