@@ -64,7 +64,7 @@ for line in sys.stdin:
         print("t=%4.0fs  waiting for the learner (%d actor(s) up)" % (snap["time"], len(a)), flush=True)
         continue
     l = l[0]
-    lag = [p.get("policy_lag", 0) for p in a]
+    lag = [p["policy_lag"] for p in a if "policy_lag" in p]  # absent: no learner version known yet
     print("t=%4.0fs  actors %d: %6.0f env steps/s  learner: %5.1f updates/s  replay %5d/%d  loss %.4f  eps %.2f  v%d  lag %s  C %.0f%%  DT %.0f m  masked/ep %.1f"
           % (snap["time"], len(a), sum(p["env_steps_per_s"] for p in a), l["updates_per_s"], l["replay_size"],
              l["replay_capacity"], l["loss"], l["epsilon"], l["version"], max(lag) if lag else "-",

@@ -1,7 +1,7 @@
 // foresight-monitor: a live view of the fleet from the status topic: per actor env steps/s and
-// transitions/s, the learner's updates/s, replay fill, loss, epsilon, policy lag (learner version
-// minus the version an actor acts with), recent C (%) and DT. --json prints one JSON object per
-// refresh for scripts.
+// transitions/s, the learner's updates/s, replay fill, loss, epsilon, policy lag (each actor's
+// own: the newest learner version it knew when it sent its last batch minus the newest policy
+// that acted in it), recent C (%) and DT. --json prints one JSON object per refresh for scripts.
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/process.hpp"
@@ -63,10 +63,6 @@ int run(const Args& a) {
     usleep(static_cast<useconds_t>(period * 1e6));
     const auto rows = board.snapshot();
     const double now = monotonic_seconds();
-    int64_t learner_version = -1;
-    for (const auto& [k, r] : rows) {
-      if (r.first.role() == "learner" && now - r.second < 5) learner_version = r.first.version();
-    }
     if (json) {
       nlohmann::json out{{"time", now - t0}, {"processes", nlohmann::json::array()}};
       for (const auto& [k, r] : rows) {
@@ -83,7 +79,7 @@ int run(const Args& a) {
                          {"hpn_version", s.hpn_version()}, {"hpn_updates", s.hpn_updates()},
                          {"hpn_loss", s.hpn_loss()}, {"hpn_validation_loss", s.hpn_validation_loss()},
                          {"rejections", s.rejections()}};
-        if (s.role() == "actor" && learner_version >= 0) p["policy_lag"] = learner_version - s.version();
+        if (s.role() == "actor" && s.policy_lag() >= 0) p["policy_lag"] = s.policy_lag();  // -1: no learner version known yet
         out["processes"].push_back(p);
       }
       std::printf("%s\n", out.dump().c_str());
@@ -97,7 +93,7 @@ int run(const Args& a) {
         const auto& s = r.first;
         char replay[48] = "-", lag[24] = "-";
         if (s.role() == "learner") std::snprintf(replay, sizeof replay, "%lu/%lu", (unsigned long)s.replay_size(), (unsigned long)s.replay_capacity());
-        if (s.role() == "actor" && learner_version >= 0) std::snprintf(lag, sizeof lag, "%ld", (long)(learner_version - s.version()));
+        if (s.role() == "actor" && s.policy_lag() >= 0) std::snprintf(lag, sizeof lag, "%ld", (long)s.policy_lag());
         char hpn_v[24] = "-", hpn_val[24] = "-";
         if (s.hpn_version() >= 0) std::snprintf(hpn_v, sizeof hpn_v, "%ld", (long)s.hpn_version());
         if (s.role() == "learner" && s.hpn_validation_loss() >= 0) std::snprintf(hpn_val, sizeof hpn_val, "%.5f", s.hpn_validation_loss());

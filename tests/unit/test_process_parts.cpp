@@ -808,3 +808,77 @@ TEST(Ingest, refusalsAreCountedPerReason) {
   EXPECT_EQ(st["episodes"], 1);
   EXPECT_EQ(st["episodes_rejected"], 2);
 }
+
+// issue 13: the policy lag an actor reports is its own: the newest learner version it knows (the
+// announcement of the instance it follows, or the verified weights it received from it, whichever
+// is newer) minus the newest policy that acted in the batch it sent. The monitor used to subtract
+// versions from snapshots taken at different times and showed -1, -2.
+TEST(PolicyLag, isNeverNegativeWhenTheAnnouncementIsOlderThanTheWeights) {
+  actor::WeightsInbox inbox(contract3());
+  FakeLearner l;
+  l.matched = true;
+  actor::TransitionPublisher p(small_batches(8), l.sink());
+  p.track_learner_version([&inbox] { return inbox.known_version(); });
+  auto batch_acted_with = [&](int64_t first, int64_t second) {  // two 10-byte steps close a batch
+    for (const int64_t v : {first, second}) {
+      msg::AgentStep s = step_with_frame(10, 0);
+      s.policy_version(v);
+      p.add(std::move(s));
+    }
+  };
+  std::vector<uint8_t> blob(250, 3), out;
+  batch_acted_with(-1, -1);
+  EXPECT_EQ(p.policy_lag(), -1) << "no learner version known yet";
+  // the learner announced version 3, then broadcast 4 and 5 before its next (1 Hz) announcement
+  inbox.add_announcement(announcement_of(11, 3), 0.0, 1);
+  EXPECT_EQ(inbox.known_version(), 3);
+  for (const int64_t v : {4, 5})
+    for (const auto& c : chunks_of(blob, 1, v)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.known_version(), 5);
+  EXPECT_EQ(inbox.take_weights(1, &out), 5);
+  batch_acted_with(5, 5);
+  EXPECT_EQ(p.policy_lag(), 0) << "announced 3 - acted with 5 was -2";
+  // an older announcement after the weights does not lower what the actor knows
+  inbox.add_announcement(announcement_of(11, 4), 0.5, 1);
+  batch_acted_with(5, 5);
+  EXPECT_EQ(p.policy_lag(), 0);
+  // the simple case: the learner is at 9, the actor still acts with 5 (w+; w- 2 of the other slots)
+  inbox.add_announcement(announcement_of(11, 9), 1.0, 1);
+  batch_acted_with(2, 5);
+  EXPECT_EQ(p.policy_lag(), 4);
+  // a w- blob counts too (same version numbers); an HPN blob (its own numbering) does not
+  for (const auto& c : chunks_of(blob, 2, 12)) inbox.add_chunk(c);
+  for (const auto& c : chunks_of(blob, 0, 900)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.known_version(), 12);
+  batch_acted_with(5, 5);
+  EXPECT_EQ(p.policy_lag(), 7);
+  // a restarted learner numbers from its checkpoint: what the old instance told is forgotten, and
+  // a batch of the old, higher versions still has lag 0, not 3 - 12
+  inbox.add_announcement(announcement_of(12, 3), 2.0, 1);
+  EXPECT_EQ(inbox.known_version(), 3);
+  batch_acted_with(12, 12);
+  EXPECT_EQ(p.policy_lag(), 0);
+  // a held batch is measured when it goes out, against what the actor knows then
+  l.matched = false;
+  batch_acted_with(3, 3);
+  inbox.add_announcement(announcement_of(12, 6), 2.5, 1);
+  l.matched = true;
+  p.flush();
+  EXPECT_EQ(p.policy_lag(), 3);
+  EXPECT_EQ(l.received.size(), 7u);
+}
+
+TEST(PolicyLag, isUnknownWhileNoLearnerThatFitsIsFollowed) {
+  actor::WeightsInbox inbox(contract3());
+  std::vector<uint8_t> blob(150, 1);
+  for (const auto& c : chunks_of(blob, 1, 7)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.known_version(), -1) << "weights of an unannounced learner";
+  inbox.add_announcement(announcement_of(11, 2), 0.0, 1);
+  EXPECT_EQ(inbox.known_version(), 7) << "the blob that came first is that learner's";
+  fleet::FleetContract other = contract3();
+  other.slots = 4;
+  actor::WeightsInbox misfit(contract3());
+  misfit.add_announcement(announcement_of(13, 5, other), 0.0, 1);
+  EXPECT_FALSE(misfit.misfit().empty());
+  EXPECT_EQ(misfit.known_version(), -1);
+}

@@ -63,6 +63,7 @@ int main(int argc, char** argv) {
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
                              static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches)},
                             std::move(sink));
+    out.track_learner_version([&inbox] { return inbox.known_version(); });
     ActorReporter report(participant, static_cast<uint32_t>(actor_id), fc.actor.status_period_s);
     inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));

@@ -75,6 +75,7 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
   st.recent_masked_per_episode(recent_.mean_masked());
   st.hpn_version(policy.hpn_version());
   st.hpn_validation_loss(-1);
+  st.policy_lag(out.policy_lag());
   const Rejections refused = inbox.rejections();
   st.rejected(refused.total());
   st.rejections(refused.text());
@@ -104,6 +105,7 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"held", out.held()},
                              {"online_version", policy.online_version()},
                              {"frozen_version", policy.frozen_version()},
+                             {"policy_lag", out.policy_lag()},
                              {"policy_steps", policy_steps_},
                              {"corrupt_weights", refused.of("weights_checksum")},
                              {"refused_chunks", refused.of("weights_size")},

@@ -6,6 +6,8 @@
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
+#include <algorithm>
+
 #include <unistd.h>
 
 namespace foresight::actor {
@@ -27,6 +29,16 @@ TransitionPublisher::TransitionPublisher(const PublisherConfig& config, Transiti
   batch_.width(config.width);
   batch_.frame_value_max(config.frame_value_max);
 }
+
+namespace {
+/// The newest policy that acted in `b`: the largest version of its steps (versions only grow
+/// within a learner instance; the frozen w- of the other AV slots is older by design).
+int64_t newest_policy_version(const msg::TransitionBatch& b) {
+  int64_t v = -1;
+  for (const msg::AgentStep& s : b.steps()) v = std::max(v, s.policy_version());
+  return v;
+}
+}  // namespace
 
 void TransitionPublisher::add(msg::AgentStep&& step) {
   batch_frame_bytes_ += step.frame().size();
@@ -64,6 +76,8 @@ void TransitionPublisher::flush() {
   }
   while (!held_.empty()) {
     if (!sink_.write(held_.front())) return;  // history full past max_blocking_time: retry later
+    const int64_t known = known_version_ ? known_version_() : -1;
+    policy_lag_ = known < 0 ? -1 : std::max<int64_t>(0, known - newest_policy_version(held_.front()));
     sent_steps_ += held_.front().steps().size();
     ++sent_batches_;
     held_.pop_front();

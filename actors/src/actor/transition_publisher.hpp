@@ -1,7 +1,9 @@
 // The actor's outgoing transitions: steps are batched until their frames reach batch_bytes, then
 // the batch is closed (numbered per actor) and queued; queued batches go to the writer while a
 // learner is matched, and are held (at most buffer_batches, oldest dropped first) while none is.
-// The sink is two functions so that the queue is testable without DDS.
+// The sink is two functions so that the queue is testable without DDS. Each batch sent records the
+// policy lag: learner versions between the newest policy that acted in it and the newest learner
+// version the actor knew when it sent it (never negative; -1 while no learner version is known).
 #pragma once
 
 #include "foresightPubSubTypes.h"
@@ -44,21 +46,29 @@ class TransitionPublisher {
   void flush();
   /// close_batch(), then flushes until nothing is held or `timeout_s` has passed.
   void drain(double timeout_s);
+  /// Where the newest learner version the actor knows comes from (WeightsInbox::known_version;
+  /// -1: none yet). Without it every batch's lag is -1.
+  void track_learner_version(std::function<int64_t()> known_version) { known_version_ = std::move(known_version); }
 
   uint64_t sent_batches() const { return sent_batches_; }
   uint64_t sent_steps() const { return sent_steps_; }
   uint64_t dropped() const { return dropped_; }
   size_t held() const { return held_.size(); }
+  /// The lag of the last batch sent: max(0, known learner version - its newest policy version)
+  /// [versions]; -1 before a batch went out while a learner version was known.
+  int64_t policy_lag() const { return policy_lag_; }
 
  private:
   PublisherConfig config_;
   TransitionSink sink_;
+  std::function<int64_t()> known_version_;
   foresight::msg::TransitionBatch batch_;
   size_t batch_frame_bytes_ = 0;
   uint64_t next_sequence_ = 0;
   std::deque<foresight::msg::TransitionBatch> held_;
   bool away_reported_ = false;
   uint64_t sent_batches_ = 0, sent_steps_ = 0, dropped_ = 0;
+  int64_t policy_lag_ = -1;
 };
 
 }  // namespace foresight::actor

@@ -74,6 +74,7 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
   following_ = true;
   learner_ = a;
   last_heard_ = now;
+  known_version_ = a.version();  // a new instance: the versions of the one before mean nothing now
   const std::vector<std::string> differ = fleet::contract_mismatches(fleet::read_contract(a), own_);
   misfit_.clear();
   for (const auto& d : differ) misfit_ += (misfit_.empty() ? "" : "; ") + d;
@@ -100,6 +101,7 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
       pending_version_[m] = -1;
       assemblers_[m].completed_version = -1;
     }
+    if (m != 0) known_version_ = std::max(known_version_, pending_version_[m]);  // this instance's, checked above
   }
   log::info("actor: ", restart ? "a new learner instance: now following " : "following ", fleet::describe_learner(a),
             ", approach ", a.approach(), ", version ", a.version());
@@ -111,6 +113,7 @@ void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double no
   if (a.learner_instance() == learner_.learner_instance()) {
     learner_ = a;  // its versions move on
     last_heard_ = now;
+    known_version_ = std::max(known_version_, a.version());
     return;
   }
   // Another learner instance: the restart of the one followed once that one is gone; else a
@@ -150,6 +153,8 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
     pending_[c.model()] = std::move(blob);
     pending_version_[c.model()] = c.version();
     ++completed_[c.model()];
+    // a verified VFN blob (HPN versions count HPN updates) of the instance followed: the learner is there at least
+    if (following_ && c.model() != 0) known_version_ = std::max(known_version_, c.version());
   }
 }
 
@@ -198,6 +203,11 @@ bool WeightsInbox::schedule(msg::Schedule* out) {
 uint64_t WeightsInbox::completed(int model) {
   std::lock_guard<std::mutex> lock(mu_);
   return completed_[model];
+}
+
+int64_t WeightsInbox::known_version() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return following_ && misfit_.empty() ? known_version_ : -1;
 }
 
 Rejections WeightsInbox::rejections() {

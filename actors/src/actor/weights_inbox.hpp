@@ -63,6 +63,10 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   /// The newest schedule of the learner followed; false if none yet.
   bool schedule(foresight::msg::Schedule* out);
   uint64_t completed(int model);
+  /// The newest VFN weights version this actor knows of the learner it follows: the larger of
+  /// that instance's announced version and of the verified blobs (w+, w-) received from it; -1
+  /// while no learner that fits is followed. Starts anew when the actor follows a new instance.
+  int64_t known_version();
   /// Messages refused, per reason: weights_model, weights_size, weights_checksum,
   /// weights_other_learner, weights_version, schedule_epsilon, schedule_slot,
   /// schedule_other_learner, second_learner.
@@ -77,6 +81,7 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   std::mutex mu_;
   bool following_ = false;  ///< a learner has announced itself and is followed
   foresight::msg::LearnerAnnouncement learner_;
+  int64_t known_version_ = -1;  ///< see known_version(); of learner_'s instance
   double last_heard_ = 0;
   int learner_writers_ = 0;
   std::string misfit_;
