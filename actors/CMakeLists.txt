@@ -30,8 +30,16 @@ add_library(foresight_safety src/safety/ttc.cpp src/safety/prioritizer.cpp)
 target_include_directories(foresight_safety PUBLIC include)
 target_link_libraries(foresight_safety PUBLIC foresight_env foresight_predict_data)
 
+# The fleet as Prometheus metrics (the text exposition, testable without HTTP); the monitor serves
+# it with cpp-httplib (Debian libcpp-httplib-dev), which only monitor.cpp includes.
+add_library(foresight_prometheus src/monitor/prometheus.cpp)
+target_include_directories(foresight_prometheus PUBLIC src/monitor)
+target_link_libraries(foresight_prometheus PUBLIC foresight_idl)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(Threads REQUIRED)
 add_executable(foresight-monitor tools/monitor.cpp)
-target_link_libraries(foresight-monitor PRIVATE foresight_dds foresight_idl)
+target_link_libraries(foresight-monitor PRIVATE foresight_prometheus foresight_dds foresight_idl PkgConfig::HTTPLIB Threads::Threads)
 
 add_executable(foresight-curve tools/curve.cpp)
 target_link_libraries(foresight-curve PRIVATE foresight_common foresight_plot)

@@ -20,6 +20,8 @@ PACKAGES=(
   python3                  # test and launcher scripts (JSON checks, progress lines)
   python3-sklearn python3-numpy   # predictor.gp_sklearn_compare: GP-indirect against scikit-learn
   psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use
+  libcpp-httplib-dev       # foresight-monitor --prometheus-port: the /metrics endpoint (cpp-httplib)
+  prometheus curl          # promtool and curl: the monitor_prometheus test checks and scrapes /metrics
 )
 
 missing=()

@@ -29,6 +29,9 @@ if(FORESIGHT_BUILD_TESTS)
   add_executable(foresight_safety_tests unit/test_safety.cpp)
   target_link_libraries(foresight_safety_tests PRIVATE foresight_safety GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_safety_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  # The monitor's Prometheus exposition, without HTTP.
+  add_executable(foresight_monitor_tests unit/test_prometheus.cpp)
+  target_link_libraries(foresight_monitor_tests PRIVATE foresight_prometheus GTest::gtest GTest::gtest_main)
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   if(FORESIGHT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -39,6 +42,7 @@ if(FORESIGHT_BUILD_TESTS)
   include(GoogleTest)
   gtest_discover_tests(foresight_alloc_test DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_dds_unit_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(foresight_monitor_tests DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_process_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
   gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
@@ -59,6 +63,12 @@ endif()
 add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+
+# foresight-monitor --prometheus-port: a learner and an actor for seconds, /metrics scraped and
+# checked, `promtool check metrics` (Debian prometheus; skipped, code 77, without it or curl)
+add_test(NAME monitor_prometheus COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_monitor_prometheus.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(monitor_prometheus PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
 
 # Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn, vfn-p) trains for seconds and is evaluated
 add_test(NAME fleet_approaches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_approaches.sh

@@ -1,19 +1,29 @@
 // foresight-monitor: a live view of the fleet from the status topic: per actor env steps/s and
 // transitions/s, the learner's updates/s, replay fill, loss, epsilon, policy lag (each actor's
 // own: the newest learner version it knew when it sent its last batch minus the newest policy
-// that acted in it), recent C (%) and DT. --json prints one JSON object per refresh for scripts.
+// that acted in it), recent C (%) and DT. --json prints one JSON object per refresh for scripts;
+// --prometheus-port serves the same as Prometheus metrics on GET /metrics (prometheus.hpp),
+// --quiet then prints nothing (a service).
+#include "prometheus.hpp"
+
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
+#include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 
 #include "foresightPubSubTypes.h"
 
+#include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <stdexcept>
+#include <thread>
 
 using namespace foresight;
 using namespace eprosima::fastdds::dds;
@@ -26,6 +36,9 @@ struct Args {
   double period = 1.0;
   double duration = 0;  ///< [s]; without --duration, until SIGINT/SIGTERM
   CLI::Option* duration_opt = nullptr;
+  int prometheus_port = 0;  ///< 0: no metrics endpoint
+  std::string prometheus_address = "0.0.0.0";
+  bool quiet = false;
 };
 
 class Board : public DataReaderListener {
@@ -44,10 +57,52 @@ class Board : public DataReaderListener {
     std::lock_guard<std::mutex> lock(mu_);
     return rows_;
   }
+  /// Every process with the seconds since its last status.
+  std::vector<monitor::ProcessRow> rows() {
+    const double now = monotonic_seconds();
+    std::vector<monitor::ProcessRow> out;
+    for (const auto& [k, r] : snapshot()) out.push_back({r.first, now - r.second});
+    return out;
+  }
 
  private:
   std::mutex mu_;
   std::map<std::string, std::pair<msg::ProcessStatus, double>> rows_;
+};
+
+/// GET /metrics on address:port in a thread of its own, from bind to destruction.
+class MetricsServer {
+ public:
+  MetricsServer(Board& board, const std::string& address, int port) {
+    server_.new_task_queue = [] { return new httplib::ThreadPool(2); };
+    server_.Get("/metrics", [this, &board](const httplib::Request&, httplib::Response& res) {
+      res.set_content(exporter_.render(board.rows()), "text/plain; version=0.0.4; charset=utf-8");
+    });
+    server_.Get("/", [](const httplib::Request&, httplib::Response& res) {
+      res.set_content("foresight-monitor: the fleet's metrics are at /metrics\n", "text/plain; charset=utf-8");
+    });
+    if (!server_.bind_to_port(address, port))
+      throw std::runtime_error("cannot serve metrics on " + address + ":" + std::to_string(port) +
+                               " (the port in use, or not an address of this host?)");
+    thread_ = std::thread([this] {
+      server_.listen_after_bind();
+      done_ = true;
+    });
+    log::info("foresight-monitor: Prometheus metrics on http://", address, ":", port, "/metrics");
+  }
+  ~MetricsServer() {
+    while (!done_) {  // stop() before the thread listens would be lost: repeat until it has ended
+      server_.stop();
+      usleep(10000);
+    }
+    thread_.join();
+  }
+
+ private:
+  httplib::Server server_;
+  monitor::PrometheusExporter exporter_;
+  std::atomic<bool> done_{false};
+  std::thread thread_;
 };
 
 int run(const Args& a) {
@@ -58,9 +113,12 @@ int run(const Args& a) {
   Board board;  // a reader's listener outlives the participant that calls it
   net::Participant participant("foresight-monitor");
   participant.reader(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_reader", &board);
+  std::unique_ptr<MetricsServer> metrics;
+  if (a.prometheus_port > 0) metrics = std::make_unique<MetricsServer>(board, a.prometheus_address, a.prometheus_port);
   const double t0 = monotonic_seconds();
   while (!stop_requested() && monotonic_seconds() - t0 < duration) {
     usleep(static_cast<useconds_t>(period * 1e6));
+    if (a.quiet) continue;
     const auto rows = board.snapshot();
     const double now = monotonic_seconds();
     if (json) {
@@ -101,7 +159,7 @@ int run(const Args& a) {
                     s.actor(), s.pid(), s.env_steps_per_s(), s.transitions_per_s(), s.updates_per_s(), replay, s.loss(),
                     s.epsilon(), (long)s.version(), lag, s.recent_crash_percent(), s.recent_dt(), s.recent_masked_per_episode(),
                     hpn_v, hpn_val, now - r.second,
-                    now - r.second > 5 ? "  (silent)" : "");
+                    now - r.second > monitor::kSilentAfterS ? "  (silent)" : "");
         if (s.rejected()) {
           std::printf("         refused messages: %lu%s%s%s\n", (unsigned long)s.rejected(), s.rejections().empty() ? "" : " (",
                       s.rejections().c_str(), s.rejections().empty() ? "" : ")");
@@ -126,5 +184,11 @@ int main(int argc, char** argv) {
   app.add_flag("--json", a.json, "print one JSON object per refresh instead of the table");
   cli::add_number(app, "--period", a.period, 0.05, 3600, "refresh period [s]");
   a.duration_opt = cli::add_number_opt(app, "--duration", a.duration, 0, 1000000, "stop after this long [s], default: on SIGINT/SIGTERM");
+  CLI::Option* port = cli::add_integer_opt(app, "--prometheus-port", a.prometheus_port, 1, 65535,
+                                           "serve Prometheus metrics on GET http://ADDRESS:PORT/metrics");
+  app.add_option("--prometheus-address", a.prometheus_address, "the address the metrics endpoint binds (default 0.0.0.0: all)")
+      ->type_name("ADDRESS")
+      ->needs(port);
+  app.add_flag("--quiet", a.quiet, "print nothing (with --prometheus-port: only serve the metrics)")->needs(port)->excludes("--json");
   return cli::run_cli("foresight-monitor", app, argc, argv, [&] { return run(a); });
 }
