@@ -21,7 +21,9 @@ PACKAGES=(
   python3-sklearn python3-numpy   # predictor.gp_sklearn_compare: GP-indirect against scikit-learn
   psmisc                   # fuser: deploy/clean-shm.sh keeps /dev/shm files still in use
   openssl                  # deploy/security/make-security.sh: the fleet's CA, identities, signed documents
-  iproute2 nftables util-linux curl   # fleets across hosts: ip netns, veth, tc; loss where tc netem is missing; unshare; scrapes
+  iproute2 nftables util-linux   # fleets across hosts: ip netns, veth, tc; loss where tc netem is missing; unshare
+  libcpp-httplib-dev       # foresight-monitor --prometheus-port: the /metrics endpoint (cpp-httplib)
+  prometheus curl          # promtool and curl: the monitor_prometheus test checks and scrapes /metrics
 )
 
 missing=()

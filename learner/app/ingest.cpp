@@ -60,6 +60,10 @@ bool Ingest::sequence_ok(PerActor& a, const msg::TransitionBatch& b) {
     a.next_sequence = seq;
     a.missing.clear();
   }
+  if (seq < a.next_sequence && b.actor_instance() == 0) {  // a sender without instances (older actors): a restart
+    a.next_sequence = seq + 1;
+    return true;
+  }
   if (seq < a.next_sequence) {
     if (a.missing.erase(seq) == 0) {
       ++a.duplicates;

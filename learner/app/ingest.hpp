@@ -71,7 +71,8 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   /// gaps (remembered, at most kMaxMissing); one of them arriving late fills its gap; any other
   /// batch below it was received already (resent after a lost link) and is dropped as a duplicate.
   /// The first batch this learner sees of an instance starts its count (a restarted learner does not
-  /// count what its predecessor received as gaps).
+  /// count what its predecessor received as gaps). A batch without an instance (0: an older actor)
+  /// below the next expected number is taken as that actor's restart, as before instances.
   struct PerActor {
     uint64_t batches = 0, steps = 0, gaps = 0, rejected = 0, next_sequence = 0, duplicates = 0;
     uint64_t instance = 0;

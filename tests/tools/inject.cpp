@@ -127,6 +127,7 @@ int main(int argc, char** argv) {
     wait_for_reader(wr, wait, "learner");
     msg::TransitionBatch b;
     b.actor(4000);
+    b.actor_instance(new_process_instance());  // each injector run is a process of its own
     b.channels(static_cast<uint16_t>(kind == "wrong-dims" ? c + 1 : c));
     b.height(static_cast<uint16_t>(h));
     b.width(static_cast<uint16_t>(w));

@@ -5,7 +5,9 @@
 // written sample acknowledged; when a learner is unmatched (a cut link, a killed learner: its lease
 // ran out) the unacknowledged batches go back to the front of the queue and are sent again once a
 // learner is matched (the learner drops the ones it had already received: same actor instance and
-// sequence number). The sink is a few functions so that the queue is testable without DDS.
+// sequence number). The sink is a few functions so that the queue is testable without DDS. Each batch sent records the
+// policy lag: learner versions between the newest policy that acted in it and the newest learner
+// version the actor knew when it sent it (never negative; -1 while no learner version is known).
 #pragma once
 
 #include "foresightPubSubTypes.h"
@@ -53,6 +55,9 @@ class TransitionPublisher {
   void flush();
   /// close_batch(), then flushes until nothing is held or `timeout_s` has passed.
   void drain(double timeout_s);
+  /// Where the newest learner version the actor knows comes from (WeightsInbox::known_version;
+  /// -1: none yet). Without it every batch's lag is -1.
+  void track_learner_version(std::function<int64_t()> known_version) { known_version_ = std::move(known_version); }
 
   uint64_t sent_batches() const { return sent_batches_; }
   uint64_t sent_steps() const { return sent_steps_; }
@@ -60,10 +65,14 @@ class TransitionPublisher {
   size_t held() const { return held_.size(); }
   size_t unacknowledged() const { return unacked_.size(); }
   uint64_t resent_batches() const { return resent_batches_; }
+  /// The lag of the last batch sent: max(0, known learner version - its newest policy version)
+  /// [versions]; -1 before a batch went out while a learner version was known.
+  int64_t policy_lag() const { return policy_lag_; }
 
  private:
   PublisherConfig config_;
   TransitionSink sink_;
+  std::function<int64_t()> known_version_;
   foresight::msg::TransitionBatch batch_;
   size_t batch_frame_bytes_ = 0;
   uint64_t next_sequence_ = 0;
@@ -72,6 +81,7 @@ class TransitionPublisher {
   uint64_t unmatched_seen_ = 0;
   bool away_reported_ = false;
   uint64_t sent_batches_ = 0, sent_steps_ = 0, dropped_ = 0, resent_batches_ = 0;
+  int64_t policy_lag_ = -1;
   void requeue_unacknowledged();
   bool confirmed() const;
 };
