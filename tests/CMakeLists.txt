@@ -21,7 +21,7 @@ if(FORESIGHT_BUILD_TESTS)
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
   add_executable(foresight_dds_unit_tests unit/test_chunks.cpp unit/test_dds_types.cpp)
   target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds foresight_idl GTest::gtest GTest::gtest_main)
-  add_executable(foresight_process_tests unit/test_process_parts.cpp)
+  add_executable(foresight_process_tests unit/test_process_parts.cpp unit/test_checkpoint_server.cpp)
   target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
                                                       GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

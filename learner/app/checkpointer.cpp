@@ -12,9 +12,10 @@
 namespace foresight::learner_app {
 
 Checkpointer::Checkpointer(learner::Trainer& trainer, std::string dir, double every_s, std::string scenario,
-                           uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run)
+                           uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, uint64_t instance,
+                           nlohmann::json run)
     : trainer_(trainer), dir_(std::move(dir)), run_(std::move(run)), every_s_(every_s), scenario_(std::move(scenario)),
-      config_hash_(config_hash), announcements_(announcements) {}
+      config_hash_(config_hash), announcements_(announcements), instance_(instance) {}
 
 learner::DqnTrainer& Checkpointer::dqn() {
   // the fleet config allows prediction only with the conv3d DQN (read_fleet_config)
@@ -36,6 +37,8 @@ bool Checkpointer::resume(RunProgress* p) {
   p->version = m.value("version", int64_t{0});
   p->phase = m.value("phase", uint64_t{0});
   p->transitions = m.value("transitions", uint64_t{0});
+  saved_updates_ = trainer_.updates();
+  saved_transitions_ = p->transitions;
   log::info("learner: resumed from checkpoint version ", p->version, " (", trainer_.updates(), " updates) in ", dir_);
   return true;
 }
@@ -43,8 +46,10 @@ bool Checkpointer::resume(RunProgress* p) {
 void Checkpointer::maybe_save(double now, const RunProgress& p) {
   if (last_ < 0) last_ = now;
   if (now - last_ < every_s_) return;
-  save("periodic", p);
   last_ = now;
+  // an idle learner does not rewrite the same checkpoint (a served one stays as it was announced)
+  if (trainer_.updates() == saved_updates_ && p.transitions == saved_transitions_) return;
+  save("periodic", p);
 }
 
 void Checkpointer::save(const char* why, const RunProgress& p) {
@@ -60,13 +65,9 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
   }
   const std::string where =
       hpn_ != nullptr ? dqn().save_checkpoint(dir_, m, hpn_->checkpoint_blocks()) : trainer_.save_checkpoint(dir_, m);
-  msg::CheckpointAnnouncement a;
-  a.version(p.version);
-  a.updates(static_cast<uint64_t>(trainer_.updates()));
-  a.path(where);
-  a.crash_percent(p.recent_crash_percent);
-  a.dt(p.recent_dt);
-  announcements_->write(&a);
+  saved_updates_ = trainer_.updates();
+  saved_transitions_ = p.transitions;
+  announce(where, p);
   log::info("learner: checkpoint v", p.version, " (", why, ") -> ", where);
   if (hpn_ != nullptr && std::string(why) == "final") {
     // the HPN as a model file of its own, for `foresight-predict eval --hpn` (PRE, chain strips)
@@ -74,6 +75,26 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
     hpn_->network().save(model);
     log::info("learner: HPN (", hpn_->updates(), " updates) -> ", model);
   }
+}
+
+void Checkpointer::announce(const std::string& json_path, const RunProgress& p) {
+  msg::CheckpointAnnouncement a;
+  a.version(p.version);
+  a.updates(static_cast<uint64_t>(trainer_.updates()));
+  a.path(json_path);
+  a.crash_percent(p.recent_crash_percent);
+  a.dt(p.recent_dt);
+  a.learner_instance(instance_);
+  try {  // what a reader elsewhere needs: the record (small) and, from it, the file's size and checksum
+    const nets::CheckpointFiles record = nets::read_checkpoint_record(json_path);
+    a.size_bytes(record.meta.at("checkpoint_bytes").get<uint64_t>());
+    if (record.meta.value("checksum_algorithm", std::string()) == "xxh3_64")
+      a.checksum(std::stoull(record.meta.at("checkpoint_checksum").get<std::string>(), nullptr, 16));
+    a.metrics(record.record);
+  } catch (const std::exception& e) {
+    log::warn("learner: checkpoint ", json_path, " announced without its record: ", e.what());
+  }
+  if (announcements_ != nullptr) announcements_->write(&a);
 }
 
 }  // namespace foresight::learner_app

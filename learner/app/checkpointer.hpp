@@ -1,6 +1,9 @@
 // The learner's checkpoints: periodic and final, with the run's progress (version, phase,
 // transitions, recent crash rate and DT, config hash) in the record, announced on the checkpoints
-// topic. The files themselves are the trainer's save_checkpoint (atomic, nets/checkpoint.hpp).
+// topic with what a reader on another host needs to pull one (version, updates, size, XXH3-64 of
+// the file, the record, the learner instance; checkpoint_server.hpp serves them). The files
+// themselves are the trainer's save_checkpoint (atomic, nets/checkpoint.hpp). A periodic save
+// with nothing new since the last one (no update, no transition) is skipped.
 #pragma once
 
 #include "hpn_trainee.hpp"
@@ -32,12 +35,13 @@ class Checkpointer {
   /// `run` is written into every record as it is (the approach and its safety section: what
   /// foresight-eval needs to run the checkpoint as it was trained).
   Checkpointer(learner::Trainer& trainer, std::string dir, double every_s, std::string scenario,
-               uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, nlohmann::json run = {});
+               uint64_t config_hash, eprosima::fastdds::dds::DataWriter* announcements, uint64_t instance,
+               nlohmann::json run = {});
   /// VFN+P: the HPN is saved in the same checkpoint file, and a checkpoint resumes only with it.
   void also_hpn(HpnTrainee* hpn) { hpn_ = hpn; }
   /// Resumes the trainer from the newest valid checkpoint; its progress goes to `progress`.
   bool resume(RunProgress* progress);
-  /// Saves when every_s has passed since the last save (or the start).
+  /// Saves when every_s has passed since the last save (or the start) and something changed.
   void maybe_save(double now, const RunProgress& p);
   /// Saves now; `why` goes to the log ("periodic", "final").
   void save(const char* why, const RunProgress& p);
@@ -51,7 +55,11 @@ class Checkpointer {
   std::string scenario_;
   uint64_t config_hash_;
   eprosima::fastdds::dds::DataWriter* announcements_;
+  uint64_t instance_;
   HpnTrainee* hpn_ = nullptr;
+  int64_t saved_updates_ = -1;  ///< what the newest checkpoint holds (resumed or saved)
+  uint64_t saved_transitions_ = 0;
+  void announce(const std::string& json_path, const RunProgress& p);
   learner::DqnTrainer& dqn();  ///< the trainer as the DQN (the HPN is checkpointed with it)
 };
 

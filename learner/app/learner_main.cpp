@@ -3,6 +3,7 @@
 // schedule (paper Algorithm 4), writes checkpoints atomically and resumes from the latest one on
 // restart. This file only wires the parts (ingest, schedule, broadcaster, checkpointer, episode
 // log, status); each is a unit of its own beside it or in learner/.
+#include "checkpoint_server.hpp"
 #include "checkpointer.hpp"
 #include "episode_log.hpp"
 #include "ingest.hpp"
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
     const uint64_t instance = new_learner_instance();
 
     Ingest ingest(t.frame_spec());  // a reader's listener outlives the participant that calls it
+    CheckpointRequests checkpoint_requests;
     LearnerPresence presence(instance, fleet::fleet_contract(fc), fc.learner.checkpoint_dir);
     net::Participant participant("foresight-learner");
     // Claim the domain before anything is published: an older learner there makes this one refuse.
@@ -69,9 +71,13 @@ int main(int argc, char** argv) {
                           instance);
     Checkpointer ckpt(t.trainer, fc.learner.checkpoint_dir, fc.learner.checkpoint_every_s, fc.scenario, fc.hash(),
                       participant.writer(participant.topic(net::kCheckpointsTopic, new msg::CheckpointAnnouncementPubSubType()), "latest_writer"),
-                      nlohmann::json{{"approach", fc.approach}, {"safety", safety::to_json(fc.safety)}});
+                      instance, nlohmann::json{{"approach", fc.approach}, {"safety", safety::to_json(fc.safety)}});
     if (t.hpn) ckpt.also_hpn(t.hpn.get());
     ckpt.resume(&progress);
+    // pulls over DDS (foresight-eval --from-fleet), served from a thread of their own
+    CheckpointServer checkpoint_server(participant, checkpoint_requests, fc.learner.checkpoint_dir,
+                                       static_cast<size_t>(fc.learner.chunk_bytes), fc.learner.checkpoint_serve_bytes_per_s,
+                                       instance);
     learner::SemiSequentialSchedule schedule(schedule_config(fc), progress.phase, t.trainer.updates());
     EpisodeLog episodes(episodes_path);
 

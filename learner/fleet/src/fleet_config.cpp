@@ -64,6 +64,7 @@ LearnerConfig read_learner(ConfigSection s) {
   c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
   c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
   c.claim_wait_s = s.number("claim_wait_s", c.claim_wait_s, 0, 60);
+  c.checkpoint_serve_bytes_per_s = s.number("checkpoint_serve_bytes_per_s", c.checkpoint_serve_bytes_per_s, 0, 1e12);
   c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
   c.rebalance = read_rebalance(s.section("rebalance"));
   c.dqn = learner::read_dqn_config(s.section("dqn"));

@@ -10,8 +10,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
 namespace foresight::nets {
 namespace {
@@ -26,12 +24,6 @@ void put_block(std::vector<uint8_t>& out, const void* data, uint64_t size) {
   out.insert(out.end(), length, length + sizeof(uint64_t));
   const auto* p = static_cast<const uint8_t*>(data);
   out.insert(out.end(), p, p + size);
-}
-
-std::vector<uint8_t> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot open " + path);
-  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 /// The checksum of a data file with the algorithm its metadata names.
@@ -78,6 +70,61 @@ void check_record(const nlohmann::json& meta, const std::string& json_path) {
     for (const char* key : {"version", "phase", "transitions"})
       if (m.contains(key)) checked_count(m, key);
   }
+}
+
+void check_format(const nlohmann::json& meta) {
+  if (meta.at("format").get<int>() != kCheckpointFormat)
+    throw std::runtime_error("unsupported checkpoint format " + meta.at("format").dump());
+}
+
+/// The data file against its record: size and checksum, with the algorithm the record names.
+void check_data(const nlohmann::json& meta, const std::vector<uint8_t>& bytes, const std::string& data_name) {
+  const std::string algorithm = meta.value("checksum_algorithm", std::string("fnv1a64"));
+  if (bytes.size() != meta.at("checkpoint_bytes").get<uint64_t>() ||
+      file_checksum(algorithm, bytes) != meta.at("checkpoint_checksum").get<std::string>())
+    throw std::runtime_error("checksum mismatch in " + data_name);
+}
+
+/// The data file first, then the record that names it (the commit record), each atomically.
+void write_data_then_record(const fs::path& ckpt, const fs::path& meta_path, const std::vector<uint8_t>& bytes,
+                            const std::string& text) {
+  write_file_atomic(ckpt.string(), bytes.data(), bytes.size());
+  try {
+    write_file_atomic(meta_path.string(), text.data(), text.size());
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(ckpt, ec);
+    throw;
+  }
+}
+
+void create_checkpoint_dir(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("cannot create checkpoint directory " + dir + ": " + ec.message());
+}
+
+/// A record's text as CheckpointFiles (no data), checked; `source` names it in errors.
+CheckpointFiles record_of(std::string text, const std::string& source) {
+  CheckpointFiles f;
+  f.json_path = source;
+  f.record = std::move(text);
+  f.meta = parse_json_bounded(f.record, source);
+  try {
+    check_format(f.meta);
+    check_record(f.meta, source);
+    f.updates = f.meta.at("updates").get<int64_t>();
+    if (!f.meta.at("checkpoint_file").is_string()) throw std::runtime_error("'checkpoint_file' is not a string");
+    f.meta.at("checkpoint_bytes").get<uint64_t>();
+    f.meta.at("checkpoint_checksum").get<std::string>();
+    const auto m = f.meta.find("metrics");
+    if (m != f.meta.end() && m->is_object() && m->contains("version")) f.version = (*m)["version"].get<int64_t>();
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(source + ": " + e.what());
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(source + ": " + e.what());
+  }
+  return f;
 }
 
 }  // namespace
@@ -155,9 +202,7 @@ CheckpointContents decode_checkpoint(const std::vector<uint8_t>& bytes) {
 
 std::string write_checkpoint(const std::string& dir, int64_t updates, const CheckpointContents& contents,
                              nlohmann::json meta) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw std::runtime_error("cannot create checkpoint directory " + dir + ": " + ec.message());
+  create_checkpoint_dir(dir);
   const std::vector<uint8_t> bytes = encode_checkpoint(contents);
   const std::string stem = checkpoint_stem(updates);
   const fs::path ckpt = fs::path(dir) / (stem + ".ckpt");
@@ -166,15 +211,39 @@ std::string write_checkpoint(const std::string& dir, int64_t updates, const Chec
   meta["checkpoint_bytes"] = bytes.size();
   meta["checkpoint_checksum"] = hex64(xxh3_64(bytes.data(), bytes.size()));
   meta["checksum_algorithm"] = "xxh3_64";
-  // The data file first, then the metadata that names it: the .json is the commit record.
-  write_file_atomic(ckpt.string(), bytes.data(), bytes.size());
-  try {
-    const std::string text = meta.dump(2) + "\n";
-    write_file_atomic(meta_path.string(), text.data(), text.size());
-  } catch (...) {
-    fs::remove(ckpt, ec);
-    throw;
-  }
+  write_data_then_record(ckpt, meta_path, bytes, meta.dump(2) + "\n");
+  return meta_path.string();
+}
+
+CheckpointFiles read_checkpoint_record(const std::string& json_path) {
+  const std::vector<uint8_t> text = read_file(json_path);
+  return record_of(std::string(text.begin(), text.end()), json_path);
+}
+
+CheckpointFiles read_checkpoint_files(const std::string& json_path) {
+  CheckpointFiles f = read_checkpoint_record(json_path);
+  const fs::path data_path = fs::path(json_path).parent_path() / f.meta.at("checkpoint_file").get<std::string>();
+  f.data = read_file(data_path.string());
+  check_data(f.meta, f.data, data_path.string());
+  return f;
+}
+
+CheckpointFiles check_checkpoint_files(const std::string& record, std::vector<uint8_t> data) {
+  CheckpointFiles f = record_of(record, "the checkpoint record");
+  const std::string expected = checkpoint_stem(f.updates) + ".ckpt";
+  if (f.meta.at("checkpoint_file").get<std::string>() != expected)
+    throw std::runtime_error("the checkpoint record names data file '" + f.meta.at("checkpoint_file").get<std::string>() +
+                             "', not " + expected);
+  check_data(f.meta, data, expected);
+  f.data = std::move(data);
+  return f;
+}
+
+std::string write_checkpoint_files(const std::string& dir, const CheckpointFiles& f) {
+  create_checkpoint_dir(dir);
+  const std::string stem = checkpoint_stem(f.updates);
+  const fs::path meta_path = fs::path(dir) / (stem + ".json");
+  write_data_then_record(fs::path(dir) / (stem + ".ckpt"), meta_path, f.data, f.record);
   return meta_path.string();
 }
 
@@ -184,18 +253,14 @@ Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& sha
   const std::vector<uint8_t> meta_bytes = read_file(json_path);
   c.meta = parse_json_bounded(std::string(meta_bytes.begin(), meta_bytes.end()), json_path);
   const nlohmann::json& meta = c.meta;
-  if (meta.at("format").get<int>() != kCheckpointFormat)
-    throw std::runtime_error("unsupported checkpoint format " + meta.at("format").dump());
+  check_format(meta);
   if (meta.at("shape") != shape_json(shape))
     throw CheckpointShapeMismatch("checkpoint " + json_path + " is for network shape " + meta.at("shape").dump() +
                                   ", this network has " + shape_json(shape).dump());
   check_record(meta, json_path);
   const fs::path data_path = fs::path(json_path).parent_path() / meta.at("checkpoint_file").get<std::string>();
   const std::vector<uint8_t> bytes = read_file(data_path.string());
-  const std::string algorithm = meta.value("checksum_algorithm", std::string("fnv1a64"));
-  if (bytes.size() != meta.at("checkpoint_bytes").get<uint64_t>() ||
-      file_checksum(algorithm, bytes) != meta.at("checkpoint_checksum").get<std::string>())
-    throw std::runtime_error("checksum mismatch in " + data_path.string());
+  check_data(meta, bytes, data_path.string());
   c.contents = decode_checkpoint(bytes);
   return c;
 }

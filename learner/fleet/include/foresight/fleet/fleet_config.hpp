@@ -60,6 +60,7 @@ struct LearnerConfig {
   std::string checkpoint_dir = "runs/local/checkpoints";
   int chunk_bytes = 1 << 20;             ///< weight chunk size on the wire [bytes]
   double claim_wait_s = 1.5;             ///< at start: listen this long for a learner already on the domain
+  double checkpoint_serve_bytes_per_s = 0;  ///< pace of a checkpoint pulled over DDS [bytes/s]; 0: unpaced
   std::string device = "auto";
   RebalanceConfig rebalance;
   learner::DqnConfig dqn;

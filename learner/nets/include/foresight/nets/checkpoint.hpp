@@ -69,6 +69,33 @@ struct Checkpoint {
 /// metrics.version/phase/transitions —, size and checksum of the data file, the container). Throws CheckpointShapeMismatch for another shape, std::runtime_error otherwise.
 Checkpoint read_checkpoint(const std::string& json_path, const NetworkShape& shape);
 
+/// A checkpoint as its two files, for moving it whole (served and pulled over DDS:
+/// foresight-eval --from-fleet): the record's text as on disk and the data file's bytes, verified
+/// (format, the record's values, the data file's size and checksum) but not decoded, so no network
+/// shape is needed and the data exists once.
+struct CheckpointFiles {
+  std::string json_path;
+  std::string record;         ///< the .json file's text, byte for byte
+  nlohmann::json meta;        ///< the record, parsed
+  std::vector<uint8_t> data;  ///< the .ckpt file
+  int64_t updates = 0;        ///< the record's updates (= the file name's number)
+  int64_t version = -1;       ///< the weights version the learner had (the record's metrics.version; -1: none)
+};
+/// The record of `json_path` alone (format and values checked; the data file not read):
+/// CheckpointFiles without `data`. Throws std::runtime_error when it is unusable.
+CheckpointFiles read_checkpoint_record(const std::string& json_path);
+/// read_checkpoint_record and the data file, verified. Throws std::runtime_error.
+CheckpointFiles read_checkpoint_files(const std::string& json_path);
+/// A record and a data file as a pull delivered them, checked as read_checkpoint_files checks
+/// files on disk (and the record must name <stem>.ckpt of its own updates). Throws
+/// std::runtime_error naming what does not fit.
+CheckpointFiles check_checkpoint_files(const std::string& record, std::vector<uint8_t> data);
+/// Writes checked files into `dir` under their own name (creates `dir`): <stem>.ckpt, then
+/// <stem>.json with the record byte for byte, each atomically, so that a reader sees the whole
+/// checkpoint or none of it. Returns the .json path; throws std::runtime_error after removing
+/// what it wrote.
+std::string write_checkpoint_files(const std::string& dir, const CheckpointFiles& files);
+
 /// The online weights of the newest valid checkpoint in `dir` (updates < 0), or of the one written
 /// after `updates` updates. Unusable checkpoints are logged and skipped (newest-first search);
 /// false when none is usable (or the named one is missing or unusable). Throws
