@@ -44,5 +44,6 @@ target_include_directories(foresight_actor_process PUBLIC src/actor)
 target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_nets foresight_safety foresight_dds foresight_idl foresight_env_chain foresight_fleet_msg)
 add_executable(foresight-actor src/actor/actor_main.cpp)
 target_link_libraries(foresight-actor PRIVATE foresight_actor_process foresight_fleet_config)
-add_executable(foresight-eval tools/eval.cpp)
-target_link_libraries(foresight-eval PRIVATE foresight_env foresight_nets foresight_safety foresight_fleet_config foresight_env_chain)
+add_executable(foresight-eval tools/eval.cpp tools/checkpoint_pull.cpp)
+target_link_libraries(foresight-eval PRIVATE foresight_env foresight_nets foresight_safety foresight_fleet_config foresight_env_chain
+                                             foresight_dds foresight_idl foresight_fleet_msg)

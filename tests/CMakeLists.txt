@@ -60,6 +60,12 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
+# Checkpoints pulled over DDS by foresight-eval --from-fleet: newest, a version, an unknown one, the
+# learner killed (and restarted) during a pull, corrupt chunks; no partial file left
+add_test(NAME checkpoint_pull COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_checkpoint_pull.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(checkpoint_pull PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+
 # Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn, vfn-p) trains for seconds and is evaluated
 add_test(NAME fleet_approaches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_approaches.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)

@@ -5,6 +5,10 @@
 // --safety on wraps any policy with the safety prioritizer (paper Algorithm 3, test mode: the
 // policy's preferred action first, then Q order; the same code as the actors'); without the flag
 // a checkpoint runs with the prioritizer it was trained with, the baselines without one.
+// --from-fleet pulls the checkpoint from the learner over DDS first (checkpoint_pull.hpp) into a
+// directory of its own and then evaluates it as a local one.
+#include "checkpoint_pull.hpp"
+
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/log.hpp"
@@ -34,7 +38,28 @@ struct Args {
   int episodes = 20;
   long long seed = 1000000;
   CLI::Option* episodes_opt = nullptr;
+  bool from_fleet = false;
+  long long version = -1;
+  double pull_timeout_s = 60;
 };
+
+/// --from-fleet: the checkpoint pulled over DDS into --checkpoint-dir (default: the config's
+/// learner.checkpoint_dir + "-pulled"); the evaluation then reads it from there.
+Args pull_from_fleet(const fleet::FleetConfig& fc, Args a) {
+  if (a.policy != "checkpoint") throw cli::UsageError("--from-fleet pulls a checkpoint: it needs --policy checkpoint");
+  if (a.checkpoint_dir.empty()) {
+    std::string dir = fc.learner.checkpoint_dir;
+    while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
+    a.checkpoint_dir = dir + "-pulled";
+  }
+  eval::PullOptions o;
+  o.version = a.version;
+  o.timeout_s = a.pull_timeout_s;
+  o.dir = a.checkpoint_dir;
+  const eval::PulledCheckpoint pulled = eval::pull_checkpoint(o);
+  a.updates = static_cast<long>(pulled.updates);
+  return a;
+}
 
 /// --export-hpn: the checkpoint's HPN as a model file of foresight-predict (eval, chain-strip).
 int export_hpn(const fleet::FleetConfig& fc, const Args& a) {
@@ -53,8 +78,9 @@ int export_hpn(const fleet::FleetConfig& fc, const Args& a) {
   return 0;
 }
 
-int run(const Args& a) {
-  const fleet::FleetConfig fc = fleet::read_fleet_config(a.config);
+int run(const Args& given) {
+  const fleet::FleetConfig fc = fleet::read_fleet_config(given.config);
+  const Args a = given.from_fleet ? pull_from_fleet(fc, given) : given;
   if (!a.export_hpn.empty()) return export_hpn(fc, a);
   std::vector<std::string> scenarios = fc.eval.scenarios.empty() ? std::vector<std::string>{fc.scenario} : fc.eval.scenarios;
   const int episodes = a.episodes_opt->count() ? a.episodes : fc.eval.episodes;
@@ -199,8 +225,8 @@ int main(int argc, char** argv) {
   cli::add_config(app, a.config, true, "fleet config (JSON) of the training run");
   app.add_option("--checkpoint-dir", a.checkpoint_dir, "checkpoints, default: the config's learner.checkpoint_dir")
       ->type_name("DIR");
-  cli::add_integer(app, "--updates", a.updates, -1, 1000000000,
-                   "the checkpoint written after N updates (vfn-N.json), -1: the newest valid one");
+  CLI::Option* updates = cli::add_integer(app, "--updates", a.updates, -1, 1000000000,
+                                          "the checkpoint written after N updates (vfn-N.json), -1: the newest valid one");
   a.episodes_opt = cli::add_integer_opt(app, "--episodes", a.episodes, 1, 1000000,
                                         "episodes per scenario, default: the config's eval.episodes, else 20");
   app.add_option("--scenarios", a.scenarios, "scenarios, default: the config's eval.scenarios, else the training one")
@@ -215,5 +241,17 @@ int main(int argc, char** argv) {
   app.add_option("--export-hpn", a.export_hpn,
                  "VFN+P: write the checkpoint's HPN (newest, or --updates N) as a foresight-predict model file and exit")
       ->type_name("OUT.pt");
+  CLI::Option* from_fleet =
+      app.add_flag("--from-fleet", a.from_fleet,
+                   "pull the checkpoint from the learner on DDS domain $FORESIGHT_DOMAIN (no shared file system needed)\n"
+                   "into --checkpoint-dir (default: the config's learner.checkpoint_dir + \"-pulled\"), then evaluate it")
+          ->excludes(updates);
+  cli::add_integer(app, "--version", a.version, -1, 1000000000000LL,
+                   "--from-fleet: the checkpoint of this weights version, -1: the newest")
+      ->needs(from_fleet);
+  cli::add_number(app, "--pull-timeout", a.pull_timeout_s, 1, 86400,
+                  "--from-fleet: seconds for the whole pull, waiting for the learner included")
+      ->type_name("S")
+      ->needs(from_fleet);
   return cli::run_cli("foresight-eval", app, argc, argv, [&] { return run(a); });
 }

@@ -27,13 +27,16 @@ expect 2 "not expected: 1" "$MON" --json 1  # a flag takes no value
 expect 2 "^foresight-monitor: error: --period: must be a number in \[0.05, 3600\], got '0'" "$MON" --period 0
 expect 2 "Run with --help for more information." "$MON" --bogus
 
-for o in --config --checkpoint-dir --updates --episodes --scenarios --policy --seed --json; do
+for o in --config --checkpoint-dir --updates --episodes --scenarios --policy --seed --json --from-fleet --version --pull-timeout; do
   expect 0 "$o" "$EVAL" --help
 done
 expect 2 "--config is required" "$EVAL"
 expect 2 "--policy: must be checkpoint, untrained, idle or random, got 'best'" "$EVAL" --config x.json --policy best
 expect 2 "--seed: must be an integer in \[0, 1000000000\], got '-1'" "$EVAL" --config x.json --seed -1
 expect 1 "^foresight-eval: error: .*nope.json" "$EVAL" --config "$work/nope.json"
+expect 2 "^foresight-eval: error: --updates excludes --from-fleet" "$EVAL" --config x.json --from-fleet --updates 3
+expect 2 "^foresight-eval: error: --version requires --from-fleet" "$EVAL" --config x.json --version 3
+expect 2 "--pull-timeout: must be a number in \[1, 86400\], got '0'" "$EVAL" --config x.json --from-fleet --pull-timeout 0
 echo '{"scenario": ' > "$work/bad.json"
 expect 1 "malformed JSON" "$EVAL" --config "$work/bad.json"
 
@@ -45,7 +48,7 @@ printf "a,b\n1,2\n" > "$work/short.csv"
 expect 1 "expected at least 9 columns" "$CURVE" "$work/short.csv" "$work/c.png"
 
 expect 0 "--kind" "$INJECT" --help
-expect 2 "--kind: must be wrong-size, nan, bad-action, wrong-dims, forged-weights, bad-schedule or nan-summary, got 'huge'" "$INJECT" --kind huge
+expect 2 "--kind: must be wrong-size, nan, bad-action, wrong-dims, forged-weights, bad-schedule, nan-summary or corrupt-checkpoint-chunk, got 'huge'" "$INJECT" --kind huge
 expect 2 "--channels: must be an integer in \[1, 64\], got '65'" "$INJECT" --channels 65
 
 if [ -x "$BENCH" ]; then

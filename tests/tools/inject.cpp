@@ -2,7 +2,8 @@
 // transition batches (wrong frame size, NaN reward, action out of range, wrong frame dimensions),
 // and, posing as the learner on the domain (it reads the learner's announcement for its
 // instance), weights of version 2^60, schedules with a NaN epsilon or slot 999, and episode
-// summaries with a NaN DT.
+// summaries with a NaN DT; and, posing as a learner that serves checkpoints, answers to checkpoint
+// requests (foresight-eval --from-fleet) whose chunks do not add up to their checksum.
 #include "foresight/common/chunks.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
@@ -13,6 +14,7 @@
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -44,6 +46,59 @@ struct LearnerSpy : DataReaderListener {
   }
 };
 
+/// corrupt-checkpoint-chunk: announces itself as a learner, then answers `count` checkpoint
+/// requests with a 4000-byte file in 4 chunks whose second chunk has one byte flipped (the
+/// checksum is the unflipped file's).
+int serve_corrupt_checkpoints(net::Participant& p, long count, double wait) {
+  DataWriter* learner = p.writer(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_writer");
+  DataReader* requests = p.reader(p.topic(net::kCheckpointRequestTopic, new msg::CheckpointRequestPubSubType()),
+                                  "checkpoint_request_reader");
+  DataWriter* data = p.writer(p.topic(net::kCheckpointDataTopic, new msg::CheckpointChunkPubSubType()), "checkpoint_data_writer");
+  msg::LearnerAnnouncement a;
+  a.learner_instance(0xbadc0ffeeULL);
+  a.host(host_name() + " (forged)");
+  a.pid(static_cast<uint32_t>(getpid()));
+  a.started(std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+  a.checkpoint_dir("nowhere");
+  learner->write(&a);
+  const std::vector<uint8_t> file(4000, 7);
+  const net::ChunkSplitter split(file, 1000);
+  long answered = 0;
+  const double t0 = monotonic_seconds();
+  while (answered < count) {
+    if (monotonic_seconds() - t0 > wait) throw std::runtime_error("no checkpoint request within --wait seconds");
+    msg::CheckpointRequest r;
+    SampleInfo info;
+    if (requests->take_next_sample(&r, &info) != ReturnCode_t::RETCODE_OK) {
+      usleep(20000);
+      continue;
+    }
+    if (!info.valid_data) continue;
+    msg::CheckpointChunk m;
+    m.requester(r.requester());
+    m.request(r.request());
+    m.learner_instance(a.learner_instance());
+    m.version(3);
+    m.updates(30);
+    m.record("{}");
+    m.chunks(split.chunks());
+    m.total_bytes(split.total_bytes());
+    m.checksum(split.checksum());
+    for (uint32_t c = 0; c < split.chunks(); ++c) {
+      const auto [bytes, n] = split.chunk(c);
+      m.chunk(c);
+      m.bytes().assign(bytes, bytes + n);
+      if (c == 1) m.bytes()[10] ^= 0x40;
+      data->write(&m);
+    }
+    ++answered;
+  }
+  data->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+  std::printf("injected %ld checkpoint answer(s) with a corrupt chunk as learner instance %llu\n", answered,
+              static_cast<unsigned long long>(a.learner_instance()));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -53,7 +108,8 @@ int main(int argc, char** argv) {
   int c = 4, h = 32, w = 128;
   double wait = 10;
   cli::add_choice(app, "--kind", kind,
-                  {"wrong-size", "nan", "bad-action", "wrong-dims", "forged-weights", "bad-schedule", "nan-summary"},
+                  {"wrong-size", "nan", "bad-action", "wrong-dims", "forged-weights", "bad-schedule", "nan-summary",
+                   "corrupt-checkpoint-chunk"},
                   "what is wrong");
   cli::add_integer(app, "--count", count, 1, 1000000, "malformed steps in the batch (messages for the other kinds)");
   cli::add_integer(app, "--channels", c, 1, 64, "VM channels of the frames");
@@ -63,6 +119,7 @@ int main(int argc, char** argv) {
   return cli::run_cli("foresight-inject", app, argc, argv, [&] {
     LearnerSpy spy;
     net::Participant p("foresight-inject");
+    if (kind == "corrupt-checkpoint-chunk") return serve_corrupt_checkpoints(p, count, wait);
     if (kind == "forged-weights" || kind == "bad-schedule") {
       p.reader(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_reader", &spy);
       const double t0 = monotonic_seconds();
