@@ -21,7 +21,7 @@ if(FORESIGHT_BUILD_TESTS)
     FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
   add_executable(foresight_dds_unit_tests unit/test_chunks.cpp unit/test_dds_types.cpp)
   target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds foresight_idl GTest::gtest GTest::gtest_main)
-  add_executable(foresight_process_tests unit/test_process_parts.cpp)
+  add_executable(foresight_process_tests unit/test_process_parts.cpp unit/test_checkpoint_server.cpp)
   target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
                                                       GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
@@ -69,6 +69,12 @@ set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 add_test(NAME monitor_prometheus COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_monitor_prometheus.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(monitor_prometheus PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
+
+# Checkpoints pulled over DDS by foresight-eval --from-fleet: newest, a version, an unknown one, the
+# learner killed (and restarted) during a pull, corrupt chunks; no partial file left
+add_test(NAME checkpoint_pull COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_checkpoint_pull.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(checkpoint_pull PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn, vfn-p) trains for seconds and is evaluated
 add_test(NAME fleet_approaches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_approaches.sh
