@@ -181,6 +181,10 @@ for id in 1 2; do
   check "actor $id: the restarted learner got $(json learner2b.json "d['actors'].get('$id', {}).get('steps', -1)") steps with $(json learner2b.json "d['actors'].get('$id', {}).get('gaps', -1)") gaps" \
     test "$(json learner2b.json "d['actors'].get('$id', {}).get('steps', 0)")" -gt 0 -a "$(json learner2b.json "d['actors'].get('$id', {}).get('gaps', -1)")" = 0
 done
+for id in 1 2; do
+  check "actor $id ended with everything confirmed by a learner (held $(json actor2_$id.json 'd["held"]'), unacknowledged $(json actor2_$id.json 'd["unacknowledged"]'), resent $(json actor2_$id.json 'd["resent_batches"]'))" \
+    test "$(json actor2_$id.json 'd["held"] + d["unacknowledged"] + d["dropped"]')" = 0
+done
 check "a1 resent what the killed learner had not acknowledged, or held it ($(json actor2_1.json 'd["resent_batches"]') resent)" \
   grep -qE "sending them again|no learner matched" actor2_1.log
 unset ROS_DISCOVERY_SERVER

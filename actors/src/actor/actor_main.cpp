@@ -55,9 +55,21 @@ int main(int argc, char** argv) {
 
     WeightsInbox inbox(fleet::fleet_contract(fc));  // a reader's listener outlives the participant that calls it
     net::Participant participant("foresight-actor-" + std::to_string(actor_id));
-    DataWriter* w_transitions = participant.writer(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
+    // Transitions and episodes go out through a participant of their own, made anew for each
+    // learner instance followed: a learner that died while this host was cut off can stay in the
+    // participant's discovery database (the discovery server never retracts it to a client that was
+    // away), and its stale reader would keep the reliable writers' histories full for good.
+    const std::string sender_name = "foresight-actor-" + std::to_string(actor_id) + "-sender";
+    auto sender = std::make_unique<net::Participant>(sender_name);
+    const auto transitions_writer = [](net::Participant& p) {
+      return p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
+    };
+    const auto episodes_writer = [](net::Participant& p) {
+      return p.writer(p.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer");
+    };
+    DataWriter* w_transitions = transitions_writer(*sender);
     // Transitions go out once a learner that this actor fits has announced itself (the handshake).
-    TransitionSink sink = dds_sink(w_transitions);
+    TransitionSink sink = dds_sink(&w_transitions);
     sink.matched = [&inbox, dds_matched = sink.matched] { return dds_matched() && inbox.learner_fits(); };
     TransitionPublisher out({static_cast<uint32_t>(actor_id), static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
@@ -65,7 +77,8 @@ int main(int argc, char** argv) {
                              new_process_instance()},
                             std::move(sink));
     out.track_learner_version([&inbox] { return inbox.known_version(); });
-    ActorReporter report(participant, static_cast<uint32_t>(actor_id), fc.actor.status_period_s);
+    ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, episodes_writer(*sender),
+                         participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));
     inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
     log::info("actor ", actor_id, ": ", fc.actor.envs, " ", fc.scenario, " env(s), ", fc.env.scenario.n_avs, " AVs each, frames ",
@@ -97,8 +110,20 @@ int main(int argc, char** argv) {
     std::vector<int> online;
     const double t0 = monotonic_seconds();
     std::string misfit;
+    uint64_t followed = 0;  // the learner instance the writers were made for
     for (long long steps = 0; !stop_requested() && monotonic_seconds() - t0 < duration && (max_steps < 0 || steps < max_steps); ++steps) {
       if (misfit = inbox.misfit(); !misfit.empty()) break;
+      if (const uint64_t instance = inbox.followed_instance(); instance != followed) {
+        if (followed != 0) {  // a restarted learner: new writers, nothing stale matched to the old one
+          out.learner_replaced([&] {
+            sender.reset();
+            sender = std::make_unique<net::Participant>(sender_name);
+            w_transitions = transitions_writer(*sender);
+            report.use_episodes_writer(episodes_writer(*sender));
+          });
+        }
+        followed = instance;
+      }
       policy.load_new_weights(inbox);
       if (msg::Schedule sched; inbox.schedule(&sched)) {
         epsilon = sched.epsilon();

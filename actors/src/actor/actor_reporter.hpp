@@ -26,6 +26,8 @@ class ActorReporter {
                 eprosima::fastdds::dds::DataWriter* status);
   /// Creates its writers (episodes, status) on `participant`.
   ActorReporter(net::Participant& participant, uint32_t actor_id, double status_period_s);
+  /// A new learner instance: a new episodes writer (see TransitionPublisher::learner_replaced).
+  void use_episodes_writer(eprosima::fastdds::dds::DataWriter* episodes) { episodes_writer_ = episodes; }
   /// Waits up to `timeout_s` for the learner to acknowledge the episode summaries.
   void wait_for_acknowledgments(double timeout_s);
   void episode_done(const env::EpisodeMetrics& m, uint64_t episode, int64_t policy_version);

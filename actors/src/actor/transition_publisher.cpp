@@ -12,21 +12,21 @@
 
 namespace foresight::actor {
 
-TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* writer) {
+TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* const* writer) {
   using eprosima::fastdds::dds::PublicationMatchedStatus;
   TransitionSink sink{[writer] {
                         PublicationMatchedStatus st;
-                        writer->get_publication_matched_status(st);
+                        (*writer)->get_publication_matched_status(st);
                         return st.current_count > 0;
                       },
-                      [writer](const msg::TransitionBatch& b) { return writer->write(const_cast<msg::TransitionBatch*>(&b)); }};
+                      [writer](const msg::TransitionBatch& b) { return (*writer)->write(const_cast<msg::TransitionBatch*>(&b)); }};
   sink.acknowledged = [writer] {
-    return writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 0)) == ReturnCode_t::RETCODE_OK;
+    return (*writer)->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 0)) == ReturnCode_t::RETCODE_OK;
   };
   // the status counts matches; current_count is those still there, so the difference is the unmatches
   sink.unmatched = [writer] {
     PublicationMatchedStatus st;
-    writer->get_publication_matched_status(st);  // resets the *_change fields only
+    (*writer)->get_publication_matched_status(st);  // resets the *_change fields only
     return static_cast<uint64_t>(std::max(0, st.total_count - st.current_count));
   };
   return sink;
@@ -93,6 +93,22 @@ void TransitionPublisher::requeue_unacknowledged() {
     held_.pop_back();  // keep the oldest: the learner counts a hole at the end as a gap, not reordering
     ++dropped_;
   }
+}
+
+void TransitionPublisher::learner_replaced(const std::function<void()>& renew) {
+  if (!unacked_.empty()) {
+    log::warn("actor ", config_.actor, ": the learner was replaced with ", unacked_.size(),
+              " batch(es) unacknowledged; sending them to the new one");
+    resent_batches_ += unacked_.size();
+    for (const auto& b : unacked_) {
+      sent_steps_ -= b.steps().size();
+      --sent_batches_;
+    }
+    for (auto it = unacked_.rbegin(); it != unacked_.rend(); ++it) held_.push_front(std::move(*it));
+    unacked_.clear();
+  }
+  renew();
+  unmatched_seen_ = sink_.unmatched ? sink_.unmatched() : 0;  // the new writer counts from 0
 }
 
 bool TransitionPublisher::confirmed() const {

@@ -41,8 +41,9 @@ struct TransitionSink {
   std::function<uint64_t()> unmatched = nullptr;
 };
 
-/// The sink of a DDS writer: matched = a reader (the learner) is matched, write = DataWriter::write.
-TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* writer);
+/// The sink of the DDS writer `*writer` (read at each call: the actor renews it, learner_replaced):
+/// matched = a reader (the learner) is matched, write = DataWriter::write.
+TransitionSink dds_sink(eprosima::fastdds::dds::DataWriter* const* writer);
 
 class TransitionPublisher {
  public:
@@ -64,6 +65,11 @@ class TransitionPublisher {
   uint64_t dropped() const { return dropped_; }
   size_t held() const { return held_.size(); }
   size_t unacknowledged() const { return unacked_.size(); }
+  /// The actor now follows another learner instance (the old one is gone): whatever the old one
+  /// did not acknowledge goes back to the queue, and `renew` replaces the writer (with its
+  /// participant: a stale match with the dead learner's reader, one that discovery never retracted
+  /// as after a link cut under the discovery server, would keep the writer's history full).
+  void learner_replaced(const std::function<void()>& renew);
   uint64_t resent_batches() const { return resent_batches_; }
   /// The lag of the last batch sent: max(0, known learner version - its newest policy version)
   /// [versions]; -1 before a batch went out while a learner version was known.

@@ -200,6 +200,11 @@ bool WeightsInbox::schedule(msg::Schedule* out) {
   return true;
 }
 
+uint64_t WeightsInbox::followed_instance() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return following_ ? learner_.learner_instance() : 0;
+}
+
 uint64_t WeightsInbox::completed(int model) {
   std::lock_guard<std::mutex> lock(mu_);
   return completed_[model];

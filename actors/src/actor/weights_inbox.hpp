@@ -63,6 +63,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   /// The newest schedule of the learner followed; false if none yet.
   bool schedule(foresight::msg::Schedule* out);
   uint64_t completed(int model);
+  /// The learner instance followed (0: none yet); changes when the actor follows a restarted learner.
+  uint64_t followed_instance();
   /// The newest VFN weights version this actor knows of the learner it follows: the larger of
   /// that instance's announced version and of the verified blobs (w+, w-) received from it; -1
   /// while no learner that fits is followed. Starts anew when the actor follows a new instance.
