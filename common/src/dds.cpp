@@ -36,9 +36,6 @@ std::string security_role(const std::string& participant_name) {
     const std::string prefix = std::string("foresight-") + role;
     if (participant_name.compare(0, prefix.size(), prefix) == 0) return role == std::string("eval") ? "evaluator" : role;
   }
-  for (const char* role : {"learner", "actor"}) {  // foresight-bench-learner, foresight-bench-actor
-    if (participant_name == std::string("foresight-bench-") + role) return role;
-  }
   throw std::runtime_error("FORESIGHT_SECURITY is set but participant '" + participant_name +
                            "' has no security role: set FORESIGHT_SECURITY_ROLE (learner, actor, monitor, evaluator)");
 }
