@@ -65,6 +65,31 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
+    <!-- the transport benchmark's LoanedBatch (bounded, plain): data-sharing and loaned samples on
+         one host (tests/bench/bench_dds.cpp loaned-pub / loaned-sub); not used by the fleet -->
+    <data_writer profile_name="loaned_writer">
+      <qos>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <reliability><kind>RELIABLE</kind><max_blocking_time><sec>5</sec></max_blocking_time></reliability>
+      </qos>
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>256</max_samples><allocated_samples>256</allocated_samples></resourceLimitsQos>
+      </topic>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="loaned_reader">
+      <qos>
+        <data_sharing><kind>AUTOMATIC</kind></data_sharing>
+        <reliability><kind>RELIABLE</kind></reliability>
+      </qos>
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>256</max_samples><allocated_samples>256</allocated_samples></resourceLimitsQos>
+      </topic>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+
     <!-- weights: late joiners get the latest version's chunks -->
     <data_writer profile_name="weights_writer">
       <qos>

@@ -28,6 +28,13 @@ uint32_t WeightBroadcaster::publish(Model model, int64_t version, const std::vec
     m.chunk(c);
     m.bytes().assign(p, p + n);
     writer_->write(&m);
+    // The writer keeps the last 64 chunks (weights_writer, KEEP_LAST): a blob of more chunks than
+    // that (a paper-scale VFN: 186 MB, 178 chunks) would overwrite chunks the readers have not
+    // acknowledged yet and no reader would complete it. Wait for them every kChunksPerAck chunks,
+    // at most kAckWaitS (a reader that stopped acknowledging delays a big blob, never blocks it).
+    if ((c + 1) % kChunksPerAck == 0 && c + 1 < split.chunks()) {
+      writer_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(kAckWaitS, 0));
+    }
   }
   return split.chunks();
 }

@@ -18,6 +18,8 @@ enum class Model : uint8_t { kHpn = 0, kOnline = 1, kFrozen = 2 };
 
 class WeightBroadcaster {
  public:
+  static constexpr uint32_t kChunksPerAck = 32;  ///< half the weights writer's KEEP_LAST depth (64)
+  static constexpr int kAckWaitS = 2;
   /// `instance`: the learner instance every chunk names (actors take weights of one instance).
   WeightBroadcaster(eprosima::fastdds::dds::DataWriter* writer, size_t chunk_bytes, uint64_t instance);
   /// Writes every chunk of `blob` as version `version` of `model`; returns the chunk count.

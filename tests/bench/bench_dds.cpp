@@ -3,6 +3,8 @@
 //   throughput: a writer sends N transition batches of B bytes of frames as fast as the reliable
 //               writer accepts them; the reader counts samples and bytes, and reports samples/s,
 //               MB/s and losses (gaps in sequence numbers).
+//   loaned:     the same as throughput with the bounded, plain LoanedBatch through data-sharing and
+//               loaned samples (one host only): what a bounded transitions type would reach.
 //   weights:    a writer broadcasts a blob of M MB in chunks K times; the reader reports the
 //               latency from the first chunk's write to the verified blob (p50, p99).
 #include "foresight/common/cli.hpp"
@@ -65,6 +67,39 @@ class Counter : public DataReaderListener {
   }
   std::atomic<uint64_t> samples{0};
   uint64_t bytes = 0, gaps = 0, duplicates = 0, next = 0, first_ns = 0, last_ns = 0;
+};
+
+class LoanedCounter : public DataReaderListener {
+ public:
+  void on_data_available(DataReader* r) override {
+    FASTDDS_SEQUENCE(Seq, msg::LoanedBatch);
+    Seq data;
+    SampleInfoSeq infos;
+    while (r->take(data, infos) == ReturnCode_t::RETCODE_OK) {  // loans: no copy out of the segment
+      for (LoanableCollection::size_type i = 0; i < data.length(); ++i) {
+        if (!infos[i].valid_data) continue;
+        const msg::LoanedBatch& b = data[i];
+        const uint64_t seq = b.sequence_number();
+        // with data-sharing the writer may reuse the slot once the reader holds the sample: what
+        // was read counts only if the sample was not overwritten meanwhile
+        if (!r->is_sample_valid(&data[i], &infos[i])) {
+          ++overwritten;
+          continue;
+        }
+        (void)seq;
+        if (samples == 0) first_ns = now_ns();
+        last_ns = now_ns();
+        if (b.sequence_number() < next) ++duplicates;
+        if (b.sequence_number() > next) gaps += b.sequence_number() - next;
+        next = b.sequence_number() + 1;
+        bytes += b.bytes();
+        ++samples;
+      }
+      r->return_loan(data, infos);
+    }
+  }
+  std::atomic<uint64_t> samples{0};
+  uint64_t bytes = 0, gaps = 0, duplicates = 0, next = 0, first_ns = 0, last_ns = 0, overwritten = 0;
 };
 
 class WeightsLatency : public DataReaderListener {
@@ -132,6 +167,38 @@ int run(const std::string& role, const Args& a) {
                 (unsigned long)counter.duplicates, secs > 0 ? (counter.samples - 1) / secs : 0.0,
                 secs > 0 ? counter.bytes / secs / 1e6 : 0.0);
     return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : cli::kExitError;
+  } else if (role == "loaned-pub") {
+    DataWriter* w = p.writer(p.topic("foresight/bench_loaned", new msg::LoanedBatchPubSubType()), "loaned_writer");
+    wait_matched(w, timeout);
+    const uint64_t t0 = now_ns();
+    uint64_t retries = 0;
+    for (long k = 0; k < samples; ++k) {
+      void* sample = nullptr;
+      while (w->loan_sample(sample) != ReturnCode_t::RETCODE_OK) {
+        ++retries;  // every sample of the pool is in flight
+        usleep(100);
+      }
+      auto* b = static_cast<msg::LoanedBatch*>(sample);
+      b->sequence_number(static_cast<uint64_t>(k));
+      b->bytes(static_cast<uint32_t>(b->data().size()));
+      b->data()[0] = static_cast<uint8_t>(k);  // the frames: written in place, not copied
+      while (!w->write(sample)) ++retries;
+    }
+    w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(static_cast<int>(timeout), 0));
+    const double secs = (now_ns() - t0) / 1e9;
+    std::printf("writer: %ld loaned samples of %zu B in %.3f s (%.0f samples/s), %lu waits\n", samples,
+                msg::LoanedBatch().data().size(), secs, samples / secs, (unsigned long)retries);
+  } else if (role == "loaned-sub") {
+    LoanedCounter counter;
+    p.reader(p.topic("foresight/bench_loaned", new msg::LoanedBatchPubSubType()), "loaned_reader", &counter);
+    const double t0 = monotonic_seconds();
+    while (counter.samples < static_cast<uint64_t>(samples) && monotonic_seconds() - t0 < timeout) usleep(5000);
+    const double secs = (counter.last_ns - counter.first_ns) / 1e9;
+    std::printf("reader: %lu/%ld samples, %lu lost, %lu duplicates, %lu overwritten while held, %.0f samples/s, %.1f MB/s\n",
+                (unsigned long)counter.samples.load(), samples, (unsigned long)counter.gaps,
+                (unsigned long)counter.duplicates, (unsigned long)counter.overwritten,
+                secs > 0 ? (counter.samples - 1) / secs : 0.0, secs > 0 ? counter.bytes / secs / 1e6 : 0.0);
+    return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : cli::kExitError;
   } else if (role == "weights-pub") {
     DataWriter* w = p.writer(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer");
     wait_matched(w, timeout);
@@ -187,6 +254,12 @@ int main(int argc, char** argv) {
   auto* ts = app.add_subcommand("throughput-sub", "count batches and bytes; exit 1 on a loss or duplicate");
   samples(ts);
   timeout(ts);
+  auto* lp = app.add_subcommand("loaned-pub", "send LoanedBatch samples (100 KB, bounded) through data-sharing with loans");
+  samples(lp);
+  timeout(lp);
+  auto* ls = app.add_subcommand("loaned-sub", "count LoanedBatch samples taken with loans; exit 1 on a loss or duplicate");
+  samples(ls);
+  timeout(ls);
   auto* wp = app.add_subcommand("weights-pub", "broadcast a weight blob in chunks");
   cli::add_number(*wp, "--mb", a.mb, 0.001, 1000, "blob size [MB]");
   count(wp);
