@@ -7,7 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace {
 using eprosima::fastrtps::rtps::SerializedPayload_t;
@@ -43,4 +46,28 @@ TEST(CheckedType, aMalformedSampleIsRefusedInsteadOfThrowing) {
   EXPECT_TRUE(out.crashed());
   EXPECT_STREQ(checked->getName(), generated.getName());
   EXPECT_EQ(checked->m_typeSize, generated.m_typeSize);
+}
+
+// The identity a secured participant takes, and the unicast discovery peers (docs/distributed.md
+// "A fleet on several machines").
+TEST(Security, theRoleComesFromTheProcessUnlessTheEnvironmentNamesOne) {
+  unsetenv("FORESIGHT_SECURITY_ROLE");
+  EXPECT_EQ(foresight::net::security_role("foresight-learner"), "learner");
+  EXPECT_EQ(foresight::net::security_role("foresight-actor-3"), "actor");
+  EXPECT_EQ(foresight::net::security_role("foresight-actor-3-sender"), "actor");
+  EXPECT_EQ(foresight::net::security_role("foresight-monitor"), "monitor");
+  EXPECT_EQ(foresight::net::security_role("foresight-eval"), "evaluator");
+  EXPECT_THROW(foresight::net::security_role("foresight-inject"), std::runtime_error);
+  setenv("FORESIGHT_SECURITY_ROLE", "actor", 1);
+  EXPECT_EQ(foresight::net::security_role("foresight-inject"), "actor");
+  unsetenv("FORESIGHT_SECURITY_ROLE");
+}
+
+TEST(Security, peersAreCheckedIPv4Addresses) {
+  setenv("FORESIGHT_PEERS", "10.0.0.1, 10.0.0.2,,10.0.0.3", 1);
+  EXPECT_EQ(foresight::net::discovery_peers(), (std::vector<std::string>{"10.0.0.1", "10.0.0.2", "10.0.0.3"}));
+  setenv("FORESIGHT_PEERS", "10.0.0.1,gpu1", 1);
+  EXPECT_THROW(foresight::net::discovery_peers(), std::invalid_argument);
+  unsetenv("FORESIGHT_PEERS");
+  EXPECT_TRUE(foresight::net::discovery_peers().empty());
 }
