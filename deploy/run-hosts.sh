@@ -234,6 +234,7 @@ for h in "${monitor_hosts[@]}"; do
 done
 
 rc=0
+declare -A actor_done
 while [ "$interrupted" = 0 ]; do
   if ! kill -0 "$learner" 2> /dev/null; then
     wait "$learner"; lrc=$?
@@ -247,8 +248,10 @@ while [ "$interrupted" = 0 ]; do
   failed=""
   for e in "${actor_entries[@]}"; do
     IFS='|' read -r pid h log _ id <<< "$e"
+    [ -n "${actor_done[$pid]:-}" ] && continue
     kill -0 "$pid" 2> /dev/null && continue
     wait "$pid"; arc=$?
+    actor_done[$pid]=$arc  # reaped: a second wait would say 127
     if [ "$arc" != 0 ] && [ "$arc" != 130 ]; then failed="$id $h $arc $log"; break; fi
   done
   if [ -n "$failed" ]; then

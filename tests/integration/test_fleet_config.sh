@@ -44,6 +44,22 @@ for c in deploy/config/local.json tests/data/fleet_test.json; do
   python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["actors"] >= 1 and d["duration_s"] > 0' "$work/out" ||
     fail "$c: launcher values"
 done
+# the multi-host launcher refuses a bad hosts file before it starts anything (exit 2, the reason)
+hosts_refused() {  # hosts_refused WHAT EXPECTED-MESSAGE JSON
+  printf '%s' "$3" > "$work/hosts.json"
+  (cd "$SRC" && bash deploy/run-hosts.sh "$work/hosts.json") > "$work/out" 2>&1
+  rc=$?
+  [ "$rc" = 2 ] || { cat "$work/out"; fail "hosts file with $1: run-hosts exited $rc, not 2"; }
+  grep -q "$2" "$work/out" || { cat "$work/out"; fail "hosts file with $1: no '$2' in the message"; }
+  echo "ok: run-hosts.sh refused a hosts file with $1 (exit 2): $(head -1 "$work/out")"
+}
+H='"config": "tests/data/fleet_test.json", "transport": "ssh"'
+hosts_refused "a misspelt key" "unknown key 'actros'" \
+  "{$H, \"hosts\": [{\"name\": \"a\", \"address\": \"10.0.0.1\", \"learner\": true, \"actros\": 2}]}"
+hosts_refused "no learner" "exactly one host" "{$H, \"hosts\": [{\"name\": \"a\", \"address\": \"10.0.0.1\", \"actors\": 2}]}"
+hosts_refused "security through the discovery server" "no secure discovery server\|cannot use the discovery server" \
+  "{$H, \"security\": \"/x\", \"discovery\": \"server\", \"hosts\": [{\"name\": \"a\", \"address\": \"10.0.0.1\", \"learner\": true, \"actors\": 1, \"discovery\": true}]}"
+hosts_refused "no JSON" "not JSON" "{hosts: "
 # a fleet launched where a learner already trains: the launcher's learner refuses (exit 3), the
 # launcher says so, exits 3 and leaves none of its processes behind
 export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1

@@ -164,14 +164,20 @@ TEST(TransitionPublisher, sendsAgainWhatALostLearnerDidNotAcknowledge) {
   auto sink = l.sink();
   sink.acknowledged = [&] { return acked; };
   sink.unmatched = [&] { return unmatched; };
-  actor::TransitionPublisher p(small_batches(8), sink);
+  auto config = small_batches(8);
+  config.confirm_grace_s = 0;  // an acknowledgment holds at the next flush if no reader was lost meanwhile
+  actor::TransitionPublisher p(config, sink);
   for (uint32_t t = 0; t < 4; ++t) p.add(step_with_frame(10, t));  // batches 0, 1 written
   acked = true;
+  p.flush();
+  EXPECT_EQ(p.unacknowledged(), 2u);  // seen acknowledged: kept through the grace
   p.flush();
   EXPECT_EQ(p.unacknowledged(), 0u);  // confirmed: not kept
   acked = false;
   for (uint32_t t = 4; t < 8; ++t) p.add(step_with_frame(10, t));  // batches 2, 3 on a dead link
   EXPECT_EQ(p.unacknowledged(), 2u);
+  acked = true;  // Fast DDS dropped the lost reader from the writer before its status counts it
+  p.flush();
   l.matched = false;
   ++unmatched;   // the lease ran out
   acked = true;  // a writer without readers has "everything acknowledged": not a confirmation

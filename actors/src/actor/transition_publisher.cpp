@@ -78,10 +78,13 @@ void TransitionPublisher::requeue_unacknowledged() {
   const uint64_t unmatched = sink_.unmatched();
   if (unmatched == unmatched_seen_) return;
   unmatched_seen_ = unmatched;
-  if (unacked_.empty()) return;
   // a learner went away with these unconfirmed: send them again, before the newer ones
-  log::warn("actor ", config_.actor, ": a learner was unmatched with ", unacked_.size(),
-            " batch(es) unacknowledged; sending them again");
+  send_unacknowledged_again("a learner was unmatched");
+}
+
+void TransitionPublisher::send_unacknowledged_again(const char* why) {
+  if (unacked_.empty()) return;
+  log::warn("actor ", config_.actor, ": ", why, " with ", unacked_.size(), " batch(es) unacknowledged; sending them again");
   resent_batches_ += unacked_.size();
   for (const auto& b : unacked_) {  // counted again when they are sent again
     sent_steps_ -= b.steps().size();
@@ -89,6 +92,7 @@ void TransitionPublisher::requeue_unacknowledged() {
   }
   for (auto it = unacked_.rbegin(); it != unacked_.rend(); ++it) held_.push_front(std::move(*it));
   unacked_.clear();
+  candidate_count_ = 0;
   while (held_.size() > config_.buffer_batches) {
     held_.pop_back();  // keep the oldest: the learner counts a hole at the end as a gap, not reordering
     ++dropped_;
@@ -96,31 +100,34 @@ void TransitionPublisher::requeue_unacknowledged() {
 }
 
 void TransitionPublisher::learner_replaced(const std::function<void()>& renew) {
-  if (!unacked_.empty()) {
-    log::warn("actor ", config_.actor, ": the learner was replaced with ", unacked_.size(),
-              " batch(es) unacknowledged; sending them to the new one");
-    resent_batches_ += unacked_.size();
-    for (const auto& b : unacked_) {
-      sent_steps_ -= b.steps().size();
-      --sent_batches_;
-    }
-    for (auto it = unacked_.rbegin(); it != unacked_.rend(); ++it) held_.push_front(std::move(*it));
-    unacked_.clear();
-  }
+  send_unacknowledged_again("the learner was replaced");
   renew();
   unmatched_seen_ = sink_.unmatched ? sink_.unmatched() : 0;  // the new writer counts from 0
 }
 
-bool TransitionPublisher::confirmed() const {
-  // "all acknowledged" is vacuous once the reader is gone: trusted only if no reader was unmatched
-  // since the last look (else requeue_unacknowledged sends them again)
-  if (!sink_.acknowledged || !sink_.acknowledged()) return false;
-  return !sink_.unmatched || sink_.unmatched() == unmatched_seen_;
+void TransitionPublisher::release_confirmed() {
+  if (unacked_.empty() || !sink_.acknowledged) return;
+  const double now = monotonic_seconds();
+  // "All acknowledged" is vacuous once the reader is gone, and Fast DDS drops a lost reader from
+  // the writer a moment before the matched status counts it: a confirmation holds only if no
+  // reader was unmatched during the grace after it (else requeue_unacknowledged sends them again).
+  if (candidate_count_ > 0 && now - candidate_time_ >= config_.confirm_grace_s) {
+    if (!sink_.unmatched || sink_.unmatched() == candidate_unmatched_) {
+      const size_t n = std::min(candidate_count_, unacked_.size());
+      unacked_.erase(unacked_.begin(), unacked_.begin() + static_cast<std::ptrdiff_t>(n));
+    }
+    candidate_count_ = 0;
+  }
+  if (candidate_count_ == 0 && !unacked_.empty() && sink_.acknowledged()) {
+    candidate_count_ = unacked_.size();
+    candidate_time_ = now;
+    candidate_unmatched_ = unmatched_seen_;
+  }
 }
 
 void TransitionPublisher::flush() {
   requeue_unacknowledged();
-  if (!unacked_.empty() && confirmed()) unacked_.clear();
+  release_confirmed();
   if (!sink_.matched()) {
     if (!away_reported_ && !held_.empty()) {
       log::warn("actor ", config_.actor, ": no learner matched: holding ", held_.size(), " batch(es), at most ",
@@ -141,7 +148,10 @@ void TransitionPublisher::flush() {
     ++sent_batches_;
     if (sink_.acknowledged) {
       unacked_.push_back(std::move(held_.front()));
-      if (unacked_.size() > config_.buffer_batches) unacked_.pop_front();  // long unconfirmed: let it go
+      if (unacked_.size() > config_.buffer_batches) {  // long unconfirmed: let it go
+        unacked_.pop_front();
+        if (candidate_count_ > 0) --candidate_count_;
+      }
     }
     held_.pop_front();
   }

@@ -30,6 +30,7 @@ struct PublisherConfig {
   size_t batch_bytes = 100000;   ///< close a batch once its frames reach this size [bytes]
   size_t buffer_batches = 512;   ///< batches held while no learner is matched
   uint64_t actor_instance = 0;   ///< this process (new_process_instance): a restarted actor is not a resent batch
+  double confirm_grace_s = 0.5;  ///< an acknowledgment counts once no reader was unmatched this long after it [s]
 };
 
 struct TransitionSink {
@@ -89,7 +90,11 @@ class TransitionPublisher {
   uint64_t sent_batches_ = 0, sent_steps_ = 0, dropped_ = 0, resent_batches_ = 0;
   int64_t policy_lag_ = -1;
   void requeue_unacknowledged();
-  bool confirmed() const;
+  void send_unacknowledged_again(const char* why);
+  void release_confirmed();
+  size_t candidate_count_ = 0;  ///< the oldest unacked_ batches seen all acknowledged at candidate_time_
+  double candidate_time_ = 0;
+  uint64_t candidate_unmatched_ = 0;
 };
 
 }  // namespace foresight::actor
