@@ -14,7 +14,6 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -42,16 +41,10 @@ std::string short_name(const msg::LearnerAnnouncement& a) {
   return "the learner on host " + a.host() + " pid " + std::to_string(a.pid());
 }
 
-uint64_t new_requester() {
-  std::random_device rd;
-  const uint64_t r = (static_cast<uint64_t>(rd()) << 32) ^ rd() ^ static_cast<uint64_t>(getpid());
-  return r == 0 ? 1 : r;
-}
-
 /// One pull and its state: the learner followed, the request in flight and its chunks.
 class Pull {
  public:
-  explicit Pull(const PullOptions& o) : o_(o), requester_(new_requester()), participant_("foresight-eval") {
+  explicit Pull(const PullOptions& o) : o_(o), requester_(new_process_instance()), participant_("foresight-eval") {
     learners_ = participant_.reader(participant_.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()),
                                     "latest_reader");
     announcements_ = participant_.reader(

@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
     }
     Trainee t(fc);  // network shape, trainer, replay, sampling gate
     RunProgress progress;
-    const uint64_t instance = new_learner_instance();
+    const uint64_t instance = new_process_instance();
 
     Ingest ingest(t.frame_spec());  // a reader's listener outlives the participant that calls it
     CheckpointRequests checkpoint_requests;

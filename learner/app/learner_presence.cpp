@@ -1,6 +1,5 @@
 #include "learner_presence.hpp"
 
-#include "foresight/common/checksum.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
@@ -15,11 +14,6 @@
 using namespace eprosima::fastdds::dds;
 
 namespace foresight::learner_app {
-
-uint64_t new_learner_instance() {
-  const auto wall = std::chrono::system_clock::now().time_since_epoch().count();
-  return fnv1a64(&wall, sizeof wall, static_cast<uint64_t>(getpid()));
-}
 
 LearnerPresence::LearnerPresence(uint64_t instance, const fleet::FleetContract& contract, const std::string& checkpoint_dir) {
   self_.learner_instance(instance);

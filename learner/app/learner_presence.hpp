@@ -27,8 +27,6 @@ class Participant;
 
 namespace foresight::learner_app {
 
-/// A number no other learner process will draw (wall clock and pid).
-uint64_t new_learner_instance();
 
 class LearnerPresence : public eprosima::fastdds::dds::DataReaderListener {
  public:

@@ -24,7 +24,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <mutex>
+#include <string>
 #include <vector>
 
 using namespace foresight;
@@ -49,6 +51,32 @@ void wait_matched(DataWriter* w, double timeout) {
   throw std::runtime_error("no reader matched");
 }
 
+/// What a throughput reader counts: samples, bytes, gaps and duplicates in the sequence numbers.
+struct SequenceTally {
+  void add(uint64_t seq, uint64_t sample_bytes) {
+    if (samples == 0) first_ns = now_ns();
+    last_ns = now_ns();
+    if (seq < next) ++duplicates;
+    if (seq > next) gaps += seq - next;
+    next = seq + 1;
+    bytes += sample_bytes;
+    ++samples;
+  }
+  /// Waits until `want` samples arrived or `timeout` passed, prints the reader's line (`extra()`
+  /// after the duplicates) and returns the exit code: 0 only if all arrived, none lost or repeated.
+  int report(long want, double timeout, const std::function<std::string()>& extra = [] { return std::string(); }) const {
+    const double t0 = monotonic_seconds();
+    while (samples < static_cast<uint64_t>(want) && monotonic_seconds() - t0 < timeout) usleep(5000);
+    const double secs = (last_ns - first_ns) / 1e9;
+    std::printf("reader: %lu/%ld samples, %lu lost, %lu duplicates%s, %.0f samples/s, %.1f MB/s\n",
+                (unsigned long)samples.load(), want, (unsigned long)gaps, (unsigned long)duplicates, extra().c_str(),
+                secs > 0 ? (samples - 1) / secs : 0.0, secs > 0 ? bytes / secs / 1e6 : 0.0);
+    return samples == static_cast<uint64_t>(want) && gaps == 0 && duplicates == 0 ? 0 : cli::kExitError;
+  }
+  std::atomic<uint64_t> samples{0};
+  uint64_t bytes = 0, gaps = 0, duplicates = 0, next = 0, first_ns = 0, last_ns = 0;
+};
+
 class Counter : public DataReaderListener {
  public:
   void on_data_available(DataReader* r) override {
@@ -56,17 +84,12 @@ class Counter : public DataReaderListener {
     SampleInfo info;
     while (r->take_next_sample(&b, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      if (samples == 0) first_ns = now_ns();
-      last_ns = now_ns();
-      if (b.sequence_number() < next) ++duplicates;
-      if (b.sequence_number() > next) gaps += b.sequence_number() - next;
-      next = b.sequence_number() + 1;
-      for (const auto& s : b.steps()) bytes += s.frame().size();
-      ++samples;
+      uint64_t frames = 0;
+      for (const auto& s : b.steps()) frames += s.frame().size();
+      tally.add(b.sequence_number(), frames);
     }
   }
-  std::atomic<uint64_t> samples{0};
-  uint64_t bytes = 0, gaps = 0, duplicates = 0, next = 0, first_ns = 0, last_ns = 0;
+  SequenceTally tally;
 };
 
 class LoanedCounter : public DataReaderListener {
@@ -80,26 +103,20 @@ class LoanedCounter : public DataReaderListener {
         if (!infos[i].valid_data) continue;
         const msg::LoanedBatch& b = data[i];
         const uint64_t seq = b.sequence_number();
+        const uint64_t bytes = b.bytes();
         // with data-sharing the writer may reuse the slot once the reader holds the sample: what
         // was read counts only if the sample was not overwritten meanwhile
         if (!r->is_sample_valid(&data[i], &infos[i])) {
           ++overwritten;
           continue;
         }
-        (void)seq;
-        if (samples == 0) first_ns = now_ns();
-        last_ns = now_ns();
-        if (b.sequence_number() < next) ++duplicates;
-        if (b.sequence_number() > next) gaps += b.sequence_number() - next;
-        next = b.sequence_number() + 1;
-        bytes += b.bytes();
-        ++samples;
+        tally.add(seq, bytes);
       }
       r->return_loan(data, infos);
     }
   }
-  std::atomic<uint64_t> samples{0};
-  uint64_t bytes = 0, gaps = 0, duplicates = 0, next = 0, first_ns = 0, last_ns = 0, overwritten = 0;
+  SequenceTally tally;
+  uint64_t overwritten = 0;
 };
 
 class WeightsLatency : public DataReaderListener {
@@ -159,14 +176,7 @@ int run(const std::string& role, const Args& a) {
   } else if (role == "throughput-sub") {
     Counter counter;
     p.reader(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_reader", &counter);
-    const double t0 = monotonic_seconds();
-    while (counter.samples < static_cast<uint64_t>(samples) && monotonic_seconds() - t0 < timeout) usleep(5000);
-    const double secs = (counter.last_ns - counter.first_ns) / 1e9;
-    std::printf("reader: %lu/%ld samples, %lu lost, %lu duplicates, %.0f samples/s, %.1f MB/s\n",
-                (unsigned long)counter.samples.load(), samples, (unsigned long)counter.gaps,
-                (unsigned long)counter.duplicates, secs > 0 ? (counter.samples - 1) / secs : 0.0,
-                secs > 0 ? counter.bytes / secs / 1e6 : 0.0);
-    return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : cli::kExitError;
+    return counter.tally.report(samples, timeout);
   } else if (role == "loaned-pub") {
     DataWriter* w = p.writer(p.topic("foresight/bench_loaned", new msg::LoanedBatchPubSubType()), "loaned_writer");
     wait_matched(w, timeout);
@@ -191,14 +201,8 @@ int run(const std::string& role, const Args& a) {
   } else if (role == "loaned-sub") {
     LoanedCounter counter;
     p.reader(p.topic("foresight/bench_loaned", new msg::LoanedBatchPubSubType()), "loaned_reader", &counter);
-    const double t0 = monotonic_seconds();
-    while (counter.samples < static_cast<uint64_t>(samples) && monotonic_seconds() - t0 < timeout) usleep(5000);
-    const double secs = (counter.last_ns - counter.first_ns) / 1e9;
-    std::printf("reader: %lu/%ld samples, %lu lost, %lu duplicates, %lu overwritten while held, %.0f samples/s, %.1f MB/s\n",
-                (unsigned long)counter.samples.load(), samples, (unsigned long)counter.gaps,
-                (unsigned long)counter.duplicates, (unsigned long)counter.overwritten,
-                secs > 0 ? (counter.samples - 1) / secs : 0.0, secs > 0 ? counter.bytes / secs / 1e6 : 0.0);
-    return counter.samples == static_cast<uint64_t>(samples) && counter.gaps == 0 && counter.duplicates == 0 ? 0 : cli::kExitError;
+    return counter.tally.report(samples, timeout,
+                                [&] { return ", " + std::to_string(counter.overwritten) + " overwritten while held"; });
   } else if (role == "weights-pub") {
     DataWriter* w = p.writer(p.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer");
     wait_matched(w, timeout);
