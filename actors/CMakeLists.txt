@@ -44,6 +44,12 @@ target_link_libraries(foresight-monitor PRIVATE foresight_prometheus foresight_d
 add_executable(foresight-curve tools/curve.cpp)
 target_link_libraries(foresight-curve PRIVATE foresight_common foresight_plot)
 
+# The experiment's report (deploy/experiment.sh's cell records -> docs/results.md and its PNGs).
+add_executable(foresight-report tools/report.cpp)
+target_link_libraries(foresight-report PRIVATE foresight_common foresight_plot)
+target_compile_definitions(foresight-report PRIVATE
+  FORESIGHT_PAPER_TABLE="${CMAKE_SOURCE_DIR}/deploy/config/experiment/paper-table3.json")
+
 # The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
 # Its parts are a library so that unit tests use the product's code.
 add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor/weights_inbox.cpp

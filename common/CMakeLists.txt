@@ -1,5 +1,5 @@
 add_library(foresight_common src/config.cpp src/log.cpp src/rejections.cpp src/atomic_file.cpp src/checksum.cpp src/chunks.cpp src/frame_codec.cpp
-                             src/npy.cpp)
+                             src/npy.cpp src/stats.cpp)
 target_include_directories(foresight_common PUBLIC include)
 # CLI11 (header-only) for foresight/common/cli.hpp, the command-line conventions of every program.
 target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11 PRIVATE xxhash)

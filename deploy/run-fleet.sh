@@ -3,11 +3,24 @@
 # trains for fleet.duration_s seconds (or until Ctrl-C), stops everything cleanly (the learner
 # writes a final checkpoint), then evaluates the checkpoint beside an untrained network and
 # always-IDLE on the same seeds, and draws the learning curve.
-# Usage: bash deploy/run-fleet.sh [CONFIG.json] [BUILD_DIR]
+# Usage: bash deploy/run-fleet.sh [CONFIG.json] [BUILD_DIR] [--train-only]
+#   --train-only: no evaluation and no learning curve after training (deploy/experiment.sh evaluates
+#   its cells itself and foresight-report draws the curves);
+#   the exit code is then the training's (0 after the learner's final checkpoint).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-CONFIG=${1:-deploy/config/local.json}
-BUILD=${2:-build}
+TRAIN_ONLY=0
+positional=()
+for a in "$@"; do
+  case $a in
+    --train-only) TRAIN_ONLY=1 ;;
+    -h|--help) sed -n 2,10p "$0"; exit 0 ;;
+    -*) echo "run-fleet: unknown option $a" >&2; exit 2 ;;
+    *) positional+=("$a") ;;
+  esac
+done
+CONFIG=${positional[0]:-deploy/config/local.json}
+BUILD=${positional[1]:-build}
 BIN=$BUILD
 [ -f "$CONFIG" ] || { echo "run-fleet: no config '$CONFIG'" >&2; exit 1; }
 [ -x "$BIN/learner/foresight-learner" ] || { echo "run-fleet: no $BIN/learner/foresight-learner (build first)" >&2; exit 1; }
@@ -112,6 +125,10 @@ kill "$monitor" 2>/dev/null || true
 wait "$monitor" 2>/dev/null || true
 bash deploy/clean-shm.sh
 trap - INT TERM
+if [ "$TRAIN_ONLY" = 1 ]; then
+  echo "fleet: training done (--train-only: no evaluation)"
+  exit 0
+fi
 
 echo "fleet: training done; evaluating on the same seeds"
 # the trained agent as it was trained and (when it has a prioritizer) the network alone; the

@@ -102,6 +102,7 @@ int run(const Args& given) {
   nlohmann::json meta;
   bool loaded = false;
   env::MetricsAggregator agg;
+  nlohmann::json per_episode = nlohmann::json::array();  // what foresight-report's intervals are computed from
   RandomStream rng(seed, 5);
   std::string approach = policy == "checkpoint" ? "" : policy == "untrained" ? fc.approach : policy;
   safety::SafetyConfig safety_config = fc.safety;
@@ -193,6 +194,8 @@ int run(const Args& given) {
       env::EpisodeMetrics m = en.metrics();
       counts.finish(&m);
       agg.add(m);
+      per_episode.push_back({{"scenario", m.scenario}, {"seed", m.seed}, {"crashed", m.crashed}, {"av_crash", m.av_crash},
+                             {"hv_only_crash", m.hv_only_crash}, {"dt_av", m.dt_av}, {"masked", m.masked}});
     }
   }
   const std::string what = policy == "checkpoint" ? " (" + std::to_string(meta.value("updates", 0L)) + " updates)" : "";
@@ -207,7 +210,7 @@ int run(const Args& given) {
       r["safety"] = prioritizer != nullptr;
     }
     nlohmann::json out{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"approach", approach},
-                       {"safety", prioritizer != nullptr}, {"rows", rows}};
+                       {"safety", prioritizer != nullptr}, {"rows", rows}, {"episodes", per_episode}};
     if (prioritizer) out["safety_config"] = safety::to_json(safety_config);
     const std::string text = out.dump(2) + "\n";
     write_file_atomic(a.json, text.data(), text.size());

@@ -50,12 +50,18 @@ void draw_panel(cv::Mat& img, const Panel& p, int ox, int oy, int w, int h) {
   double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
   for (const Series& s : p.series) {
     if (s.x.size() != s.y.size()) throw std::runtime_error("plot: series '" + s.label + "' has x and y of unequal length");
+    const bool bars = s.y_lo.size() == s.x.size() && s.y_hi.size() == s.x.size();
     for (size_t i = 0; i < s.x.size(); ++i) {
       if (!std::isfinite(s.y[i]) || !std::isfinite(s.x[i])) continue;
       xmin = std::min(xmin, s.x[i]), xmax = std::max(xmax, s.x[i]);
       ymin = std::min(ymin, s.y[i]), ymax = std::max(ymax, s.y[i]);
+      if (!bars) continue;
+      for (double e : {s.y_lo[i], s.y_hi[i]}) {
+        if (std::isfinite(e)) ymin = std::min(ymin, e), ymax = std::max(ymax, e);
+      }
     }
   }
+  const int categories = static_cast<int>(p.x_categories.size());
   cv::putText(img, p.title, {ox + 8, oy + 18}, kFont, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
   cv::rectangle(img, {px0, py0}, {px1, py1}, {0, 0, 0}, 1);
   if (!std::isfinite(xmin)) return;  // nothing to draw
@@ -69,11 +75,18 @@ void draw_panel(cv::Mat& img, const Panel& p, int ox, int oy, int w, int h) {
     ymin = std::floor(ymin / step + 1e-9) * step, ymax = std::ceil(ymax / step - 1e-9) * step;
   }
   if (p.x_from_zero) xmin = std::min(0.0, xmin), xmax = std::max(0.0, xmax);
+  if (categories > 0) xmin = -0.5, xmax = categories - 0.5;
   if (xmax - xmin < 1e-12) xmin -= 0.5, xmax += 0.5;
   auto X = [&](double x) { return px0 + static_cast<int>(std::lround((x - xmin) / (xmax - xmin) * (px1 - px0))); };
   auto Y = [&](double y) { return py1 - static_cast<int>(std::lround((y - ymin) / (ymax - ymin) * (py1 - py0))); };
 
-  const std::vector<double> yt = ticks(ymin, ymax, 5), xt = ticks(xmin, xmax, std::max(4, (px1 - px0) / 70));
+  const std::vector<double> yt = ticks(ymin, ymax, 5);
+  std::vector<double> xt;
+  if (categories > 0) {
+    for (int k = 0; k < categories; ++k) xt.push_back(k);
+  } else {
+    xt = ticks(xmin, xmax, std::max(4, (px1 - px0) / 70));
+  }
   for (double v : yt) {
     const std::string s = tick_label(v, yt.size() > 1 ? yt[1] - yt[0] : 1);
     cv::line(img, {px0, Y(v)}, {px1, Y(v)}, {225, 225, 225}, 1);
@@ -81,7 +94,7 @@ void draw_panel(cv::Mat& img, const Panel& p, int ox, int oy, int w, int h) {
     cv::putText(img, s, {px0 - 7 - text_width(s, 0.38), Y(v) + 4}, kFont, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
   }
   for (double v : xt) {
-    const std::string s = tick_label(v, xt.size() > 1 ? xt[1] - xt[0] : 1);
+    const std::string s = categories > 0 ? p.x_categories[static_cast<size_t>(v)] : tick_label(v, xt.size() > 1 ? xt[1] - xt[0] : 1);
     cv::line(img, {X(v), py1}, {X(v), py1 + 4}, {0, 0, 0}, 1);
     cv::putText(img, s, {X(v) - text_width(s, 0.38) / 2, py1 + 17}, kFont, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
   }
@@ -96,13 +109,21 @@ void draw_panel(cv::Mat& img, const Panel& p, int ox, int oy, int w, int h) {
     const Series& s = p.series[k];
     const cv::Scalar c = kPalette[(s.colour >= 0 ? s.colour : static_cast<int>(k)) % kPaletteSize];
     cv::Point prev{-1, -1};
+    const bool bars = s.y_lo.size() == s.x.size() && s.y_hi.size() == s.x.size();
+    const bool lines = !(s.points_only && s.x.size() <= 40);
     for (size_t i = 0; i < s.x.size(); ++i) {
       if (!std::isfinite(s.y[i]) || !std::isfinite(s.x[i])) {
         prev = {-1, -1};
         continue;
       }
       const cv::Point q{X(s.x[i]), Y(std::clamp(s.y[i], ymin, ymax))};
-      if (prev.x >= 0) {
+      if (bars && std::isfinite(s.y_lo[i]) && std::isfinite(s.y_hi[i])) {
+        const int lo = Y(std::clamp(s.y_lo[i], ymin, ymax)), hi = Y(std::clamp(s.y_hi[i], ymin, ymax));
+        cv::line(img, {q.x, lo}, {q.x, hi}, c, 1, cv::LINE_AA);
+        cv::line(img, {q.x - 4, lo}, {q.x + 4, lo}, c, 1, cv::LINE_AA);
+        cv::line(img, {q.x - 4, hi}, {q.x + 4, hi}, c, 1, cv::LINE_AA);
+      }
+      if (prev.x >= 0 && lines) {
         if (s.dashed) {
           dashed_line(img, prev, q, c);
         } else {

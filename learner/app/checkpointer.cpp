@@ -37,6 +37,8 @@ bool Checkpointer::resume(RunProgress* p) {
   p->version = m.value("version", int64_t{0});
   p->phase = m.value("phase", uint64_t{0});
   p->transitions = m.value("transitions", uint64_t{0});
+  p->episodes = m.value("episodes", uint64_t{0});
+  p->train_s = m.value("train_s", 0.0);
   saved_updates_ = trainer_.updates();
   saved_transitions_ = p->transitions;
   log::info("learner: resumed from checkpoint version ", p->version, " (", trainer_.updates(), " updates) in ", dir_);
@@ -57,7 +59,8 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
                          {"updates", trainer_.updates()}, {"transitions", p.transitions},
                          {"scenario", scenario_},         {"recent_crash_percent", p.recent_crash_percent},
                          {"recent_dt", p.recent_dt},      {"config_hash", config_hash_},
-                         {"recent_masked_per_episode", p.recent_masked}};
+                         {"recent_masked_per_episode", p.recent_masked},
+                         {"episodes", p.episodes},        {"train_s", p.train_s}};
   if (run_.is_object()) m.update(run_);
   if (hpn_ != nullptr) {
     m["hpn_updates"] = hpn_->updates();

@@ -27,6 +27,8 @@ struct RunProgress {
   int64_t version = 0;
   uint64_t phase = 0;
   uint64_t transitions = 0;
+  uint64_t episodes = 0;  ///< episode summaries received, over every run of this checkpoint directory
+  double train_s = 0;     ///< seconds of training behind the newest checkpoint, over every run (resumes add up)
   double recent_crash_percent = 0, recent_dt = 0, recent_masked = 0;
 };
 

@@ -15,6 +15,7 @@
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
+#include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/learner/schedule.hpp"
@@ -26,14 +27,17 @@ namespace msg = foresight::msg;
 int main(int argc, char** argv) {
   CLI::App app{"Trains the VFN from the transitions of every actor on DDS domain $FORESIGHT_DOMAIN and publishes "
                "weights and the schedule; resumes from the newest valid checkpoint; stops on Ctrl-C/SIGTERM, after "
-               "--duration seconds or --max-updates updates, writing a final checkpoint.", "foresight-learner"};
+               "--duration seconds, --max-updates updates or --max-episodes episodes, writing a final checkpoint.", "foresight-learner"};
   std::string config_path, checkpoint_dir, stats_path, episodes_path;
   double duration = 1e9;
-  long long max_updates = -1;
+  long long max_updates = -1, max_episodes = -1;
   bool check_only = false;
   cli::add_config(app, config_path, true, "fleet config (JSON)");
   cli::add_number(app, "--duration", duration, 0, 1e9, "seconds of training");
   cli::add_integer(app, "--max-updates", max_updates, -1, 1000000000000LL, "stop after this many updates; -1: no limit");
+  cli::add_integer(app, "--max-episodes", max_episodes, -1, 1000000000LL,
+                   "stop once this many episodes were received, counting those of the resumed checkpoint; "
+                   "-1: the config's fleet.max_episodes (0 there: no limit)");
   app.add_option("--checkpoint-dir", checkpoint_dir, "overrides learner.checkpoint_dir")->type_name("DIR");
   app.add_option("--stats", stats_path, "writes what was received per actor and rejected, as JSON at exit")->type_name("OUT.json");
   app.add_option("--episodes-log", episodes_path, "appends one CSV line per episode (the learning curve)")->type_name("OUT.csv");
@@ -42,6 +46,7 @@ int main(int argc, char** argv) {
     fleet::FleetConfig fc = fleet::read_fleet_config(config_path);
     if (check_only) return print_launch_values(fc);
     if (!checkpoint_dir.empty()) fc.learner.checkpoint_dir = checkpoint_dir;
+    if (max_episodes < 0) max_episodes = fc.fleet.max_episodes > 0 ? fc.fleet.max_episodes : -1;
     install_stop_handlers();
     // One writer per checkpoint directory, for the whole run (released by the kernel at any exit).
     std::unique_ptr<DirectoryLock> dir_lock;
@@ -92,19 +97,27 @@ int main(int argc, char** argv) {
     status.publish_schedule(schedule, t.trainer.updates(), progress.version);
     t.log_start(fc);
     const double t0 = monotonic_seconds();
+    // Training time and episodes add up over the runs of one checkpoint directory (a resumed run
+    // goes on from the checkpoint's): the episode log's time axis, the checkpoint's train_s.
+    const double train_s_at_start = progress.train_s;
     std::vector<msg::EpisodeSummary> new_episodes;
     auto take_queued = [&] {
       ingest.drain([&](const msg::AgentStep& s) { t.push(s); }, &new_episodes);
       progress.transitions = t.transitions_at_start + t.received;
       if (new_episodes.empty()) return;  // the window only changes with new episodes
-      for (const auto& e : new_episodes) episodes.add(e, monotonic_seconds() - t0, progress.version, t.trainer.updates());
+      for (const auto& e : new_episodes) episodes.add(e, train_s_at_start + monotonic_seconds() - t0, progress.version, t.trainer.updates());
+      progress.episodes += new_episodes.size();
       progress.recent_crash_percent = episodes.recent().crash_percent();
       progress.recent_dt = episodes.recent().mean_dt();
       progress.recent_masked = episodes.recent().mean_masked();
     };
     t.transitions_at_start = progress.transitions;
     std::string conflict;
-    while (!stop_requested() && monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates)) {
+    auto budget_left = [&] {
+      return monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates) &&
+             (max_episodes < 0 || progress.episodes < static_cast<uint64_t>(max_episodes));
+    };
+    while (!stop_requested() && budget_left()) {
       take_queued();
       if (t.train_once(progress.version)) {
         const learner::ScheduleStep step = schedule.after_update(t.trainer.updates());
@@ -125,9 +138,13 @@ int main(int argc, char** argv) {
         // an older learner heard during the run (a healed partition) stops this one, checkpoint first
         if (conflict = presence.conflict(); !conflict.empty()) break;
       }
+      progress.train_s = train_s_at_start + (now - t0);
       ckpt.maybe_save(now, progress);
     }
     take_queued();  // what is still queued, then the final checkpoint
+    progress.train_s = train_s_at_start + (monotonic_seconds() - t0);
+    if (max_episodes >= 0 && progress.episodes >= static_cast<uint64_t>(max_episodes))
+      log::info("learner: ", progress.episodes, " episodes received (--max-episodes ", max_episodes, "): stopping");
     ckpt.save("final", progress);
     const int code = write_learner_stats(stats_path, ingest.stats(), t, progress);
     if (!conflict.empty()) throw cli::ConflictError(conflict);

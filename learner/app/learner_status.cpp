@@ -82,7 +82,8 @@ bool StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
 }
 
 int print_launch_values(const fleet::FleetConfig& c) {
-  const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s}, {"run_dir", c.run_dir()},
+  const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s},
+                         {"max_episodes", c.fleet.max_episodes}, {"run_dir", c.run_dir()},
                          {"scenario", c.scenario}, {"approach", c.approach},
                          {"safety", c.safety.enabled ? c.safety.look_ahead : std::string("off")},
                          {"prediction", c.prediction.enabled ? c.prediction.horizon_steps : 0},
@@ -95,6 +96,8 @@ int print_launch_values(const fleet::FleetConfig& c) {
 int write_learner_stats(const std::string& path, nlohmann::json stats, const Trainee& t, const RunProgress& p) {
   stats["updates"] = t.trainer.updates();
   stats["version"] = p.version;
+  stats["episodes"] = p.episodes;  // over every run of the checkpoint directory, as train_s
+  stats["train_s"] = p.train_s;
   const learner::ReplayStats rs = t.replay.stats();
   stats["replay_size"] = t.replay.size();
   stats["replay_bytes"] = rs.bytes;

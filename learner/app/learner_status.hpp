@@ -44,7 +44,8 @@ class StatusReporter {
   uint64_t last_received_ = 0;
 };
 
-/// --check-config: {"actors", "duration_s", "run_dir", "scenario", "rebalance"} on stdout; returns 0.
+/// --check-config: {"actors", "duration_s", "max_episodes", "run_dir", "scenario", "approach", "safety",
+/// "prediction", "rebalance"} on stdout; returns 0.
 int print_launch_values(const fleet::FleetConfig& config);
 /// --stats (empty path: nothing written): the ingest counters and the trainer's; returns 0.
 int write_learner_stats(const std::string& path, nlohmann::json stats, const Trainee& t, const RunProgress& p);

@@ -1,5 +1,7 @@
 #include "foresight/env/env.hpp"
 
+#include "foresight/common/stats.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -250,6 +252,7 @@ void MetricsAggregator::add(const EpisodeMetrics& m) {
   row->av_crashed += m.av_crash;
   row->hv_only_crashed += m.hv_only_crash;
   row->dt_sum += m.dt_av;
+  row->dt_sq_sum += m.dt_av * m.dt_av;
   row->dt_all_sum += m.dt_all;
   row->masked += m.masked;
   row->fallbacks += m.fallbacks;
@@ -271,6 +274,13 @@ nlohmann::json MetricsAggregator::to_json() const {
                      {"dt_all", r.dt_all_mean()}, {"masked_per_episode", r.masked_per_episode()},
                      {"fallbacks_per_episode", r.fallbacks_per_episode()}};
     if (r.missions) j["mission_success_percent"] = 100.0 * r.mission_successes / r.missions;
+    const stats::Interval c = stats::wilson(r.crashed, r.episodes);
+    const stats::MeanSd dt = stats::mean_sd(r.episodes, r.dt_sum, r.dt_sq_sum);
+    const stats::Interval dti = stats::mean_interval(dt);
+    j["crashed"] = r.crashed;
+    j["crash_ci95"] = {100.0 * c.lo, 100.0 * c.hi};
+    j["dt_sd"] = dt.sd;
+    j["dt_ci95"] = {dti.lo, dti.hi};
     out.push_back(j);
   }
   return out;

@@ -95,6 +95,7 @@ FleetSection read_fleet(ConfigSection s) {
   FleetSection c;
   c.actors = s.integer("actors", c.actors, 1, 256);
   c.duration_s = s.number("duration_s", c.duration_s, 1, 1e9);
+  c.max_episodes = s.integer("max_episodes", c.max_episodes, 0, 1000000000LL);
   s.finish();
   return c;
 }

@@ -128,13 +128,14 @@ class MultiAgentEnv {
   std::vector<int> kin_count_;
 };
 
-/// C (%), DT and mission success over many episodes, per scenario and behaviour mix.
+/// C (%), DT and mission success over many episodes, per scenario and behaviour mix; the JSON
+/// gives C's and DT's 95 % confidence intervals (foresight/common/stats.hpp).
 class MetricsAggregator {
  public:
   struct Row {
     std::string scenario, behaviour;
     int episodes = 0, crashed = 0, av_crashed = 0, hv_only_crashed = 0, missions = 0, mission_successes = 0;
-    double dt_sum = 0, dt_all_sum = 0, return_sum = 0;
+    double dt_sum = 0, dt_sq_sum = 0, dt_all_sum = 0, return_sum = 0;
     long masked = 0, fallbacks = 0;
     static double percent(int n, int of) { return of ? 100.0 * n / of : 0.0; }
     double crash_percent() const { return percent(crashed, episodes); }

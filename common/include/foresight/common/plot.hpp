@@ -14,6 +14,11 @@ struct Series {
   std::vector<double> x, y;  ///< same length; points with a non-finite x or y are skipped (a gap)
   bool dashed = false;
   int colour = -1;  ///< index into the palette; -1: the series' position in its panel
+  /// Error bars: where both have x's length, a whisker from y_lo[i] to y_hi[i] at each point
+  /// (a non-finite end: none at that point). Their ends count in the y range.
+  std::vector<double> y_lo{}, y_hi{};
+  /// Where true and the series has no more than 40 points: markers only, no line between them.
+  bool points_only = false;
 };
 
 struct Panel {
@@ -22,6 +27,9 @@ struct Panel {
   bool y_from_zero = true;  ///< the y axis includes 0
   bool x_from_zero = false;  ///< the x axis includes 0 (time axes)
   double y_min = NAN, y_max = NAN;  ///< a fixed y range where both are finite (e.g. 0..100 for %)
+  /// Categories: where not empty, the x axis runs from -0.5 to n - 0.5 with these labels at 0 .. n-1
+  /// instead of numeric ticks (x values are category indices; a series may offset them a little).
+  std::vector<std::string> x_categories{};
 };
 
 /// Writes `panels` into one PNG, `columns` panels per row, each panel_width x panel_height px.

@@ -92,6 +92,7 @@ struct PredictionConfig {
 struct FleetSection {
   int actors = 2;            ///< actor processes
   double duration_s = 600;   ///< [s] of training
+  long long max_episodes = 0;  ///< the learner stops once this many episodes were received in all (resumed ones included); 0: no limit
 };
 
 /// "eval": foresight-eval's defaults.

@@ -1,0 +1,752 @@
+// foresight-report: the experiment's report (docs/results.md) from the cell records that
+// deploy/experiment.sh wrote: Table III (C % per approach and scenario, mixed drivers) beside the
+// paper's, DT, 95 % confidence intervals computed from each cell's per-episode results, the
+// approaches' order against the paper's cell by cell, the merge behaviour sweep and the learning
+// curves as PNG (foresight/common/plot.hpp), H1 from deploy/predict-eval.sh's output, H2 from the
+// VFN+P / VFN cells, and a discussion of the differences from the measured figures. Every number
+// in it comes from a file under the experiment directory or the predictor's evaluation.
+#include "foresight/common/atomic_file.hpp"
+#include "foresight/common/cli.hpp"
+#include "foresight/common/config.hpp"
+#include "foresight/common/plot.hpp"
+#include "foresight/common/stats.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace foresight;
+
+namespace {
+
+const std::vector<std::string> kApproaches{"conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"};
+const std::map<std::string, std::string> kApproachNames{{"conv2d-dqn", "Conv2D+DQN"}, {"conv3d-a2c", "Conv3D+A2C"},
+                                                        {"conv3d-dqn", "Conv3D+DQN"}, {"safe-dqn", "Safe DQN"},
+                                                        {"vfn", "VFN"},               {"vfn-p", "VFN+P"}};
+const std::vector<std::string> kPaperScenarios{"exit", "merge", "roundabout", "intersection", "highway"};
+const std::vector<std::string> kSweep{"conservative", "aggressive", "mixed"};
+
+std::string name_of(const std::string& approach) {
+  const auto it = kApproachNames.find(approach);
+  return it == kApproachNames.end() ? approach : it->second;
+}
+
+std::string fmt(const char* f, double a) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, a);
+  return b;
+}
+std::string fmt(const char* f, double a, double b2) {
+  char b[96];
+  std::snprintf(b, sizeof b, f, a, b2);
+  return b;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+json read_json(const std::string& path) { return parse_json_bounded(read_text(path), path); }
+
+struct Cell {
+  std::string id, approach, scenario, behaviour, dir;
+  json record;
+  long n = 0, crashed = 0, av_crash = 0, hv_only = 0;
+  stats::Interval c_ci;  ///< share, [0, 1]
+  stats::MeanSd dt;
+  stats::Interval dt_ci;
+  double c() const { return n ? 100.0 * crashed / n : 0.0; }
+};
+
+/// Reads a cell from its directory: record.json and the per-episode results it names. A missing
+/// or malformed file, or a record that does not match its episodes, is an error naming the file.
+Cell read_cell(const std::string& dir) {
+  Cell c;
+  c.dir = dir;
+  const std::string rpath = dir + "/record.json";
+  c.record = read_json(rpath);
+  try {
+    c.id = c.record.at("cell").get<std::string>();
+    c.approach = c.record.at("approach").get<std::string>();
+    c.scenario = c.record.at("scenario").get<std::string>();
+    c.behaviour = c.record.at("behaviour").get<std::string>();
+    c.record.at("train").at("updates");
+    c.record.at("eval").at("n");
+  } catch (const json::exception& e) {
+    throw std::runtime_error(rpath + ": not a cell record (" + e.what() + ")");
+  }
+  const std::string epath = dir + "/" + c.record.value("episodes_file", std::string("eval.json"));
+  const json ev = read_json(epath);
+  std::vector<double> dts;
+  try {
+    for (const json& e : ev.at("episodes")) {
+      ++c.n;
+      c.crashed += e.at("crashed").get<bool>();
+      c.av_crash += e.at("av_crash").get<bool>();
+      c.hv_only += e.at("hv_only_crash").get<bool>();
+      dts.push_back(e.at("dt_av").get<double>());
+    }
+  } catch (const json::exception& e) {
+    throw std::runtime_error(epath + ": malformed per-episode results (" + e.what() + ")");
+  }
+  if (c.n != c.record["eval"]["n"].get<long>())
+    throw std::runtime_error(epath + ": " + std::to_string(c.n) + " episodes, its record says " +
+                             std::to_string(c.record["eval"]["n"].get<long>()));
+  c.c_ci = stats::wilson(c.crashed, c.n);
+  c.dt = stats::mean_sd(dts);
+  c.dt_ci = stats::mean_interval(c.dt);
+  return c;
+}
+
+struct Experiment {
+  std::string dir;
+  json plan;
+  std::vector<Cell> cells;
+  std::vector<std::string> missing;  ///< planned cells without a record
+  const Cell* find(const std::string& a, const std::string& s, const std::string& b) const {
+    for (const Cell& c : cells) {
+      if (c.approach == a && c.scenario == s && c.behaviour == b) return &c;
+    }
+    return nullptr;
+  }
+};
+
+Experiment read_experiment(const std::string& dir) {
+  Experiment x;
+  x.dir = dir;
+  const std::string plan_path = dir + "/experiment.json";
+  if (!fs::exists(plan_path)) throw std::runtime_error(plan_path + " does not exist: not an experiment directory (deploy/experiment.sh --out)");
+  x.plan = read_json(plan_path);
+  std::vector<std::string> planned;
+  try {
+    planned = x.plan.at("cells").get<std::vector<std::string>>();
+  } catch (const json::exception& e) {
+    throw std::runtime_error(plan_path + ": no list of cells (" + e.what() + ")");
+  }
+  for (const std::string& id : planned) {
+    const std::string d = dir + "/cells/" + id;
+    if (!fs::exists(d + "/record.json")) {
+      x.missing.push_back(id);
+      continue;
+    }
+    x.cells.push_back(read_cell(d));
+  }
+  return x;
+}
+
+std::string c_cell(const Cell* c) {
+  if (!c) return "–";
+  return fmt("%.1f", c->c()) + fmt(" (%.1f–%.1f)", 100 * c->c_ci.lo, 100 * c->c_ci.hi);
+}
+std::string dt_cell(const Cell* c) {
+  if (!c) return "–";
+  return fmt("%.0f", c->dt.mean) + fmt(" (%.0f–%.0f)", c->dt_ci.lo, c->dt_ci.hi);
+}
+
+/// Ranks 1..n by value, lowest first; ties share the mean rank.
+std::vector<double> ranks(const std::vector<double>& v) {
+  std::vector<double> r(v.size());
+  for (size_t i = 0; i < v.size(); ++i) {
+    double less = 0, equal = 0;
+    for (size_t j = 0; j < v.size(); ++j) {
+      if (v[j] < v[i]) ++less;
+      if (v[j] == v[i]) ++equal;
+    }
+    r[i] = less + (equal + 1) / 2.0;
+  }
+  return r;
+}
+
+/// Kendall's tau-b of two orderings (pairs tied in either are left out of the concordance count).
+double kendall_tau(const std::vector<double>& a, const std::vector<double>& b) {
+  double conc = 0, disc = 0, ta = 0, tb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    for (size_t j = i + 1; j < a.size(); ++j) {
+      const double da = a[i] - a[j], db = b[i] - b[j];
+      if (da == 0 && db == 0) continue;
+      if (da == 0) {
+        ++ta;
+      } else if (db == 0) {
+        ++tb;
+      } else if ((da > 0) == (db > 0)) {
+        ++conc;
+      } else {
+        ++disc;
+      }
+    }
+  }
+  const double d = std::sqrt((conc + disc + ta) * (conc + disc + tb));
+  return d > 0 ? (conc - disc) / d : NAN;
+}
+
+// ---- sections ----------------------------------------------------------------------------------
+
+struct Report {
+  const Experiment& x;
+  json paper;
+  std::string img_dir, img_rel, predict_dir;
+  std::ostringstream md;
+  std::vector<std::string> approaches, scenarios;  ///< present in the experiment, in the paper's order
+};
+
+double paper_c(const Report& r, const std::string& a, const std::string& s) {
+  if (!r.paper.contains("approaches") || !r.paper["approaches"].contains(a)) return NAN;
+  const auto& ss = r.paper["scenarios"];
+  for (size_t i = 0; i < ss.size(); ++i) {
+    if (ss[i] == s) return r.paper["approaches"][a][i].get<double>();
+  }
+  return NAN;
+}
+
+void header(Report& r) {
+  const Experiment& x = r.x;
+  std::set<std::string> versions;
+  double wall = 0;
+  double first = INFINITY, last = 0;
+  for (const Cell& c : x.cells) {
+    versions.insert(c.record.value("code_version", std::string("?")));
+    wall += c.record.value("wall_s", 0.0);
+    const double f = c.record.value("finished_unix", 0.0);
+    first = std::min(first, f), last = std::max(last, f);
+  }
+  std::string command;
+  try {
+    command = read_text(x.dir + "/command.txt");
+    while (!command.empty() && (command.back() == '\n' || command.back() == ' ')) command.pop_back();
+  } catch (const std::runtime_error&) {
+    command = "bash deploy/experiment.sh --out " + x.dir;
+  }
+  const json& b = x.plan.value("budget_contents", json::object());
+  auto& md = r.md;
+  md << "# Results: the paper's comparison on our simulator\n\n"
+     << "Generated by `foresight-report` from the cell records in `" << x.dir << "/cells/*/record.json` (and each cell's\n"
+     << "`eval.json`, the per-episode results the intervals are computed from). Reproduce:\n\n"
+     << "    " << command << "\n"
+     << "    build/actors/foresight-report " << x.dir << " --out docs/results.md\n\n"
+     << "- **Budget** `" << x.plan.value("budget", std::string("?")) << "`: " << b.value("description", std::string()) << "\n"
+     << "- **Cells**: " << x.cells.size() << " recorded";
+  if (!x.missing.empty()) {
+    md << ", **" << x.missing.size() << " not finished** (";
+    for (size_t i = 0; i < x.missing.size(); ++i) md << (i ? ", " : "") << "`" << x.missing[i] << "`";
+    md << ")";
+  }
+  md << "; code version" << (versions.size() > 1 ? "s " : " ");
+  bool comma = false;
+  for (const auto& v : versions) md << (comma ? ", " : "") << "`" << v << "`", comma = true;
+  md << ".\n";
+  const long eps = b.contains("eval") ? b["eval"].value("episodes", 0L) : 0L;
+  md << "- **Evaluation**: " << eps << " greedy episodes per cell on the held-out seeds "
+     << (b.contains("eval") ? b["eval"].value("seed", 0L) : 0L) << "–" << (b.contains("eval") ? b["eval"].value("seed", 0L) + eps - 1 : 0)
+     << " (the same for every cell; training episodes use the actors' own seeds), each approach with the safety\n"
+     << "  prioritizer it trained with. C: share of episodes with any crash, with its 95 % Wilson interval; DT: the\n"
+     << "  AVs' mean distance travelled [m] with mean ± 1.96 s/√n.\n";
+  if (!x.cells.empty()) {
+    std::vector<double> walls;
+    for (const Cell& c : x.cells) walls.push_back(c.record.value("wall_s", 0.0));
+    std::sort(walls.begin(), walls.end());
+    md << "- **Time**: " << fmt("%.1f", wall / 3600) << " h of cell wall time in all, median " << fmt("%.0f", walls[walls.size() / 2])
+       << " s per cell (" << fmt("%.0f", walls.front()) << "–" << fmt("%.0f", walls.back()) << " s), training and evaluation; per approach below.\n";
+  }
+  md << "\n";
+}
+
+void table_iii(Report& r) {
+  auto& md = r.md;
+  md << "## Table III: C (%) under mixed human drivers\n\n"
+     << "Ours: C (%) with its 95 % interval. The paper's figure below each of ours, in *italics*.\n\n| approach |";
+  for (const auto& s : r.scenarios) md << " " << s << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < r.scenarios.size(); ++i) md << "---|";
+  md << "\n";
+  for (const auto& a : r.approaches) {
+    md << "| " << name_of(a) << " |";
+    for (const auto& s : r.scenarios) md << " " << c_cell(r.x.find(a, s, "mixed")) << " |";
+    md << "\n| *paper* |";
+    for (const auto& s : r.scenarios) {
+      const double p = paper_c(r, a, s);
+      md << " " << (std::isfinite(p) ? "*" + fmt("%.2f", p) + "*" : std::string("–")) << " |";
+    }
+    md << "\n";
+  }
+  md << "\n### DT (m) under mixed human drivers\n\nThe paper gives DT only in its merge figure (no table).\n\n| approach |";
+  for (const auto& s : r.scenarios) md << " " << s << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < r.scenarios.size(); ++i) md << "---|";
+  md << "\n";
+  for (const auto& a : r.approaches) {
+    md << "| " << name_of(a) << " |";
+    for (const auto& s : r.scenarios) md << " " << dt_cell(r.x.find(a, s, "mixed")) << " |";
+    md << "\n";
+  }
+  md << "\n### Training behind each cell\n\nPer approach, over its mixed-driver cells: training episodes, updates "
+        "and wall time per cell (training and evaluation), medians and ranges.\n\n"
+        "| approach | cells | episodes | updates | runs (killed) | wall per cell (s) |\n|---|---|---|---|---|---|\n";
+  for (const auto& a : r.approaches) {
+    std::vector<double> eps, upd, wall;
+    long runs = 0, killed = 0;
+    for (const Cell& c : r.x.cells) {
+      if (c.approach != a) continue;
+      const json& t = c.record["train"];
+      eps.push_back(t.value("episodes", 0.0));
+      upd.push_back(t.value("updates", 0.0));
+      wall.push_back(c.record.value("wall_s", 0.0));
+      runs += t.value("runs", 0L);
+      killed += t.value("killed_runs", 0L);
+    }
+    if (eps.empty()) continue;
+    auto med = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return fmt("%.0f", v[v.size() / 2]) + fmt(" (%.0f–%.0f)", v.front(), v.back());
+    };
+    md << "| " << name_of(a) << " | " << eps.size() << " | " << med(eps) << " | " << med(upd) << " | " << runs << " ("
+       << killed << ") | " << med(wall) << " |\n";
+  }
+  md << "\n";
+}
+
+void order(Report& r) {
+  auto& md = r.md;
+  md << "## The approaches' order against the paper's, cell by cell\n\n"
+     << "Rank 1 = the lowest C in that scenario (ties share a mean rank); ours / the paper's. A **bold** rank differs\n"
+     << "from the paper's. In brackets: how many other approaches' C intervals overlap this cell's in our results\n"
+     << "(overlapping intervals: the order between them is not resolved by " << (r.x.cells.empty() ? 0 : r.x.cells[0].n)
+     << " episodes).\n\n| approach |";
+  for (const auto& s : r.scenarios) md << " " << s << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < r.scenarios.size(); ++i) md << "---|";
+  md << "\n";
+  std::map<std::string, std::vector<double>> ours_rank, paper_rank;
+  std::map<std::string, std::vector<int>> overlaps;
+  std::vector<std::string> taus;
+  int same = 0, total = 0;
+  for (const auto& s : r.scenarios) {
+    std::vector<double> ov, pv;
+    std::vector<const Cell*> cs;
+    for (const auto& a : r.approaches) {
+      const Cell* c = r.x.find(a, s, "mixed");
+      cs.push_back(c);
+      ov.push_back(c ? c->c() : NAN);
+      pv.push_back(paper_c(r, a, s));
+    }
+    bool complete = true;
+    for (size_t i = 0; i < ov.size(); ++i) complete = complete && std::isfinite(ov[i]) && std::isfinite(pv[i]);
+    if (!complete) continue;
+    ours_rank[s] = ranks(ov), paper_rank[s] = ranks(pv);
+    for (size_t i = 0; i < cs.size(); ++i) {
+      int k = 0;
+      for (size_t j = 0; j < cs.size(); ++j) {
+        if (i != j && cs[i]->c_ci.lo <= cs[j]->c_ci.hi && cs[j]->c_ci.lo <= cs[i]->c_ci.hi) ++k;
+      }
+      overlaps[s].push_back(k);
+      ++total;
+      same += ours_rank[s][i] == paper_rank[s][i];
+    }
+    taus.push_back(s + " " + fmt("%+.2f", kendall_tau(ov, pv)));
+  }
+  for (size_t i = 0; i < r.approaches.size(); ++i) {
+    md << "| " << name_of(r.approaches[i]) << " |";
+    for (const auto& s : r.scenarios) {
+      if (!ours_rank.count(s)) {
+        md << " – |";
+        continue;
+      }
+      const double o = ours_rank[s][i], p = paper_rank[s][i];
+      const std::string os = fmt(o == std::floor(o) ? "%.0f" : "%.1f", o);
+      md << " " << (o != p ? "**" + os + "**" : os) << " / " << fmt("%.0f", p) << " (" << overlaps[s][i] << ") |";
+    }
+    md << "\n";
+  }
+  md << "\nSame rank as the paper in " << same << " of " << total << " cells. Kendall's τ between our order and the paper's per "
+     << "scenario (1: the same order, 0: unrelated, −1: reversed): ";
+  for (size_t i = 0; i < taus.size(); ++i) md << (i ? ", " : "") << taus[i];
+  md << ".\n\n";
+}
+
+void sweep_figure(Report& r) {
+  auto& md = r.md;
+  const std::string scenario = "merge";
+  std::vector<plot::Series> cs, dts;
+  int k = 0;
+  bool any = false;
+  const int n = static_cast<int>(r.approaches.size());
+  md << "## Merge under conservative, aggressive and mixed drivers (the paper's comparison figure)\n\n| approach |";
+  for (const auto& b : kSweep) md << " C (%) " << b << " |";
+  for (const auto& b : kSweep) md << " DT (m) " << b << " |";
+  md << "\n|---|---|---|---|---|---|---|\n";
+  for (const auto& a : r.approaches) {
+    plot::Series c{name_of(a), {}, {}, false, k}, d{"", {}, {}, false, k};
+    c.points_only = d.points_only = true;
+    md << "| " << name_of(a) << " |";
+    std::string dt_cols;
+    for (size_t i = 0; i < kSweep.size(); ++i) {
+      const Cell* cell = r.x.find(a, scenario, kSweep[i]);
+      md << " " << c_cell(cell) << " |";
+      dt_cols += " " + dt_cell(cell) + " |";
+      if (!cell) continue;
+      any = true;
+      const double x = static_cast<double>(i) + 0.5 * (k - (n - 1) / 2.0) / std::max(1, n);  // side by side
+      c.x.push_back(x), c.y.push_back(cell->c()), c.y_lo.push_back(100 * cell->c_ci.lo), c.y_hi.push_back(100 * cell->c_ci.hi);
+      d.x.push_back(x), d.y.push_back(cell->dt.mean), d.y_lo.push_back(cell->dt_ci.lo), d.y_hi.push_back(cell->dt_ci.hi);
+    }
+    md << dt_cols << "\n";
+    cs.push_back(c), dts.push_back(d);
+    ++k;
+  }
+  if (!any) {
+    md << "\nNo merge cells recorded.\n\n";
+    return;
+  }
+  plot::Panel top{"merge: C (%) with 95 % intervals", "human drivers", "C [%]", cs, true};
+  plot::Panel bottom{"merge: DT (m) with 95 % intervals", "human drivers", "DT [m]", dts, false};
+  top.x_categories = bottom.x_categories = kSweep;
+  const std::string png = r.img_dir + "/results_merge_behaviours.png";
+  plot::write_png(png, {top, bottom}, 1, 820, 360);
+  md << "\n![C and DT on merge by behaviour](" << r.img_rel << "/results_merge_behaviours.png)\n\n";
+}
+
+void learning_curves(Report& r) {
+  std::vector<plot::Panel> panels;
+  for (const auto& s : r.scenarios) {
+    plot::Panel p{s + ": C (%) per block of training episodes", "training time [s]", "C [%]", {}, true};
+    p.y_min = 0, p.y_max = 100;
+    p.x_from_zero = true;
+    int k = 0;
+    for (const auto& a : r.approaches) {
+      const Cell* c = r.x.find(a, s, "mixed");
+      ++k;
+      if (!c) continue;
+      std::ifstream in(c->dir + "/episodes.csv");
+      if (!in) continue;
+      std::string line;
+      std::getline(in, line);
+      std::vector<std::pair<double, double>> rows;  // time, crashed
+      while (std::getline(in, line)) {
+        std::stringstream ss(line);
+        std::string cell;
+        std::vector<double> v;
+        while (std::getline(ss, cell, ',')) v.push_back(std::atof(cell.c_str()));
+        if (v.size() >= 6) rows.push_back({v[0], v[5]});
+      }
+      if (rows.size() < 4) continue;
+      std::sort(rows.begin(), rows.end());
+      plot::Series series{name_of(a), {}, {}, false, k - 1};
+      const size_t block = std::max<size_t>(1, rows.size() / 12);
+      for (size_t i = 0; i + block <= rows.size(); i += block) {
+        double crash = 0;
+        for (size_t j = i; j < i + block; ++j) crash += rows[j].second;
+        series.x.push_back(rows[i + block - 1].first), series.y.push_back(100.0 * crash / block);
+      }
+      p.series.push_back(series);
+    }
+    panels.push_back(p);
+  }
+  if (panels.empty()) return;
+  plot::write_png(r.img_dir + "/results_learning_curves.png", panels, 3, 560, 380);
+  r.md << "## Learning curves (mixed drivers)\n\nC (%) of the training episodes (ε-greedy, with the approach's "
+          "prioritizer), in about 12 blocks per cell, against the learner's training time (`episodes.csv` of each cell; "
+          "`foresight-curve` draws one cell).\n\n![learning curves](" << r.img_rel << "/results_learning_curves.png)\n\n";
+}
+
+std::vector<std::vector<std::string>> read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> row;
+    std::string cell;
+    bool quoted = false;
+    for (size_t i = 0; i < line.size(); ++i) {
+      const char ch = line[i];
+      if (quoted) {
+        if (ch == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+          cell += '"', ++i;
+        } else if (ch == '"') {
+          quoted = false;
+        } else {
+          cell += ch;
+        }
+      } else if (ch == '"') {
+        quoted = true;
+      } else if (ch == ',') {
+        row.push_back(cell), cell.clear();
+      } else {
+        cell += ch;
+      }
+    }
+    row.push_back(cell);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+void h1(Report& r) {
+  auto& md = r.md;
+  md << "## H1: kinematic prediction (PE) and the history's effect on the VelocityMap prediction (PRE)\n\n";
+  const std::string pe = r.predict_dir + "/pe.csv", pre = r.predict_dir + "/highway_pre/pre.csv";
+  if (!fs::exists(pe)) {
+    md << "Not evaluated: `" << pe << "` does not exist. Run `bash deploy/predict-eval.sh` (its output is what this "
+       << "section reads) and the report again.\n\n";
+    return;
+  }
+  const auto rows = read_csv(pe);
+  if (rows.empty()) throw std::runtime_error(pe + " is empty");
+  const auto& head = rows[0];
+  int last = -1, first = -1;
+  for (size_t i = 0; i < head.size(); ++i) {
+    if (head[i].rfind("pe_", 0) == 0) {
+      if (first < 0) first = static_cast<int>(i);
+      last = static_cast<int>(i);
+    }
+  }
+  if (last < 0 || head.size() < 3 || head[0] != "scenario" || head[1] != "method")
+    throw std::runtime_error(pe + ": not foresight-predict eval's pe.csv (no scenario,method,...,pe_Ns columns)");
+  std::map<std::string, std::vector<std::pair<double, std::string>>> at_last, at_first;
+  std::vector<std::string> order_s;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].size() <= static_cast<size_t>(last)) continue;
+    const std::string& s = rows[i][0];
+    if (!at_last.count(s)) order_s.push_back(s);
+    at_last[s].push_back({std::atof(rows[i][last].c_str()), rows[i][1]});
+    at_first[s].push_back({std::atof(rows[i][first].c_str()), rows[i][1]});
+  }
+  md << "From `" << pe << "` (`deploy/predict-eval.sh`; human drivers of each scenario's test split). PE [m] at "
+     << head[first].substr(3) << " and " << head[last].substr(3) << ", the best method first:\n\n"
+     << "| scenario | best at " << head[last].substr(3) << " | GP-indirect at " << head[last].substr(3) << " (rank) | best at "
+     << head[first].substr(3) << " | GP-indirect at " << head[first].substr(3) << " (rank) |\n|---|---|---|---|---|\n";
+  int gp_best = 0;
+  for (const auto& s : order_s) {
+    auto describe = [](std::vector<std::pair<double, std::string>> v, std::string* best) {
+      std::sort(v.begin(), v.end());
+      *best = v[0].second + " " + fmt("%.2f", v[0].first);
+      for (size_t i = 0; i < v.size(); ++i) {
+        if (v[i].second == "gp-indirect") return fmt("%.2f", v[i].first) + " (" + std::to_string(i + 1) + " of " + std::to_string(v.size()) + ")";
+      }
+      return std::string("–");
+    };
+    std::string bl, bf;
+    const std::string gl = describe(at_last[s], &bl), gf = describe(at_first[s], &bf);
+    if (bl.rfind("gp-indirect ", 0) == 0) ++gp_best;
+    md << "| " << s << " | " << bl << " | " << gl << " | " << bf << " | " << gf << " |\n";
+  }
+  md << "\n**GP-indirect has the lowest PE at " << head[last].substr(3) << " in " << gp_best << " of " << order_s.size()
+     << " scenarios** (the paper: in every one).";
+  md << (gp_best == static_cast<int>(order_s.size()) ? " H1's first part holds here.\n\n" : " H1's first part does not hold on our simulator; docs/predictor.md analyses why (heading and speed extrapolation over 4 s).\n\n");
+  if (!fs::exists(pre)) {
+    md << "PRE: `" << pre << "` does not exist (predict-eval's HPN step did not run).\n\n";
+    return;
+  }
+  const auto prows = read_csv(pre);
+  std::vector<double> with, without;
+  std::string with_name, without_name;
+  for (size_t i = 1; i < prows.size(); ++i) {
+    const auto& row = prows[i];
+    if (row.size() < 4) continue;
+    std::vector<double> steps;
+    for (size_t j = 3; j < prows[0].size() && j < row.size(); ++j) {
+      if (prows[0][j].find("_channel") == std::string::npos && prows[0][j].rfind("vm_mse_step", 0) == 0)
+        steps.push_back(std::atof(row[j].c_str()));
+    }
+    if (row[1].rfind("HPN W 1,", 0) == 0) {
+      without = steps, without_name = row[1];
+    } else if (row[1].rfind("HPN W ", 0) == 0 && with.empty()) {
+      with = steps, with_name = row[1];
+    }
+  }
+  if (with.empty() || without.empty() || with.size() != without.size()) {
+    md << "PRE: `" << pre << "` has no pair of HPNs with and without history (W 1).\n\n";
+    return;
+  }
+  md << "PRE (VM mean squared error per pixel along the chain, highway test split; `" << pre << "`):\n\n| model |";
+  for (size_t i = 0; i < with.size(); ++i) md << " step " << i + 1 << " |";
+  md << "\n|---|";
+  for (size_t i = 0; i < with.size(); ++i) md << "---|";
+  md << "\n| " << with_name << " |";
+  for (double v : with) md << " " << fmt("%.5f", v) << " |";
+  md << "\n| " << without_name << " |";
+  for (double v : without) md << " " << fmt("%.5f", v) << " |";
+  md << "\n| history's change |";
+  double sum = 0;
+  for (size_t i = 0; i < with.size(); ++i) {
+    const double ch = 100.0 * (with[i] / without[i] - 1);
+    sum += ch;
+    md << " " << fmt("%+.1f %%", ch) << " |";
+  }
+  const double mean = sum / static_cast<double>(with.size());
+  md << "\n\n**The history changes PRE by " << fmt("%+.1f %%", mean) << " on average over the chain's steps** (the paper: about −20 %). "
+     << (mean <= -15 ? "H1's second part holds here." : mean < 0 ? "The direction holds, the size is smaller than the paper's." : "H1's second part does not hold here.")
+     << "\n\n";
+}
+
+struct Diff {
+  double d, lo, hi;
+};
+/// VFN+P minus VFN: C in percentage points (Wald interval of a difference of shares), DT in m.
+Diff c_diff(const Cell& p, const Cell& v) {
+  const double a = p.c() / 100, b = v.c() / 100;
+  const double se = std::sqrt(a * (1 - a) / p.n + b * (1 - b) / v.n);
+  return {100 * (a - b), 100 * (a - b - stats::kZ95 * se), 100 * (a - b + stats::kZ95 * se)};
+}
+Diff dt_diff(const Cell& p, const Cell& v) {
+  const double se = std::sqrt(p.dt.sd * p.dt.sd / p.n + v.dt.sd * v.dt.sd / v.n);
+  const double d = p.dt.mean - v.dt.mean;
+  return {d, d - stats::kZ95 * se, d + stats::kZ95 * se};
+}
+
+void h2(Report& r) {
+  auto& md = r.md;
+  md << "## H2: does prediction (VFN+P) lower C and raise DT against the VFN?\n\n"
+     << "VFN+P minus VFN per cell, with 95 % intervals of the difference (C: Wald, in percentage points; DT: normal).\n"
+     << "An interval that excludes 0 is marked ✔ (in H2's direction) or ✘ (against it).\n\n"
+     << "| scenario | drivers | C VFN+P | C VFN | ΔC (pp) | ΔDT (m) |\n|---|---|---|---|---|---|\n";
+  int better_c = 0, worse_c = 0, cells = 0, better_dt = 0, worse_dt = 0;
+  std::vector<std::pair<std::string, std::string>> list;
+  for (const auto& s : r.scenarios) list.push_back({s, "mixed"});
+  for (const auto& b : kSweep) {
+    if (b != "mixed") list.push_back({"merge", b});
+  }
+  for (const auto& [s, b] : list) {
+    const Cell* p = r.x.find("vfn-p", s, b);
+    const Cell* v = r.x.find("vfn", s, b);
+    if (!p || !v) continue;
+    ++cells;
+    const Diff dc = c_diff(*p, *v), dd = dt_diff(*p, *v);
+    const std::string mc = dc.hi < 0 ? " ✔" : dc.lo > 0 ? " ✘" : "";
+    const std::string mdt = dd.lo > 0 ? " ✔" : dd.hi < 0 ? " ✘" : "";
+    better_c += dc.hi < 0, worse_c += dc.lo > 0, better_dt += dd.lo > 0, worse_dt += dd.hi < 0;
+    md << "| " << s << " | " << b << " | " << c_cell(p) << " | " << c_cell(v) << " | " << fmt("%+.1f", dc.d)
+       << fmt(" (%+.1f, ", dc.lo) << fmt("%+.1f)", dc.hi) << mc << " | " << fmt("%+.0f", dd.d) << fmt(" (%+.0f, ", dd.lo)
+       << fmt("%+.0f)", dd.hi) << mdt << " |\n";
+  }
+  if (cells == 0) {
+    md << "\nNo cell has both VFN+P and VFN.\n\n";
+    return;
+  }
+  md << "\nOf " << cells << " cells, VFN+P has a lower C than the VFN beyond the interval in " << better_c << ", a higher one in "
+     << worse_c << ", neither in " << cells - better_c - worse_c << "; DT: higher in " << better_dt << ", lower in " << worse_dt
+     << ". " << (better_c > worse_c && better_c * 2 >= cells ? "H2 holds in most cells at this budget." : "H2 is not shown at this budget.")
+     << "\n\n";
+}
+
+void discussion(Report& r, const std::string& notes_path) {
+  auto& md = r.md;
+  md << "## Where our results differ from the paper's, and why\n\n";
+  // HV-only crashes: C counts every crash, also those without an AV
+  md << "**Crashes without an AV count in C.** The share of evaluation episodes whose only crashes are between human "
+        "drivers (or a human driver and an obstacle), median over the approaches' mixed cells:";
+  for (const auto& s : r.scenarios) {
+    std::vector<double> v;
+    for (const auto& a : r.approaches) {
+      if (const Cell* c = r.x.find(a, s, "mixed")) v.push_back(100.0 * c->hv_only / std::max(1L, c->n));
+    }
+    if (v.empty()) continue;
+    std::sort(v.begin(), v.end());
+    md << " " << s << " " << fmt("%.1f %%", v[v.size() / 2]) << ";";
+  }
+  md << " these are part of every approach's C and no policy of the AVs removes them directly (docs/scenarios.md).\n\n";
+  // budget
+  std::vector<double> eps;
+  for (const Cell& c : r.x.cells) eps.push_back(c.record["train"].value("episodes", 0.0));
+  if (!eps.empty()) {
+    std::sort(eps.begin(), eps.end());
+    md << "**Budget.** A cell trained on a median of " << fmt("%.0f", eps[eps.size() / 2]) << " episodes ("
+       << fmt("%.0f", eps.front()) << "–" << fmt("%.0f", eps.back()) << "); the paper trains 15,000 per cell, "
+       << fmt("%.0f", 15000.0 / std::max(1.0, eps[eps.size() / 2])) << "× more. At this budget the networks are "
+       << "far from converged, and the approaches that carry a safety prioritizer (Safe DQN, VFN, VFN+P) are ahead "
+       << "mostly because of it.\n\n";
+  }
+  if (!r.x.cells.empty()) {
+    const json& obs = r.x.cells[0].record.value("observation", json::object());
+    md << "**Observations.** The cells use the observation preset `" << obs.value("preset", std::string("default"))
+       << "` of the base config (docs/observations.md: a CPU-scale VelocityMap, smaller than the paper's), and the "
+       << "scenarios' traffic as configured in docs/scenarios.md (vehicle counts and spawn density of highway-env's "
+       << "defaults unless set).\n\n";
+  }
+  if (!notes_path.empty()) {
+    md << read_text(notes_path);
+    if (md.str().back() != '\n') md << "\n";
+  }
+}
+
+int run(const std::string& dir, const std::string& out, std::string img_dir, const std::string& paper_path,
+        const std::string& predict_dir, const std::string& notes) {
+  const Experiment x = read_experiment(dir);
+  if (x.cells.empty()) throw std::runtime_error(dir + ": no cell has finished (no cells/*/record.json)");
+  Report r{x, read_json(paper_path), "", "", predict_dir, {}, {}, {}};
+  const fs::path out_dir = fs::path(out).parent_path().empty() ? fs::path(".") : fs::path(out).parent_path();
+  if (img_dir.empty()) img_dir = (out_dir / "img").string();
+  fs::create_directories(img_dir);
+  r.img_dir = img_dir;
+  r.img_rel = fs::relative(fs::absolute(img_dir), fs::absolute(out_dir)).string();
+  for (const auto& a : kApproaches) {
+    for (const Cell& c : x.cells) {
+      if (c.approach == a) {
+        r.approaches.push_back(a);
+        break;
+      }
+    }
+  }
+  for (const auto& s : kPaperScenarios) {
+    for (const Cell& c : x.cells) {
+      if (c.scenario == s) {
+        r.scenarios.push_back(s);
+        break;
+      }
+    }
+  }
+  header(r);
+  table_iii(r);
+  order(r);
+  sweep_figure(r);
+  learning_curves(r);
+  h1(r);
+  h2(r);
+  discussion(r, notes);
+  r.md << "## Every cell\n\n| cell | hash | code | episodes | updates | train (s) | wall (s) | n | C (%) | AV C (%) | HV-only (%) | DT (m) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Cell& c : x.cells) {
+    const json& t = c.record["train"];
+    r.md << "| `" << c.id << "` | `" << c.record.value("cell_hash", std::string()) << "` | `" << c.record.value("code_version", std::string())
+         << "` | " << t.value("episodes", 0L) << " | " << t.value("updates", 0L) << " | " << fmt("%.0f", t.value("train_s", 0.0)) << " | "
+         << fmt("%.0f", c.record.value("wall_s", 0.0)) << " | " << c.n << " | " << fmt("%.1f", c.c()) << " | "
+         << fmt("%.1f", 100.0 * c.av_crash / std::max(1L, c.n)) << " | " << fmt("%.1f", 100.0 * c.hv_only / std::max(1L, c.n))
+         << " | " << fmt("%.1f", c.dt.mean) << " |\n";
+  }
+  write_text_atomic(out, r.md.str());
+  std::printf("report: %s (%zu cells%s), figures in %s\n", out.c_str(), x.cells.size(),
+              x.missing.empty() ? "" : (", " + std::to_string(x.missing.size()) + " not finished").c_str(), img_dir.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Writes the experiment's report (Markdown and PNG figures) from the cell records of deploy/experiment.sh:\n"
+               "Table III beside the paper's, DT, 95 % intervals, the order against the paper's, the merge behaviour\n"
+               "sweep, learning curves, H1 (from deploy/predict-eval.sh's output) and H2.",
+               "foresight-report"};
+  std::string dir, out = "docs/results.md", img_dir, paper = FORESIGHT_PAPER_TABLE, predict = "experiments/predictor/eval", notes;
+  app.add_option("experiment", dir, "the experiment directory (deploy/experiment.sh --out)")->required()->type_name("DIR");
+  app.add_option("--out", out, "the report (default docs/results.md)")->type_name("OUT.md");
+  app.add_option("--img-dir", img_dir, "where the PNGs go (default: img/ beside the report)")->type_name("DIR");
+  app.add_option("--paper", paper, "the paper's Table III as JSON")->type_name("FILE.json");
+  app.add_option("--predict-eval", predict, "deploy/predict-eval.sh's eval directory (pe.csv, highway_pre/pre.csv)")->type_name("DIR");
+  app.add_option("--notes", notes, "Markdown appended to the discussion (written after reading the numbers)")->type_name("FILE.md");
+  return cli::run_cli("foresight-report", app, argc, argv, [&] { return run(dir, out, img_dir, paper, predict, notes); });
+}

@@ -1,0 +1,178 @@
+#!/usr/bin/env bash
+# The paper's comparison in one command (docs/results.md): every cell approach x scenario x
+# behaviour trains with the local fleet (deploy/run-fleet.sh --train-only) on the budget's settings,
+# is evaluated greedily on held-out seeds shared by all cells (the budget's eval.seed onward, split
+# over eval.workers processes), and is recorded in OUT/cells/ID/record.json with its config hash,
+# code version, wall time, episodes and updates. Then foresight-report writes OUT/results.md.
+#
+# Usage: bash deploy/experiment.sh [--budget quick|full|FILE.json] [--approaches a,b,...]
+#          [--scenarios s,...] [--behaviours b,...] [--out runs/experiment] [--build build]
+#          [--report OUT.md] [--no-report]
+#   --budget: deploy/config/experiment/NAME.json or a file (default quick)
+#   --approaches/--scenarios/--behaviours: replace the budget's lists; the budget's merge sweep
+#     (its "sweep" behaviours on its scenario) is added unless --behaviours is given
+#   --report: where foresight-report writes (default OUT/results.md)
+# Resumable: a finished cell (record.json, same hash) is skipped; a cell whose run was killed goes on
+# from its newest checkpoint with what is left of its budget (the checkpoint's train_s and
+# episodes); a cell whose config or evaluation settings changed (its hash) is redone from scratch,
+# and only that cell. Ctrl-C stops the fleet (final checkpoint) and exits 130; run it again to go on.
+# Exit: 0 done, 2 bad arguments or budget, 1 a cell's training or evaluation failed, 130 interrupted.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+BUDGET=quick OUT=runs/experiment BUILD=build APPROACHES="" SCENARIOS="" BEHAVIOURS="" REPORT="" NO_REPORT=0
+while [ $# -gt 0 ]; do
+  case $1 in
+    --budget|--approaches|--scenarios|--behaviours|--out|--build|--report)
+      [ $# -ge 2 ] || { echo "experiment: $1 needs a value" >&2; exit 2; }
+      case $1 in
+        --budget) BUDGET=$2 ;; --approaches) APPROACHES=$2 ;; --scenarios) SCENARIOS=$2 ;;
+        --behaviours) BEHAVIOURS=$2 ;; --out) OUT=$2 ;; --build) BUILD=$2 ;; --report) REPORT=$2 ;;
+      esac
+      shift 2 ;;
+    --no-report) NO_REPORT=1; shift ;;
+    -h|--help) sed -n 2,22p "$0"; exit 0 ;;
+    *) echo "experiment: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+case $BUDGET in
+  */*|*.json) BUDGET_FILE=$BUDGET ;;
+  *) BUDGET_FILE=deploy/config/experiment/$BUDGET.json ;;
+esac
+[ -f "$BUDGET_FILE" ] || { echo "experiment: no budget '$BUDGET' ($BUDGET_FILE; the budgets: $(ls deploy/config/experiment | grep -v paper | sed 's/\.json//' | tr '\n' ' '))" >&2; exit 2; }
+for b in learner/foresight-learner actors/foresight-actor actors/foresight-eval actors/foresight-report; do
+  [ -x "$BUILD/$b" ] || { echo "experiment: no $BUILD/$b (build first: cmake --build $BUILD)" >&2; exit 1; }
+done
+[ -n "$REPORT" ] || REPORT=$OUT/results.md
+PY="python3 deploy/lib/experiment.py"
+mkdir -p "$OUT"
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+
+plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
+read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S < <(python3 -c '
+import json, sys
+b = json.load(open(sys.argv[1])); e = b["eval"]; t = b["train"]
+print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60))
+' "$BUDGET_FILE")
+total=$(echo "$plan" | wc -l)
+{ printf '%q ' bash deploy/experiment.sh "$@" --budget "$BUDGET" --out "$OUT"; echo; } > "$OUT/command.txt"
+echo "experiment: budget $BUDGET_FILE, $total cells, out $OUT/ ($(echo "$plan" | grep -c ' done$' || true) already done)"
+
+# One experiment per OUT (the lock is not inherited by the fleet or the evaluators).
+exec 9> "$OUT/.lock"
+flock -n 9 || { echo "experiment: another experiment.sh is running on $OUT" >&2; exit 3; }
+# The fleet runs in a session of its own (its process group is OUT/fleet.pgid), so that it can be
+# stopped as a whole. A fleet left by a killed experiment.sh is stopped here before anything starts.
+stop_fleet() {  # stop_fleet PGID: INT (the learner's final checkpoint), then after 30 s KILL
+  local g=$1 i
+  kill -INT -- "-$g" 2>/dev/null || return 0
+  for i in $(seq 1 60); do
+    kill -0 -- "-$g" 2>/dev/null || break
+    sleep 0.5
+  done
+  kill -9 -- "-$g" 2>/dev/null || true
+  bash deploy/clean-shm.sh > /dev/null 2>&1 || true
+}
+if [ -s "$OUT/fleet.pgid" ]; then
+  old=$(cat "$OUT/fleet.pgid")
+  if kill -0 -- "-$old" 2>/dev/null; then
+    echo "experiment: stopping the fleet a killed run left (process group $old)"
+    stop_fleet "$old"
+  fi
+  rm -f "$OUT/fleet.pgid"
+fi
+fleet=""
+evaluators=()
+interrupted=0
+trap '[ -n "$fleet" ] && stop_fleet "$fleet"; for p in "${evaluators[@]}"; do kill -9 "$p" 2>/dev/null || true; done; rm -f "$OUT/fleet.pgid"' EXIT
+trap 'interrupted=1; echo; echo "experiment: interrupted; stopping the current cell (run again to resume)"; [ -n "$fleet" ] && kill -INT "$fleet" 2>/dev/null; for p in "${evaluators[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
+
+walls=()
+done_n=0
+start_all=$(date +%s)
+while read -r idx cid approach scenario behaviour hash state; do
+  d=$OUT/cells/$cid
+  tag="[cell $idx/$total $approach $scenario $behaviour]"
+  if [ "$state" = done ]; then
+    done_n=$((done_n + 1))
+    echo "$tag done before (record.json, hash $hash): skipped"
+    continue
+  fi
+  if [ "$state" = changed ]; then
+    echo "$tag its config changed (hash now $hash): redone from scratch"
+    rm -rf "$d"
+  fi
+  [ "$state" = partial ] && echo "$tag resuming from its newest checkpoint"
+  cell_start=$(date +%s)
+  # train until the budget is used up (a killed run left a checkpoint: go on from it)
+  while :; do
+    prep=$($PY prepare "$BUDGET_FILE" "$OUT" "$cid" "$ROOT") || exit 2
+    [ "$prep" = trained ] && break
+    read -r _ left done_s done_episodes <<< "$prep"
+    echo "$tag training ${left}s (${done_s}s and $done_episodes episodes in its checkpoint)"
+    # an earlier run's logs stay beside the new ones
+    run_n=$(find "$d" -maxdepth 1 -name "fleet.out*" | wc -l)
+    if [ "$run_n" -gt 0 ]; then
+      for f in "$d"/*.log "$d/fleet.out"; do [ -e "$f" ] && mv "$f" "$f.run$run_n"; done
+    fi
+    $PY segment "$d" start
+    rc=0
+    setsid bash deploy/run-fleet.sh "$d/run.json" "$BUILD" --train-only > "$d/fleet.out" 2>&1 9>&- &
+    fleet=$!
+    echo "$fleet" > "$OUT/fleet.pgid"
+    shown=0
+    while kill -0 "$fleet" 2>/dev/null; do  # the fleet's progress lines, as they come
+      sleep 1
+      n=$(wc -l < "$d/fleet.out")
+      if [ "$n" -gt "$shown" ]; then
+        sed -n "$((shown + 1)),${n}p" "$d/fleet.out" | grep -E '^t=|^fleet: (actor|the learner)' | awk -v t="$tag" '{ print t " " $0 }' || true
+        shown=$n
+      fi
+    done
+    wait "$fleet" || rc=$?
+    fleet=""
+    rm -f "$OUT/fleet.pgid"
+    $PY segment "$d" end "$rc"
+    if [ "$interrupted" = 1 ]; then exit 130; fi
+    if [ "$rc" != 0 ]; then
+      echo "experiment: $tag training failed (run-fleet.sh exit $rc): $(tail -3 "$d/fleet.out" | tr '\n' ' ')" >&2
+      exit 1
+    fi
+  done
+  [ -f "$d/trained.json" ] || $PY trained "$d"
+  # the evaluation: the same held-out seeds for every cell, split over the workers
+  eval_start=$(date +%s)
+  per=$(( (EVAL_EPISODES + WORKERS - 1) / WORKERS ))
+  files=() pids=()
+  for w in $(seq 0 $((WORKERS - 1))); do
+    n=$(( EVAL_EPISODES - w * per < per ? EVAL_EPISODES - w * per : per ))
+    [ "$n" -gt 0 ] || continue
+    "$BUILD/actors/foresight-eval" --config "$d/cell.json" --episodes "$n" --seed $((EVAL_SEED + w * per)) \
+      --json "$d/eval_w$w.json" > "$d/eval_w$w.log" 2>&1 9>&- &
+    pids+=("$!")
+    evaluators+=("$!")
+    files+=("$d/eval_w$w.json")
+  done
+  for i in "${!pids[@]}"; do
+    rc=0
+    wait "${pids[$i]}" || rc=$?
+    [ "$interrupted" = 1 ] && exit 130
+    if [ "$rc" != 0 ]; then
+      echo "experiment: $tag evaluation worker $i failed (exit $rc): $(tail -2 "$d/eval_w$i.log" | tr '\n' ' ')" >&2
+      exit 1
+    fi
+  done
+  evaluators=()
+  summary=$($PY merge-eval "$d" "$(( $(date +%s) - eval_start ))" "${files[@]}")
+  wall=$($PY record "$OUT" "$cid" "$ROOT")
+  walls+=("$wall")
+  done_n=$((done_n + 1))
+  left_n=$((total - done_n))
+  echo "$tag recorded: $summary; cell wall ${wall}s (this run $(( $(date +%s) - cell_start ))s)." \
+       "cells done $done_n/$total, left $left_n, ETA $($PY eta "$left_n" "$FALLBACK_S" "${walls[@]}")"
+done <<< "$plan"
+echo "experiment: all $total cells recorded in $OUT/cells/ ($(( $(date +%s) - start_all ))s this run)"
+trap - EXIT INT TERM
+if [ "$NO_REPORT" = 0 ]; then
+  "$BUILD/actors/foresight-report" "$OUT" --out "$REPORT"
+fi

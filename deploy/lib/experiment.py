@@ -1,0 +1,382 @@
+#!/usr/bin/env python3
+"""The bookkeeping of deploy/experiment.sh: which cells a budget has, each cell's fleet config and
+hash, what a cell has done so far (from its directory), the merged evaluation and the cell record.
+
+A cell is one approach x scenario x behaviour. Its directory OUT/cells/ID holds:
+  cell.json       the fleet config the cell trains with (the budget's fleet.duration_s)
+  cell_hash       the hash of cell.json and of the evaluation settings: the cell's identity
+  run.json        the config of the current training run (duration_s: what is left of the budget)
+  checkpoints/    the learner's; a killed run resumes from the newest (train_s, episodes add up)
+  segments.jsonl  one line per training run: start, end (null: killed), the learner's exit
+  trained.json    written when training is done
+  eval_w*.json    the evaluation workers' foresight-eval --json; eval.json merged
+  record.json     written last: the cell is finished
+Subcommands print what the shell needs on stdout; errors are one line on stderr and exit 2.
+"""
+import copy
+import glob
+import hashlib
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+APPROACHES = ["conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"]
+SCENARIOS = ["highway", "merge", "exit", "intersection", "roundabout"]
+BEHAVIOURS = ["mixed", "conservative", "moderate", "aggressive"]
+BUDGET_KEYS = {"description", "base", "approaches", "scenarios", "behaviours", "sweep", "train", "eval", "config",
+               "approach_config", "scenario_config", "measured_cell_s"}
+TRAIN_KEYS = {"duration_s", "max_episodes", "actors"}
+EVAL_KEYS = {"episodes", "seed", "workers"}
+
+
+def fail(msg):
+    print("experiment: " + msg, file=sys.stderr)
+    sys.exit(2)
+
+
+def load_json(path, what):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except OSError as e:
+        fail("cannot read %s %s: %s" % (what, path, e.strerror))
+    except ValueError as e:
+        fail("%s %s is not valid JSON: %s" % (what, path, e))
+
+
+def write_atomic(path, obj):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(obj, f, indent=1, sort_keys=True)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def merge_patch(target, patch):
+    """RFC 7386: objects merge key by key, null deletes, anything else replaces."""
+    if not isinstance(patch, dict):
+        return copy.deepcopy(patch)
+    out = copy.deepcopy(target) if isinstance(target, dict) else {}
+    for k, v in patch.items():
+        if v is None:
+            out.pop(k, None)
+        else:
+            out[k] = merge_patch(out.get(k), v)
+    return out
+
+
+def check_list(name, values, allowed, where):
+    if not isinstance(values, list) or not values:
+        fail("%s: '%s' must be a non-empty list" % (where, name))
+    for v in values:
+        if v not in allowed:
+            fail("%s: unknown %s '%s' (allowed: %s)" % (where, name.rstrip("s"), v, ", ".join(allowed)))
+
+
+def read_budget(path):
+    b = load_json(path, "budget")
+    if not isinstance(b, dict):
+        fail("budget %s: must be a JSON object" % path)
+    for k in b:
+        if k not in BUDGET_KEYS:
+            fail("budget %s: unknown key '%s' (allowed: %s)" % (path, k, ", ".join(sorted(BUDGET_KEYS))))
+    for k in ("base", "approaches", "scenarios", "behaviours", "train", "eval"):
+        if k not in b:
+            fail("budget %s: missing key '%s'" % (path, k))
+    check_list("approaches", b["approaches"], APPROACHES, "budget " + path)
+    check_list("scenarios", b["scenarios"], SCENARIOS, "budget " + path)
+    check_list("behaviours", b["behaviours"], BEHAVIOURS, "budget " + path)
+    for section, keys in (("train", TRAIN_KEYS), ("eval", EVAL_KEYS)):
+        if not isinstance(b[section], dict):
+            fail("budget %s: '%s' must be an object" % (path, section))
+        for k in b[section]:
+            if k not in keys:
+                fail("budget %s: unknown key '%s.%s' (allowed: %s)" % (path, section, k, ", ".join(sorted(keys))))
+    t, e = b["train"], b["eval"]
+    if not (t.get("duration_s", 0) > 0 or t.get("max_episodes", 0) > 0):
+        fail("budget %s: train needs duration_s > 0 or max_episodes > 0" % path)
+    if e.get("episodes", 0) < 1 or e.get("workers", 1) < 1 or e.get("workers", 1) > e.get("episodes", 0):
+        fail("budget %s: eval.episodes must be >= 1 and eval.workers in [1, episodes]" % path)
+    sweep = b.get("sweep")
+    if sweep is not None:
+        if not isinstance(sweep, dict) or set(sweep) != {"scenario", "behaviours"}:
+            fail("budget %s: 'sweep' must be {\"scenario\": S, \"behaviours\": [...]}" % path)
+        check_list("scenarios", [sweep["scenario"]], SCENARIOS, "budget %s sweep" % path)
+        check_list("behaviours", sweep["behaviours"], BEHAVIOURS, "budget %s sweep" % path)
+    for k in ("approach_config", "scenario_config"):
+        for name in b.get(k, {}):
+            if name not in (APPROACHES if k == "approach_config" else SCENARIOS):
+                fail("budget %s: %s names unknown '%s'" % (path, k, name))
+    return b
+
+
+def plan_cells(b, approaches, scenarios, behaviours):
+    """approaches x scenarios x behaviours, then the sweep's behaviours on its scenario (when the
+    behaviours were not given on the command line); the paper's order, no cell twice."""
+    cells = []
+    for a in approaches:
+        for s in scenarios:
+            for h in behaviours:
+                cells.append((a, s, h))
+    sweep = b.get("sweep")
+    if sweep and behaviours == b["behaviours"] and sweep["scenario"] in scenarios:
+        for a in approaches:
+            for h in sweep["behaviours"]:
+                cells.append((a, sweep["scenario"], h))
+    seen, out = set(), []
+    for c in cells:
+        if c not in seen:
+            seen.add(c)
+            out.append(c)
+    return out
+
+
+def cell_id(a, s, h):
+    return "%s__%s__%s" % (a, s, h)
+
+
+def cell_config(b, base, a, s, h, cell_dir):
+    c = merge_patch(base, b.get("config", {}))
+    c = merge_patch(c, b.get("scenario_config", {}).get(s, {}))
+    c = merge_patch(c, b.get("approach_config", {}).get(a, {}))
+    for other in SCENARIOS:  # only the cell's scenario section: editing another one leaves this cell alone
+        if other != s:
+            c.pop(other, None)
+    c["approach"] = a
+    c["scenario"] = s
+    c[s] = dict(c.get(s, {}))
+    c[s]["behaviour"] = h
+    c.setdefault("learner", {})["checkpoint_dir"] = os.path.join(cell_dir, "checkpoints")
+    t = b["train"]
+    fleet = c.setdefault("fleet", {})
+    fleet["actors"] = t.get("actors", fleet.get("actors", 2))
+    # an episodes budget still needs a time limit for the launcher: a day per cell at most
+    fleet["duration_s"] = float(t.get("duration_s", 0)) or 86400.0
+    if t.get("max_episodes", 0) > 0:
+        fleet["max_episodes"] = int(t["max_episodes"])
+    c["eval"] = {"episodes": int(b["eval"]["episodes"]), "scenarios": [s]}
+    return c
+
+
+def cell_hash(config, b):
+    identity = {"config": config, "eval": {"episodes": b["eval"]["episodes"], "seed": b["eval"].get("seed", 1000000)}}
+    text = json.dumps(identity, sort_keys=True, separators=(",", ":"))
+    # the checkpoint directory moves with --out and does not change what is trained
+    text = text.replace(json.dumps(config["learner"]["checkpoint_dir"]), '"<cell>/checkpoints"')
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def newest_checkpoint(cell_dir):
+    best = None
+    for path in glob.glob(os.path.join(cell_dir, "checkpoints", "*.json")):
+        try:
+            with open(path) as f:
+                j = json.load(f)
+        except (OSError, ValueError):
+            continue
+        if not os.path.exists(os.path.join(os.path.dirname(path), j.get("checkpoint_file", ""))):
+            continue
+        if best is None or j.get("updates", -1) > best.get("updates", -1):
+            best = j
+    return best
+
+
+def code_version(root):
+    try:
+        head = subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, check=True).stdout.strip()
+        return head + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def segments(cell_dir):
+    out = []
+    try:
+        with open(os.path.join(cell_dir, "segments.jsonl")) as f:
+            for line in f:
+                line = line.strip()
+                if not line:
+                    continue
+                j = json.loads(line)
+                if "start" in j:
+                    out.append({"start": j["start"], "end": None, "rc": None})
+                elif out:
+                    out[-1]["end"], out[-1]["rc"] = j.get("end"), j.get("rc")
+    except OSError:
+        pass
+    return out
+
+
+def segment_wall(cell_dir, segs):
+    """Seconds of the training runs; a killed run (no end) counts up to the newest checkpoint or
+    log it left."""
+    total = 0.0
+    for i, s in enumerate(segs):
+        end = s["end"]
+        if end is None:
+            later = segs[i + 1]["start"] if i + 1 < len(segs) else time.time()
+            stamps = [os.path.getmtime(p) for p in glob.glob(os.path.join(cell_dir, "checkpoints", "*")) +
+                      glob.glob(os.path.join(cell_dir, "*.log"))]
+            stamps = [t for t in stamps if s["start"] <= t <= later]
+            end = max(stamps) if stamps else s["start"]
+        total += max(0.0, end - s["start"])
+    return total
+
+
+# ---- subcommands ------------------------------------------------------------------------------
+
+def cmd_plan(args):
+    """plan BUDGET OUT APPROACHES SCENARIOS BEHAVIOURS ROOT: writes OUT/experiment.json and each
+    cell's cell.json (when new or changed); prints one line per cell: index, id, state."""
+    budget_path, out, approaches, scenarios, behaviours, root = args
+    b = read_budget(budget_path)
+    base_path = b["base"] if os.path.isabs(b["base"]) else os.path.join(root, b["base"])
+    base = load_json(base_path, "base config")
+    pick = lambda given, default, allowed, what: (check_list(what, given.split(","), allowed, "--" + what) or
+                                                  given.split(",")) if given else default
+    approaches = pick(approaches, b["approaches"], APPROACHES, "approaches")
+    scenarios = pick(scenarios, b["scenarios"], SCENARIOS, "scenarios")
+    behaviours = pick(behaviours, b["behaviours"], BEHAVIOURS, "behaviours")
+    cells = plan_cells(b, approaches, scenarios, behaviours)
+    os.makedirs(os.path.join(out, "cells"), exist_ok=True)
+    lines = []
+    for i, (a, s, h) in enumerate(cells):
+        cid = cell_id(a, s, h)
+        d = os.path.join(out, "cells", cid)
+        cfg = cell_config(b, base, a, s, h, d)
+        hsh = cell_hash(cfg, b)
+        state = "new"
+        old = None
+        if os.path.exists(os.path.join(d, "cell_hash")):
+            old = open(os.path.join(d, "cell_hash")).read().strip()
+        if old is not None and old != hsh:
+            state = "changed"
+        elif os.path.exists(os.path.join(d, "record.json")):
+            state = "done"
+        elif os.path.exists(os.path.join(d, "trained.json")):
+            state = "trained"
+        elif newest_checkpoint(d) is not None:
+            state = "partial"
+        lines.append("%d %s %s %s %s %s %s" % (i + 1, cid, a, s, h, hsh, state))
+    write_atomic(os.path.join(out, "experiment.json"), {
+        "budget": os.path.relpath(budget_path, root) if not os.path.isabs(budget_path) else budget_path,
+        "budget_contents": b, "base": b["base"], "approaches": approaches, "scenarios": scenarios,
+        "behaviours": behaviours, "cells": [cell_id(*c) for c in cells], "planned_unix": time.time()})
+    print("\n".join(lines))
+
+
+def cmd_prepare(args):
+    """prepare BUDGET OUT ID ROOT: (re)writes the cell's cell.json and cell_hash, and run.json with
+    what is left of the training budget; prints 'train SECONDS' or 'trained'."""
+    budget_path, out, cid, root = args
+    b = read_budget(budget_path)
+    base_path = b["base"] if os.path.isabs(b["base"]) else os.path.join(root, b["base"])
+    base = load_json(base_path, "base config")
+    a, s, h = cid.split("__")
+    d = os.path.join(out, "cells", cid)
+    cfg = cell_config(b, base, a, s, h, d)
+    hsh = cell_hash(cfg, b)
+    os.makedirs(d, exist_ok=True)
+    write_atomic(os.path.join(d, "cell.json"), cfg)
+    with open(os.path.join(d, "cell_hash"), "w") as f:
+        f.write(hsh + "\n")
+    ck = newest_checkpoint(d)
+    done_s = ck["metrics"].get("train_s", 0.0) if ck else 0.0
+    done_episodes = ck["metrics"].get("episodes", 0) if ck else 0
+    t = b["train"]
+    left = cfg["fleet"]["duration_s"] - done_s
+    if (t.get("max_episodes", 0) > 0 and done_episodes >= t["max_episodes"]) or left < 1.0:
+        print("trained")
+        return
+    run = copy.deepcopy(cfg)
+    run["fleet"]["duration_s"] = round(left, 3)
+    write_atomic(os.path.join(d, "run.json"), run)
+    print("train %.1f %.1f %d" % (left, done_s, done_episodes))
+
+
+def cmd_segment(args):
+    """segment DIR start | DIR end RC: one line of segments.jsonl."""
+    d, what = args[0], args[1]
+    line = {"start": time.time()} if what == "start" else {"end": time.time(), "rc": int(args[2])}
+    with open(os.path.join(d, "segments.jsonl"), "a") as f:
+        f.write(json.dumps(line) + "\n")
+
+
+def cmd_trained(args):
+    """trained DIR: writes trained.json from the newest checkpoint and the runs."""
+    d = args[0]
+    ck = newest_checkpoint(d)
+    if ck is None:
+        fail("cell %s: training left no checkpoint (see its learner.log)" % d)
+    segs = segments(d)
+    m = ck["metrics"]
+    write_atomic(os.path.join(d, "trained.json"), {
+        "updates": ck.get("updates"), "version": ck.get("version"), "episodes": m.get("episodes", 0),
+        "transitions": m.get("transitions", 0), "train_s": m.get("train_s", 0.0),
+        "hpn_updates": m.get("hpn_updates"), "runs": len(segs), "killed_runs": sum(1 for s in segs if s["end"] is None),
+        "train_wall_s": segment_wall(d, segs), "checkpoint": ck.get("checkpoint_file")})
+
+
+def cmd_merge_eval(args):
+    """merge-eval DIR WALL_S FILE...: eval.json from the workers' files (episodes in seed order)."""
+    d, wall, files = args[0], float(args[1]), args[2:]
+    parts = [load_json(f, "evaluation") for f in files]
+    episodes = sorted((e for p in parts for e in p["episodes"]), key=lambda e: e["seed"])
+    n = len(episodes)
+    crashed = sum(1 for e in episodes if e["crashed"])
+    dt = [e["dt_av"] for e in episodes]
+    merged = {"policy": parts[0]["policy"], "approach": parts[0]["approach"], "safety": parts[0]["safety"],
+              "checkpoint_updates": parts[0].get("checkpoint", {}).get("updates"),
+              "seed": min(p["seed"] for p in parts), "workers": len(parts), "eval_wall_s": wall,
+              "episodes": episodes, "n": n, "crash_percent": 100.0 * crashed / n if n else 0.0,
+              "dt_mean": sum(dt) / n if n else 0.0}
+    write_atomic(os.path.join(d, "eval.json"), merged)
+    print("%d episodes: C %.1f %%, DT %.1f m" % (n, merged["crash_percent"], merged["dt_mean"]))
+
+
+def cmd_record(args):
+    """record OUT ID ROOT: record.json, the cell's line in the report."""
+    out, cid, root = args
+    d = os.path.join(out, "cells", cid)
+    a, s, h = cid.split("__")
+    tr = load_json(os.path.join(d, "trained.json"), "training summary")
+    ev = load_json(os.path.join(d, "eval.json"), "evaluation")
+    cfg = load_json(os.path.join(d, "cell.json"), "cell config")
+    record = {"cell": cid, "approach": a, "scenario": s, "behaviour": h,
+              "cell_hash": open(os.path.join(d, "cell_hash")).read().strip(), "code_version": code_version(root),
+              "finished_unix": time.time(), "wall_s": tr["train_wall_s"] + ev["eval_wall_s"], "train": tr,
+              "eval": {k: v for k, v in ev.items() if k != "episodes"}, "episodes_file": "eval.json",
+              "fleet": cfg["fleet"], "observation": cfg.get("observation", {}), "scenario_section": cfg.get(s, {})}
+    write_atomic(os.path.join(d, "record.json"), record)
+    print("%.0f" % record["wall_s"])
+
+
+def cmd_eta(args):
+    """eta LEFT FALLBACK_S WALL...: estimated seconds for LEFT cells (median of the finished ones)."""
+    left, fallback = int(args[0]), float(args[1])
+    walls = sorted(float(w) for w in args[2:])
+    per = walls[len(walls) // 2] if walls else fallback
+    s = int(round(left * per))
+    print("%dh%02dm" % (s // 3600, (s % 3600) // 60) if s >= 3600 else "%dm%02ds" % (s // 60, s % 60))
+
+
+def main():
+    if len(sys.argv) < 2:
+        fail("usage: experiment.py plan|prepare|segment|trained|merge-eval|record|eta ARGS")
+    cmds = {"plan": cmd_plan, "prepare": cmd_prepare, "segment": cmd_segment, "trained": cmd_trained,
+            "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta}
+    if sys.argv[1] not in cmds:
+        fail("unknown subcommand '%s'" % sys.argv[1])
+    cmds[sys.argv[1]](sys.argv[2:])
+
+
+if __name__ == "__main__":
+    main()
