@@ -63,8 +63,9 @@ exec 9> "$OUT/.lock"
 flock -n 9 || { echo "experiment: another experiment.sh is running on $OUT" >&2; exit 3; }
 # The fleet runs in a session of its own (its process group is OUT/fleet.pgid), so that it can be
 # stopped as a whole. A fleet left by a killed experiment.sh is stopped here before anything starts.
-stop_fleet() {  # stop_fleet PGID: INT (the learner's final checkpoint), then after 30 s KILL
+stop_fleet() {  # stop_fleet PGID: INT to the group (the learner's final checkpoint), after 30 s KILL
   local g=$1 i
+  kill -TERM "$g" 2>/dev/null || true
   kill -INT -- "-$g" 2>/dev/null || return 0
   for i in $(seq 1 60); do
     kill -0 -- "-$g" 2>/dev/null || break
@@ -85,7 +86,8 @@ fleet=""
 evaluators=()
 interrupted=0
 trap '[ -n "$fleet" ] && stop_fleet "$fleet"; for p in "${evaluators[@]}"; do kill -9 "$p" 2>/dev/null || true; done; rm -f "$OUT/fleet.pgid"' EXIT
-trap 'interrupted=1; echo; echo "experiment: interrupted; stopping the current cell (run again to resume)"; [ -n "$fleet" ] && kill -INT "$fleet" 2>/dev/null; for p in "${evaluators[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
+# (TERM to run-fleet.sh: a background shell ignores INT; it stops its processes with INT itself)
+trap 'interrupted=1; echo; echo "experiment: interrupted; stopping the current cell (run again to resume)"; [ -n "$fleet" ] && kill -TERM "$fleet" 2>/dev/null; for p in "${evaluators[@]}"; do kill -TERM "$p" 2>/dev/null || true; done' INT TERM
 
 walls=()
 done_n=0
