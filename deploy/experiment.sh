@@ -7,11 +7,14 @@
 #
 # Usage: bash deploy/experiment.sh [--budget quick|full|FILE.json] [--approaches a,b,...]
 #          [--scenarios s,...] [--behaviours b,...] [--out runs/experiment] [--build build]
-#          [--report OUT.md] [--no-report]
+#          [--report OUT.md] [--no-report] [--hosts HOSTS.json]
 #   --budget: deploy/config/experiment/NAME.json or a file (default quick)
 #   --approaches/--scenarios/--behaviours: replace the budget's lists; the budget's merge sweep
 #     (its "sweep" behaviours on its scenario) is added unless --behaviours is given
 #   --report: where foresight-report writes (default OUT/results.md)
+#   --hosts: train every cell with deploy/run-hosts.sh on that hosts file (its "config" replaced by
+#     the cell's) instead of the local fleet; OUT must be on a file system the learner host shares
+#     (the learner writes the cell's checkpoints there and the evaluation here reads them)
 # Resumable: a finished cell (record.json, same hash) is skipped; a cell whose run was killed goes on
 # from its newest checkpoint with what is left of its budget (the checkpoint's train_s and
 # episodes); a cell whose config or evaluation settings changed (its hash) is redone from scratch,
@@ -20,18 +23,20 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
-BUDGET=quick OUT=runs/experiment BUILD=build APPROACHES="" SCENARIOS="" BEHAVIOURS="" REPORT="" NO_REPORT=0
+ARGS=("$@")
+BUDGET=quick OUT=runs/experiment BUILD=build APPROACHES="" SCENARIOS="" BEHAVIOURS="" REPORT="" NO_REPORT=0 HOSTS=
 while [ $# -gt 0 ]; do
   case $1 in
-    --budget|--approaches|--scenarios|--behaviours|--out|--build|--report)
+    --budget|--approaches|--scenarios|--behaviours|--out|--build|--report|--hosts)
       [ $# -ge 2 ] || { echo "experiment: $1 needs a value" >&2; exit 2; }
       case $1 in
         --budget) BUDGET=$2 ;; --approaches) APPROACHES=$2 ;; --scenarios) SCENARIOS=$2 ;;
         --behaviours) BEHAVIOURS=$2 ;; --out) OUT=$2 ;; --build) BUILD=$2 ;; --report) REPORT=$2 ;;
+        --hosts) HOSTS=$(realpath -m "$2") ;;
       esac
       shift 2 ;;
     --no-report) NO_REPORT=1; shift ;;
-    -h|--help) sed -n 2,22p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,25p "$0"; exit 0 ;;
     *) echo "experiment: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -44,8 +49,13 @@ for b in learner/foresight-learner actors/foresight-actor actors/foresight-eval 
   [ -x "$BUILD/$b" ] || { echo "experiment: no $BUILD/$b (build first: cmake --build $BUILD)" >&2; exit 1; }
 done
 [ -n "$REPORT" ] || REPORT=$OUT/results.md
+[ -z "$HOSTS" ] || [ -f "$HOSTS" ] || { echo "experiment: no hosts file '$HOSTS'" >&2; exit 2; }
 PY="python3 deploy/lib/experiment.py"
 mkdir -p "$OUT"
+# One experiment per OUT (the lock is not inherited by the fleet or the evaluators; the short-lived
+# children of a run killed a moment ago may hold it for a second: wait up to 10 s).
+exec 9> "$OUT/.lock"
+flock -w 10 9 || { echo "experiment: another experiment.sh is running on $OUT" >&2; exit 3; }
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 
 plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
@@ -55,12 +65,9 @@ b = json.load(open(sys.argv[1])); e = b["eval"]; t = b["train"]
 print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60))
 ' "$BUDGET_FILE")
 total=$(echo "$plan" | wc -l)
-{ printf '%q ' bash deploy/experiment.sh "$@" --budget "$BUDGET" --out "$OUT"; echo; } > "$OUT/command.txt"
+{ printf 'bash deploy/experiment.sh'; [ ${#ARGS[@]} -gt 0 ] && printf ' %q' "${ARGS[@]}"; echo; } > "$OUT/command.txt"
 echo "experiment: budget $BUDGET_FILE, $total cells, out $OUT/ ($(echo "$plan" | grep -c ' done$' || true) already done)"
 
-# One experiment per OUT (the lock is not inherited by the fleet or the evaluators).
-exec 9> "$OUT/.lock"
-flock -n 9 || { echo "experiment: another experiment.sh is running on $OUT" >&2; exit 3; }
 # The fleet runs in a session of its own (its process group is OUT/fleet.pgid), so that it can be
 # stopped as a whole. A fleet left by a killed experiment.sh is stopped here before anything starts.
 stop_fleet() {  # stop_fleet PGID: INT to the group (the learner's final checkpoint), after 30 s KILL
@@ -119,7 +126,17 @@ while read -r idx cid approach scenario behaviour hash state; do
     fi
     $PY segment "$d" start
     rc=0
-    setsid bash deploy/run-fleet.sh "$d/run.json" "$BUILD" --train-only > "$d/fleet.out" 2>&1 9>&- &
+    progress='^t=|^fleet: (actor|the learner)'
+    if [ -n "$HOSTS" ]; then  # the cell on the hosts file's fleet: its config is the cell's run.json
+      python3 -c '
+import json, os, sys
+h = json.load(open(sys.argv[1])); h["config"] = os.path.abspath(sys.argv[2])
+json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts.json" || exit 2
+      setsid bash deploy/run-hosts.sh "$d/hosts.json" --run-dir "$d" > "$d/fleet.out" 2>&1 9>&- &
+      progress='.'
+    else
+      setsid bash deploy/run-fleet.sh "$d/run.json" "$BUILD" --train-only > "$d/fleet.out" 2>&1 9>&- &
+    fi
     fleet=$!
     echo "$fleet" > "$OUT/fleet.pgid"
     shown=0
@@ -127,7 +144,7 @@ while read -r idx cid approach scenario behaviour hash state; do
       sleep 1
       n=$(wc -l < "$d/fleet.out")
       if [ "$n" -gt "$shown" ]; then
-        sed -n "$((shown + 1)),${n}p" "$d/fleet.out" | grep -E '^t=|^fleet: (actor|the learner)' | awk -v t="$tag" '{ print t " " $0 }' || true
+        sed -n "$((shown + 1)),${n}p" "$d/fleet.out" | grep -E "$progress" | awk -v t="$tag" '{ print t " " $0 }' || true
         shown=$n
       fi
     done
@@ -137,7 +154,7 @@ while read -r idx cid approach scenario behaviour hash state; do
     $PY segment "$d" end "$rc"
     if [ "$interrupted" = 1 ]; then exit 130; fi
     if [ "$rc" != 0 ]; then
-      echo "experiment: $tag training failed (run-fleet.sh exit $rc): $(tail -3 "$d/fleet.out" | tr '\n' ' ')" >&2
+      echo "experiment: $tag training failed (the fleet launcher's exit $rc): $(tail -3 "$d/fleet.out" | tr '\n' ' ')" >&2
       exit 1
     fi
   done

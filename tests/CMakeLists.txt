@@ -14,7 +14,8 @@ if(FORESIGHT_BUILD_TESTS)
     unit/test_cli.cpp
     unit/test_frame_codec.cpp
     unit/test_npy.cpp
-    unit/test_plot.cpp)
+    unit/test_plot.cpp
+    unit/test_stats.cpp)
   target_link_libraries(foresight_unit_tests PRIVATE foresight_env foresight_plot GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_unit_tests PRIVATE
     FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
@@ -117,3 +118,10 @@ set_tests_properties(no_result_lost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 # endpoint and a checkpoint pulled over DDS (root only; skipped, code 77, otherwise).
 add_test(NAME fleet_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+
+# The experiment (deploy/experiment.sh) on a tiny budget with real fleets: killed while its second
+# cell trains and run again (finished cells not rerun, the killed one resumed from its
+# checkpoint), a changed setting redoing only its cell, the report with every cell.
+add_test(NAME experiment_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_experiment.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(experiment_resume PROPERTIES TIMEOUT 900)

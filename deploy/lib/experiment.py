@@ -26,6 +26,7 @@ import time
 APPROACHES = ["conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"]
 SCENARIOS = ["highway", "merge", "exit", "intersection", "roundabout"]
 BEHAVIOURS = ["mixed", "conservative", "moderate", "aggressive"]
+SINGULAR = {"approaches": "approach", "scenarios": "scenario", "behaviours": "behaviour"}
 BUDGET_KEYS = {"description", "base", "approaches", "scenarios", "behaviours", "sweep", "train", "eval", "config",
                "approach_config", "scenario_config", "measured_cell_s"}
 TRAIN_KEYS = {"duration_s", "max_episodes", "actors"}
@@ -75,7 +76,7 @@ def check_list(name, values, allowed, where):
         fail("%s: '%s' must be a non-empty list" % (where, name))
     for v in values:
         if v not in allowed:
-            fail("%s: unknown %s '%s' (allowed: %s)" % (where, name.rstrip("s"), v, ", ".join(allowed)))
+            fail("%s: unknown %s '%s' (allowed: %s)" % (where, SINGULAR.get(name, name), v, ", ".join(allowed)))
 
 
 def read_budget(path):

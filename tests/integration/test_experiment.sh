@@ -1,0 +1,133 @@
+#!/usr/bin/env bash
+# deploy/experiment.sh on a tiny budget (two approaches x one scenario, 10 s of training, 6
+# evaluation episodes per cell), real fleets: it is killed (-9, the script alone: its fleet lives
+# on) while the second cell trains, then run again. Checks: the finished cell is not rerun (its
+# record and its one training run unchanged), the killed cell resumes from its checkpoint with what
+# was left of its budget, the orphaned fleet is stopped, the report has every cell; a changed
+# approach setting redoes only that approach's cell; bad budgets and arguments are refused before
+# anything starts; a corrupt record makes foresight-report fail naming it, with no report written.
+# Usage: test_experiment.sh BUILD_DIR SOURCE_DIR
+set -uo pipefail
+BUILD=$(cd "$1" && pwd)
+SRC=$(cd "$2" && pwd)
+source "$SRC/tests/integration/fleet_lib.sh"
+# FORESIGHT_LOG=info (fleet_lib.sh): the learner logs its resume
+OUT=$work/exp
+stop_leftovers() {  # whatever the experiment started under $work (its fleet runs in a session of its own)
+  pkill -9 -f -- "$work/" 2>/dev/null
+  sleep 0.5
+}
+trap 'stop_leftovers; cleanup' EXIT
+
+budget() {  # budget FILE [EXTRA_JSON]: the tiny budget, with EXTRA merged in
+  python3 - "$1" "${2:-{\}}" "$SRC/tests/data/fleet_test.json" <<'PY'
+import json, sys
+b = {"description": "test: two approaches x one scenario", "base": sys.argv[3],
+     "approaches": ["conv3d-dqn", "vfn"], "scenarios": ["highway"], "behaviours": ["mixed"],
+     "train": {"duration_s": 20, "actors": 1}, "eval": {"episodes": 6, "seed": 4000000, "workers": 2},
+     "config": {"learner": {"checkpoint_every_s": 1}}}
+b.update(json.loads(sys.argv[2]))
+json.dump(b, open(sys.argv[1], "w"), indent=1)
+PY
+}
+run_experiment() {  # run_experiment BUDGET LOG [ARGS...]
+  local b=$1 log=$2
+  shift 2
+  (cd "$SRC" && bash deploy/experiment.sh --budget "$b" --out "$OUT" --build "$BUILD" "$@") > "$log" 2>&1
+}
+jtrue() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if eval(sys.argv[2]) else 1)" "$1" "$2"; }
+A=conv3d-dqn__highway__mixed
+V=vfn__highway__mixed
+
+# -- refusals: nothing started, nothing written
+budget "$work/typo.json" '{"trian": {}}'
+run_experiment "$work/typo.json" "$work/typo.log"
+rc=$?
+check "a misspelt budget key is exit 2 naming it" test "$rc" = 2 -a -n "$(grep "unknown key 'trian'" "$work/typo.log")"
+check "... and nothing was started" test ! -e "$OUT/cells"
+budget "$work/tiny.json"
+run_experiment "$work/tiny.json" "$work/bad_approach.log" --approaches conv3d-dqn,vfm
+rc=$?
+check "an unknown approach is exit 2 naming it" test "$rc" = 2 -a -n "$(grep "unknown approach 'vfm'" "$work/bad_approach.log")"
+
+# -- the first run, killed while the second cell trains (after its first checkpoint)
+(cd "$SRC" && exec bash deploy/experiment.sh --budget "$work/tiny.json" --out "$OUT" --build "$BUILD") > "$work/run1.log" 2>&1 &
+exp=$!
+pids+=("$exp")
+second_has_checkpoint() {  # a checkpoint of less than half the budget
+  python3 - "$OUT/cells/$V/checkpoints" <<'PY'
+import glob, json, sys
+for p in glob.glob(sys.argv[1] + "/*.json"):
+    try:
+        if json.load(open(p))["metrics"]["train_s"] < 10:
+            sys.exit(0)
+    except (OSError, ValueError, KeyError):
+        pass
+sys.exit(1)
+PY
+}
+t0=$SECONDS
+wait_for 600 test -f "$OUT/cells/$A/record.json"
+check "the first cell was recorded ($((SECONDS - t0)) s)" test -f "$OUT/cells/$A/record.json"
+wait_for 300 second_has_checkpoint
+check "the second cell wrote a checkpoint while training ($((SECONDS - t0)) s)" second_has_checkpoint
+kill -9 "$exp"
+wait "$exp" 2>/dev/null
+fleet_pgid=$(cat "$OUT/fleet.pgid" 2>/dev/null)
+check "the killed run left its fleet running (its pgid recorded)" kill -0 -- "-$fleet_pgid"
+record_a=$(sha256sum < "$OUT/cells/$A/record.json")
+runs_a=$(grep -c start "$OUT/cells/$A/segments.jsonl")
+check "the second cell has no record yet" test ! -e "$OUT/cells/$V/record.json"
+
+# -- the second run: resumes
+run_experiment "$work/tiny.json" "$work/run2.log"
+rc=$?
+cat "$work/run2.log"
+check "the resumed run exits 0" test "$rc" = 0
+check "it stopped the fleet the killed run left" grep -q "stopping the fleet a killed run left" "$work/run2.log"
+check "no process of the old fleet is left" bash -c "! kill -0 -- -$fleet_pgid 2>/dev/null"
+check "the finished cell was skipped" grep -q "cell 1/2 conv3d-dqn highway mixed\] done before" "$work/run2.log"
+check "... its record is unchanged" test "$(sha256sum < "$OUT/cells/$A/record.json")" = "$record_a"
+check "... and it trained once" test "$(grep -c start "$OUT/cells/$A/segments.jsonl")" = "$runs_a" -a "$runs_a" = 1
+check "the killed cell resumed from its checkpoint" grep -q "cell 2/2 vfn highway mixed\] resuming from its newest checkpoint" "$work/run2.log"
+check "... its new learner resumed the checkpoint" grep -q "resumed from checkpoint" "$OUT/cells/$V/learner.log"
+runs_v=$(json "$OUT/cells/$V/record.json" 'd["train"]["runs"]')
+killed_v=$(json "$OUT/cells/$V/record.json" 'd["train"]["killed_runs"]')
+check "... in two training runs, one of them killed (runs $runs_v, killed $killed_v)" test "$runs_v" -ge 2 -a "$killed_v" -ge 1
+train_v=$(json "$OUT/cells/$V/record.json" 'd["train"]["train_s"]')
+check "... with the budget's training time in all (train_s $train_v, budget 20)" \
+  python3 -c "import sys; sys.exit(not 19.9 <= float('$train_v') <= 23)"
+for c in $A $V; do
+  check "$c: 6 evaluation episodes on seeds 4000000-4000005" \
+    test "$(json "$OUT/cells/$c/eval.json" '",".join(str(e["seed"]) for e in d["episodes"])')" = "4000000,4000001,4000002,4000003,4000004,4000005"
+  check "$c: the record has hash, code version, wall time, episodes and updates" \
+    jtrue "$OUT/cells/$c/record.json" 'd["cell_hash"] and d["code_version"] and d["wall_s"] > 0 and d["train"]["episodes"] > 0 and d["train"]["updates"] > 0'
+done
+check "the report was written" test -s "$OUT/results.md"
+for c in $A $V; do
+  check "the report has $c" grep -q "\`$c\`" "$OUT/results.md"
+done
+check "the report has Table III with the paper's figures" grep -q "^| \*paper\* | \*1.31\* |" "$OUT/results.md"
+check "the report's learning curves are a PNG" bash -c "file '$OUT/img/results_learning_curves.png' | grep -q PNG"
+
+# -- a changed setting of one approach redoes only its cell
+budget "$work/tiny2.json" '{"approach_config": {"vfn": {"learner": {"prefill": 80}}}}'
+run_experiment "$work/tiny2.json" "$work/run3.log" --no-report
+rc=$?
+check "after a change to vfn's settings: exit 0" test "$rc" = 0
+check "... conv3d-dqn's cell skipped" grep -q "cell 1/2 conv3d-dqn highway mixed\] done before" "$work/run3.log"
+check "... vfn's cell redone" grep -q "cell 2/2 vfn highway mixed\] its config changed" "$work/run3.log"
+check "... conv3d-dqn's record unchanged" test "$(sha256sum < "$OUT/cells/$A/record.json")" = "$record_a"
+check "... vfn's redone cell trained once" test "$(json "$OUT/cells/$V/record.json" 'd["train"]["runs"]')" = 1
+
+# -- a corrupt record: the report names it and writes nothing
+echo '{"cell": ' > "$OUT/cells/$V/record.json"
+"$BUILD/actors/foresight-report" "$OUT" --out "$work/broken.md" > "$work/report.log" 2>&1
+rc=$?
+check "a corrupt record makes the report exit 1 naming it" test "$rc" = 1 -a -n "$(grep "$V/record.json" "$work/report.log")"
+check "... and no report is written" test ! -e "$work/broken.md"
+
+no_leftovers() { ! pgrep -f -- "[f]oresight-.*$work/|[e]xperiment.sh.*$work/" > /dev/null; }
+check "no process of the experiment is left" no_leftovers
+echo "passed $passed, failed $failed"
+[ "$failed" = 0 ]
