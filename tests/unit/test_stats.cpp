@@ -24,8 +24,8 @@ TEST(Stats, WilsonIntervalOfAShare) {
   EXPECT_DOUBLE_EQ(all.hi, 1.0);
   // 20 of 200 (a 200-episode cell with C = 10 %)
   const Interval cell = wilson(20, 200);
-  EXPECT_NEAR(cell.lo, 0.06575, 1e-5);
-  EXPECT_NEAR(cell.hi, 0.14960, 1e-5);
+  EXPECT_NEAR(cell.lo, 0.06567, 1e-5);
+  EXPECT_NEAR(cell.hi, 0.14941, 1e-5);
   EXPECT_DOUBLE_EQ(wilson(0, 0).hi, 0.0);
 }
 
