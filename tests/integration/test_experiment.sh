@@ -128,6 +128,32 @@ check "a corrupt record makes the report exit 1 naming it" test "$rc" = 1 -a -n 
 check "... and no report is written" test ! -e "$work/broken.md"
 
 no_leftovers() { ! pgrep -f -- "[f]oresight-.*$work/|[e]xperiment.sh.*$work/" > /dev/null; }
+
+# -- a cell handed to the multi-host launcher (--hosts): two network namespaces, the learner on one
+#    and the actor on the other (root only: skipped otherwise)
+if [ "$(id -u)" = 0 ] && command -v ip > /dev/null && command -v unshare > /dev/null; then
+  source "$SRC/tests/integration/netns_lib.sh"
+  netns_init
+  netns_add_host lh 10.77.0.1
+  netns_add_host a1 10.77.0.2
+  cat > "$work/hosts.json" << EOF
+{"transport": "netns", "netns_prefix": "$NETNS_PREFIX", "root": "$SRC", "build": "$BUILD", "config": "unused.json",
+ "domain": $FORESIGHT_DOMAIN, "discovery": "peers",
+ "hosts": [{"name": "lh", "address": "10.77.0.1", "learner": true, "shm": "$work/netns-shm/lh"},
+           {"name": "a1", "address": "10.77.0.2", "actors": 1, "shm": "$work/netns-shm/a1"}]}
+EOF
+  (cd "$SRC" && bash deploy/experiment.sh --budget "$work/tiny.json" --approaches conv3d-dqn --out "$work/exp_hosts" \
+     --build "$BUILD" --hosts "$work/hosts.json" --no-report) > "$work/hosts_run.log" 2>&1
+  rc=$?
+  H=$work/exp_hosts/cells/$A
+  check "--hosts: the cell trained on the hosts' fleet and was recorded (exit $rc)" test "$rc" = 0 -a -f "$H/record.json"
+  check "--hosts: its learner ran on host lh, its actor on host a1" \
+    test -n "$(grep -l "checkpoint v" "$H"/hosts/lh/*.log 2>/dev/null)" -a -n "$(ls "$H"/hosts/a1/actor* 2>/dev/null)"
+  check "--hosts: the cell's hosts file has the cell's config" jtrue "$H/hosts.json" 'd["config"].endswith("/run.json")'
+  [ "$rc" = 0 ] || tail -20 "$work/hosts_run.log"
+else
+  echo "SKIP: --hosts (network namespaces need root)"
+fi
 check "no process of the experiment is left" no_leftovers
 echo "passed $passed, failed $failed"
 [ "$failed" = 0 ]
