@@ -96,6 +96,36 @@ trap '[ -n "$fleet" ] && stop_fleet "$fleet"; for p in "${evaluators[@]}"; do ki
 # (TERM to run-fleet.sh: a background shell ignores INT; it stops its processes with INT itself)
 trap 'interrupted=1; echo; echo "experiment: interrupted; stopping the current cell (run again to resume)"; [ -n "$fleet" ] && kill -TERM "$fleet" 2>/dev/null; for p in "${evaluators[@]}"; do kill -TERM "$p" 2>/dev/null || true; done' INT TERM
 
+# evaluate DIR CONFIG TAG [foresight-eval options...]: the same held-out seeds for every cell, split
+# over the workers (DIR/eval_wK.json), merged into DIR/eval.json; sets `summary`
+evaluate() {
+  local dir=$1 cfg=$2 tag=$3 eval_start w n i rc per
+  shift 3
+  eval_start=$(date +%s)
+  per=$(( (EVAL_EPISODES + WORKERS - 1) / WORKERS ))
+  local files=() pids=()
+  for w in $(seq 0 $((WORKERS - 1))); do
+    n=$(( EVAL_EPISODES - w * per < per ? EVAL_EPISODES - w * per : per ))
+    [ "$n" -gt 0 ] || continue
+    "$BUILD/actors/foresight-eval" --config "$cfg" --episodes "$n" --seed $((EVAL_SEED + w * per)) "$@" \
+      --json "$dir/eval_w$w.json" > "$dir/eval_w$w.log" 2>&1 9>&- &
+    pids+=("$!")
+    evaluators+=("$!")
+    files+=("$dir/eval_w$w.json")
+  done
+  for i in "${!pids[@]}"; do
+    rc=0
+    wait "${pids[$i]}" || rc=$?
+    [ "$interrupted" = 1 ] && exit 130
+    if [ "$rc" != 0 ]; then
+      echo "experiment: $tag evaluation worker $i failed (exit $rc): $(tail -2 "$dir/eval_w$i.log" | tr '\n' ' ')" >&2
+      exit 1
+    fi
+  done
+  evaluators=()
+  summary=$($PY merge-eval "$dir" "$(( $(date +%s) - eval_start ))" "${files[@]}")
+}
+
 walls=()
 done_n=0
 start_all=$(date +%s)
@@ -159,30 +189,7 @@ json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts
     fi
   done
   [ -f "$d/trained.json" ] || $PY trained "$d"
-  # the evaluation: the same held-out seeds for every cell, split over the workers
-  eval_start=$(date +%s)
-  per=$(( (EVAL_EPISODES + WORKERS - 1) / WORKERS ))
-  files=() pids=()
-  for w in $(seq 0 $((WORKERS - 1))); do
-    n=$(( EVAL_EPISODES - w * per < per ? EVAL_EPISODES - w * per : per ))
-    [ "$n" -gt 0 ] || continue
-    "$BUILD/actors/foresight-eval" --config "$d/cell.json" --episodes "$n" --seed $((EVAL_SEED + w * per)) \
-      --json "$d/eval_w$w.json" > "$d/eval_w$w.log" 2>&1 9>&- &
-    pids+=("$!")
-    evaluators+=("$!")
-    files+=("$d/eval_w$w.json")
-  done
-  for i in "${!pids[@]}"; do
-    rc=0
-    wait "${pids[$i]}" || rc=$?
-    [ "$interrupted" = 1 ] && exit 130
-    if [ "$rc" != 0 ]; then
-      echo "experiment: $tag evaluation worker $i failed (exit $rc): $(tail -2 "$d/eval_w$i.log" | tr '\n' ' ')" >&2
-      exit 1
-    fi
-  done
-  evaluators=()
-  summary=$($PY merge-eval "$d" "$(( $(date +%s) - eval_start ))" "${files[@]}")
+  evaluate "$d" "$d/cell.json" "$tag"
   wall=$($PY record "$OUT" "$cid" "$ROOT")
   walls+=("$wall")
   done_n=$((done_n + 1))
@@ -191,6 +198,15 @@ json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts
        "cells done $done_n/$total, left $left_n, ETA $($PY eta "$left_n" "$FALLBACK_S" "${walls[@]}")"
 done <<< "$plan"
 echo "experiment: all $total cells recorded in $OUT/cells/ ($(( $(date +%s) - start_all ))s this run)"
+# The reference the report sets beside every scenario: always-IDLE AVs without a prioritizer on the
+# same seeds (OUT/baselines/SCENARIO__BEHAVIOUR/eval.json; skipped when done).
+while read -r _ cid _ scenario behaviour _; do
+  b=$OUT/baselines/${scenario}__$behaviour
+  [ -f "$b/eval.json" ] && continue
+  mkdir -p "$b"
+  evaluate "$b" "$OUT/cells/$cid/cell.json" "[baseline idle $scenario $behaviour]" --policy idle --safety off
+  echo "[baseline idle $scenario $behaviour] $summary"
+done < <(echo "$plan" | sort -u -k4,5)
 trap - EXIT INT TERM
 if [ "$NO_REPORT" = 0 ]; then
   "$BUILD/actors/foresight-report" "$OUT" --out "$REPORT"

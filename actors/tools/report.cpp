@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -34,7 +35,8 @@ namespace {
 const std::vector<std::string> kApproaches{"conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"};
 const std::map<std::string, std::string> kApproachNames{{"conv2d-dqn", "Conv2D+DQN"}, {"conv3d-a2c", "Conv3D+A2C"},
                                                         {"conv3d-dqn", "Conv3D+DQN"}, {"safe-dqn", "Safe DQN"},
-                                                        {"vfn", "VFN"},               {"vfn-p", "VFN+P"}};
+                                                        {"vfn", "VFN"},               {"vfn-p", "VFN+P"},
+                                                        {"idle", "always-IDLE (reference)"}};
 const std::vector<std::string> kPaperScenarios{"exit", "merge", "roundabout", "intersection", "highway"};
 const std::vector<std::string> kSweep{"conservative", "aggressive", "mixed"};
 
@@ -74,6 +76,8 @@ struct Cell {
   double c() const { return n ? 100.0 * crashed / n : 0.0; }
 };
 
+void read_episodes(Cell* c, const std::string& epath, long expected);
+
 /// Reads a cell from its directory: record.json and the per-episode results it names. A missing
 /// or malformed file, or a record that does not match its episodes, is an error naming the file.
 Cell read_cell(const std::string& dir) {
@@ -91,7 +95,22 @@ Cell read_cell(const std::string& dir) {
   } catch (const json::exception& e) {
     throw std::runtime_error(rpath + ": not a cell record (" + e.what() + ")");
   }
-  const std::string epath = dir + "/" + c.record.value("episodes_file", std::string("eval.json"));
+  read_episodes(&c, dir + "/" + c.record.value("episodes_file", std::string("eval.json")), c.record["eval"]["n"].get<long>());
+  return c;
+}
+
+/// Always-IDLE on a scenario's seeds (OUT/baselines/S__B/eval.json), or nothing.
+std::optional<Cell> read_baseline(const std::string& dir, const std::string& scenario, const std::string& behaviour) {
+  const std::string path = dir + "/baselines/" + scenario + "__" + behaviour + "/eval.json";
+  if (!fs::exists(path)) return std::nullopt;
+  Cell c;
+  c.approach = "idle", c.scenario = scenario, c.behaviour = behaviour;
+  read_episodes(&c, path, -1);
+  return c;
+}
+
+void read_episodes(Cell* cp, const std::string& epath, long expected) {
+  Cell& c = *cp;
   const json ev = read_json(epath);
   std::vector<double> dts;
   try {
@@ -105,13 +124,11 @@ Cell read_cell(const std::string& dir) {
   } catch (const json::exception& e) {
     throw std::runtime_error(epath + ": malformed per-episode results (" + e.what() + ")");
   }
-  if (c.n != c.record["eval"]["n"].get<long>())
-    throw std::runtime_error(epath + ": " + std::to_string(c.n) + " episodes, its record says " +
-                             std::to_string(c.record["eval"]["n"].get<long>()));
+  if (expected >= 0 && c.n != expected)
+    throw std::runtime_error(epath + ": " + std::to_string(c.n) + " episodes, its record says " + std::to_string(expected));
   c.c_ci = stats::wilson(c.crashed, c.n);
   c.dt = stats::mean_sd(dts);
   c.dt_ci = stats::mean_interval(c.dt);
-  return c;
 }
 
 struct Experiment {
@@ -119,8 +136,9 @@ struct Experiment {
   json plan;
   std::vector<Cell> cells;
   std::vector<std::string> missing;  ///< planned cells without a record
+  std::vector<Cell> baselines;       ///< always-IDLE per scenario and behaviour (approach "idle")
   const Cell* find(const std::string& a, const std::string& s, const std::string& b) const {
-    for (const Cell& c : cells) {
+    for (const Cell& c : a == "idle" ? baselines : cells) {
       if (c.approach == a && c.scenario == s && c.behaviour == b) return &c;
     }
     return nullptr;
@@ -146,6 +164,11 @@ Experiment read_experiment(const std::string& dir) {
       continue;
     }
     x.cells.push_back(read_cell(d));
+  }
+  std::set<std::pair<std::string, std::string>> seen;
+  for (const Cell& c : x.cells) {
+    if (!seen.insert({c.scenario, c.behaviour}).second) continue;
+    if (auto b = read_baseline(dir, c.scenario, c.behaviour)) x.baselines.push_back(*b);
   }
   return x;
 }
@@ -285,6 +308,11 @@ void table_iii(Report& r) {
     }
     md << "\n";
   }
+  if (!r.x.baselines.empty()) {
+    md << "| always-IDLE, no prioritizer (reference) |";
+    for (const auto& s : r.scenarios) md << " " << c_cell(r.x.find("idle", s, "mixed")) << " |";
+    md << "\n";
+  }
   md << "\n### DT (m) under mixed human drivers\n\nThe paper gives DT only in its merge figure (no table).\n\n| approach |";
   for (const auto& s : r.scenarios) md << " " << s << " |";
   md << "\n|---|";
@@ -293,6 +321,11 @@ void table_iii(Report& r) {
   for (const auto& a : r.approaches) {
     md << "| " << name_of(a) << " |";
     for (const auto& s : r.scenarios) md << " " << dt_cell(r.x.find(a, s, "mixed")) << " |";
+    md << "\n";
+  }
+  if (!r.x.baselines.empty()) {
+    md << "| always-IDLE, no prioritizer (reference) |";
+    for (const auto& s : r.scenarios) md << " " << dt_cell(r.x.find("idle", s, "mixed")) << " |";
     md << "\n";
   }
   md << "\n### Training behind each cell\n\nPer approach, over its mixed-driver cells: training episodes, updates "
@@ -385,12 +418,14 @@ void sweep_figure(Report& r) {
   std::vector<plot::Series> cs, dts;
   int k = 0;
   bool any = false;
-  const int n = static_cast<int>(r.approaches.size());
+  std::vector<std::string> rows = r.approaches;
+  if (!r.x.baselines.empty()) rows.push_back("idle");  // the reference: always-IDLE, no prioritizer
+  const int n = static_cast<int>(rows.size());
   md << "## Merge under conservative, aggressive and mixed drivers (the paper's comparison figure)\n\n| approach |";
   for (const auto& b : kSweep) md << " C (%) " << b << " |";
   for (const auto& b : kSweep) md << " DT (m) " << b << " |";
   md << "\n|---|---|---|---|---|---|---|\n";
-  for (const auto& a : r.approaches) {
+  for (const auto& a : rows) {
     plot::Series c{name_of(a), {}, {}, false, k}, d{"", {}, {}, false, k};
     c.points_only = d.points_only = true;
     md << "| " << name_of(a) << " |";

@@ -108,6 +108,9 @@ for c in $A $V; do
   check "the report has $c" grep -q "\`$c\`" "$OUT/results.md"
 done
 check "the report has Table III with the paper's figures" grep -q "^| \*paper\* | \*1.31\* |" "$OUT/results.md"
+check "always-IDLE was evaluated on the same seeds as the reference" \
+  test "$(json "$OUT/baselines/highway__mixed/eval.json" '",".join(str(e["seed"]) for e in d["episodes"])')" = "4000000,4000001,4000002,4000003,4000004,4000005"
+check "the report has its row" grep -q "^| always-IDLE, no prioritizer (reference) |" "$OUT/results.md"
 check "the report's learning curves are a PNG" bash -c "file '$OUT/img/results_learning_curves.png' | grep -q PNG"
 
 # -- a changed setting of one approach redoes only its cell
