@@ -562,10 +562,16 @@ void h1(Report& r) {
     at_last[s].push_back({std::atof(rows[i][last].c_str()), rows[i][1]});
     at_first[s].push_back({std::atof(rows[i][first].c_str()), rows[i][1]});
   }
+  auto horizon = [](const std::string& col) {  // "pe_4s" -> "4 s"
+    std::string h = col.substr(3);
+    if (!h.empty() && h.back() == 's') h = h.substr(0, h.size() - 1) + " s";
+    return h;
+  };
+  const std::string h_first = horizon(head[first]), h_last = horizon(head[last]);
   md << "From `" << pe << "` (`deploy/predict-eval.sh`; human drivers of each scenario's test split). PE [m] at "
-     << head[first].substr(3) << " and " << head[last].substr(3) << ", the best method first:\n\n"
-     << "| scenario | best at " << head[last].substr(3) << " | GP-indirect at " << head[last].substr(3) << " (rank) | best at "
-     << head[first].substr(3) << " | GP-indirect at " << head[first].substr(3) << " (rank) |\n|---|---|---|---|---|\n";
+     << h_first << " and " << h_last << ", the best method first:\n\n"
+     << "| scenario | best at " << h_last << " | GP-indirect at " << h_last << " (rank) | best at "
+     << h_first << " | GP-indirect at " << h_first << " (rank) |\n|---|---|---|---|---|\n";
   int gp_best = 0;
   for (const auto& s : order_s) {
     auto describe = [](std::vector<std::pair<double, std::string>> v, std::string* best) {
@@ -581,7 +587,7 @@ void h1(Report& r) {
     if (bl.rfind("gp-indirect ", 0) == 0) ++gp_best;
     md << "| " << s << " | " << bl << " | " << gl << " | " << bf << " | " << gf << " |\n";
   }
-  md << "\n**GP-indirect has the lowest PE at " << head[last].substr(3) << " in " << gp_best << " of " << order_s.size()
+  md << "\n**GP-indirect has the lowest PE at " << h_last << " in " << gp_best << " of " << order_s.size()
      << " scenarios** (the paper: in every one).";
   md << (gp_best == static_cast<int>(order_s.size()) ? " H1's first part holds here.\n\n" : " H1's first part does not hold on our simulator; docs/predictor.md analyses why (heading and speed extrapolation over 4 s).\n\n");
   if (!fs::exists(pre)) {
@@ -626,7 +632,10 @@ void h1(Report& r) {
   }
   const double mean = sum / static_cast<double>(with.size());
   md << "\n\n**The history changes PRE by " << fmt("%+.1f %%", mean) << " on average over the chain's steps** (the paper: about −20 %). "
-     << (mean <= -15 ? "H1's second part holds here." : mean < 0 ? "The direction holds, the size is smaller than the paper's." : "H1's second part does not hold here.")
+     << (mean <= -15 ? "H1's second part holds here."
+         : mean < -5 ? "The direction holds; the size is smaller than the paper's."
+         : mean <= 5 ? "Within ±5 %: the history makes no material difference here, and H1's second part is not shown."
+                     : "The history makes PRE worse here: H1's second part does not hold.")
      << "\n\n";
 }
 
