@@ -704,7 +704,8 @@ void discussion(Report& r, const std::string& notes_path) {
     std::sort(v.begin(), v.end());
     md << " " << s << " " << fmt("%.1f %%", v[v.size() / 2]) << ";";
   }
-  md << " these are part of every approach's C and no policy of the AVs removes them directly (docs/scenarios.md).\n\n";
+  md << " they count in every approach's C, and how many there are depends on how the AVs drive (docs/scenarios.md "
+        "measures them with careful IDM AVs).\n\n";
   // budget
   std::vector<double> eps;
   for (const Cell& c : r.x.cells) eps.push_back(c.record["train"].value("episodes", 0.0));
@@ -712,9 +713,15 @@ void discussion(Report& r, const std::string& notes_path) {
     std::sort(eps.begin(), eps.end());
     md << "**Budget.** A cell trained on a median of " << fmt("%.0f", eps[eps.size() / 2]) << " episodes ("
        << fmt("%.0f", eps.front()) << "–" << fmt("%.0f", eps.back()) << "); the paper trains 15,000 per cell, "
-       << fmt("%.0f", 15000.0 / std::max(1.0, eps[eps.size() / 2])) << "× more. At this budget the networks are "
-       << "far from converged, and the approaches that carry a safety prioritizer (Safe DQN, VFN, VFN+P) are ahead "
-       << "mostly because of it.\n\n";
+       << fmt("%.0f", 15000.0 / std::max(1.0, eps[eps.size() / 2])) << "× more.\n\n";
+    int higher = 0, compared = 0;
+    for (const Cell& c : r.x.cells) {
+      const double p = c.behaviour == "mixed" ? paper_c(r, c.approach, c.scenario) : NAN;
+      if (!std::isfinite(p)) continue;
+      ++compared;
+      higher += c.c() > p;
+    }
+    md << "**Against the paper's Table III**, our C is higher in " << higher << " of " << compared << " cells.\n\n";
   }
   if (!r.x.cells.empty()) {
     const json& obs = r.x.cells[0].record.value("observation", json::object());
