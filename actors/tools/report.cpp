@@ -290,45 +290,41 @@ void header(Report& r) {
   md << "\n";
 }
 
+/// The rest of a table's header after "| approach |": a column per scenario, then the rule.
+void scenario_columns(Report& r) {
+  for (const auto& s : r.scenarios) r.md << " " << s << " |";
+  r.md << "\n|---|";
+  for (size_t i = 0; i < r.scenarios.size(); ++i) r.md << "---|";
+  r.md << "\n";
+}
+
+/// A row of one figure per scenario (mixed drivers): `label`, then `cell(find(approach, s))`.
+void scenario_row(Report& r, const std::string& label, const std::string& approach, std::string (*cell)(const Cell*)) {
+  r.md << "| " << label << " |";
+  for (const auto& s : r.scenarios) r.md << " " << cell(r.x.find(approach, s, "mixed")) << " |";
+  r.md << "\n";
+}
+
 void table_iii(Report& r) {
   auto& md = r.md;
   md << "## Table III: C (%) under mixed human drivers\n\n"
      << "Ours: C (%) with its 95 % interval. The paper's figure below each of ours, in *italics*.\n\n| approach |";
-  for (const auto& s : r.scenarios) md << " " << s << " |";
-  md << "\n|---|";
-  for (size_t i = 0; i < r.scenarios.size(); ++i) md << "---|";
-  md << "\n";
+  scenario_columns(r);
   for (const auto& a : r.approaches) {
-    md << "| " << name_of(a) << " |";
-    for (const auto& s : r.scenarios) md << " " << c_cell(r.x.find(a, s, "mixed")) << " |";
-    md << "\n| *paper* |";
+    scenario_row(r, name_of(a), a, c_cell);
+    md << "| *paper* |";
     for (const auto& s : r.scenarios) {
       const double p = paper_c(r, a, s);
       md << " " << (std::isfinite(p) ? "*" + fmt("%.2f", p) + "*" : std::string("–")) << " |";
     }
     md << "\n";
   }
-  if (!r.x.baselines.empty()) {
-    md << "| always-IDLE, no prioritizer (reference) |";
-    for (const auto& s : r.scenarios) md << " " << c_cell(r.x.find("idle", s, "mixed")) << " |";
-    md << "\n";
-  }
+  if (!r.x.baselines.empty()) scenario_row(r, "always-IDLE, no prioritizer (reference)", "idle", c_cell);
   md << "\n### DT (m) under mixed human drivers\n\nThe paper gives DT only in its merge figure (no table).\n\n| approach |";
-  for (const auto& s : r.scenarios) md << " " << s << " |";
-  md << "\n|---|";
-  for (size_t i = 0; i < r.scenarios.size(); ++i) md << "---|";
-  md << "\n";
-  for (const auto& a : r.approaches) {
-    md << "| " << name_of(a) << " |";
-    for (const auto& s : r.scenarios) md << " " << dt_cell(r.x.find(a, s, "mixed")) << " |";
-    md << "\n";
-  }
-  if (!r.x.baselines.empty()) {
-    md << "| always-IDLE, no prioritizer (reference) |";
-    for (const auto& s : r.scenarios) md << " " << dt_cell(r.x.find("idle", s, "mixed")) << " |";
-    md << "\n";
-  }
-  md << "\n### Training behind each cell\n\nPer approach, over its mixed-driver cells: training episodes, updates "
+  scenario_columns(r);
+  for (const auto& a : r.approaches) scenario_row(r, name_of(a), a, dt_cell);
+  if (!r.x.baselines.empty()) scenario_row(r, "always-IDLE, no prioritizer (reference)", "idle", dt_cell);
+  md << "\n### Training behind each cell\n\nPer approach, over all its cells (the merge sweep's included): training episodes, updates "
         "and wall time per cell (training and evaluation), medians and ranges.\n\n"
         "| approach | cells | episodes | updates | runs (killed) | wall per cell (s) |\n|---|---|---|---|---|---|\n";
   for (const auto& a : r.approaches) {
@@ -361,10 +357,7 @@ void order(Report& r) {
      << "from the paper's. In brackets: how many other approaches' C intervals overlap this cell's in our results\n"
      << "(overlapping intervals: the order between them is not resolved by " << (r.x.cells.empty() ? 0 : r.x.cells[0].n)
      << " episodes).\n\n| approach |";
-  for (const auto& s : r.scenarios) md << " " << s << " |";
-  md << "\n|---|";
-  for (size_t i = 0; i < r.scenarios.size(); ++i) md << "---|";
-  md << "\n";
+  scenario_columns(r);
   std::map<std::string, std::vector<double>> ours_rank, paper_rank;
   std::map<std::string, std::vector<int>> overlaps;
   std::vector<std::string> taus;

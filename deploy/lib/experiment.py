@@ -234,15 +234,27 @@ def segment_wall(cell_dir, segs):
 
 # ---- subcommands ------------------------------------------------------------------------------
 
+def read_base(b, root):
+    """The budget's base fleet config (its path from the repository root, or absolute)."""
+    return load_json(b["base"] if os.path.isabs(b["base"]) else os.path.join(root, b["base"]), "base config")
+
+
+def pick(given, default, allowed, what):
+    """A command-line list (comma-separated, each checked) or the budget's."""
+    if not given:
+        return default
+    values = given.split(",")
+    check_list(what, values, allowed, "--" + what)
+    return values
+
+
 def cmd_plan(args):
-    """plan BUDGET OUT APPROACHES SCENARIOS BEHAVIOURS ROOT: writes OUT/experiment.json and each
-    cell's cell.json (when new or changed); prints one line per cell: index, id, state."""
+    """plan BUDGET OUT APPROACHES SCENARIOS BEHAVIOURS ROOT: writes OUT/experiment.json; prints one
+    line per cell: index, id, approach, scenario, behaviour, hash, state (new, changed, done,
+    trained, partial)."""
     budget_path, out, approaches, scenarios, behaviours, root = args
     b = read_budget(budget_path)
-    base_path = b["base"] if os.path.isabs(b["base"]) else os.path.join(root, b["base"])
-    base = load_json(base_path, "base config")
-    pick = lambda given, default, allowed, what: (check_list(what, given.split(","), allowed, "--" + what) or
-                                                  given.split(",")) if given else default
+    base = read_base(b, root)
     approaches = pick(approaches, b["approaches"], APPROACHES, "approaches")
     scenarios = pick(scenarios, b["scenarios"], SCENARIOS, "scenarios")
     behaviours = pick(behaviours, b["behaviours"], BEHAVIOURS, "behaviours")
@@ -279,8 +291,7 @@ def cmd_prepare(args):
     what is left of the training budget; prints 'train SECONDS' or 'trained'."""
     budget_path, out, cid, root = args
     b = read_budget(budget_path)
-    base_path = b["base"] if os.path.isabs(b["base"]) else os.path.join(root, b["base"])
-    base = load_json(base_path, "base config")
+    base = read_base(b, root)
     a, s, h = cid.split("__")
     d = os.path.join(out, "cells", cid)
     cfg = cell_config(b, base, a, s, h, d)
