@@ -53,7 +53,8 @@ target_compile_definitions(foresight-report PRIVATE
 # The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
 # Its parts are a library so that unit tests use the product's code.
 add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor/weights_inbox.cpp
-                                    src/actor/policy_runner.cpp src/actor/step_recorder.cpp src/actor/actor_reporter.cpp)
+                                    src/actor/policy_runner.cpp src/actor/step_recorder.cpp src/actor/actor_reporter.cpp
+                                    src/actor/credit_gate.cpp)
 target_include_directories(foresight_actor_process PUBLIC src/actor)
 target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_nets foresight_safety foresight_dds foresight_idl foresight_env_chain foresight_fleet_msg)
 add_executable(foresight-actor src/actor/actor_main.cpp)

@@ -28,15 +28,22 @@ BIN=$BUILD
 # any section is one error naming the file, the key and what is allowed.
 launch=$("$BIN/learner/foresight-learner" --config "$CONFIG" --check-config) ||
   { echo "run-fleet: $CONFIG is not a valid fleet config; nothing started" >&2; exit 2; }
-read -r ACTORS DURATION RUN_DIR APPROACH SAFETY < <(python3 -c '
+read -r ACTORS DURATION RUN_DIR APPROACH SAFETY STEPS THREADS < <(python3 -c '
 import json, sys
 c = json.loads(sys.argv[1])
-print(c["actors"], c["duration_s"], c["run_dir"], c["approach"], c["safety"])
+print(c["actors"], c["duration_s"], c["run_dir"], c["approach"], c["safety"], c.get("max_env_steps", 0), c.get("threads", 0))
 ' "$launch")
 mkdir -p "$RUN_DIR"
 export FORESIGHT_DOMAIN=${FORESIGHT_DOMAIN:-$(( (RANDOM % 200) + 10 ))}
+# Actors: one thread each (their networks are small, their batches of one). The learner: the
+# config's learner.threads, or (0) FORESIGHT_LEARNER_THREADS, or every core: with the rate
+# limiter the actors wait while the learner trains, so the cores are the learner's.
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
-echo "fleet: approach $APPROACH (safety prioritizer: $SAFETY), $ACTORS actor(s), ${DURATION}s, DDS domain $FORESIGHT_DOMAIN, logs in $RUN_DIR/"
+LEARNER_THREADS=$THREADS
+[ "$LEARNER_THREADS" != 0 ] || LEARNER_THREADS=${FORESIGHT_LEARNER_THREADS:-$(getconf _NPROCESSORS_ONLN)}  # not nproc: it reads OMP_NUM_THREADS
+budget="${DURATION}s"
+[ "$STEPS" = 0 ] || budget="$STEPS AV steps (at most ${DURATION}s)"
+echo "fleet: approach $APPROACH (safety prioritizer: $SAFETY), $ACTORS actor(s), $budget, learner $LEARNER_THREADS thread(s), DDS domain $FORESIGHT_DOMAIN, logs in $RUN_DIR/"
 
 pids=()
 stop_all() {
@@ -51,6 +58,7 @@ trap 'for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done; bash dep
 # Ctrl-C: stop the processes (the learner writes its final checkpoint), then evaluate as usual
 trap 'echo; echo "fleet: stopping early (Ctrl-C)"; for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
 
+OMP_NUM_THREADS=$LEARNER_THREADS OPENBLAS_NUM_THREADS=$LEARNER_THREADS \
 "$BIN/learner/foresight-learner" --config "$CONFIG" --duration "$DURATION" --stats "$RUN_DIR/learner_stats.json" \
   --episodes-log "$RUN_DIR/episodes.csv" > "$RUN_DIR/learner.log" 2>&1 &
 learner=$!
@@ -78,10 +86,13 @@ for line in sys.stdin:
         continue
     l = l[0]
     lag = [p["policy_lag"] for p in a if "policy_lag" in p]  # absent: no learner version known yet
-    print("t=%4.0fs  actors %d: %6.0f env steps/s  learner: %5.1f updates/s  replay %5d/%d  loss %.4f  eps %.2f  v%d  lag %s  C %.0f%%  DT %.0f m  masked/ep %.1f"
-          % (snap["time"], len(a), sum(p["env_steps_per_s"] for p in a), l["updates_per_s"], l["replay_size"],
-             l["replay_capacity"], l["loss"], l["epsilon"], l["version"], max(lag) if lag else "-",
+    print("t=%4.0fs  actors %d: %6.0f env steps/s  learner: %5.1f updates/s  AV steps %d  replay %5d/%d  loss %.4f  eps %.2f  v%d  lag %s  C %.0f%%  DT %.0f m  masked/ep %.1f"
+          % (snap["time"], len(a), sum(p["env_steps_per_s"] for p in a), l["updates_per_s"], l.get("env_steps", 0),
+             l["replay_size"], l["replay_capacity"], l["loss"], l["epsilon"], l["version"], max(lag) if lag else "-",
              l["recent_crash_percent"], l["recent_dt"], l.get("recent_masked_per_episode", 0)), end="", flush=True)
+    if l.get("samples_per_insert", 0) > 0:  # the rate limiter: the ratio it holds, and who waited how long
+        print("  spi %.2f  waits: learner %.0fs actors %.0fs" % (l["samples_per_insert"], l.get("rate_wait_s", 0),
+              sum(p.get("rate_wait_s", 0) for p in a)), end="")
     if l.get("hpn_version", -1) >= 0:  # VFN+P: the HPN the learner trains, and the one each actor predicts with
         val = l.get("hpn_validation_loss", -1)
         print("  HPN v%d (val %s) actors %s" % (l["hpn_version"], "%.4f" % val if val >= 0 else "-",
@@ -157,4 +168,8 @@ for n in names:
 PY
 if [ -s "$RUN_DIR/episodes.csv" ]; then
   "$BIN/actors/foresight-curve" "$RUN_DIR/episodes.csv" "$RUN_DIR/learning_curve.png"
+fi
+# the greedy learning curve, where the learner kept checkpoints for it (learner.curve_every_env_steps)
+if [ -d "$RUN_DIR/curve" ]; then
+  bash deploy/curve.sh "$CONFIG" --run-dir "$RUN_DIR" --build "$BUILD" --episodes "${FORESIGHT_CURVE_EPISODES:-30}"
 fi

@@ -210,7 +210,14 @@ for i in "${!server_hosts[@]}"; do start_server "$i"; done
 [ ${#server_hosts[@]} -gt 0 ] && sleep 1
 
 L=$LEARNER_HOST
-on_host "$L" "$RUN_DIR/hosts/$L/learner.log" "$BIN/learner/foresight-learner" --config "$CONFIG" --duration "$DURATION" \
+# the learner takes its host's cores (learner.threads 0: every core, or FORESIGHT_LEARNER_THREADS),
+# the actors one thread each
+if [[ ${FORESIGHT_LEARNER_THREADS:-} =~ ^[1-9][0-9]*$ ]]; then
+  learner_threads=(env "OMP_NUM_THREADS=$FORESIGHT_LEARNER_THREADS" "OPENBLAS_NUM_THREADS=$FORESIGHT_LEARNER_THREADS")
+else
+  learner_threads=(env -u OMP_NUM_THREADS -u OPENBLAS_NUM_THREADS)
+fi
+on_host "$L" "$RUN_DIR/hosts/$L/learner.log" "${learner_threads[@]}" "$BIN/learner/foresight-learner" --config "$CONFIG" --duration "$DURATION" \
   --stats "$RUN_DIR/hosts/$L/learner_stats.json"
 learner=$started
 procs+=("$learner|$L|$RUN_DIR/hosts/$L/learner.log|learner|0")

@@ -16,6 +16,7 @@ add_library(foresight_learn
   src/on_policy_buffer.cpp
   src/a2c_trainer.cpp
   src/schedule.cpp
+  src/rate_limiter.cpp
 )
 target_include_directories(foresight_learn PUBLIC include PRIVATE src nets/src)
 target_include_directories(foresight_learn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})

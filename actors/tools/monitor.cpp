@@ -136,7 +136,8 @@ int run(const Args& a) {
                          {"recent_masked_per_episode", s.recent_masked_per_episode()},
                          {"hpn_version", s.hpn_version()}, {"hpn_updates", s.hpn_updates()},
                          {"hpn_loss", s.hpn_loss()}, {"hpn_validation_loss", s.hpn_validation_loss()},
-                         {"rejections", s.rejections()}};
+                         {"rejections", s.rejections()}, {"env_steps", s.env_steps()},
+                         {"rate_wait_s", s.rate_wait_s()}, {"samples_per_insert", s.samples_per_insert()}};
         if (s.role() == "actor" && s.policy_lag() >= 0) p["policy_lag"] = s.policy_lag();  // -1: no learner version known yet
         out["processes"].push_back(p);
       }
@@ -163,6 +164,13 @@ int run(const Args& a) {
         if (s.rejected()) {
           std::printf("         refused messages: %lu%s%s%s\n", (unsigned long)s.rejected(), s.rejections().empty() ? "" : " (",
                       s.rejections().c_str(), s.rejections().empty() ? "" : ")");
+        }
+        if (s.env_steps() > 0 || s.rate_wait_s() > 0) {
+          std::printf("         %lu AV steps %s, %.1f s waited on the rate limiter%s\n", (unsigned long)s.env_steps(),
+                      s.role() == "learner" ? "received" : "sent", s.rate_wait_s(),
+                      s.role() == "learner" ? (" (for data), " + std::to_string(s.samples_per_insert()).substr(0, 5) +
+                                               " samples per AV step").c_str()
+                                            : " (for credit)");
         }
         if (s.role() == "actor" && (s.buffered() || s.dropped())) {
           std::printf("         holding %lu batch(es) for the learner, dropped %lu\n", (unsigned long)s.buffered(), (unsigned long)s.dropped());

@@ -7,6 +7,7 @@
 
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
+#include <filesystem>
 #include <stdexcept>
 
 namespace foresight::learner_app {
@@ -39,6 +40,8 @@ bool Checkpointer::resume(RunProgress* p) {
   p->transitions = m.value("transitions", uint64_t{0});
   p->episodes = m.value("episodes", uint64_t{0});
   p->train_s = m.value("train_s", 0.0);
+  p->env_steps = m.value("env_steps", uint64_t{0});
+  p->samples = m.value("samples", uint64_t{0});
   saved_updates_ = trainer_.updates();
   saved_transitions_ = p->transitions;
   log::info("learner: resumed from checkpoint version ", p->version, " (", trainer_.updates(), " updates) in ", dir_);
@@ -60,7 +63,8 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
                          {"scenario", scenario_},         {"recent_crash_percent", p.recent_crash_percent},
                          {"recent_dt", p.recent_dt},      {"config_hash", config_hash_},
                          {"recent_masked_per_episode", p.recent_masked},
-                         {"episodes", p.episodes},        {"train_s", p.train_s}};
+                         {"episodes", p.episodes},        {"train_s", p.train_s},
+                         {"env_steps", p.env_steps},      {"samples", p.samples}};
   if (run_.is_object()) m.update(run_);
   if (hpn_ != nullptr) {
     m["hpn_updates"] = hpn_->updates();
@@ -70,6 +74,7 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
       hpn_ != nullptr ? dqn().save_checkpoint(dir_, m, hpn_->checkpoint_blocks()) : trainer_.save_checkpoint(dir_, m);
   saved_updates_ = trainer_.updates();
   saved_transitions_ = p.transitions;
+  last_saved_ = where;
   announce(where, p);
   log::info("learner: checkpoint v", p.version, " (", why, ") -> ", where);
   if (hpn_ != nullptr && std::string(why) == "final") {
@@ -77,6 +82,31 @@ void Checkpointer::save(const char* why, const RunProgress& p) {
     const std::string model = dir_ + "/hpn-final.pt";
     hpn_->network().save(model);
     log::info("learner: HPN (", hpn_->updates(), " updates) -> ", model);
+  }
+}
+
+void Checkpointer::keep_curve(std::string dir, uint64_t every_env_steps) {
+  curve_dir_ = std::move(dir);
+  curve_every_ = every_env_steps;
+  curve_next_ = every_env_steps;
+}
+
+void Checkpointer::maybe_curve(const RunProgress& p) {
+  if (curve_every_ == 0 || p.env_steps < curve_next_) return;
+  while (curve_next_ <= p.env_steps) curve_next_ += curve_every_;
+  if (trainer_.updates() != saved_updates_ || p.transitions != saved_transitions_ || last_saved_.empty()) save("curve", p);
+  // the record and its data file, as they are (the record names the file, checksums included)
+  namespace fs = std::filesystem;
+  try {
+    fs::create_directories(curve_dir_);
+    const fs::path record(last_saved_);
+    const fs::path data = fs::path(record).replace_extension(".ckpt");
+    fs::copy_file(data, fs::path(curve_dir_) / data.filename(), fs::copy_options::overwrite_existing);
+    fs::copy_file(record, fs::path(curve_dir_) / record.filename(), fs::copy_options::overwrite_existing);
+    log::info("learner: learning-curve checkpoint at ", p.env_steps, " AV steps (", trainer_.updates(), " updates) -> ",
+              curve_dir_);
+  } catch (const std::exception& e) {
+    log::warn("learner: learning-curve checkpoint not kept: ", e.what());
   }
 }
 

@@ -29,6 +29,8 @@ struct RunProgress {
   uint64_t transitions = 0;
   uint64_t episodes = 0;  ///< episode summaries received, over every run of this checkpoint directory
   double train_s = 0;     ///< seconds of training behind the newest checkpoint, over every run (resumes add up)
+  uint64_t env_steps = 0;  ///< AV steps received (real ones), over every run: the exploration clock, fleet.max_env_steps
+  uint64_t samples = 0;    ///< transitions drawn for updates (VFN and HPN warm-up), over every run: the rate limiter's
   double recent_crash_percent = 0, recent_dt = 0, recent_masked = 0;
 };
 
@@ -47,6 +49,11 @@ class Checkpointer {
   void maybe_save(double now, const RunProgress& p);
   /// Saves now; `why` goes to the log ("periodic", "final").
   void save(const char* why, const RunProgress& p);
+  /// The greedy learning curve: every `every_env_steps` AV steps a checkpoint is also copied into
+  /// `dir` (never pruned), for foresight-eval --checkpoint-dir DIR --updates N (deploy/curve.sh).
+  void keep_curve(std::string dir, uint64_t every_env_steps);
+  /// Saves and copies a curve checkpoint when p.env_steps has reached the next multiple.
+  void maybe_curve(const RunProgress& p);
 
  private:
   learner::Trainer& trainer_;
@@ -61,6 +68,9 @@ class Checkpointer {
   HpnTrainee* hpn_ = nullptr;
   int64_t saved_updates_ = -1;  ///< what the newest checkpoint holds (resumed or saved)
   uint64_t saved_transitions_ = 0;
+  std::string curve_dir_;
+  uint64_t curve_every_ = 0, curve_next_ = 0;
+  std::string last_saved_;  ///< the .json of the newest save
   void announce(const std::string& json_path, const RunProgress& p);
   learner::DqnTrainer& dqn();  ///< the trainer as the DQN (the HPN is checkpointed with it)
 };

@@ -4,6 +4,7 @@
 #include "foresight/nets/hpn_weights.hpp"
 #include "foresight/predictor/env_chain.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -90,6 +91,24 @@ double HpnTrainee::validate(const learner::ReplayBuffer& replay) {
     ++n;
   }
   return n > 0 ? sum / n : -1;
+}
+
+std::pair<double, double> HpnTrainee::vm_loss_against_persistence(const learner::ReplayBuffer& replay) {
+  const double share = cfg_.validation_share;
+  const bool held = share > 0;
+  predictor::HybridPredictiveNetwork persistence(hpn_->shape(), cfg_.learning_rate, 1);  // untrained: D = 0
+  double hpn = 0, base = 0;
+  int n = 0;
+  for (int b = 0; b < std::max(4, cfg_.validation_batches); ++b) {
+    if (!replay.sample_prediction(cfg_.batch_size, hpn_->shape().window, rng_,
+                                  [share, held](uint64_t s) { return held_out_stream(s, share) == held; }, &batch_))
+      break;
+    hpn += hpn_->evaluate(as_hpn_batch(batch_)).vm;
+    base += persistence.evaluate(as_hpn_batch(batch_)).vm;
+    ++n;
+  }
+  if (n == 0) return {-1.0, -1.0};
+  return {hpn / n, base / n};
 }
 
 bool HpnTrainee::publish_due() {

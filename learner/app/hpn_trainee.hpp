@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace foresight::learner_app {
@@ -35,6 +36,9 @@ class HpnTrainee {
   bool train_once(const learner::ReplayBuffer& replay);
   /// The validation loss over prediction.validation_batches held-out batches; -1 if there are none.
   double validate(const learner::ReplayBuffer& replay);
+  /// The VM loss of the HPN and of persistence (the untrained HPN predicts VM_{t+1} = VM_t) on the
+  /// same held-out batches (training pairs when nothing is held out); {-1, -1} when there are none.
+  std::pair<double, double> vm_loss_against_persistence(const learner::ReplayBuffer& replay);
   /// True once every prediction.publish_every updates (and at the first call): time to broadcast.
   bool publish_due();
 
@@ -49,6 +53,7 @@ class HpnTrainee {
 
   predictor::HybridPredictiveNetwork& network() { return *hpn_; }
   int64_t updates() const { return updates_; }
+  int batch_size() const { return cfg_.batch_size; }
   int64_t skipped() const { return skipped_; }
   double loss() const { return loss_; }
   double validation_loss() const { return validation_loss_; }

@@ -129,6 +129,7 @@ void Ingest::accept(const msg::TransitionBatch& b) {
       continue;
     }
     queue_.push_back(s);
+    queue_instances_.push_back(b.actor_instance() != 0 ? b.actor_instance() : 0x8000000000000000ULL | b.actor());
     ++a.steps;
     ++steps_total_;
   }

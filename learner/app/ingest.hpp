@@ -19,6 +19,7 @@
 #include <mutex>
 #include <set>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace foresight::learner_app {
@@ -45,17 +46,27 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   /// Validates and queues one episode summary (also called directly by tests).
   void accept(const foresight::msg::EpisodeSummary& episode);
 
-  /// Hands every queued step to `f` (outside the lock) and moves the queued episodes to `episodes`.
+  /// Hands every queued step to `f` (outside the lock), as f(step) or f(step, actor_instance)
+  /// (the actor process that sent it: the rate limiter's grants), and moves the queued episodes
+  /// to `episodes`.
   template <typename F>
   void drain(F&& f, std::vector<foresight::msg::EpisodeSummary>* episodes) {
     std::deque<foresight::msg::AgentStep> q;
+    std::deque<uint64_t> from;
     {
       std::lock_guard<std::mutex> lock(mu_);
       q.swap(queue_);
+      from.swap(queue_instances_);
       episodes->assign(episodes_.begin(), episodes_.end());
       episodes_.clear();
     }
-    for (const auto& s : q) f(s);
+    for (size_t i = 0; i < q.size(); ++i) {
+      if constexpr (std::is_invocable_v<F, const foresight::msg::AgentStep&, uint64_t>) {
+        f(q[i], from[i]);
+      } else {
+        f(q[i]);
+      }
+    }
   }
 
   /// {"actors": {id: {batches, steps, gaps, rejected, duplicates}}, "steps", "rejected", "episodes",
@@ -87,6 +98,7 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   FrameSpec spec_;
   std::mutex mu_;
   std::deque<foresight::msg::AgentStep> queue_;
+  std::deque<uint64_t> queue_instances_;  ///< the actor instance of each queued step
   std::deque<foresight::msg::EpisodeSummary> episodes_;
   std::map<uint32_t, PerActor> actors_;
   Rejections rejections_;

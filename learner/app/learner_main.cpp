@@ -19,6 +19,7 @@
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/learner/schedule.hpp"
+#include "foresight/nets/q_policy.hpp"
 
 using namespace foresight;
 using namespace foresight::learner_app;
@@ -27,7 +28,8 @@ namespace msg = foresight::msg;
 int main(int argc, char** argv) {
   CLI::App app{"Trains the VFN from the transitions of every actor on DDS domain $FORESIGHT_DOMAIN and publishes "
                "weights and the schedule; resumes from the newest valid checkpoint; stops on Ctrl-C/SIGTERM, after "
-               "--duration seconds, --max-updates updates or --max-episodes episodes, writing a final checkpoint.", "foresight-learner"};
+               "--duration seconds, --max-updates updates, --max-episodes episodes or fleet.max_env_steps AV steps, "
+               "writing a final checkpoint.", "foresight-learner"};
   std::string config_path, checkpoint_dir, stats_path, episodes_path;
   double duration = 1e9;
   long long max_updates = -1, max_episodes = -1;
@@ -56,7 +58,8 @@ int main(int argc, char** argv) {
     } catch (const LockHeld& e) {
       throw cli::ConflictError(std::string("checkpoint directory ") + e.what() + ": one directory has one learner");
     }
-    Trainee t(fc);  // network shape, trainer, replay, sampling gate
+    const int threads = nets::set_intra_op_threads(fc.learner.threads);
+    Trainee t(fc);  // network shape, trainer, replay, rate limiter
     RunProgress progress;
     const uint64_t instance = new_process_instance();
 
@@ -79,6 +82,10 @@ int main(int argc, char** argv) {
                       instance, nlohmann::json{{"approach", fc.approach}, {"safety", safety::to_json(fc.safety)}});
     if (t.hpn) ckpt.also_hpn(t.hpn.get());
     ckpt.resume(&progress);
+    t.env_steps = progress.env_steps;
+    t.limiter.restore(static_cast<int64_t>(progress.env_steps), static_cast<int64_t>(progress.samples));
+    if (fc.learner.curve_every_env_steps > 0)
+      ckpt.keep_curve(fc.run_dir() + "/curve", static_cast<uint64_t>(fc.learner.curve_every_env_steps));
     // pulls over DDS (foresight-eval --from-fleet), served from a thread of their own
     CheckpointServer checkpoint_server(participant, checkpoint_requests, fc.learner.checkpoint_dir,
                                        static_cast<size_t>(fc.learner.chunk_bytes), fc.learner.checkpoint_serve_bytes_per_s,
@@ -94,16 +101,24 @@ int main(int argc, char** argv) {
     weights.publish(Model::kOnline, progress.version, first);
     weights.publish(Model::kFrozen, progress.version, t.trainer.target_weights());
     if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
-    status.publish_schedule(schedule, t.trainer.updates(), progress.version);
+    status.publish_schedule(schedule, t, progress.version, monotonic_seconds());
     t.log_start(fc);
+    log::info("learner: ", threads, " intra-op thread(s); rate limiter ",
+              t.limiter.enabled() ? std::to_string(fc.learner.samples_per_insert) + " samples per AV step (+-" +
+                                        std::to_string(static_cast<int>(fc.learner.samples_per_insert_tolerance)) + ")"
+                                  : std::string("off"),
+              fc.fleet.max_env_steps > 0 ? ", budget " + std::to_string(fc.fleet.max_env_steps) + " AV steps" : std::string());
     const double t0 = monotonic_seconds();
     // Training time and episodes add up over the runs of one checkpoint directory (a resumed run
     // goes on from the checkpoint's): the episode log's time axis, the checkpoint's train_s.
     const double train_s_at_start = progress.train_s;
     std::vector<msg::EpisodeSummary> new_episodes;
     auto take_queued = [&] {
-      ingest.drain([&](const msg::AgentStep& s) { t.push(s); }, &new_episodes);
+      const double now = monotonic_seconds();
+      ingest.drain([&](const msg::AgentStep& s, uint64_t sender) { t.push(s, sender, now); }, &new_episodes);
       progress.transitions = t.transitions_at_start + t.received;
+      progress.env_steps = t.env_steps;
+      progress.samples = static_cast<uint64_t>(t.limiter.samples());
       if (new_episodes.empty()) return;  // the window only changes with new episodes
       for (const auto& e : new_episodes) episodes.add(e, train_s_at_start + monotonic_seconds() - t0, progress.version, t.trainer.updates());
       progress.episodes += new_episodes.size();
@@ -113,13 +128,18 @@ int main(int argc, char** argv) {
     };
     t.transitions_at_start = progress.transitions;
     std::string conflict;
+    double rate_wait_s = 0;  // the learner held back by the rate limiter (ahead of the data)
+    bool steps_spent = false;
     auto budget_left = [&] {
       return monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates) &&
-             (max_episodes < 0 || progress.episodes < static_cast<uint64_t>(max_episodes));
+             (max_episodes < 0 || progress.episodes < static_cast<uint64_t>(max_episodes)) && !steps_spent;
     };
     while (!stop_requested() && budget_left()) {
       take_queued();
-      if (t.train_once(progress.version)) {
+      const Trainee::Step done = t.train_once(progress.version);
+      if (done == Trainee::Step::kHpnOnly) {
+        if (t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
+      } else if (done == Trainee::Step::kUpdated) {
         const learner::ScheduleStep step = schedule.after_update(t.trainer.updates());
         if (step.publish_online) {
           const std::vector<uint8_t> w = t.trainer.online_weights();
@@ -128,23 +148,34 @@ int main(int argc, char** argv) {
         }
         if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
         progress.phase = schedule.phase();
-        if (step.phase_changed) status.phase_changed(schedule, t.trainer.updates(), progress.version);
+        if (step.phase_changed) status.phase_changed(schedule, t, progress.version, monotonic_seconds());
       } else {
-        usleep(2000);
+        // the step budget is spent once every AV step was received and no further update is allowed
+        if (t.limiter.budget_spent() && (t.waiting_for_data() || !t.limiter.enabled())) steps_spent = true;
+        const double w0 = monotonic_seconds();
+        usleep(t.limiter.enabled() ? 500 : 2000);
+        if (t.waiting_for_data()) rate_wait_s += monotonic_seconds() - w0;
       }
       const double now = monotonic_seconds();
-      if (status.maybe_publish(now, now - t0, schedule, t, progress, ingest.rejections())) {
+      status.maybe_publish_grants(schedule, t, progress.version, now);
+      if (status.maybe_publish(now, now - t0, schedule, t, progress, ingest.rejections(), rate_wait_s)) {
         presence.announce(progress.version, t.hpn ? t.hpn->updates() : -1, weights.max_bytes());
         // an older learner heard during the run (a healed partition) stops this one, checkpoint first
         if (conflict = presence.conflict(); !conflict.empty()) break;
       }
       progress.train_s = train_s_at_start + (now - t0);
+      progress.samples = static_cast<uint64_t>(t.limiter.samples());
       ckpt.maybe_save(now, progress);
+      ckpt.maybe_curve(progress);
     }
     take_queued();  // what is still queued, then the final checkpoint
     progress.train_s = train_s_at_start + (monotonic_seconds() - t0);
     if (max_episodes >= 0 && progress.episodes >= static_cast<uint64_t>(max_episodes))
       log::info("learner: ", progress.episodes, " episodes received (--max-episodes ", max_episodes, "): stopping");
+    if (steps_spent)
+      log::info("learner: ", t.env_steps, " AV steps received (fleet.max_env_steps ", fc.fleet.max_env_steps, "), ",
+                t.trainer.updates(), " updates (", t.limiter.ratio(), " samples per AV step): stopping");
+    log::info("learner: waited ", rate_wait_s, " s on the rate limiter for data");
     ckpt.save("final", progress);
     const int code = write_learner_stats(stats_path, ingest.stats(), t, progress);
     if (!conflict.empty()) throw cli::ConflictError(conflict);

@@ -19,7 +19,7 @@ learner::ScheduleConfig schedule_config(const fleet::FleetConfig& c) {
   s.publish_every = c.learner.publish_every;
   s.epsilon_start = c.learner.epsilon_start;
   s.epsilon_end = c.learner.epsilon_end;
-  s.epsilon_decay_updates = c.learner.epsilon_decay_updates;
+  s.epsilon_decay_steps = c.learner.epsilon_decay_steps;
   return s;
 }
 
@@ -27,23 +27,43 @@ StatusReporter::StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, epr
                                uint64_t instance)
     : schedule_(schedule), status_(status), instance_(instance) {}
 
-void StatusReporter::publish_schedule(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version) {
+void StatusReporter::publish_schedule(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version,
+                                      double now) {
   msg::Schedule m;
   m.phase(s.phase());
   m.training_slot(s.training_slot());
-  m.epsilon(static_cast<float>(s.epsilon(updates)));
+  m.epsilon(static_cast<float>(s.epsilon(t.env_steps)));
   m.learner_version(version);
   m.learner_instance(instance_);
+  m.env_steps(t.env_steps);
+  if (t.limiter.enabled()) {
+    const learner::Grants g = t.grants(now);
+    m.rate_limited(true);
+    m.grant_instances(g.instances);
+    m.grant_steps(g.ceilings);
+    m.grant_newcomer(g.newcomer);
+  }
   schedule_->write(&m);
+  last_grants_ = now;
+  granted_ceiling_ = t.limiter.ceiling();
 }
 
-void StatusReporter::phase_changed(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version) {
-  publish_schedule(s, updates, version);
+void StatusReporter::maybe_publish_grants(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version,
+                                          double now) {
+  if (!t.limiter.enabled() || now - last_grants_ < 0.02) return;
+  if (t.limiter.ceiling() == granted_ceiling_ && now - last_grants_ < 0.5) return;
+  publish_schedule(s, t, version, now);
+}
+
+void StatusReporter::phase_changed(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version,
+                                   double now) {
+  publish_schedule(s, t, version, now);
   log::info("learner: phase ", s.phase(), ": slot ", s.training_slot(), " trains, w- = w+ (v", version, ")");
 }
 
 bool StatusReporter::maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s,
-                                   const Trainee& t, const RunProgress& p, const Rejections& rejected) {
+                                   const Trainee& t, const RunProgress& p, const Rejections& rejected,
+                                   double rate_wait_s) {
   if (last_ < 0) {
     last_ = now;
     last_updates_ = t.trainer.updates();
@@ -62,7 +82,10 @@ bool StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.replay_size(t.held());
   st.replay_capacity(static_cast<uint64_t>(t.held_capacity()));
   st.loss(t.loss);
-  st.epsilon(s.epsilon(t.trainer.updates()));
+  st.epsilon(s.epsilon(t.env_steps));
+  st.env_steps(t.env_steps);
+  st.rate_wait_s(rate_wait_s);
+  st.samples_per_insert(t.limiter.ratio());
   st.version(p.version);
   st.rejected(rejected.total() + t.rejected_steps());
   st.rejections(rejected.text());
@@ -74,7 +97,7 @@ bool StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.hpn_loss(t.hpn ? t.hpn->loss() : 0.0);
   st.hpn_validation_loss(t.hpn ? t.hpn->validation_loss() : -1.0);
   status_->write(&st);
-  publish_schedule(s, t.trainer.updates(), p.version);
+  publish_schedule(s, t, p.version, now);
   last_ = now;
   last_updates_ = t.trainer.updates();
   last_received_ = t.received;
@@ -83,7 +106,8 @@ bool StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
 
 int print_launch_values(const fleet::FleetConfig& c) {
   const nlohmann::json j{{"actors", c.fleet.actors}, {"duration_s", c.fleet.duration_s},
-                         {"max_episodes", c.fleet.max_episodes}, {"run_dir", c.run_dir()},
+                         {"max_episodes", c.fleet.max_episodes}, {"max_env_steps", c.fleet.max_env_steps},
+                         {"threads", c.learner.threads}, {"run_dir", c.run_dir()},
                          {"scenario", c.scenario}, {"approach", c.approach},
                          {"safety", c.safety.enabled ? c.safety.look_ahead : std::string("off")},
                          {"prediction", c.prediction.enabled ? c.prediction.horizon_steps : 0},
@@ -98,6 +122,11 @@ int write_learner_stats(const std::string& path, nlohmann::json stats, const Tra
   stats["version"] = p.version;
   stats["episodes"] = p.episodes;  // over every run of the checkpoint directory, as train_s
   stats["train_s"] = p.train_s;
+  stats["env_steps"] = t.env_steps;  // over every run, as episodes
+  stats["samples"] = t.limiter.samples();
+  stats["samples_per_insert"] = t.limiter.ratio();
+  stats["updates_per_env_step"] =
+      t.env_steps > 0 ? static_cast<double>(t.trainer.updates()) / static_cast<double>(t.env_steps) : 0.0;
   const learner::ReplayStats rs = t.replay.stats();
   stats["replay_size"] = t.replay.size();
   stats["replay_bytes"] = rs.bytes;

@@ -26,14 +26,19 @@ learner::ScheduleConfig schedule_config(const fleet::FleetConfig& config);
 class StatusReporter {
  public:
   StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status, uint64_t instance);
-  void publish_schedule(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version);
+  /// The schedule: phase, training slot, epsilon at the environment steps received, and with the
+  /// rate limiter on the actors' grants.
+  void publish_schedule(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version, double now);
   /// Publishes the schedule and logs the phase change.
-  void phase_changed(const learner::SemiSequentialSchedule& s, int64_t updates, int64_t version);
-  /// Once a second: rates, replay, loss, epsilon, version, rejections, recent episodes; and the
-  /// schedule again (late joiners also get it from TRANSIENT_LOCAL).
+  void phase_changed(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version, double now);
+  /// Rate limiter on: the schedule again when the grants have moved and 20 ms have passed, so the
+  /// actors' credit follows the learner's samples.
+  void maybe_publish_grants(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version, double now);
+  /// Once a second: rates, replay, loss, epsilon, version, rejections, recent episodes, the rate
+  /// limiter's waiting; and the schedule again (late joiners also get it from TRANSIENT_LOCAL).
   /// Returns whether it published.
   bool maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s, const Trainee& t,
-                     const RunProgress& p, const Rejections& rejected);
+                     const RunProgress& p, const Rejections& rejected, double rate_wait_s);
 
  private:
   eprosima::fastdds::dds::DataWriter* schedule_;
@@ -42,6 +47,8 @@ class StatusReporter {
   double last_ = -1;
   int64_t last_updates_ = 0;
   uint64_t last_received_ = 0;
+  double last_grants_ = -1;
+  int64_t granted_ceiling_ = -1;
 };
 
 /// --check-config: {"actors", "duration_s", "max_episodes", "run_dir", "scenario", "approach", "safety",

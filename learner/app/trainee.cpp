@@ -25,6 +25,15 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
   return r;
 }
 
+learner::RateLimiterConfig limiter_of(const fleet::FleetConfig& c) {
+  learner::RateLimiterConfig r;
+  r.samples_per_insert = c.learner.algorithm == "a2c" ? 0 : c.learner.samples_per_insert;  // A2C is on-policy
+  r.min_size_to_sample = c.learner.prefill;
+  r.tolerance = c.learner.samples_per_insert_tolerance;
+  r.max_inserts = c.fleet.max_env_steps;
+  return r;
+}
+
 }  // namespace
 
 Trainee::Trainee(const fleet::FleetConfig& c)
@@ -34,44 +43,85 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       a2c_(c.learner.algorithm == "a2c" ? std::make_unique<OnPolicyTrainee>(c, shape, device_of(c)) : nullptr),
       trainer(dqn_ ? static_cast<learner::Trainer&>(*dqn_) : a2c_->trainer),
       replay(shape, replay_of(c)),
+      limiter(limiter_of(c)),
       prefill_(c.learner.prefill),
       batch_size_(c.learner.dqn.batch_size),
       slots_(c.env.scenario.n_avs),
+      warmup_updates_(c.prediction.enabled ? c.prediction.warmup_updates : 0),
       max_replay_ratio_(c.learner.max_replay_ratio),
       device_(device_of(c)) {
   if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c);
 }
 
-void Trainee::push(const msg::AgentStep& s) {
-  if (a2c_) {
-    a2c_->push(s);
-    ++received;
-    return;
-  }
-  if (hpn) {
-    const learner::FrameExtras extras{s.k().data(), s.k().size(), s.predicted().data(), s.predicted().size()};
-    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), extras, s.action(),
-                        s.reward(), s.done(), s.unsafe(), s.crashed());
-  } else {
-    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
-                        s.done(), s.unsafe(), s.crashed());
+void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now) {
+  const bool real = !s.unsafe() && !s.final_observation();
+  if (real) {
+    ++env_steps;
+    limiter.inserted(1);
+    grant_book_.received(actor_instance, 1, now);
   }
   ++received;
+  if (a2c_) {
+    if (!s.final_observation()) a2c_->push(s);  // A2C's n-step returns treat the time limit as before
+    return;
+  }
+  const learner::FrameExtras extras{s.k().data(), s.k().size(), s.predicted().data(), s.predicted().size()};
+  if (s.final_observation()) {
+    replay.push_final_observation(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(),
+                                  hpn ? &extras : nullptr);
+    return;
+  }
+  const bool terminal = s.done() && !s.truncated();  // the time limit is bootstrapped, not terminal
+  if (hpn) {
+    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), extras, s.action(),
+                        s.reward(), terminal, s.unsafe(), s.crashed());
+  } else {
+    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
+                        terminal, s.unsafe(), s.crashed());
+  }
 }
 
-bool Trainee::train_once(int64_t policy_version) {
-  if (a2c_) return a2c_->train_once(policy_version, &loss);
-  const bool ready = replay.sampleable() >= static_cast<size_t>(prefill_) &&
-                     static_cast<double>(sampled) < max_replay_ratio_ * static_cast<double>(received);
-  if (!ready || !replay.sample(batch_size_, rng_, &batch_)) return false;
+bool Trainee::warmed_up() const { return !hpn || hpn->updates() >= warmup_updates_; }
+
+Trainee::Step Trainee::train_once(int64_t policy_version) {
+  waiting_ = false;
+  if (a2c_) return a2c_->train_once(policy_version, &loss) ? Step::kUpdated : Step::kNone;
+  const bool filled = replay.sampleable() >= static_cast<size_t>(prefill_);
+  if (!warmed_up()) {
+    // VFN+P's warm-up: the HPN alone, its draws counted by the rate limiter so the actors get credit
+    const int hpn_batch = hpn->batch_size();
+    if (!filled || !limiter.can_sample(hpn_batch)) {
+      waiting_ = filled;
+      return Step::kNone;
+    }
+    if (!hpn->train_once(replay)) return Step::kNone;
+    limiter.sampled(hpn_batch);
+    if (hpn->updates() >= warmup_updates_) {
+      const auto [h, p] = hpn->vm_loss_against_persistence(replay);
+      log::info("learner: HPN warm-up done after ", hpn->updates(), " updates on ", env_steps,
+                " AV steps: VM loss ", h, " against persistence ", p, h >= 0 && h < p ? " (below: the VFN starts with it)"
+                                                                                  : " (NOT below persistence)");
+    }
+    return Step::kHpnOnly;
+  }
+  bool ready = filled;
+  if (ready && limiter.enabled()) {
+    ready = limiter.can_sample(batch_size_);
+    waiting_ = !ready;
+  } else if (ready) {
+    ready = static_cast<double>(sampled) < max_replay_ratio_ * static_cast<double>(received);
+    waiting_ = !ready;
+  }
+  if (!ready || !replay.sample(batch_size_, rng_, &batch_)) return Step::kNone;
   try {
     loss = dqn_->update(batch_);
   } catch (const learner::NonFiniteLossError& e) {
     log::warn("learner: skipped an update: ", e.what());
   }
   sampled += static_cast<uint64_t>(batch_size_);
+  limiter.sampled(batch_size_);
   if (hpn) hpn->after_vfn_update(replay);
-  return true;
+  return Step::kUpdated;
 }
 
 FrameSpec Trainee::frame_spec() const {

@@ -1,7 +1,9 @@
 // What the learner trains and from what: the VFN's double-DQN trainer, the replay that stores each
-// frame once (in the bytes the actors sent), and the gate that keeps sampling within
-// max_replay_ratio of what was received; or, with learner.algorithm "a2c", the on-policy
-// actor-critic (on_policy_trainee.hpp), the replay then unused.
+// frame once (in the bytes the actors sent), and the rate limiter that holds the samples drawn at
+// learner.samples_per_insert per AV step received (or, with it off, within max_replay_ratio); or,
+// with learner.algorithm "a2c", the on-policy actor-critic (on_policy_trainee.hpp), the replay
+// then unused. VFN+P: the HPN trains alone for prediction.warmup_updates before the first VFN
+// update (its samples count for the rate limiter), then beside the VFN.
 #pragma once
 
 #include "hpn_trainee.hpp"
@@ -11,6 +13,7 @@
 #include "foresight/common/random.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
+#include "foresight/learner/rate_limiter.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 
 #include <cstdint>
@@ -21,13 +24,23 @@ namespace foresight::learner_app {
 class Trainee {
  public:
   explicit Trainee(const fleet::FleetConfig& config);
-  /// Stores one received step (its frame as it arrived).
-  void push(const foresight::msg::AgentStep& step);
-  /// One update when the replay is filled past prefill and the replay ratio allows; false if not.
+  /// Stores one received step (its frame as it arrived) of actor process `actor_instance`. A
+  /// truncated step (the time limit) is stored as not terminal; a final observation completes it.
+  void push(const foresight::msg::AgentStep& step, uint64_t actor_instance = 0, double now = 0);
+  enum class Step { kNone, kHpnOnly, kUpdated };
+  /// One update when the replay is filled past prefill and the rate limiter (or the replay ratio)
+  /// allows: kUpdated for a VFN update, kHpnOnly for an HPN warm-up update, kNone if nothing ran.
   /// A non-finite loss is logged and skipped (nothing applied). A2C: when enough fresh samples
   /// are ready, fresh meaning at most a2c.max_policy_lag versions behind `policy_version` (the
   /// learner's current one).
-  bool train_once(int64_t policy_version = 0);
+  Step train_once(int64_t policy_version = 0);
+  /// The last train_once() ran nothing because the rate limiter held the learner back (it is
+  /// ahead of the data), not because the replay is still below the prefill.
+  bool waiting_for_data() const { return waiting_; }
+  /// The credit split over the actor processes, for the Schedule message (rate limiter on).
+  learner::Grants grants(double now) const { return grant_book_.grants(limiter.credit(), now); }
+  /// Whether the VFN+P warm-up is over (always true without prediction).
+  bool warmed_up() const;
   FrameSpec frame_spec() const;
   void log_start(const fleet::FleetConfig& config) const;
   /// The on-policy learner's counters for the --stats file ({} for DQN), and its log line ("").
@@ -50,11 +63,17 @@ class Trainee {
   learner::ReplayBuffer replay;
   std::unique_ptr<HpnTrainee> hpn;  ///< VFN+P: the HPN trained beside the VFN (null without prediction)
   uint64_t received = 0, sampled = 0, transitions_at_start = 0;
+  /// AV steps received (real ones: not masked unsafe copies, not final observations), resumed ones
+  /// included: the exploration schedule's clock and the rate limiter's inserts
+  uint64_t env_steps = 0;
+  learner::RateLimiter limiter;
   double loss = 0;
 
  private:
-  int prefill_, batch_size_, slots_;
+  int prefill_, batch_size_, slots_, warmup_updates_;
   double max_replay_ratio_;
+  bool waiting_ = false;
+  learner::GrantBook grant_book_;
   std::string device_;
   RandomStream rng_{777, 1};
   learner::Batch batch_;

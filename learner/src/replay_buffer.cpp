@@ -108,20 +108,7 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
   if (action < 0 || action >= shape_.actions) return reject(PushResult::kBadAction);
   if (!std::isfinite(reward)) return reject(PushResult::kNonFinite);
   if (t < 0) return reject(PushResult::kBadStep);
-  if (frame != nullptr) {
-    for (size_t i = 0; i < frame_bytes_; ++i)
-      if (!std::isfinite(frame[i])) return reject(PushResult::kNonFinite);
-  }
-  if (config_.k_floats > 0 || config_.predicted_frames > 0) {
-    if (extras == nullptr) return reject(PushResult::kBadExtras);
-    if (config_.k_floats > 0 && (extras->k == nullptr || extras->k_size != static_cast<size_t>(config_.k_floats)))
-      return reject(PushResult::kBadExtras);
-    if (config_.predicted_frames > 0 &&
-        (extras->predicted == nullptr || extras->predicted_size != frame_bytes_ * config_.predicted_frames))
-      return reject(PushResult::kBadExtras);
-    for (size_t i = 0; i < extras->k_size && config_.k_floats > 0; ++i)
-      if (!std::isfinite(extras->k[i])) return reject(PushResult::kNonFinite);
-  }
+  if (const PushResult r = check_frame(frame, encoded, size, extras); r != PushResult::kStored) return reject(r);
 
   auto it = streams_.find(stream);
   if (it != streams_.end() && !frame_live(it->second.frame)) {  // its frames are gone: start afresh
@@ -167,6 +154,55 @@ PushResult ReplayBuffer::push_frame(uint64_t stream, int t, const float* frame, 
   }
   if (crashed) mark_before_crash(tr);
   if (streams_.size() > 2 * static_cast<size_t>(config_.capacity)) prune_streams();
+  return PushResult::kStored;
+}
+
+PushResult ReplayBuffer::check_frame(const float* frame, const uint8_t* encoded, size_t size,
+                                     const FrameExtras* extras) const {
+  if ((frame == nullptr && encoded == nullptr) || size != frame_bytes_) return PushResult::kBadFrameSize;
+  if (frame != nullptr) {
+    for (size_t i = 0; i < frame_bytes_; ++i)
+      if (!std::isfinite(frame[i])) return PushResult::kNonFinite;
+  }
+  if (config_.k_floats > 0 || config_.predicted_frames > 0) {
+    if (extras == nullptr) return PushResult::kBadExtras;
+    if (config_.k_floats > 0 && (extras->k == nullptr || extras->k_size != static_cast<size_t>(config_.k_floats)))
+      return PushResult::kBadExtras;
+    if (config_.predicted_frames > 0 &&
+        (extras->predicted == nullptr || extras->predicted_size != frame_bytes_ * config_.predicted_frames))
+      return PushResult::kBadExtras;
+    for (size_t i = 0; i < extras->k_size && config_.k_floats > 0; ++i)
+      if (!std::isfinite(extras->k[i])) return PushResult::kNonFinite;
+  }
+  return PushResult::kStored;
+}
+
+PushResult ReplayBuffer::push_final_observation(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes,
+                                                const FrameExtras* extras) {
+  return final_observation(stream, t, nullptr, frame, frame_bytes, extras);
+}
+
+PushResult ReplayBuffer::push_final_observation(uint64_t stream, int t, const float* frame, size_t frame_floats,
+                                                const FrameExtras* extras) {
+  return final_observation(stream, t, frame, nullptr, frame_floats, extras);
+}
+
+PushResult ReplayBuffer::final_observation(uint64_t stream, int t, const float* frame, const uint8_t* encoded,
+                                           size_t size, const FrameExtras* extras) {
+  ++counters_.pushes;
+  auto reject = [this](PushResult r) {
+    ++counters_.rejected[static_cast<int>(r)];
+    return r;
+  };
+  if (const PushResult r = check_frame(frame, encoded, size, extras); r != PushResult::kStored) return reject(r);
+  auto it = streams_.find(stream);
+  if (it == streams_.end() || !frame_live(it->second.frame) || t != it->second.last_t + 1) return reject(PushResult::kBadStep);
+  StreamState& st = it->second;
+  if (!trans_live(st.pending) || trans_[st.pending.slot].ready) return reject(PushResult::kBadStep);  // nothing waits for it
+  const Link f = store_frame(frame, encoded, extras, st.frame);
+  trans_[st.pending.slot].next = f;
+  make_ready(st.pending.slot);
+  st = StreamState{t, f, Link{}, false, Link{}};  // the episode is over: nothing follows
   return PushResult::kStored;
 }
 

@@ -7,8 +7,8 @@ namespace foresight::learner {
 
 SemiSequentialSchedule::SemiSequentialSchedule(const ScheduleConfig& config, uint64_t phase, int64_t updates)
     : config_(config), phase_(phase), phase_start_(updates) {
-  if (config.slots < 1 || config.phase_updates < 1 || config.publish_every < 1 || !(config.epsilon_decay_updates > 0))
-    throw std::invalid_argument("SemiSequentialSchedule: slots, phase_updates, publish_every and epsilon_decay_updates must be positive");
+  if (config.slots < 1 || config.phase_updates < 1 || config.publish_every < 1 || !(config.epsilon_decay_steps > 0))
+    throw std::invalid_argument("SemiSequentialSchedule: slots, phase_updates, publish_every and epsilon_decay_steps must be positive");
 }
 
 ScheduleStep SemiSequentialSchedule::after_update(int64_t updates) {
@@ -26,8 +26,8 @@ ScheduleStep SemiSequentialSchedule::after_update(int64_t updates) {
   return s;
 }
 
-double SemiSequentialSchedule::epsilon(int64_t updates) const {
-  const double f = std::min(1.0, static_cast<double>(std::max<int64_t>(0, updates)) / config_.epsilon_decay_updates);
+double SemiSequentialSchedule::epsilon(uint64_t env_steps) const {
+  const double f = std::min(1.0, static_cast<double>(env_steps) / config_.epsilon_decay_steps);
   return config_.epsilon_start + (config_.epsilon_end - config_.epsilon_start) * f;
 }
 

@@ -4,6 +4,7 @@
 CLEAN_SHM=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)/deploy/clean-shm.sh
 work=$(mktemp -d)
 export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LOG=info
+export FORESIGHT_LEARNER_THREADS=1  # tests: one thread per process (the launchers would give the learner every core)
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done

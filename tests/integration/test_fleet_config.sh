@@ -62,7 +62,7 @@ hosts_refused "security through the discovery server" "no secure discovery serve
 hosts_refused "no JSON" "not JSON" "{hosts: "
 # a fleet launched where a learner already trains: the launcher's learner refuses (exit 3), the
 # launcher says so, exits 3 and leaves none of its processes behind
-export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LEARNER_THREADS=1
 "$BUILD/learner/foresight-learner" --config "$SRC/tests/data/fleet_test.json" --checkpoint-dir "$work/first" --duration 60 \
   > "$work/first.log" 2>&1 &
 first=$!

@@ -9,6 +9,7 @@ if(FORESIGHT_BUILD_TESTS)
     test_dqn_trainer.cpp
     test_checkpoint.cpp
     test_schedule.cpp
+    test_rate_limiter.cpp
     test_a2c.cpp)
   target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/nets/src ${CMAKE_SOURCE_DIR}/learner/src)
   target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})

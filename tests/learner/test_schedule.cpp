@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <vector>
+
 using foresight::learner::ScheduleConfig;
 using foresight::learner::ScheduleStep;
 using foresight::learner::SemiSequentialSchedule;
@@ -16,7 +19,7 @@ ScheduleConfig three_slots() {
   c.publish_every = 4;
   c.epsilon_start = 1.0;
   c.epsilon_end = 0.1;
-  c.epsilon_decay_updates = 100;
+  c.epsilon_decay_steps = 100;
   return c;
 }
 }  // namespace
@@ -67,12 +70,35 @@ TEST(SemiSequentialSchedule, resumesAtTheCheckpointsPhase) {
   EXPECT_EQ(s.training_slot(), 0u);
 }
 
-TEST(SemiSequentialSchedule, epsilonFallsLinearlyWithUpdatesThenStays) {
+TEST(SemiSequentialSchedule, epsilonFallsLinearlyWithEnvironmentStepsThenStays) {
   const SemiSequentialSchedule s(three_slots());
   EXPECT_DOUBLE_EQ(s.epsilon(0), 1.0);
   EXPECT_NEAR(s.epsilon(50), 0.55, 1e-12);
   EXPECT_DOUBLE_EQ(s.epsilon(100), 0.1);
   EXPECT_DOUBLE_EQ(s.epsilon(100000), 0.1);
+}
+
+// Algorithm 4: no AV acts with weights older than one phase. w- (the frozen model) is published at
+// the start (w_ini) and at every phase change, so at any update the frozen weights the non-training
+// slots act with were made at most phase_updates updates before; and every slot gets its turn.
+TEST(SemiSequentialSchedule, frozenWeightsAreNeverOlderThanOnePhase) {
+  for (const int64_t phase : {1, 7, 100}) {
+    ScheduleConfig c = three_slots();
+    c.phase_updates = phase;
+    SemiSequentialSchedule s(c);
+    int64_t frozen_made_at = 0;  // w_ini, published before the first update
+    int64_t max_age = 0;
+    std::vector<int> turns(3, 0);
+    for (int64_t u = 1; u <= 30 * phase; ++u) {
+      const ScheduleStep step = s.after_update(u);
+      if (step.publish_frozen) frozen_made_at = u;
+      max_age = std::max(max_age, u - frozen_made_at);
+      if (step.phase_changed) ++turns[s.training_slot()];
+    }
+    EXPECT_LE(max_age, phase - 1) << phase;  // a phase of `phase` updates ends with w- = w+
+    EXPECT_EQ(s.phase(), 30u) << phase;
+    EXPECT_EQ(turns, (std::vector<int>{10, 10, 10})) << phase;
+  }
 }
 
 TEST(SemiSequentialSchedule, rejectsAnInvalidConfig) {
@@ -81,5 +107,8 @@ TEST(SemiSequentialSchedule, rejectsAnInvalidConfig) {
   EXPECT_THROW(SemiSequentialSchedule{c}, std::invalid_argument);
   c = three_slots();
   c.phase_updates = 0;
+  EXPECT_THROW(SemiSequentialSchedule{c}, std::invalid_argument);
+  c = three_slots();
+  c.epsilon_decay_steps = 0;
   EXPECT_THROW(SemiSequentialSchedule{c}, std::invalid_argument);
 }

@@ -5,6 +5,7 @@
 #include "episode_log.hpp"
 #include "ingest.hpp"
 #include "learner_presence.hpp"
+#include "credit_gate.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
 #include "trainee.hpp"
@@ -18,10 +19,12 @@
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/nets/q_policy.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -585,7 +588,7 @@ TEST(OnPolicyTrainee, trainsOnFreshStepsOnlyAndCountsTheStaleOnes) {
   learner_app::Ingest ingest(stale.frame_spec());
   ingest_all(wire, &ingest, &stale);
   ASSERT_EQ(ingest.rejected(), 0u);
-  EXPECT_FALSE(stale.train_once(0));
+  EXPECT_EQ(stale.train_once(0), learner_app::Trainee::Step::kNone);
   nlohmann::json st = stale.algorithm_stats();
   EXPECT_GT(st["a2c_samples"].get<uint64_t>(), 8u);
   EXPECT_EQ(st["a2c_stale_dropped"], st["a2c_samples"]);
@@ -597,12 +600,12 @@ TEST(OnPolicyTrainee, trainsOnFreshStepsOnlyAndCountsTheStaleOnes) {
   learner_app::Trainee fresh(fc);
   learner_app::Ingest ingest2(fresh.frame_spec());
   ingest_all(wire, &ingest2, &fresh);
-  ASSERT_TRUE(fresh.train_once(0));
+  ASSERT_EQ(fresh.train_once(0), learner_app::Trainee::Step::kUpdated);
   EXPECT_EQ(fresh.trainer.updates(), 1);
   st = fresh.algorithm_stats();
   EXPECT_EQ(st["a2c_used"], 8u);
   EXPECT_EQ(st["a2c_stale_dropped"], 0u);
-  EXPECT_FALSE(fresh.train_once(3));  // three versions later the rest is stale (lag 2)
+  EXPECT_EQ(fresh.train_once(3), learner_app::Trainee::Step::kNone);  // three versions later the rest is stale (lag 2)
   EXPECT_EQ(fresh.algorithm_stats()["a2c_stale_dropped"], st["a2c_ready"]);
   nets::QPolicy q(shape, "cpu");
   q.load_weights(fresh.trainer.online_weights());
@@ -950,4 +953,131 @@ TEST(PolicyLag, isUnknownWhileNoLearnerThatFitsIsFollowed) {
   misfit.add_announcement(announcement_of(13, 5, other), 0.0, 1);
   EXPECT_FALSE(misfit.misfit().empty());
   EXPECT_EQ(misfit.known_version(), -1);
+}
+
+// Truncation is not termination (Pardo et al. 2018). An episode that ends by its time limit: the
+// AVs still driving send their last step as truncated and then their final observation s_{t+1};
+// the learner stores that step as not terminal, its next state the final frame, so that the DQN
+// bootstraps it. A crash in the same run stays terminal.
+TEST(Truncation, aTimeLimitedLastStepIsBootstrappedFromTheFinalObservation) {
+  // Generate: a 4 s highway episode, IDLE throughout (no AV arrives or crashes in 4 s at seed 3)
+  const nlohmann::json root = {{"observation", {{"preset", "fast"}}},
+                               {"highway", {{"n_avs", 2}, {"n_hvs", 4}, {"duration", 4}}},
+                               {"learner", {{"prefill", 1}, {"replay_capacity", 64}}}};
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "truncation.json");
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
+  env.reset(3);
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kIdle);
+  std::vector<int> online(env.agent_count(), 1);
+  std::map<uint64_t, std::vector<float>> final_frame;  // stream -> the frame after the last step
+  int last_t = -1;
+  while (!env.episode_done()) {
+    last_t = env.simulation().steps();
+    recorder.before(env, 0, 0, actions);
+    env.step(actions.data());
+    recorder.after(env, online, policy, &out);
+  }
+  out.close_batch();
+  int truncated = 0, finals = 0;
+  for (int k = 0; k < env.agent_count(); ++k) {
+    ASSERT_FALSE(env.agent(k).crashed);
+    ASSERT_TRUE(env.agent(k).done && env.agent(k).truncated) << "AV " << k << " done " << env.agent(k).done << " truncated " << env.agent(k).truncated << " steps " << env.simulation().steps() << " vehicle " << env.agent(k).vehicle_id;
+    const float* f = env.vm_frame(k, 0);
+    final_frame[actor::stream_key(0, 0, k, 0)].assign(f, f + fc.env.observation.frame_floats());
+  }
+  for (const auto& b : wire)
+    for (const auto& s : b.steps()) {
+      truncated += s.truncated();
+      finals += s.final_observation();
+      if (s.final_observation()) {
+        EXPECT_EQ(static_cast<int>(s.t()), last_t + 1);
+      }
+    }
+  EXPECT_EQ(truncated, env.agent_count());
+  EXPECT_EQ(finals, env.agent_count());
+  learner_app::Trainee trainee(fc);
+  learner_app::Ingest ingest(trainee.frame_spec());
+  ingest_all(wire, &ingest, &trainee);
+  ASSERT_EQ(ingest.rejected(), 0u);
+  // the final observations are not environment steps
+  EXPECT_EQ(trainee.env_steps, static_cast<uint64_t>(env.agent_count() * (last_t + 1)));
+  // Check: every transition is sampleable, none terminal; the last one's next state is the final frame
+  EXPECT_EQ(trainee.replay.sampleable(), static_cast<size_t>(env.agent_count() * (last_t + 1)));
+  learner::Batch batch;
+  RandomStream rng(5);
+  ASSERT_TRUE(trainee.replay.sample(256, rng, &batch));
+  const size_t ff = fc.env.observation.frame_floats();
+  int last_seen = 0;
+  for (int i = 0; i < batch.size; ++i) {
+    EXPECT_EQ(batch.dones[i], 0.0f) << "t " << batch.info[i].t;
+    if (batch.info[i].t != last_t) continue;
+    ++last_seen;
+    const auto& want = final_frame.at(batch.info[i].stream);
+    const float* got = batch.next_states.data() + (static_cast<size_t>(i) * shape.frames + shape.frames - 1) * ff;
+    for (size_t j = 0; j < ff; ++j) ASSERT_NEAR(got[j], want[j], codec.value_max() / 510 + 1e-6) << j;
+  }
+  EXPECT_GT(last_seen, 0);
+}
+
+// The DQN target of a truncated last step uses Q(s'): with the squared-error loss and w- = w+ (no
+// update yet), the loss of a batch of one truncated transition is (Q(s,a) - r - gamma Q(s', a*))^2,
+// and (Q(s,a) - r)^2 for the same transition marked terminal.
+TEST(Truncation, theTargetOfATruncatedStepUsesTheNextStatesValue) {
+  const nets::NetworkShape shape{1, 2, 8, 8, 5};
+  learner::DqnConfig c;
+  c.loss = learner::DqnLoss::kMse;
+  c.gamma = 0.9;
+  learner::Batch b;
+  b.shape = shape;
+  b.size = 1;
+  RandomStream rng(11);
+  for (int i = 0; i < shape.stack_floats(); ++i) {
+    b.states.push_back(static_cast<float>(rng.uniform()));
+    b.next_states.push_back(static_cast<float>(rng.uniform()));
+  }
+  b.actions = {3};
+  b.rewards = {0.5f};
+  for (const float done : {0.0f, 1.0f}) {
+    learner::DqnTrainer t(shape, c, "cpu", 7);
+    float q[5], q_next[5];
+    t.q_values(b.states.data(), 1, q);
+    t.q_values(b.next_states.data(), 1, q_next);
+    const float best_next = *std::max_element(q_next, q_next + 5);  // w- = w+: double DQN's a* is the max
+    const double y = 0.5 + (done > 0 ? 0.0 : 0.9 * best_next);
+    b.dones = {done};
+    const double loss = t.update(b);
+    EXPECT_NEAR(loss, (q[3] - y) * (q[3] - y), 1e-5 * (1 + loss)) << "done " << done;
+  }
+}
+
+// The actor's side of the rate limiter: it steps only within its grant, waits for the first one
+// when the config turns the limiter on, takes the newcomer share while unlisted, and starts over
+// with a new learner.
+TEST(CreditGate, stepsWithinTheGrantOnly) {
+  actor::CreditGate gate(42, /*limited_at_start=*/true);
+  EXPECT_FALSE(gate.allows(0, 1));  // nothing granted before the learner's first schedule
+  msg::Schedule s;
+  s.rate_limited(true);
+  s.grant_instances({7, 42});
+  s.grant_steps({100, 30});
+  s.grant_newcomer(5);
+  gate.update(s, 20);
+  EXPECT_TRUE(gate.allows(20, 10));
+  EXPECT_FALSE(gate.allows(20, 11));
+  // unlisted (quiet for a while): the newcomer share beyond what it had sent then, not refreshed
+  s.grant_instances({7});
+  s.grant_steps({100});
+  gate.update(s, 28);
+  EXPECT_EQ(gate.allowed(), 33u);
+  gate.update(s, 31);
+  EXPECT_EQ(gate.allowed(), 33u);
+  // the limiter off: no bound
+  s.rate_limited(false);
+  gate.update(s, 31);
+  EXPECT_TRUE(gate.allows(31, 1000000));
+  gate.learner_replaced();
+  EXPECT_FALSE(gate.allows(0, 1));
+  actor::CreditGate free(1, false);
+  EXPECT_TRUE(free.allows(0, 1000));
 }

@@ -4,6 +4,7 @@
 // learner; while no learner is matched it holds a bounded queue of batches and says so. This file
 // only wires the parts beside it (publisher, inbox, policy runner, reporter).
 #include "actor_reporter.hpp"
+#include "credit_gate.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
 #include "transition_publisher.hpp"
@@ -71,10 +72,14 @@ int main(int argc, char** argv) {
     // Transitions go out once a learner that this actor fits has announced itself (the handshake).
     TransitionSink sink = dds_sink(&w_transitions);
     sink.matched = [&inbox, dds_matched = sink.matched] { return dds_matched() && inbox.learner_fits(); };
+    const uint64_t actor_instance = new_process_instance();
+    CreditGate credit(actor_instance, fc.learner.samples_per_insert > 0);  // the learner's rate limiter
+    uint64_t av_sent = 0, av_total = 0;  // AV steps sent to the learner followed, and in all
+    double credit_wait_s = 0;
     TransitionPublisher out({static_cast<uint32_t>(actor_id), static_cast<uint16_t>(oc.channels()), static_cast<uint16_t>(oc.height),
                              static_cast<uint16_t>(oc.width), static_cast<float>(codec.value_max()),
                              static_cast<size_t>(fc.actor.batch_bytes), static_cast<size_t>(fc.actor.buffer_batches),
-                             new_process_instance()},
+                             actor_instance},
                             std::move(sink));
     out.track_learner_version([&inbox] { return inbox.known_version(); });
     ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, episodes_writer(*sender),
@@ -121,6 +126,8 @@ int main(int argc, char** argv) {
             w_transitions = transitions_writer(*sender);
             report.use_episodes_writer(episodes_writer(*sender));
           });
+          credit.learner_replaced();
+          av_sent = 0;
         }
         followed = instance;
       }
@@ -128,6 +135,21 @@ int main(int argc, char** argv) {
       if (msg::Schedule sched; inbox.schedule(&sched)) {
         epsilon = sched.epsilon();
         training_slot = sched.training_slot();
+        credit.update(sched, av_sent);
+      }
+      // the rate limiter: a step of every env only within the learner's grant
+      uint64_t needed = 0;
+      for (const auto& en : envs)
+        for (int k = 0; k < en->agent_count(); ++k) needed += en->agent(k).done ? 0 : 1;
+      if (!credit.allows(av_sent, needed)) {
+        out.close_batch();  // what is held goes out: the learner grants more once it has it
+        const double w0 = monotonic_seconds();
+        usleep(1000);
+        credit_wait_s += monotonic_seconds() - w0;
+        report.set_rate(av_total, credit_wait_s);
+        report.maybe_publish_status(monotonic_seconds(), monotonic_seconds() - t0, epsilon, policy, out, inbox);
+        --steps;  // nothing was stepped (the loop's ++steps restores the count)
+        continue;
       }
       for (int e = 0; e < fc.actor.envs; ++e) {
         env::MultiAgentEnv& en = *envs[e];
@@ -136,6 +158,8 @@ int main(int argc, char** argv) {
         recorder.before(en, e, episode[e], actions, choices);
         en.step(actions.data());
         report.count_step(recorder.after(en, online, policy, &out));
+        av_sent += recorder.real_steps();
+        av_total += recorder.real_steps();
         if (en.episode_done()) {
           env::EpisodeMetrics m = en.metrics();
           safety_counts[e].finish(&m);
@@ -144,7 +168,8 @@ int main(int argc, char** argv) {
         }
       }
       out.flush();
-      pace(fc.actor.max_steps_per_s, t0, steps + 1);  // leave the CPU to the learner
+      pace(fc.actor.max_steps_per_s, t0, steps + 1);  // an optional cap (the rate limiter is the pacing)
+      report.set_rate(av_total, credit_wait_s);
       report.maybe_publish_status(monotonic_seconds(), monotonic_seconds() - t0, epsilon, policy, out, inbox);
     }
     if (!misfit.empty()) {  // nothing was sent to it; what is held is dropped with the process

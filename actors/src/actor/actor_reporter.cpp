@@ -76,6 +76,8 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
   st.hpn_version(policy.hpn_version());
   st.hpn_validation_loss(-1);
   st.policy_lag(out.policy_lag());
+  st.env_steps(env_steps_);
+  st.rate_wait_s(rate_wait_s_);
   const Rejections refused = inbox.rejections();
   st.rejected(refused.total());
   st.rejections(refused.text());

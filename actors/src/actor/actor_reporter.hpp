@@ -36,6 +36,11 @@ class ActorReporter {
     ++policy_steps_;
     agent_steps_ += agent_steps;
   }
+  /// The rate limiter's side in the status: AV steps sent in all and seconds waited for credit.
+  void set_rate(uint64_t env_steps, double wait_s) {
+    env_steps_ = env_steps;
+    rate_wait_s_ = wait_s;
+  }
   void maybe_publish_status(double now, double uptime, double epsilon, const PolicyRunner& policy,
                             const TransitionPublisher& out, WeightsInbox& inbox);
   void write_stats(const std::string& path, const PolicyRunner& policy, const TransitionPublisher& out,
@@ -50,6 +55,8 @@ class ActorReporter {
   RecentEpisodes recent_{20};
   uint64_t episodes_ = 0, masked_ = 0, fallbacks_ = 0, policy_steps_ = 0, agent_steps_ = 0, last_policy_steps_ = 0, last_agent_steps_ = 0;
   double last_ = -1;
+  uint64_t env_steps_ = 0;
+  double rate_wait_s_ = 0;
 };
 
 }  // namespace foresight::actor

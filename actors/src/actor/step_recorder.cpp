@@ -1,5 +1,7 @@
 #include "step_recorder.hpp"
 
+#include <algorithm>
+
 namespace foresight::actor {
 
 uint64_t stream_key(uint32_t actor, int env, int agent, uint64_t episode) {
@@ -55,17 +57,51 @@ uint64_t StepRecorder::after(const env::MultiAgentEnv& env, const std::vector<in
     ++n;
   }
   masked_.clear();
+  real_steps_ = 0;
   for (size_t k = 0; k < steps_.size(); ++k) {
     if (!live_[k]) continue;
     msg::AgentStep& s = steps_[k];
-    s.reward(static_cast<float>(env.agent(static_cast<int>(k)).reward));
-    s.done(env.agent(static_cast<int>(k)).done);
+    const env::AgentStep& a = env.agent(static_cast<int>(k));
+    s.reward(static_cast<float>(a.reward));
+    s.done(a.done);
+    s.truncated(a.truncated);
     s.unsafe(false);
-    s.crashed(env.agent(static_cast<int>(k)).crashed);
+    s.crashed(a.crashed);
     s.policy_version(online[k] ? policy.online_version() : policy.frozen_version());
-    out->add(std::move(s));
+    if (a.truncated) {
+      // s_{t+1}: the frame (and K) the environment observed after the last step. VFN+P: the chain
+      // does not run after the episode's end, so its predicted frames are the frame repeated
+      // (persistence, what the chain predicts without an HPN).
+      msg::AgentStep f;
+      f.stream(s.stream());
+      f.t(s.t() + 1);
+      f.agent(s.agent());
+      f.action(static_cast<uint8_t>(sim::MetaAction::kIdle));
+      f.reward(0.0f);
+      f.done(true);
+      f.final_observation(true);
+      f.policy_version(s.policy_version());
+      const size_t frame = env.config().observation.frame_floats();
+      f.frame().resize(frame);
+      codec_.encode(env.vm_frame(static_cast<int>(k), 0), frame, f.frame().data());
+      f.hpn_version(-1);
+      if (chain_ != nullptr) {
+        const size_t kf = static_cast<size_t>(env.config().observation.k_rows()) * env::ObservationConfig::kColumns;
+        const float* kk = env.k_frame(static_cast<int>(k), 0);
+        f.k().assign(kk, kk + kf);
+        const size_t m = s.predicted().size() / std::max<size_t>(1, frame);
+        f.predicted().reserve(m * frame);
+        for (size_t j = 0; j < m; ++j) f.predicted().insert(f.predicted().end(), f.frame().begin(), f.frame().end());
+      }
+      out->add(std::move(s));
+      out->add(std::move(f));
+      ++n;
+    } else {
+      out->add(std::move(s));
+    }
     s = msg::AgentStep{};
     ++n;
+    ++real_steps_;
   }
   return n;
 }

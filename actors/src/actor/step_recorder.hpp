@@ -2,7 +2,9 @@
 // the frame code) and the action before the step, the reward, done flag and policy version after
 // it. AVs that were already done before the step send nothing. Each action the safety
 // prioritizer masked becomes its own message (paper Algorithm 4): s_t, the masked action,
-// reward r_unsafe, unsafe = true (no next state), sent before the step's real one.
+// reward r_unsafe, unsafe = true (no next state), sent before the step's real one. An AV whose
+// episode the time limit ended (truncated, not terminal) also sends its final observation s_{t+1}
+// (final_observation = true, at t + 1) so that the learner can bootstrap that last step.
 #pragma once
 
 #include "policy_runner.hpp"
@@ -33,9 +35,12 @@ class StepRecorder {
   /// `choices` (empty: no prioritizer).
   void before(const env::MultiAgentEnv& env, int env_index, uint64_t episode, const std::vector<sim::MetaAction>& actions,
               const std::vector<safety::SafeChoice>& choices = {});
-  /// After env.step(): completes the recorded steps and hands them to `out`; returns how many.
+  /// After env.step(): completes the recorded steps and hands them to `out`; returns how many
+  /// messages (masked, real and final observations).
   uint64_t after(const env::MultiAgentEnv& env, const std::vector<int>& online, const PolicyRunner& policy,
                  TransitionPublisher* out);
+  /// The real AV steps (environment steps, what the rate limiter counts) of the last after().
+  uint64_t real_steps() const { return real_steps_; }
 
  private:
   uint32_t actor_;
@@ -44,6 +49,7 @@ class StepRecorder {
   std::vector<foresight::msg::AgentStep> steps_;
   std::vector<foresight::msg::AgentStep> masked_;
   std::vector<int> live_;
+  uint64_t real_steps_ = 0;
 };
 
 }  // namespace foresight::actor

@@ -171,6 +171,11 @@ void WeightsInbox::add_schedule(const msg::Schedule& s) {
     return rejections_.count("schedule_other_learner", 1, "a schedule of learner instance " + std::to_string(s.learner_instance()) +
                                                             " while following " + fleet::describe_learner(learner_));
   }
+  if (s.grant_instances().size() != s.grant_steps().size() || s.grant_instances().size() > kMaxGrants) {
+    return rejections_.count("schedule_grants", 1, "a schedule with " + std::to_string(s.grant_instances().size()) +
+                                                     " grant instances and " + std::to_string(s.grant_steps().size()) +
+                                                     " grants (equal counts, at most " + std::to_string(kMaxGrants) + ")");
+  }
   schedule_ = s;
   has_schedule_ = true;
 }

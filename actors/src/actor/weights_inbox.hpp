@@ -51,6 +51,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   void add_announcement(const foresight::msg::LearnerAnnouncement& a, double now, int learner_writers);
   /// Feeds one chunk (also called by tests).
   void add_chunk(const foresight::msg::WeightsChunk& c);
+  /// The most actor processes a schedule's rate-limiter grants may list.
+  static constexpr size_t kMaxGrants = 4096;
   /// Takes a schedule message (also called by tests).
   void add_schedule(const foresight::msg::Schedule& s);
 

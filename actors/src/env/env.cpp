@@ -201,7 +201,9 @@ void MultiAgentEnv::step(const MetaAction* actions) {
     a.reward = social_reward(config_.reward, road, i, step_metrics_, events_->mission_success);
     a.distance = step_metrics_.distance[i];
     a.crashed = vs[i].crashed;
-    a.done = a.crashed || sim_.done() || (arrival_ends && sim_.reached_goal(vs[i]));
+    const bool terminal = a.crashed || (arrival_ends && sim_.reached_goal(vs[i]));
+    a.done = terminal || sim_.done();
+    a.truncated = !terminal && sim_.done();
     returns_[k] += a.reward;
     all_done &= a.done;
   }

@@ -55,13 +55,24 @@ LearnerConfig read_learner(ConfigSection s) {
   // at most the capacity: the replay never holds more, so a larger prefill would never train
   c.prefill = s.integer("prefill", std::min(c.prefill, c.replay_capacity), 1, c.replay_capacity);
   c.max_replay_ratio = s.number("max_replay_ratio", c.max_replay_ratio, 0.01, 1000);
+  c.samples_per_insert = s.number("samples_per_insert", c.samples_per_insert, 0, 1000);
+  c.samples_per_insert_tolerance = s.number("samples_per_insert_tolerance", c.samples_per_insert_tolerance, 0, 1e9);
+  c.threads = s.integer("threads", c.threads, 0, 256);
   c.publish_every = s.integer("publish_every", c.publish_every, 1, 1000000);
   c.phase_updates = s.integer("phase_updates", c.phase_updates, 1, 100000000);
   c.epsilon_start = s.number("epsilon_start", c.epsilon_start, 0, 1);
   c.epsilon_end = s.number("epsilon_end", c.epsilon_end, 0, 1);
-  c.epsilon_decay_updates = s.number("epsilon_decay_updates", c.epsilon_decay_updates, 1, 1e12);
+  double old_decay_updates = 0;  // the old key, counted in learner updates (converted below)
+  if (s.has("epsilon_decay_updates")) {
+    if (s.has("epsilon_decay_steps"))
+      s.fail("epsilon_decay_updates", "given together with 'epsilon_decay_steps': keep only 'epsilon_decay_steps'");
+    old_decay_updates = s.number("epsilon_decay_updates", 2000, 1, 1e12);
+  } else {
+    c.epsilon_decay_steps = s.number("epsilon_decay_steps", c.epsilon_decay_steps, 1, 1e12);
+  }
   c.checkpoint_every_s = seconds(s, "checkpoint_every_s", "checkpoint_every", c.checkpoint_every_s, 0.1, 1e9);
   c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
+  c.curve_every_env_steps = s.integer("curve_every_env_steps", c.curve_every_env_steps, 0, 2000000000);
   c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
   c.claim_wait_s = s.number("claim_wait_s", c.claim_wait_s, 0, 60);
   c.checkpoint_serve_bytes_per_s = s.number("checkpoint_serve_bytes_per_s", c.checkpoint_serve_bytes_per_s, 0, 1e12);
@@ -69,6 +80,18 @@ LearnerConfig read_learner(ConfigSection s) {
   c.rebalance = read_rebalance(s.section("rebalance"));
   c.dqn = learner::read_dqn_config(s.section("dqn"));
   c.a2c = learner::read_a2c_config(s.section("a2c"));
+  if (old_decay_updates > 0) {
+    // Exploration used to fall per learner update, which made it depend on what an update costs:
+    // the old key is read as the environment steps that many updates take at the configured ratio.
+    const double ratio = c.samples_per_insert > 0 ? c.samples_per_insert : c.max_replay_ratio;
+    c.epsilon_decay_steps = std::max(1.0, old_decay_updates * c.dqn.batch_size / ratio);
+    log::warn(s.file(), ": key '", s.key_path("epsilon_decay_updates"), "' is now '", s.key_path("epsilon_decay_steps"),
+              "' (environment steps): reading ", old_decay_updates, " updates as ", c.epsilon_decay_steps, " steps");
+  }
+  if (c.samples_per_insert_tolerance == 0) c.samples_per_insert_tolerance = 2.0 * c.dqn.batch_size;
+  if (c.samples_per_insert > 0 && c.samples_per_insert_tolerance < c.dqn.batch_size)
+    s.fail("samples_per_insert_tolerance", "must be at least one batch (dqn.batch_size " + std::to_string(c.dqn.batch_size) +
+                                               ") or the learner could never sample");
   s.finish();
   return c;
 }
@@ -87,6 +110,7 @@ PredictionConfig read_prediction(ConfigSection s) {
   c.validation_every = s.integer("validation_every", c.validation_every, 1, 1000000);
   c.validation_batches = s.integer("validation_batches", c.validation_batches, 1, 1000);
   c.init_model = s.text("init_model", c.init_model);
+  c.warmup_updates = s.integer("warmup_updates", c.warmup_updates, 0, 100000000);
   s.finish();
   return c;
 }
@@ -96,6 +120,7 @@ FleetSection read_fleet(ConfigSection s) {
   c.actors = s.integer("actors", c.actors, 1, 256);
   c.duration_s = s.number("duration_s", c.duration_s, 1, 1e9);
   c.max_episodes = s.integer("max_episodes", c.max_episodes, 0, 1000000000LL);
+  c.max_env_steps = s.integer("max_env_steps", static_cast<int>(c.max_env_steps), 0, 2000000000);
   s.finish();
   return c;
 }

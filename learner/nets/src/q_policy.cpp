@@ -4,15 +4,30 @@
 
 #include <torch/cuda.h>
 #include <torch/utils.h>
+#include <ATen/Parallel.h>
 
 #include <c10/core/InferenceMode.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <cstring>
+#include <thread>
 #include <stdexcept>
 
 namespace foresight::nets {
 
 std::string default_device() { return torch::cuda::is_available() ? "cuda" : "cpu"; }
+
+int set_intra_op_threads(int threads) {
+  int n = threads;
+  if (n <= 0) {
+    const char* omp = std::getenv("OMP_NUM_THREADS");
+    const int from_env = omp != nullptr ? std::atoi(omp) : 0;
+    n = from_env > 0 ? from_env : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  }
+  torch::set_num_threads(n);
+  return torch::get_num_threads();
+}
 
 void seed_initial_weights(uint64_t seed) { torch::manual_seed(seed); }
 

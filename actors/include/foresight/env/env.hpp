@@ -32,6 +32,9 @@ struct AgentStep {
   int vehicle_id = -1;
   double reward = 0;      ///< R_i of the last step (0 once done)
   bool done = false;      ///< crashed, arrived (intersection, roundabout) or out of time
+  /// done only because the episode's time limit was reached (not crashed, not arrived): a
+  /// truncation, not a terminal state; the learner bootstraps it (Pardo et al. 2018)
+  bool truncated = false;
   bool crashed = false;
   double distance = 0;    ///< [m] travelled in the last step
 };

@@ -127,6 +127,16 @@ class ReplayBuffer {
   /// (same t) keep the first one's extras.
   PushResult push_encoded(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes, const FrameExtras& extras,
                           int action, float reward, bool done, bool unsafe, bool crashed);
+  /// Truncation (the time limit, not a terminal state): the last step of such an episode is
+  /// pushed with done = false, and its next state s_{t+1} arrives as a final observation — a frame
+  /// (the codec's bytes, with extras when the replay stores them) at t = last t + 1 of the same
+  /// stream that completes the waiting transition and adds none of its own. kBadStep when the
+  /// stream is unknown or t does not follow its last step (the frame is then not stored).
+  PushResult push_final_observation(uint64_t stream, int t, const uint8_t* frame, size_t frame_bytes,
+                                    const FrameExtras* extras = nullptr);
+  /// Same with a frame of floats (encoded here).
+  PushResult push_final_observation(uint64_t stream, int t, const float* frame, size_t frame_floats,
+                                    const FrameExtras* extras = nullptr);
   const FrameCodec& codec() const { return codec_; }
 
   /// Draws `batch` transitions with replacement, with probability proportional to the sampling
@@ -192,6 +202,10 @@ class ReplayBuffer {
   /// One of f32 (encoded here) or u8 (stored as it is) holds the frame of `size` values.
   PushResult push_frame(uint64_t stream, int t, const float* f32, const uint8_t* u8, size_t size,
                         const FrameExtras* extras, int action, float reward, bool done, bool unsafe, bool crashed);
+  /// The checks every frame push makes (size, finite values, extras); kStored when it passes.
+  PushResult check_frame(const float* f32, const uint8_t* u8, size_t size, const FrameExtras* extras) const;
+  PushResult final_observation(uint64_t stream, int t, const float* f32, const uint8_t* u8, size_t size,
+                               const FrameExtras* extras);
   Link store_frame(const float* f32, const uint8_t* u8, const FrameExtras* extras, Link prev);
   /// The `n` frame slots ending at `last`, oldest first (missing/stale links repeat the oldest reached).
   void history_slots(Link last, int n, uint32_t* slots) const;

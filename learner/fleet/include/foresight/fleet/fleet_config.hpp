@@ -50,13 +50,22 @@ struct LearnerConfig {
   std::string network = "conv3d";        ///< conv3d (ConvNet3D over the history) | conv2d (2D CNN, current frame)
   std::string algorithm = "dqn";         ///< dqn (double or not: dqn.double_dqn) | a2c (on-policy actor-critic)
   int replay_capacity = 8000;            ///< transitions kept (paper: 8,000)
-  int prefill = 500;                     ///< transitions before the first update (paper's E_ini)
-  double max_replay_ratio = 4.0;         ///< sampled per received transition, at most
+  int prefill = 500;                     ///< transitions before the first update (paper's E_ini; the rate limiter's min_size_to_sample)
+  double max_replay_ratio = 4.0;         ///< sampled per received transition, at most (when samples_per_insert is 0)
+  /// The rate limiter (learner::RateLimiter, Reverb's SampleToInsertRatio): transitions drawn per
+  /// AV step received, held from both sides (the learner waits when ahead, the actors when their
+  /// credit is spent); 0: off (max_replay_ratio gates the learner only, actors run free)
+  double samples_per_insert = 0;
+  double samples_per_insert_tolerance = 0;  ///< [samples] the band either side; 0: 2 x dqn.batch_size; at least one batch
+  int threads = 0;                       ///< libtorch intra-op threads; 0: $OMP_NUM_THREADS if set, else every core
   int publish_every = 20;                ///< updates between weight broadcasts
-  int phase_updates = 500;               ///< updates per semi-sequential phase
+  int phase_updates = 100;               ///< updates per semi-sequential phase (Algorithm 4's N_iterations)
   double epsilon_start = 1.0, epsilon_end = 0.05;
-  double epsilon_decay_updates = 2000;   ///< updates over which epsilon falls linearly
+  double epsilon_decay_steps = 20000;    ///< AV steps received over which epsilon falls linearly (the same clock for every approach)
   double checkpoint_every_s = 60;        ///< [s] between periodic checkpoints
+  /// AV steps between the checkpoints kept for the greedy learning curve (RUN_DIR/curve,
+  /// deploy/curve.sh evaluates them); 0: none
+  int curve_every_env_steps = 0;
   std::string checkpoint_dir = "runs/local/checkpoints";
   int chunk_bytes = 1 << 20;             ///< weight chunk size on the wire [bytes]
   double claim_wait_s = 1.5;             ///< at start: listen this long for a learner already on the domain
@@ -86,6 +95,9 @@ struct PredictionConfig {
   int validation_every = 50;             ///< HPN updates between validation losses
   int validation_batches = 4;            ///< batches per validation loss
   std::string init_model;                ///< an HPN saved by `foresight-predict train`: the starting point ("" = random)
+  /// HPN updates the learner makes alone, on the first transitions, before the first VFN update
+  /// (so that VFN+P's predicted frames come from a trained HPN); 0: none (init_model may give one)
+  int warmup_updates = 300;
 };
 
 /// "fleet": what deploy/run-fleet.sh starts.
@@ -93,6 +105,9 @@ struct FleetSection {
   int actors = 2;            ///< actor processes
   double duration_s = 600;   ///< [s] of training
   long long max_episodes = 0;  ///< the learner stops once this many episodes were received in all (resumed ones included); 0: no limit
+  /// the learner stops once this many AV steps were received in all (resumed ones included) and the
+  /// rate limiter allows no more updates; 0: no limit. The budget that does not depend on the machine.
+  long long max_env_steps = 0;
 };
 
 /// "eval": foresight-eval's defaults.

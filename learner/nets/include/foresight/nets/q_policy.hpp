@@ -15,6 +15,9 @@ namespace foresight::nets {
 
 /// "cuda" when libtorch sees a CUDA device, else "cpu".
 std::string default_device();
+/// libtorch's intra-op threads: `threads` > 0 as given; 0: $OMP_NUM_THREADS when it is set (the
+/// tests and the launchers' actors pin it to 1), else every core. Returns the count in use.
+int set_intra_op_threads(int threads);
 /// Seeds the generator the networks' initial weights are drawn from (libtorch's global one), so
 /// that an untrained QPolicy made after it is the same network in every process.
 void seed_initial_weights(uint64_t seed);
