@@ -8,6 +8,7 @@
 # Usage: bash deploy/curve.sh CONFIG [--run-dir DIR] [--build DIR] [--episodes N] [--seed S] [--safety on|off]
 #   --run-dir: default the config's run directory; --episodes: default the config's eval.episodes;
 #   --seed: first evaluation seed (default 2000000, held out: training seeds are actor x 1000003 + ...);
+#   --safety: default the prioritizer the run trained with (on when its config has one);
 #   a point already in the CSV (same updates, episodes, seed and safety) is not evaluated again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,10 +32,14 @@ case $SAFETY in ""|on|off) ;; *) echo "curve: --safety on|off" >&2; exit 2 ;; es
 launch=$("$BUILD/learner/foresight-learner" --config "$CONFIG" --check-config) ||
   { echo "curve: $CONFIG is not a valid fleet config" >&2; exit 2; }
 [ -n "$RUN_DIR" ] || RUN_DIR=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["run_dir"])' "$launch")
+# the prioritizer the run trained with, for every point (the untrained network's too: foresight-eval
+# runs a baseline policy without one unless told)
+if [ -z "$SAFETY" ]; then
+  SAFETY=$(python3 -c 'import json,sys; print("off" if json.loads(sys.argv[1])["safety"] == "off" else "on")' "$launch")
+fi
 [ -d "$RUN_DIR/curve" ] || { echo "curve: no $RUN_DIR/curve (set learner.curve_every_env_steps and train)" >&2; exit 1; }
-flags=(--config "$CONFIG" --seed "$SEED")
+flags=(--config "$CONFIG" --seed "$SEED" --safety "$SAFETY")
 [ -z "$EPISODES" ] || flags+=(--episodes "$EPISODES")
-[ -z "$SAFETY" ] || flags+=(--safety "$SAFETY")
 out=$RUN_DIR/greedy_curve.csv
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -55,7 +60,7 @@ for s, u in sorted(set(pts)):
 PY
 )
 [ "${#points[@]}" -gt 0 ] || { echo "curve: no checkpoint records in $RUN_DIR/curve" >&2; exit 1; }
-key="${EPISODES:-cfg}:$SEED:${SAFETY:-cfg}"
+key="${EPISODES:-cfg}:$SEED:$SAFETY"
 [ -f "$out" ] || echo "env_steps,updates,crash_percent,crash_lo,crash_hi,dt_mean,dt_lo,dt_hi,episodes,key" > "$out"
 row() {  # env_steps updates eval.json -> one CSV line
   python3 - "$1" "$2" "$3" "$key" <<'PY'
@@ -84,5 +89,6 @@ for p in "${points[@]}"; do
     --json "$tmp/e.json" > "$tmp/log" 2>&1 || { cat "$tmp/log" >&2; exit 1; }
   row "$steps" "$updates" "$tmp/e.json" >> "$out"
 done
+{ head -1 "$out"; tail -n +2 "$out" | sort -t, -k1,1n -k2,2n; } > "$tmp/sorted" && cat "$tmp/sorted" > "$out"
 "$BUILD/actors/foresight-curve" --greedy "$out" "$RUN_DIR/greedy_curve.png"
 echo "curve: $out"

@@ -120,7 +120,6 @@ int run(const Args& given) {
   std::unique_ptr<predictor::EnvChain> chain;
   for (const auto& name : scenarios) {
     env::MultiAgentEnv en(fc.env_for(name));
-    const auto& oc = en.config().observation;
     const nets::NetworkShape shape = fleet::network_shape(fc);
     nets::seed_initial_weights(seed);  // the untrained network is the same in every run
     nets::QPolicy q(shape, nets::default_device());
@@ -156,7 +155,7 @@ int run(const Args& given) {
                         : std::make_unique<safety::SafetyPrioritizer>(safety_config);
     }
     if (policy == "checkpoint") q.load_weights(weights);
-    std::vector<float> stack(oc.frame_floats() * shape.frames);
+    std::vector<float> stack(static_cast<size_t>(shape.stack_floats()));
     safety::EpisodeSafety counts;
     for (int e = 0; e < episodes; ++e) {
       en.reset(seed + static_cast<uint64_t>(e));
@@ -173,11 +172,10 @@ int run(const Args& given) {
             }
             order = safety::exploration_order(no_q.data(), 1.0, rng);
           } else if (policy != "idle") {
-            if (fc.prediction.enabled) {  // s_t = [o_{t-N..t}, o'_{t+1..t+M}]
-              predictor::write_vfn_input(en, k, chain->predictions()[static_cast<size_t>(k)], stack.data());
-            } else {
-              en.copy_vm_stack(k, stack.data(), shape.frames);
-            }
+            // s_t = [o_{t-N..t}(, o'_{t+1..t+M})(, K, K')]
+            predictor::write_network_input(en, k, shape.frames, shape.k_floats,
+                                           fc.prediction.enabled ? &chain->predictions()[static_cast<size_t>(k)] : nullptr,
+                                           stack.data());
             q.q_values(stack.data(), 1, q_values.data());
             order = safety::exploration_order(q_values.data(), 0.0, rng);
           }

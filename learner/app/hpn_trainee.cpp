@@ -20,7 +20,8 @@ bool held_out_stream(uint64_t stream, double share) {
 
 HpnTrainee::HpnTrainee(const fleet::FleetConfig& c) : cfg_(c.prediction) {
   const predictor::HpnShape shape = fleet::hpn_shape(c);
-  hpn_ = std::make_unique<predictor::HybridPredictiveNetwork>(shape, cfg_.learning_rate, 2024);
+  hpn_ = std::make_unique<predictor::HybridPredictiveNetwork>(shape, cfg_.learning_rate, 2024 + static_cast<uint64_t>(c.fleet.seed));
+  rng_ = RandomStream(4242 + static_cast<uint64_t>(c.fleet.seed), 3);
   if (!cfg_.init_model.empty()) {
     auto init = predictor::HybridPredictiveNetwork::load(cfg_.init_model);
     const predictor::HpnShape& s = init->shape();

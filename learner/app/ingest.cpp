@@ -120,11 +120,14 @@ void Ingest::accept(const msg::TransitionBatch& b) {
     const size_t k = static_cast<size_t>(spec_.k_floats), predicted = frame * static_cast<size_t>(spec_.predicted_frames);
     bool k_finite = true;
     for (const float v : s.k()) k_finite &= std::isfinite(v);
-    if (s.k().size() != k || s.predicted().size() != predicted || !k_finite) {
+    for (const float v : s.predicted_k()) k_finite &= std::isfinite(v);
+    if (s.k().size() != k || s.predicted().size() != predicted || !k_finite ||
+        s.predicted_k().size() != static_cast<size_t>(spec_.predicted_k_floats)) {
       reject(a, b.actor(), 1, "step_prediction",
-             "a step with " + std::to_string(s.k().size()) + " K floats and " + std::to_string(s.predicted().size()) +
-                 " predicted-frame bytes" + (k_finite ? "" : " (K not finite)") + " (the learner's prediction section wants " +
-                 std::to_string(k) + " and " + std::to_string(predicted) +
+             "a step with " + std::to_string(s.k().size()) + " K floats, " + std::to_string(s.predicted().size()) +
+                 " predicted-frame bytes and " + std::to_string(s.predicted_k().size()) + " K' floats" +
+                 (k_finite ? "" : " (K not finite)") + " (the learner's prediction section wants " + std::to_string(k) +
+                 ", " + std::to_string(predicted) + " and " + std::to_string(spec_.predicted_k_floats) +
                  "): do the actor and the learner read the same \"prediction\" section?");
       continue;
     }

@@ -31,6 +31,7 @@ struct FrameSpec {
   int slots = 0;             ///< AV slots: a step's agent is below it (0: not checked)
   int k_floats = 0;          ///< VFN+P: K floats every step carries (0: none expected)
   int predicted_frames = 0;  ///< VFN+P: predicted frames every step carries (0: none expected)
+  int predicted_k_floats = 0;  ///< VFN+P reading K: the K' floats of the predicted frames every step carries
 };
 
 class Ingest : public eprosima::fastdds::dds::DataReaderListener {

@@ -18,10 +18,9 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
   r.frame_value_max = c.env.observation.frame_value_max();
   r.crash_share = c.learner.rebalance.crash_share;
   r.crash_steps_before = c.learner.rebalance.crash_steps_before;
-  if (c.prediction.enabled) {
-    r.predicted_frames = c.prediction.horizon_steps;
+  if (c.prediction.enabled) r.predicted_frames = c.prediction.horizon_steps;
+  if (c.prediction.enabled || c.learner.kinematic_input)  // the HPN's pairs, the network's K block
     r.k_floats = c.env.observation.k_rows() * env::ObservationConfig::kColumns;
-  }
   return r;
 }
 
@@ -39,7 +38,8 @@ learner::RateLimiterConfig limiter_of(const fleet::FleetConfig& c) {
 Trainee::Trainee(const fleet::FleetConfig& c)
     : shape(fleet::network_shape(c)),
       dqn_(c.learner.algorithm == "a2c" ? nullptr
-                                        : std::make_unique<learner::DqnTrainer>(shape, c.learner.dqn, device_of(c), 12345)),
+                                        : std::make_unique<learner::DqnTrainer>(shape, c.learner.dqn, device_of(c),
+                                                                              12345 + static_cast<uint64_t>(c.fleet.seed))),
       a2c_(c.learner.algorithm == "a2c" ? std::make_unique<OnPolicyTrainee>(c, shape, device_of(c)) : nullptr),
       trainer(dqn_ ? static_cast<learner::Trainer&>(*dqn_) : a2c_->trainer),
       replay(shape, replay_of(c)),
@@ -51,6 +51,7 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       max_replay_ratio_(c.learner.max_replay_ratio),
       device_(device_of(c)) {
   if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c);
+  rng_ = RandomStream(777 + static_cast<uint64_t>(c.fleet.seed), 1);
 }
 
 void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now) {
@@ -65,14 +66,16 @@ void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now)
     if (!s.final_observation()) a2c_->push(s);  // A2C's n-step returns treat the time limit as before
     return;
   }
-  const learner::FrameExtras extras{s.k().data(), s.k().size(), s.predicted().data(), s.predicted().size()};
+  const learner::FrameExtras extras{s.k().data(),         s.k().size(),         s.predicted().data(),
+                                    s.predicted().size(), s.predicted_k().data(), s.predicted_k().size()};
+  const bool with_extras = hpn || shape.k_floats > 0;
   if (s.final_observation()) {
     replay.push_final_observation(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(),
-                                  hpn ? &extras : nullptr);
+                                  with_extras ? &extras : nullptr);
     return;
   }
   const bool terminal = s.done() && !s.truncated();  // the time limit is bootstrapped, not terminal
-  if (hpn) {
+  if (with_extras) {
     replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), extras, s.action(),
                         s.reward(), terminal, s.unsafe(), s.crashed());
   } else {
@@ -129,6 +132,10 @@ FrameSpec Trainee::frame_spec() const {
   if (hpn) {
     f.k_floats = hpn->network().shape().k_rows * env::ObservationConfig::kColumns;
     f.predicted_frames = shape.frames - hpn->network().shape().window;
+  }
+  if (shape.k_floats > 0) {  // the kinematic input: K of every frame, K' of every predicted one
+    f.k_floats = shape.k_floats / shape.frames;
+    f.predicted_k_floats = f.predicted_frames * f.k_floats;
   }
   return f;
 }

@@ -29,6 +29,11 @@ ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& 
   if (config.predicted_frames < 0 || config.predicted_frames >= shape.frames)
     throw std::invalid_argument("replay predicted_frames must be in [0, frames)");
   if (config.k_floats < 0) throw std::invalid_argument("replay k_floats must be >= 0");
+  k_in_stack_ = shape.k_floats > 0;
+  if (k_in_stack_ && (config.k_floats < 1 || shape.k_floats != shape.frames * config.k_floats))
+    throw std::invalid_argument("replay: a kinematic network input of " + std::to_string(shape.k_floats) +
+                                " floats needs K of " + std::to_string(shape.frames) + " frames stored (k_floats " +
+                                std::to_string(config.k_floats) + ")");
   rebalance_ = config.crash_share > 0.0;
   frame_bytes_ = static_cast<size_t>(shape.frame_floats());
   history_frames_ = shape.frames - config.predicted_frames;
@@ -37,6 +42,8 @@ ReplayBuffer::ReplayBuffer(const nets::NetworkShape& shape, const ReplayConfig& 
   pixels_.reset(new uint8_t[cap * frame_bytes_]);
   if (config.predicted_frames > 0) predicted_.reset(new uint8_t[cap * frame_bytes_ * config.predicted_frames]);
   if (config.k_floats > 0) k_.reset(new float[cap * static_cast<size_t>(config.k_floats)]);
+  if (k_in_stack_ && config.predicted_frames > 0)
+    predicted_k_.reset(new float[cap * static_cast<size_t>(config.predicted_frames) * static_cast<size_t>(config.k_floats)]);
   frames_.resize(cap);
   trans_.resize(cap);
   leaves_ = 1;
@@ -173,6 +180,12 @@ PushResult ReplayBuffer::check_frame(const float* frame, const uint8_t* encoded,
       return PushResult::kBadExtras;
     for (size_t i = 0; i < extras->k_size && config_.k_floats > 0; ++i)
       if (!std::isfinite(extras->k[i])) return PushResult::kNonFinite;
+    if (predicted_k_) {
+      const size_t want = static_cast<size_t>(config_.predicted_frames) * static_cast<size_t>(config_.k_floats);
+      if (extras->predicted_k == nullptr || extras->predicted_k_size != want) return PushResult::kBadExtras;
+      for (size_t i = 0; i < want; ++i)
+        if (!std::isfinite(extras->predicted_k[i])) return PushResult::kNonFinite;
+    }
   }
   return PushResult::kStored;
 }
@@ -231,6 +244,9 @@ ReplayBuffer::Link ReplayBuffer::store_frame(const float* frame, const uint8_t* 
                 extras->predicted_size);
   if (config_.k_floats > 0)
     std::memcpy(k_.get() + static_cast<size_t>(slot) * config_.k_floats, extras->k, extras->k_size * sizeof(float));
+  if (predicted_k_)
+    std::memcpy(predicted_k_.get() + static_cast<size_t>(slot) * extras->predicted_k_size, extras->predicted_k,
+                extras->predicted_k_size * sizeof(float));
   return Link{slot, m.gen};
 }
 
@@ -348,6 +364,15 @@ void ReplayBuffer::write_stack(Link last, float* out) const {
   if (config_.predicted_frames > 0) {
     const size_t bytes = frame_bytes_ * config_.predicted_frames;
     codec_.decode(predicted_.get() + static_cast<size_t>(last.slot) * bytes, bytes, out + static_cast<size_t>(n) * frame_bytes_);
+  }
+  if (!k_in_stack_) return;
+  // the kinematic input: K of each history frame, then (VFN+P) the newest frame's K' of each predicted one
+  const size_t kf = static_cast<size_t>(config_.k_floats);
+  float* ko = out + static_cast<size_t>(shape_.frames) * frame_bytes_;
+  for (int k = 0; k < n; ++k) std::memcpy(ko + static_cast<size_t>(k) * kf, k_.get() + static_cast<size_t>(s[k]) * kf, kf * sizeof(float));
+  if (predicted_k_) {
+    const size_t m = static_cast<size_t>(config_.predicted_frames) * kf;
+    std::memcpy(ko + static_cast<size_t>(n) * kf, predicted_k_.get() + static_cast<size_t>(last.slot) * m, m * sizeof(float));
   }
 }
 

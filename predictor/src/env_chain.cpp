@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -27,6 +28,28 @@ void write_vfn_input(const env::MultiAgentEnv& env, int agent, const ChainPredic
   }
   env.copy_vm_stack(agent, out);
   std::copy(p.vm.begin(), p.vm.end(), out + ff * static_cast<size_t>(env.history_length()));
+}
+
+void write_network_input(const env::MultiAgentEnv& env, int agent, int frames, int k_floats,
+                         const ChainPrediction* prediction, float* out) {
+  const size_t ff = env.config().observation.frame_floats();
+  const size_t kf = static_cast<size_t>(env.config().observation.k_rows()) * env::ObservationConfig::kColumns;
+  const int history = prediction != nullptr ? env.history_length() : frames;
+  if (prediction != nullptr) {
+    write_vfn_input(env, agent, *prediction, out);
+  } else {
+    env.copy_vm_stack(agent, out, frames);
+  }
+  if (k_floats == 0) return;
+  const int predicted = prediction != nullptr ? prediction->steps : 0;
+  if (static_cast<size_t>(k_floats) != kf * static_cast<size_t>(history + predicted) ||
+      (prediction != nullptr && prediction->k.size() != kf * static_cast<size_t>(predicted))) {
+    throw std::invalid_argument("network input: " + std::to_string(k_floats) + " K floats for " +
+                                std::to_string(history + predicted) + " frames of " + std::to_string(kf));
+  }
+  float* ko = out + ff * static_cast<size_t>(history + predicted);
+  for (int age = history - 1; age >= 0; --age, ko += kf) std::memcpy(ko, env.k_frame(agent, age), kf * sizeof(float));
+  if (prediction != nullptr) std::copy(prediction->k.begin(), prediction->k.end(), ko);
 }
 
 EnvChain::EnvChain(int steps, double interval, const PredictorOptions& gp) : steps_(steps), interval_(interval) {

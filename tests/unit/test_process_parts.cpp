@@ -21,6 +21,7 @@
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/nets/q_policy.hpp"
+#include "foresight/predictor/env_chain.hpp"
 
 #include <gtest/gtest.h>
 
@@ -1080,4 +1081,59 @@ TEST(CreditGate, stepsWithinTheGrantOnly) {
   EXPECT_FALSE(gate.allows(0, 1));
   actor::CreditGate free(1, false);
   EXPECT_TRUE(free.allows(0, 1000));
+}
+
+// The kinematic input (learner.kinematic_input): what the learner samples from its replay is the
+// input the actor built for the same step — the frames within the frame code's resolution, the K
+// block (K of every history frame, oldest first) exactly — and the network with its K branch reads it.
+TEST(KinematicInput, theReplaysStackIsTheActorsNetworkInput) {
+  const nlohmann::json root = {{"approach", "conv3d-dqn"},
+                               {"observation", {{"preset", "fast"}}},
+                               {"highway", {{"n_avs", 2}, {"n_hvs", 6}}},
+                               {"learner", {{"prefill", 1}, {"replay_capacity", 64}, {"kinematic_input", true}}}};
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "kinematic.json");
+  ActorSide side(fc);
+  auto& [env, codec, shape, policy, recorder, wire, out] = side;
+  const size_t kf = static_cast<size_t>(fc.env.observation.k_rows()) * env::ObservationConfig::kColumns;
+  ASSERT_EQ(shape.k_floats, static_cast<int>(kf) * shape.frames);
+  recorder.send_kinematics(true);
+  env.reset(4);
+  std::map<std::pair<uint64_t, uint32_t>, std::vector<float>> sent;  // (stream, t) -> the actor's network input
+  std::vector<sim::MetaAction> actions(env.agent_count(), sim::MetaAction::kFaster);
+  std::vector<int> online(env.agent_count(), 1);
+  for (int step = 0; step < 6 && !env.episode_done(); ++step) {
+    for (int k = 0; k < env.agent_count(); ++k) {
+      if (env.agent(k).done) continue;
+      std::vector<float> in(static_cast<size_t>(shape.stack_floats()));
+      predictor::write_network_input(env, k, shape.frames, shape.k_floats, nullptr, in.data());
+      sent[{actor::stream_key(0, 0, k, 0), static_cast<uint32_t>(env.simulation().steps())}] = in;
+    }
+    recorder.before(env, 0, 0, actions);
+    env.step(actions.data());
+    recorder.after(env, online, policy, &out);
+  }
+  out.close_batch();
+  learner_app::Trainee trainee(fc);
+  ASSERT_EQ(trainee.shape, shape);
+  learner_app::Ingest ingest(trainee.frame_spec());
+  ingest_all(wire, &ingest, &trainee);
+  ASSERT_EQ(ingest.rejected(), 0u);
+  learner::Batch batch;
+  RandomStream rng(2);
+  ASSERT_TRUE(trainee.replay.sample(128, rng, &batch));
+  const size_t stack = static_cast<size_t>(shape.stack_floats()), frames = static_cast<size_t>(shape.frames_floats());
+  for (int i = 0; i < batch.size; ++i) {
+    const auto& want = sent.at({batch.info[i].stream, static_cast<uint32_t>(batch.info[i].t)});
+    const float* got = batch.states.data() + static_cast<size_t>(i) * stack;
+    for (size_t j = 0; j < frames; ++j) ASSERT_NEAR(got[j], want[j], codec.value_max() / 510 + 1e-6) << j;
+    for (size_t j = frames; j < stack; ++j) ASSERT_EQ(got[j], want[j]) << "K float " << j - frames;
+  }
+  // the network reads the whole stack; a different K changes its Q-values
+  nets::QPolicy q(shape, "cpu");
+  std::vector<float> a(batch.states.begin(), batch.states.begin() + static_cast<long>(stack)), b = a;
+  for (size_t j = frames; j < stack; ++j) b[j] += 0.5f;
+  float qa[5], qb[5];
+  q.q_values(a.data(), 1, qa);
+  q.q_values(b.data(), 1, qb);
+  EXPECT_NE(std::vector<float>(qa, qa + 5), std::vector<float>(qb, qb + 5));
 }

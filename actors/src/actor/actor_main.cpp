@@ -35,13 +35,16 @@ int main(int argc, char** argv) {
   double duration = 1e9;
   cli::add_config(app, config_path, true, "fleet config (JSON)");
   cli::add_integer(app, "--actor-id", actor_id, 0, 4095, "this actor's id");
-  cli::add_integer(app, "--seed", seed_opt, -1, cli::kMaxSeed, "first episode seed; -1: 1000003 x actor id");
+  cli::add_integer(app, "--seed", seed_opt, -1, cli::kMaxSeed,
+                   "first episode seed; -1: 1000003 x actor id + 1000000007 x fleet.seed");
   cli::add_number(app, "--duration", duration, 0, 1e9, "seconds to run");
   cli::add_integer(app, "--max-steps", max_steps, -1, 1000000000000LL, "policy steps per env; -1: no limit");
   app.add_option("--stats", stats_path, "writes what was sent (batches, steps, episodes) as JSON at exit")->type_name("OUT.json");
   return cli::run_cli("foresight-actor", app, argc, argv, [&] {
     const fleet::FleetConfig fc = fleet::read_fleet_config(config_path);
-    const uint64_t seed = seed_opt >= 0 ? static_cast<uint64_t>(seed_opt) : static_cast<uint64_t>(actor_id) * 1000003ULL;
+    const uint64_t seed = seed_opt >= 0 ? static_cast<uint64_t>(seed_opt)
+                                        : static_cast<uint64_t>(actor_id) * 1000003ULL +
+                                              static_cast<uint64_t>(fc.fleet.seed) * 1000000007ULL;
     install_stop_handlers();
     std::vector<std::unique_ptr<env::MultiAgentEnv>> envs;
     std::vector<uint64_t> episode(static_cast<size_t>(fc.actor.envs), 0);
@@ -91,6 +94,7 @@ int main(int argc, char** argv) {
               ", approach ", fc.approach, ", safety prioritizer ", fc.safety.enabled ? fc.safety.look_ahead : std::string("off"));
 
     StepRecorder recorder(static_cast<uint32_t>(actor_id), codec);
+    recorder.send_kinematics(shape.k_floats > 0);
     if (fc.prediction.enabled) {  // VFN+P: the HPN chain for every AV, its frames in the VFN's input
       const predictor::HpnShape hpn_shape = fleet::hpn_shape(fc);
       policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(hpn_shape),

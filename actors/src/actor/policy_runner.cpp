@@ -95,12 +95,11 @@ void PolicyRunner::act(nets::QPolicy& policy, int64_t version, const std::vector
   q_.resize(static_cast<size_t>(shape_.actions) * slots.size());
   for (size_t j = 0; j < slots.size(); ++j) {
     float* out = stacks_.data() + j * stack;
-    if (!chain_) {
-      env.copy_vm_stack(slots[j], out, shape_.frames);
-    } else if (env.agent(slots[j]).done) {  // not predicted, and the environment ignores its action
+    if (chain_ && env.agent(slots[j]).done) {  // not predicted, and the environment ignores its action
       std::fill(out, out + stack, 0.0f);
-    } else {  // s_t = [o_{t-N..t}, o'_{t+1..t+M}]
-      predictor::write_vfn_input(env, slots[j], chain_->predictions()[static_cast<size_t>(slots[j])], out);
+    } else {  // s_t = [o_{t-N..t}(, o'_{t+1..t+M})(, K, K')]
+      predictor::write_network_input(env, slots[j], shape_.frames, shape_.k_floats,
+                                     chain_ ? &chain_->predictions()[static_cast<size_t>(slots[j])] : nullptr, out);
     }
   }
   if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());

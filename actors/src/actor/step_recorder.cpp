@@ -27,14 +27,17 @@ void StepRecorder::before(const env::MultiAgentEnv& env, int env_index, uint64_t
     s.frame().resize(frame);
     codec_.encode(env.vm_frame(k, 0), frame, s.frame().data());
     s.hpn_version(-1);
-    if (chain_ != nullptr) {  // VFN+P: K of s_t and o'_{t+1..t+M}
+    if (chain_ != nullptr || kinematics_) {  // K of s_t (VFN+P's HPN pairs, the network's K block)
       const size_t kf = static_cast<size_t>(env.config().observation.k_rows()) * env::ObservationConfig::kColumns;
       const float* kk = env.k_frame(k, 0);
       s.k().assign(kk, kk + kf);
+    }
+    if (chain_ != nullptr) {  // VFN+P: o'_{t+1..t+M} (and their K')
       const predictor::ChainPrediction& p = chain_->predictions()[static_cast<size_t>(k)];
       s.predicted().resize(p.vm.size());
       codec_.encode(p.vm.data(), p.vm.size(), s.predicted().data());
       s.hpn_version(p.hpn_version);
+      if (kinematics_) s.predicted_k().assign(p.k.begin(), p.k.end());
     }
     if (choices.empty()) continue;
     for (const sim::MetaAction a : choices[k].masked) {
@@ -85,13 +88,16 @@ uint64_t StepRecorder::after(const env::MultiAgentEnv& env, const std::vector<in
       f.frame().resize(frame);
       codec_.encode(env.vm_frame(static_cast<int>(k), 0), frame, f.frame().data());
       f.hpn_version(-1);
-      if (chain_ != nullptr) {
+      if (chain_ != nullptr || kinematics_) {
         const size_t kf = static_cast<size_t>(env.config().observation.k_rows()) * env::ObservationConfig::kColumns;
         const float* kk = env.k_frame(static_cast<int>(k), 0);
         f.k().assign(kk, kk + kf);
+      }
+      if (chain_ != nullptr) {
         const size_t m = s.predicted().size() / std::max<size_t>(1, frame);
         f.predicted().reserve(m * frame);
         for (size_t j = 0; j < m; ++j) f.predicted().insert(f.predicted().end(), f.frame().begin(), f.frame().end());
+        for (size_t j = 0; j < m && kinematics_; ++j) f.predicted_k().insert(f.predicted_k().end(), f.k().begin(), f.k().end());
       }
       out->add(std::move(s));
       out->add(std::move(f));

@@ -31,6 +31,9 @@ class StepRecorder {
   /// VFN+P: every step also carries K of s_t, the chain's predicted frames (in the frame code)
   /// and the HPN version that made them, from `chain` as the last choose() left it.
   void send_predictions(const predictor::EnvChain* chain) { chain_ = chain; }
+  /// The network reads K (learner.kinematic_input): every step carries K of s_t, and with
+  /// predictions the chain's K' of each predicted frame.
+  void send_kinematics(bool on) { kinematics_ = on; }
   /// Before env.step(): records s_t and a_t of every AV still driving, and the masked actions of
   /// `choices` (empty: no prioritizer).
   void before(const env::MultiAgentEnv& env, int env_index, uint64_t episode, const std::vector<sim::MetaAction>& actions,
@@ -46,6 +49,7 @@ class StepRecorder {
   uint32_t actor_;
   const FrameCodec& codec_;
   const predictor::EnvChain* chain_ = nullptr;
+  bool kinematics_ = false;
   std::vector<foresight::msg::AgentStep> steps_;
   std::vector<foresight::msg::AgentStep> masked_;
   std::vector<int> live_;

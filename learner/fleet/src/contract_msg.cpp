@@ -1,5 +1,6 @@
 #include "foresight/fleet/contract_msg.hpp"
 
+#include <algorithm>
 #include <ctime>
 
 namespace foresight::fleet {
@@ -20,13 +21,15 @@ void write_contract(const FleetContract& k, msg::LearnerAnnouncement* m) {
   m->hpn_latent(static_cast<uint32_t>(k.hpn_latent));
   m->hpn_maps(static_cast<uint32_t>(k.hpn_maps));
   m->config_hash(k.config_hash);
+  m->network_k_floats(static_cast<uint32_t>(k.network.k_floats));
 }
 
 FleetContract read_contract(const msg::LearnerAnnouncement& m) {
   FleetContract k;
   k.approach = m.approach();
   k.network = nets::NetworkShape{m.channels(), m.frames(), m.height(), m.width(), m.actions(),
-                                 static_cast<nets::Trunk>(m.trunk()), static_cast<nets::Head>(m.head())};
+                                 static_cast<nets::Trunk>(m.trunk()), static_cast<nets::Head>(m.head()),
+                                 static_cast<int>(std::min<uint32_t>(m.network_k_floats(), 1u << 20))};
   k.frame_value_max = m.frame_value_max();
   k.slots = static_cast<int>(m.slots());
   k.k_floats = static_cast<int>(m.k_floats());

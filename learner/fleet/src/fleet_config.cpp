@@ -51,6 +51,10 @@ LearnerConfig read_learner(ConfigSection s) {
   LearnerConfig c;
   c.network = s.choice("network", c.network, {"conv3d", "conv2d"});
   c.algorithm = s.choice("algorithm", c.algorithm, {"dqn", "a2c"});
+  c.kinematic_input = s.boolean("kinematic_input", c.kinematic_input);
+  if (c.kinematic_input && (c.network != "conv3d" || c.algorithm != "dqn"))
+    s.fail("kinematic_input", "the kinematic input is built for the conv3d DQN (network conv3d, algorithm dqn), not for " +
+                                  c.network + " " + c.algorithm);
   c.replay_capacity = s.integer("replay_capacity", c.replay_capacity, 64, 10000000);
   // at most the capacity: the replay never holds more, so a larger prefill would never train
   c.prefill = s.integer("prefill", std::min(c.prefill, c.replay_capacity), 1, c.replay_capacity);
@@ -121,6 +125,7 @@ FleetSection read_fleet(ConfigSection s) {
   c.duration_s = s.number("duration_s", c.duration_s, 1, 1e9);
   c.max_episodes = s.integer("max_episodes", c.max_episodes, 0, 1000000000LL);
   c.max_env_steps = s.integer("max_env_steps", static_cast<int>(c.max_env_steps), 0, 2000000000);
+  c.seed = s.integer("seed", static_cast<int>(c.seed), 0, 1000000);
   s.finish();
   return c;
 }
@@ -177,13 +182,15 @@ nets::NetworkShape network_shape(const FleetConfig& c) {
   const int frames = conv2d ? 1
                             : 1 + static_cast<int>(std::lround(oc.history_seconds * c.env.scenario.policy_frequency)) +
                                   (c.prediction.enabled ? c.prediction.horizon_steps : 0);
+  const int k_floats = c.learner.kinematic_input ? frames * oc.k_rows() * env::ObservationConfig::kColumns : 0;
   return nets::NetworkShape{oc.channels(),
                             frames,
                             oc.height,
                             oc.width,
                             sim::kActionCount,
                             conv2d ? nets::Trunk::kConv2d : nets::Trunk::kConv3d,
-                            c.learner.algorithm == "a2c" ? nets::Head::kActorCritic : nets::Head::kQ};
+                            c.learner.algorithm == "a2c" ? nets::Head::kActorCritic : nets::Head::kQ,
+                            k_floats};
 }
 
 predictor::HpnShape hpn_shape(const FleetConfig& c) {
@@ -224,6 +231,7 @@ std::vector<std::string> contract_mismatches(const FleetContract& l, const Fleet
   differ("actions", a.network.actions, l.network.actions);
   differ("network trunk (learner.network)", static_cast<int>(a.network.trunk), static_cast<int>(l.network.trunk));
   differ("network head (learner.algorithm)", static_cast<int>(a.network.head), static_cast<int>(l.network.head));
+  differ("K floats in the network input (learner.kinematic_input)", a.network.k_floats, l.network.k_floats);
   differ("frame code value_max", a.frame_value_max, l.frame_value_max);
   differ("AV slots (n_avs)", a.slots, l.slots);
   differ("K floats per step (prediction)", a.k_floats, l.k_floats);

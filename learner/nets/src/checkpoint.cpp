@@ -153,6 +153,7 @@ nlohmann::json shape_json(const NetworkShape& s) {
                    {"actions", s.actions}};
   // The VFN's records (written before other networks existed) have no "network": it is implied.
   if (s.trunk != Trunk::kConv3d || s.head != Head::kQ) j["network"] = network_name(s);
+  if (s.k_floats > 0) j["k_floats"] = s.k_floats;  // absent: VelocityMaps only (older records)
   return j;
 }
 

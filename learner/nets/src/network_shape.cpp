@@ -7,6 +7,7 @@ namespace foresight::nets {
 namespace {
 
 constexpr int kHidden = 512;
+constexpr int kKinematicFeatures = 64;  // the kinematic branch: K -> 64 features (ReLU), joined before fc1
 
 struct Nominal {
   int out_channels;
@@ -75,7 +76,10 @@ VfnPlan plan_vfn(const NetworkShape& shape) {
   plan.flat_features = in_channels * size[0] * size[1] * size[2];
   plan.hidden = kHidden;
   plan.actions = shape.actions;
-  params += static_cast<int64_t>(plan.flat_features) * kHidden + kHidden;
+  if (shape.k_floats < 0) throw std::invalid_argument("plan_vfn: negative k_floats");
+  plan.k_features = shape.k_floats > 0 ? kKinematicFeatures : 0;
+  params += static_cast<int64_t>(shape.k_floats) * plan.k_features + plan.k_features;  // the kinematic branch
+  params += static_cast<int64_t>(plan.flat_features + plan.k_features) * kHidden + kHidden;
   params += static_cast<int64_t>(kHidden) * shape.actions + shape.actions;
   if (shape.head == Head::kActorCritic) params += kHidden + 1;  // the value head
   plan.parameters = params;
@@ -100,7 +104,8 @@ std::string describe(const VfnPlan& plan) {
     dims(c.out_size);
     s << ')' << (c.clamped ? " clamped" : "") << "; ";
   }
-  s << "fc " << plan.flat_features << "->" << plan.hidden << "; fc " << plan.hidden << "->" << plan.actions;
+  if (plan.k_features > 0) s << "K fc ->" << plan.k_features << " joined; ";
+  s << "fc " << plan.flat_features + plan.k_features << "->" << plan.hidden << "; fc " << plan.hidden << "->" << plan.actions;
   if (plan.head == Head::kActorCritic) s << " (policy logits); fc " << plan.hidden << "->1 (value)";
   s << "; " << plan.parameters << " parameters";
   return s.str();

@@ -73,13 +73,26 @@ VfnImpl::VfnImpl(const NetworkShape& s) : shape(s), plan(plan_vfn(s)) {
     conv2 = register_module("conv2", torch::nn::Conv3d(conv_options(plan.conv[1])));
     conv3 = register_module("conv3", torch::nn::Conv3d(conv_options(plan.conv[2])));
   }
-  fc1 = register_module("fc1", torch::nn::Linear(plan.flat_features, plan.hidden));
+  if (plan.k_features > 0) kin = register_module("kin", torch::nn::Linear(s.k_floats, plan.k_features));
+  fc1 = register_module("fc1", torch::nn::Linear(plan.flat_features + plan.k_features, plan.hidden));
   const bool actor_critic = s.head == Head::kActorCritic;
   fc2 = register_module(actor_critic ? "policy" : "fc2", torch::nn::Linear(plan.hidden, plan.actions));
   if (actor_critic) value = register_module("value", torch::nn::Linear(plan.hidden, 1));
 }
 
 torch::Tensor VfnImpl::features(torch::Tensor x) {
+  torch::Tensor k;
+  if (shape.k_floats > 0) {  // (B, stack_floats): the frames, then K
+    if (x.dim() != 2 || x.size(1) != shape.stack_floats())
+      throw std::invalid_argument("VFN with a kinematic input: expected (B, " + std::to_string(shape.stack_floats()) +
+                                  ") stacks");
+    const int64_t b = x.size(0);
+    k = x.narrow(1, shape.frames_floats(), shape.k_floats);
+    x = x.narrow(1, 0, shape.frames_floats())
+            .reshape({b, shape.frames, shape.channels, shape.height, shape.width})
+            .permute({0, 2, 1, 3, 4})
+            .contiguous();
+  }
   if (shape.trunk == Trunk::kConv2d) {
     x = x.squeeze(2);  // (B, C, 1, H, W) -> (B, C, H, W)
     x = torch::relu(conv2d_1->forward(x));
@@ -94,6 +107,7 @@ torch::Tensor VfnImpl::features(torch::Tensor x) {
     x = torch::relu(conv3->forward(x));
   }
   x = x.flatten(1);
+  if (shape.k_floats > 0) x = torch::cat({x, torch::relu(kin->forward(k))}, 1);
   return torch::relu(fc1->forward(x));
 }
 
@@ -133,6 +147,11 @@ torch::Tensor stacks_to_input(const float* stacks, int batch, const NetworkShape
   if (stacks == nullptr || batch < 1) throw std::invalid_argument("stacks_to_input: empty batch");
   // from_blob does not copy and the data is const: every path below copies before anything
   // could write (to() to another device copies; on the CPU contiguous() after permute copies).
+  if (shape.k_floats > 0) {  // split by the network (VfnImpl::features); clone: the blob is const
+    auto flat = torch::from_blob(const_cast<float*>(stacks), {batch, shape.stack_floats()},
+                                 torch::TensorOptions().dtype(torch::kFloat32));
+    return device.is_cpu() ? flat.clone() : flat.to(device);
+  }
   auto raw = torch::from_blob(const_cast<float*>(stacks),
                               {batch, shape.frames, shape.channels, shape.height, shape.width},
                               torch::TensorOptions().dtype(torch::kFloat32));

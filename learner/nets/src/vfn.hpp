@@ -41,6 +41,7 @@ struct VfnImpl : torch::nn::Module {
   torch::nn::Conv2d conv2d_1{nullptr}, conv2d_2{nullptr}, conv2d_3{nullptr};  ///< conv2d trunk
   torch::nn::Linear fc1{nullptr}, fc2{nullptr};  ///< fc2: Q-values or (registered "policy") logits
   torch::nn::Linear value{nullptr};               ///< actor-critic only
+  torch::nn::Linear kin{nullptr};                 ///< the kinematic branch (shape.k_floats > 0)
 };
 TORCH_MODULE(Vfn);
 
@@ -51,7 +52,9 @@ Vfn make_vfn(const NetworkShape& shape, int64_t* parameter_count = nullptr);
 /// Parses a device string; throws std::invalid_argument if unknown or unavailable.
 torch::Device parse_device(const std::string& device);
 
-/// Environment layout (B, frames, C, H, W) floats -> network input (B, C, frames, H, W) on `device`.
+/// Environment layout (B, frames, C, H, W) floats -> network input (B, C, frames, H, W) on `device`;
+/// with a kinematic input (shape.k_floats > 0) the stacks as they are, (B, stack_floats), which
+/// the network splits into frames and K.
 torch::Tensor stacks_to_input(const float* stacks, int batch, const NetworkShape& shape,
                               const torch::Device& device);
 

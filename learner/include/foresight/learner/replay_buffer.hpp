@@ -38,9 +38,13 @@ struct ReplayConfig {
   /// stack: a stack is shape.frames - predicted_frames history frames, then the newest frame's
   /// predicted ones. 0: none (every frame of the stack is history).
   int predicted_frames = 0;
-  /// K floats (rows x 5) stored with each frame: the HPN's training pairs (sample_prediction). 0: none.
+  /// K floats (rows x 5) stored with each frame: the HPN's training pairs (sample_prediction), and
+  /// with a kinematic network input (shape.k_floats > 0) the K block of each stack. 0: none.
   int k_floats = 0;
 };
+// With shape.k_floats > 0 (the VFN reads K) a stack is its frames, then K of each history frame
+// (oldest first), then for VFN+P the newest frame's K' for each predicted frame (FrameExtras::
+// predicted_k, stored with the frame): shape.k_floats = shape.frames x k_floats.
 
 /// What a push carries beside its frame, when the replay is configured for it (ReplayConfig).
 struct FrameExtras {
@@ -48,6 +52,9 @@ struct FrameExtras {
   size_t k_size = 0;
   const uint8_t* predicted = nullptr;  ///< predicted_frames x C*H*W bytes (the frame code)
   size_t predicted_size = 0;
+  /// VFN+P with a kinematic network input: the chain's K' of each predicted frame, predicted_frames x k_floats
+  const float* predicted_k = nullptr;
+  size_t predicted_k_size = 0;
 };
 
 /// The HPN's training pairs drawn from the replay (HpnBatch's layout): vm_in size x window x
@@ -229,6 +236,8 @@ class ReplayBuffer {
   std::unique_ptr<uint8_t[]> pixels_;  // capacity x frame_bytes_, touched only as filled
   std::unique_ptr<uint8_t[]> predicted_;  // capacity x predicted_frames x frame_bytes_ (VFN+P)
   std::unique_ptr<float[]> k_;            // capacity x k_floats
+  std::unique_ptr<float[]> predicted_k_;  // capacity x predicted_frames x k_floats (VFN+P reading K)
+  bool k_in_stack_ = false;               // shape.k_floats > 0
   int history_frames_;                    // shape.frames - predicted_frames
   std::vector<FrameMeta> frames_;
   std::vector<TransMeta> trans_;

@@ -26,6 +26,14 @@ HpnShape hpn_shape_for(const env::ObservationConfig& observation, int window, in
 /// std::invalid_argument when `prediction` is not of this observation's frame size.
 void write_vfn_input(const env::MultiAgentEnv& env, int agent, const ChainPrediction& prediction, float* out);
 
+/// The decision network's whole input for one agent, as every process builds it (the actor's
+/// policy runner, the evaluator): `frames` history frames (MultiAgentEnv::copy_vm_stack), or with
+/// `prediction` VFN+P's stack (write_vfn_input); then, with `k_floats` > 0 (the kinematic input,
+/// nets::NetworkShape::k_floats), K of each history frame oldest first and the chain's K' of each
+/// predicted frame. Throws std::invalid_argument when k_floats is not the stack's frames x K rows x 5.
+void write_network_input(const env::MultiAgentEnv& env, int agent, int frames, int k_floats,
+                         const ChainPrediction* prediction, float* out);
+
 class EnvChain {
  public:
   /// `steps` M chain steps `interval` [s] apart (1 / policy frequency); `gp` the GP-indirect

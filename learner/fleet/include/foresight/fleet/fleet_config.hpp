@@ -49,6 +49,10 @@ struct RebalanceConfig {
 struct LearnerConfig {
   std::string network = "conv3d";        ///< conv3d (ConvNet3D over the history) | conv2d (2D CNN, current frame)
   std::string algorithm = "dqn";         ///< dqn (double or not: dqn.double_dqn) | a2c (on-policy actor-critic)
+  /// The network also reads K (the paper's "VelocityMaps and kinematic state": K of every history
+  /// frame and, for VFN+P, the chain's K' of every predicted one) through a fully connected branch
+  /// joined to the convolutional features (nets::NetworkShape::k_floats); conv3d DQN only
+  bool kinematic_input = false;
   int replay_capacity = 8000;            ///< transitions kept (paper: 8,000)
   int prefill = 500;                     ///< transitions before the first update (paper's E_ini; the rate limiter's min_size_to_sample)
   double max_replay_ratio = 4.0;         ///< sampled per received transition, at most (when samples_per_insert is 0)
@@ -108,6 +112,9 @@ struct FleetSection {
   /// the learner stops once this many AV steps were received in all (resumed ones included) and the
   /// rate limiter allows no more updates; 0: no limit. The budget that does not depend on the machine.
   long long max_env_steps = 0;
+  /// the run's seed: the learner's network initialisation and minibatch draws, and the actors'
+  /// episode seeds (actor id x 1000003 + seed x 1000000007) — training seeds of one config
+  long long seed = 0;
 };
 
 /// "eval": foresight-eval's defaults.

@@ -27,14 +27,21 @@ struct NetworkShape {
   int actions = 5;
   Trunk trunk = Trunk::kConv3d;
   Head head = Head::kQ;
+  /// The kinematic input (learner.kinematic_input, the paper's "VelocityMaps and kinematic state"):
+  /// K floats appended to each stack after its frames — K (rows x 5) of every frame of the stack,
+  /// oldest first (VFN+P: the chain's K' for the predicted ones) — read by a fully connected layer
+  /// whose features join the convolutional ones before fc1. 0: VelocityMaps only.
+  int k_floats = 0;
 
   /// Floats in one frame, [C][H][W].
   int64_t frame_floats() const { return static_cast<int64_t>(channels) * height * width; }
-  /// Floats in one stack, [frames][C][H][W] (oldest frame first, as the environment writes it).
-  int64_t stack_floats() const { return frame_floats() * frames; }
+  /// Floats of the frames of one stack, [frames][C][H][W] (oldest frame first, as the environment writes it).
+  int64_t frames_floats() const { return frame_floats() * frames; }
+  /// Floats in one stack: the frames, then k_floats of K.
+  int64_t stack_floats() const { return frames_floats() + k_floats; }
   bool operator==(const NetworkShape& o) const {
     return channels == o.channels && frames == o.frames && height == o.height && width == o.width &&
-           actions == o.actions && trunk == o.trunk && head == o.head;
+           actions == o.actions && trunk == o.trunk && head == o.head && k_floats == o.k_floats;
   }
   bool operator!=(const NetworkShape& o) const { return !(*this == o); }
 };
@@ -69,6 +76,7 @@ struct VfnPlan {
   Head head = Head::kQ;
   std::array<Conv3dPlan, 3> conv;
   int flat_features;  ///< conv3 out_channels * T * H * W
+  int k_features = 0; ///< the kinematic branch's width (64; 0 without K): fc1 reads flat_features + k_features
   int hidden;         ///< 512
   int actions;
   int64_t parameters;  ///< weights and biases of every layer
