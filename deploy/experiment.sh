@@ -57,6 +57,9 @@ mkdir -p "$OUT"
 exec 9> "$OUT/.lock"
 flock -w 10 9 || { echo "experiment: another experiment.sh is running on $OUT" >&2; exit 3; }
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+# one DDS domain for this run's fleets (each cell's fleet in turn): its /dev/shm files are the ones cleaned
+[[ ${FORESIGHT_DOMAIN:-} =~ ^[0-9]+$ ]] || FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 10 ))
+export FORESIGHT_DOMAIN
 
 plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
 read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S < <(python3 -c '
@@ -79,13 +82,19 @@ stop_fleet() {  # stop_fleet PGID: INT to the group (the learner's final checkpo
     sleep 0.5
   done
   kill -9 -- "-$g" 2>/dev/null || true
-  bash deploy/clean-shm.sh > /dev/null 2>&1 || true
+  bash deploy/clean-shm.sh --domain "${2:-$FORESIGHT_DOMAIN}" > /dev/null 2>&1 || true
 }
+# The file is only a hint: the group is stopped only if it is alive and is this experiment's fleet
+# (deploy/lib/experiment.py own-fleet: a process of it names a file under OUT/cells/).
 if [ -s "$OUT/fleet.pgid" ]; then
-  old=$(cat "$OUT/fleet.pgid")
-  if kill -0 -- "-$old" 2>/dev/null; then
+  old=$(head -n 1 "$OUT/fleet.pgid" | head -c 64)
+  old_domain=$(sed -n 2p "$OUT/fleet.pgid" | head -c 8)  # the DDS domain it ran on (its /dev/shm files)
+  [[ $old_domain =~ ^[0-9]+$ ]] && [ "$old_domain" -le 232 ] || old_domain=$FORESIGHT_DOMAIN
+  if why=$($PY own-fleet "$old" "$OUT"); then
     echo "experiment: stopping the fleet a killed run left (process group $old)"
-    stop_fleet "$old"
+    stop_fleet "$old" "$old_domain"
+  elif [ "$why" != "process group $old is gone" ]; then
+    echo "experiment: $OUT/fleet.pgid: $why; left alone" >&2
   fi
   rm -f "$OUT/fleet.pgid"
 fi
@@ -168,7 +177,7 @@ json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts
       setsid bash deploy/run-fleet.sh "$d/run.json" "$BUILD" --train-only > "$d/fleet.out" 2>&1 9>&- &
     fi
     fleet=$!
-    echo "$fleet" > "$OUT/fleet.pgid"
+    printf '%s\n%s\n' "$fleet" "$FORESIGHT_DOMAIN" > "$OUT/fleet.pgid"
     shown=0
     while kill -0 "$fleet" 2>/dev/null; do  # the fleet's progress lines, as they come
       sleep 1

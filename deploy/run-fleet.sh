@@ -36,11 +36,13 @@ print(c["actors"], c["duration_s"], c["run_dir"], c["approach"], c["safety"], c.
 mkdir -p "$RUN_DIR"
 export FORESIGHT_DOMAIN=${FORESIGHT_DOMAIN:-$(( (RANDOM % 200) + 10 ))}
 # Actors: one thread each (their networks are small, their batches of one). The learner: the
-# config's learner.threads, or (0) FORESIGHT_LEARNER_THREADS, or every core: with the rate
-# limiter the actors wait while the learner trains, so the cores are the learner's.
+# config's learner.threads, or (0) FORESIGHT_LEARNER_THREADS, or the cores the actors leave,
+# at least one (tests/bench/learner_threads.sh: with 2 actors on 2 cores, 2 learner threads made
+# fewer updates/s than 1; docs/learner.md).
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 LEARNER_THREADS=$THREADS
-[ "$LEARNER_THREADS" != 0 ] || LEARNER_THREADS=${FORESIGHT_LEARNER_THREADS:-$(getconf _NPROCESSORS_ONLN)}  # not nproc: it reads OMP_NUM_THREADS
+cores=$(getconf _NPROCESSORS_ONLN)  # not nproc: it reads OMP_NUM_THREADS
+[ "$LEARNER_THREADS" != 0 ] || LEARNER_THREADS=${FORESIGHT_LEARNER_THREADS:-$(( cores > ACTORS + 1 ? cores - ACTORS : 1 ))}
 budget="${DURATION}s"
 [ "$STEPS" = 0 ] || budget="$STEPS AV steps (at most ${DURATION}s)"
 echo "fleet: approach $APPROACH (safety prioritizer: $SAFETY), $ACTORS actor(s), $budget, learner $LEARNER_THREADS thread(s), DDS domain $FORESIGHT_DOMAIN, logs in $RUN_DIR/"
@@ -54,7 +56,8 @@ stop_all() {
   pids=()
 }
 # Whatever ends this script (an error, a signal), no process it started is left behind.
-trap 'for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done; bash deploy/clean-shm.sh > /dev/null 2>&1 || true' EXIT
+monitor=""
+trap 'for p in "${pids[@]}" $monitor; do kill -9 "$p" 2>/dev/null || true; done; bash deploy/clean-shm.sh --domain "$FORESIGHT_DOMAIN" > /dev/null 2>&1 || true' EXIT
 # Ctrl-C: stop the processes (the learner writes its final checkpoint), then evaluate as usual
 trap 'echo; echo "fleet: stopping early (Ctrl-C)"; for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
 
@@ -70,8 +73,9 @@ for i in $(seq 0 $((ACTORS - 1))); do
   pids+=("$!")
   actor_pids+=("$!")
 done
-# progress: one line every 10 s from the monitor's JSON
-"$BIN/actors/foresight-monitor" --json --period 10 --duration "$DURATION" 2>/dev/null | python3 -u -c '
+# progress: one line every 10 s from the monitor's JSON (the printer reads it through a process
+# substitution, so $! is the monitor itself and the printer ends when the monitor does)
+"$BIN/actors/foresight-monitor" --json --period 10 --duration "$DURATION" 2>/dev/null > >(python3 -u -c '
 import json, sys
 for line in sys.stdin:
     try:
@@ -98,7 +102,7 @@ for line in sys.stdin:
         print("  HPN v%d (val %s) actors %s" % (l["hpn_version"], "%.4f" % val if val >= 0 else "-",
               "/".join("v%d" % p.get("hpn_version", -1) for p in sorted(a, key=lambda p: p["actor"]))), end="")
     print(flush=True)
-' &
+') &
 monitor=$!
 # Watch: the learner ends the run; an actor that fails (exit 3: it does not fit the learner; any
 # other non-zero code) stops the whole fleet with its exit code.
@@ -134,7 +138,7 @@ if [ "$learner_rc" != 0 ] && [ "$learner_rc" != 130 ]; then
 fi
 kill "$monitor" 2>/dev/null || true
 wait "$monitor" 2>/dev/null || true
-bash deploy/clean-shm.sh
+bash deploy/clean-shm.sh --domain "$FORESIGHT_DOMAIN"
 trap - INT TERM
 if [ "$TRAIN_ONLY" = 1 ]; then
   echo "fleet: training done (--train-only: no evaluation)"

@@ -32,11 +32,33 @@ done
 cd "$(dirname "$0")/.."
 # The hosts file is read and checked in one place; it prints shell assignments.
 plan=$(python3 - "$HOSTS" "$(pwd)" << 'PY'
-import json, shlex, sys
+import ipaddress, json, re, shlex, sys
 path, here = sys.argv[1], sys.argv[2]
 def fail(msg):
     print("run-hosts: %s: %s" % (path, msg), file=sys.stderr)
     sys.exit(2)
+# Every value is checked for its type and range here, and every value that reaches a shell (this
+# one's or a remote host's) is quoted there: a hosts file cannot run code.
+def integer(where, v, lo, hi):
+    if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+        fail("%s must be an integer in [%d, %d], not %s" % (where, lo, hi, json.dumps(v)))
+    return v
+def flag(where, v):
+    if not isinstance(v, bool):
+        fail("%s must be true or false, not %s" % (where, json.dumps(v)))
+    return v
+def text(where, v):  # a path or a free value: any characters but NUL and line breaks (it is quoted)
+    if not isinstance(v, str) or not v or re.search(r"[\x00\n\r]", v):
+        fail("%s must be a non-empty string on one line, not %s" % (where, json.dumps(v)))
+    return v
+def address(where, v):  # an IP address or a host name, nothing a shell or ssh could read as more
+    if isinstance(v, str):
+        try:
+            return str(ipaddress.ip_address(v))
+        except ValueError:
+            if re.fullmatch(r"[A-Za-z0-9](?:[A-Za-z0-9.-]{0,252})", v):
+                return v
+    fail("%s must be an IP address or a host name, not %s" % (where, json.dumps(v)))
 try:
     h = json.load(open(path))
 except OSError as e:
@@ -71,13 +93,19 @@ for i, e in enumerate(hosts):
     if not isinstance(n, str) or not n.replace("-", "").replace("_", "").isalnum() or n in names:
         fail("hosts[%d]: 'name' must be a unique word of letters, digits, - and _" % i)
     names.add(n)
-    if not isinstance(e.get("address"), str):
+    if "address" not in e:
         fail("host %s: 'address' (the IP the others reach it at) is required" % n)
-    a = e.get("actors", 0)
-    if not isinstance(a, int) or a < 0 or a > 256:
-        fail("host %s: 'actors' must be an integer in [0, 256]" % n)
-    if transport == "netns" and not isinstance(e.get("shm"), str):
+    e["address"] = address("host %s: 'address'" % n, e["address"])
+    a = integer("host %s: 'actors'" % n, e.get("actors", 0), 0, 256)
+    for k in ("learner", "discovery", "monitor"):
+        flag("host %s: '%s'" % (n, k), e.get(k, False))
+    if "ssh" in e and (not isinstance(e["ssh"], str) or not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9._-]*(@[A-Za-z0-9._-]+)?", e["ssh"])):
+        fail("host %s: 'ssh' must be a host name or user@host (letters, digits, . _ -), not %s" % (n, json.dumps(e["ssh"])))
+    integer("host %s: 'prometheus_port'" % n, e.get("prometheus_port", 9464), 1, 65535)
+    if transport == "netns" and "shm" not in e:
         fail("host %s: transport netns needs 'shm' (the host's own /dev/shm folder)" % n)
+    if "shm" in e:
+        text("host %s: 'shm'" % n, e["shm"])
     if e.get("learner"):
         learners.append(n)
     if e.get("discovery"):
@@ -93,7 +121,14 @@ if len(learners) != 1:
     fail("exactly one host must have \"learner\": true (found %d)" % len(learners))
 if actors == 0:
     fail("no host runs actors")
-port = h.get("discovery_port", 11811)
+port = integer("'discovery_port'", h.get("discovery_port", 11811), 1, 65535)
+integer("'domain'", h.get("domain", 0), 0, 232)  # the DDS port mapping's last domain
+text("'config'", h["config"])
+for k in ("root", "build", "security"):
+    if k in h and not (k == "security" and h[k] == ""):
+        text("'%s'" % k, h[k])
+if "netns_prefix" in h and (not isinstance(h["netns_prefix"], str) or not re.fullmatch(r"[A-Za-z0-9_-]*", h["netns_prefix"])):
+    fail("'netns_prefix' must be letters, digits, - and _, not %s" % json.dumps(h["netns_prefix"]))
 mode = h.get("discovery", "peers" if h.get("security") else "server")
 if mode not in ("server", "peers"):
     fail("discovery must be server or peers, not %r" % mode)
@@ -105,8 +140,13 @@ if mode == "server" and not servers:
 if mode == "peers":
     servers = []
 env = h.get("env", {})
-if not isinstance(env, dict) or not all(isinstance(v, (str, int, float)) for v in env.values()):
+if not isinstance(env, dict):
     fail("'env' must map variable names to values")
+for k, v in env.items():
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", k):
+        fail("'env': %s is not a variable name (letters, digits and _)" % json.dumps(k))
+    if isinstance(v, bool) or not isinstance(v, (str, int, float)) or re.search(r"[\x00\n\r]", str(v)):
+        fail("'env': %s must be a string or a number on one line, not %s" % (k, json.dumps(v)))
 val = dict(TRANSPORT=transport, CONFIG=h["config"], ROOT=h.get("root", here), BUILD=h.get("build", "build"),
            DOMAIN=h.get("domain", 0), SECURITY=h.get("security", ""), NETNS_PREFIX=h.get("netns_prefix", ""),
            LEARNER_HOST=learners[0], DISCOVERY_PORT=port,
@@ -124,20 +164,26 @@ declare -A host_addr host_ssh host_actors host_shm host_prom
 host_names=()
 eval "$plan"
 
+# quote WORD...: each word in single quotes for any POSIX shell (the remote login shell, dash),
+# a ' inside as '\'' ; printf %q would write bash-only $'...' for some characters
+quote() {
+  local w
+  for w in "$@"; do printf "'%s' " "${w//\'/\'\\\'\'}"; done
+}
 # on_host HOST LOG COMMAND...: starts COMMAND on HOST in the background with the fleet's
 # environment, its output in LOG; sets `started` to the local pid that stands for it.
 fleet_env() {
-  printf '%s ' "FORESIGHT_DOMAIN=$DOMAIN" OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "FORESIGHT_LOG=${FORESIGHT_LOG:-info}"
-  [ -n "$ROS_DS" ] && printf '%s ' "ROS_DISCOVERY_SERVER=$ROS_DS"
-  [ -n "$PEERS" ] && printf '%s ' "FORESIGHT_PEERS=$PEERS"
-  [ -n "$SECURITY" ] && printf '%s ' "FORESIGHT_SECURITY=$SECURITY"
-  [ ${#extra_env[@]} -gt 0 ] && printf '%s ' "${extra_env[@]}"
+  quote "FORESIGHT_DOMAIN=$DOMAIN" OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "FORESIGHT_LOG=${FORESIGHT_LOG:-info}"
+  [ -n "$ROS_DS" ] && quote "ROS_DISCOVERY_SERVER=$ROS_DS"
+  [ -n "$PEERS" ] && quote "FORESIGHT_PEERS=$PEERS"
+  [ -n "$SECURITY" ] && quote "FORESIGHT_SECURITY=$SECURITY"
+  [ ${#extra_env[@]} -gt 0 ] && quote "${extra_env[@]}"
 }
 on_host() {
   local host=$1 log=$2
   shift 2
   local cmd
-  cmd="cd $(printf %q "$ROOT") && exec env $(fleet_env)$(printf '%q ' "$@")"
+  cmd="cd $(quote "$ROOT")&& exec env $(fleet_env)$(quote "$@")"
   if [ "$TRANSPORT" = netns ]; then
     ip netns exec "$NETNS_PREFIX$host" unshare --mount --uts sh -c \
       'mount --bind "$1" /dev/shm && hostname "$2" && exec sh -c "$3"' sh "${host_shm[$host]}" "$host" "$cmd" > "$log" 2>&1 &
@@ -154,7 +200,7 @@ stop_proc() {
   else
     local rpid
     rpid=$(awk '/^foresight-remote-pid/ {print $2; exit}' "$3" 2> /dev/null | tr -d '\r')
-    [ -n "$rpid" ] && ssh -o BatchMode=yes "${host_ssh[$2]}" "kill -$4 $rpid" 2> /dev/null
+    [[ $rpid =~ ^[1-9][0-9]*$ ]] && ssh -o BatchMode=yes "${host_ssh[$2]}" "kill -$4 $rpid" 2> /dev/null
     [ "$4" = 9 ] && kill -9 "$1" 2> /dev/null
   fi
 }

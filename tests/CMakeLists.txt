@@ -65,6 +65,12 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
+# The rate limiter over DDS: a step budget met without a stall, the ratio held, credit to late
+# and waiting actors from a restarted learner
+add_test(NAME fleet_rate_limiter COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_rate_limiter.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(fleet_rate_limiter PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+
 # foresight-monitor --prometheus-port: a learner and an actor for seconds, /metrics scraped and
 # checked, `promtool check metrics` (Debian prometheus; skipped, code 77, without it or curl)
 add_test(NAME monitor_prometheus COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_monitor_prometheus.sh
@@ -118,6 +124,11 @@ set_tests_properties(no_result_lost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 # endpoint and a checkpoint pulled over DDS (root only; skipped, code 77, otherwise).
 add_test(NAME fleet_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+
+# run-hosts.sh and a hostile hosts file: bad types and ranges refused (exit 2, the key named), and
+# (root) a fleet over namespaces whose paths and env values hold $(...), `;`, quotes and spaces
+add_test(NAME hosts_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts_hostile.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(hosts_hostile PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
 # The experiment (deploy/experiment.sh) on a tiny budget with real fleets: killed while its second
 # cell trains and run again (finished cells not rerun, the killed one resumed from its

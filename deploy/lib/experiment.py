@@ -380,11 +380,62 @@ def cmd_eta(args):
     print("%dh%02dm" % (s // 3600, (s % 3600) // 60) if s >= 3600 else "%dm%02ds" % (s // 60, s % 60))
 
 
+def group_members(pgid):
+    """The live processes of process group PGID: [(pid, cwd or None, [args])]."""
+    out = []
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            with open("/proc/%s/stat" % name) as f:
+                stat = f.read()
+            # after the command name (in parentheses, which may hold anything): state ppid pgrp
+            if int(stat[stat.rindex(")") + 2:].split()[2]) != pgid:
+                continue
+            with open("/proc/%s/cmdline" % name, "rb") as f:
+                args = [a.decode("utf-8", "replace") for a in f.read().split(b"\0") if a]
+        except (OSError, ValueError, IndexError):
+            continue  # gone meanwhile, or not ours to read
+        try:
+            cwd = os.readlink("/proc/%s/cwd" % name)
+        except OSError:
+            cwd = None
+        out.append((int(name), cwd, args))
+    return out
+
+
+def cmd_own_fleet(args):
+    """own-fleet PGID OUT: exit 0 if process group PGID is alive and is this experiment's fleet (a
+    process of it names a file under OUT/cells/, resolved from its own working directory), else 1
+    with the reason: a recorded group is killed only after this check."""
+    text, out = args[0].strip(), args[1]
+    if not text.isdigit() or int(text) <= 1:
+        print("not a process group id: %r" % text[:40])
+        sys.exit(1)
+    pgid = int(text)
+    if pgid in (os.getpgrp(), os.getpgid(os.getppid())):
+        print("process group %d is this experiment's own" % pgid)
+        sys.exit(1)
+    members = group_members(pgid)
+    if not members:
+        print("process group %d is gone" % pgid)
+        sys.exit(1)
+    cells = os.path.join(os.path.realpath(out), "cells") + os.sep
+    for _, cwd, argv in members:
+        for a in argv[1:]:
+            if cwd is None and not a.startswith("/"):
+                continue
+            if os.path.realpath(os.path.join(cwd or "/", a)).startswith(cells):
+                sys.exit(0)
+    print("process group %d (%s) names no file under %s" % (pgid, " ".join(members[0][2])[:80], cells))
+    sys.exit(1)
+
+
 def main():
     if len(sys.argv) < 2:
-        fail("usage: experiment.py plan|prepare|segment|trained|merge-eval|record|eta ARGS")
+        fail("usage: experiment.py plan|prepare|segment|trained|merge-eval|record|eta|own-fleet ARGS")
     cmds = {"plan": cmd_plan, "prepare": cmd_prepare, "segment": cmd_segment, "trained": cmd_trained,
-            "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta}
+            "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet}
     if sys.argv[1] not in cmds:
         fail("unknown subcommand '%s'" % sys.argv[1])
     cmds[sys.argv[1]](sys.argv[2:])

@@ -127,7 +127,6 @@ int main(int argc, char** argv) {
       progress.recent_masked = episodes.recent().mean_masked();
     };
     t.transitions_at_start = progress.transitions;
-    std::string conflict;
     double rate_wait_s = 0;  // the learner held back by the rate limiter (ahead of the data)
     bool steps_spent = false;
     auto budget_left = [&] {
@@ -151,7 +150,8 @@ int main(int argc, char** argv) {
         if (step.phase_changed) status.phase_changed(schedule, t, progress.version, monotonic_seconds());
       } else {
         // the step budget is spent once every AV step was received and no further update is allowed
-        if (t.limiter.budget_spent() && (t.waiting_for_data() || !t.limiter.enabled())) steps_spent = true;
+        // (below the prefill with the budget spent: no more data comes, e.g. a learner resumed at its budget)
+        if (t.limiter.budget_spent() && (t.waiting_for_data() || !t.limiter.enabled() || t.below_prefill())) steps_spent = true;
         const double w0 = monotonic_seconds();
         usleep(t.limiter.enabled() ? 500 : 2000);
         if (t.waiting_for_data()) rate_wait_s += monotonic_seconds() - w0;
@@ -159,9 +159,8 @@ int main(int argc, char** argv) {
       const double now = monotonic_seconds();
       status.maybe_publish_grants(schedule, t, progress.version, now);
       if (status.maybe_publish(now, now - t0, schedule, t, progress, ingest.rejections(), rate_wait_s)) {
+        // (an announcement claiming an older learner, now, is ignored and counted: LearnerPresence)
         presence.announce(progress.version, t.hpn ? t.hpn->updates() : -1, weights.max_bytes());
-        // an older learner heard during the run (a healed partition) stops this one, checkpoint first
-        if (conflict = presence.conflict(); !conflict.empty()) break;
       }
       progress.train_s = train_s_at_start + (now - t0);
       progress.samples = static_cast<uint64_t>(t.limiter.samples());
@@ -177,8 +176,10 @@ int main(int argc, char** argv) {
                 t.trainer.updates(), " updates (", t.limiter.ratio(), " samples per AV step): stopping");
     log::info("learner: waited ", rate_wait_s, " s on the rate limiter for data");
     ckpt.save("final", progress);
-    const int code = write_learner_stats(stats_path, ingest.stats(), t, progress);
-    if (!conflict.empty()) throw cli::ConflictError(conflict);
+    nlohmann::json stats = ingest.stats();
+    stats["older_learner_announcements_ignored"] = presence.ignored_older();
+    stats["rate_wait_s"] = rate_wait_s;  // the learner ahead of the data, waiting (rate limiter on)
+    const int code = write_learner_stats(stats_path, stats, t, progress);
     if (!episodes.failure().empty()) throw std::runtime_error(episodes.failure());
     return code;
   });

@@ -48,12 +48,21 @@ bool LearnerPresence::older(const msg::LearnerAnnouncement& a, const msg::Learne
 void LearnerPresence::add(const msg::LearnerAnnouncement& other) {
   if (other.learner_instance() == self_.learner_instance()) return;  // our own, through the domain
   std::lock_guard<std::mutex> lock(mu_);
-  if (older(other, self_)) {
-    older_.push_back(other);
-  } else if (named_.insert(other.learner_instance()).second) {
+  const bool is_older = older(other, self_);
+  if (is_older && !claimed_) {
+    if (older_.empty() || older(other, older_.front())) older_.assign(1, other);
+    return;
+  }
+  if (is_older && ++ignored_older_ > kOlderLogged) return;  // the first few named; the rest counted
+  if (named_.size() >= kMaxNamed || !named_.insert(other.learner_instance()).second) return;
+  if (is_older)
+    log::error("learner: an announcement on DDS domain ", net::domain_id(), " claims an older learner (",
+               fleet::describe_learner(other),
+               ") after this learner claimed the domain: ignored (a forged or stray message, or a learner beyond a "
+               "healed partition). This learner keeps training; its actors follow the learner they follow.");
+  else
     log::error("learner: a second learner is on DDS domain ", net::domain_id(), ": ", fleet::describe_learner(other),
                "; it started later and should refuse to start. This learner keeps training.");
-  }
 }
 
 void LearnerPresence::claim(double wait_s) {
@@ -65,15 +74,17 @@ void LearnerPresence::claim(double wait_s) {
   }
   if (refusal.empty()) refusal = conflict();
   if (!refusal.empty()) throw cli::ConflictError(refusal);
+  std::lock_guard<std::mutex> lock(mu_);
+  claimed_ = true;
 }
 
 std::string LearnerPresence::conflict() {
   std::lock_guard<std::mutex> lock(mu_);
-  if (older_.empty()) return {};
+  if (claimed_ || older_.empty()) return {};
   return "another learner is on DDS domain " + std::to_string(net::domain_id()) + ": " +
-                           fleet::describe_learner(older_.front()) +
-                           ". Two learners on one domain would mix their policies in the actors: stop it, or give this "
-                           "fleet its own FORESIGHT_DOMAIN.";
+         fleet::describe_learner(older_.front()) +
+         ". Two learners on one domain would mix their policies in the actors: stop it, or give this "
+         "fleet its own FORESIGHT_DOMAIN.";
 }
 
 void LearnerPresence::announce(int64_t version, int64_t hpn_version, uint64_t max_weights_bytes) {

@@ -12,6 +12,7 @@
 
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 
+#include <atomic>
 #include <cstdint>
 #include <mutex>
 #include <set>
@@ -38,12 +39,16 @@ class LearnerPresence : public eprosima::fastdds::dds::DataReaderListener {
   void add(const foresight::msg::LearnerAnnouncement& other);
 
   /// Listens `wait_s` for learners already on the domain; throws cli::ConflictError naming the
-  /// older one if there is one.
+  /// older one if there is one. After a successful claim the domain is this learner's: no
+  /// announcement makes it stop (the newcomer is the one refused).
   void claim(double wait_s);
   /// Publishes the announcement with the current versions and the largest blob.
   void announce(int64_t version, int64_t hpn_version, uint64_t max_weights_bytes);
-  /// During the run: what to stop for once an older learner is heard (empty: nothing).
+  /// Before the claim: the older learner heard, as a refusal (empty: none). After it: always empty.
   std::string conflict();
+  /// Announcements that claimed to be older after this learner had claimed the domain: ignored and
+  /// counted (a forged or stray message, or a learner beyond a healed partition).
+  uint64_t ignored_older() const { return ignored_older_; }
   uint64_t instance() const { return self_.learner_instance(); }
   const foresight::msg::LearnerAnnouncement& self() const { return self_; }
   /// Whether `a` keeps the domain against `b` (the older; a tie goes to the lower instance).
@@ -53,8 +58,12 @@ class LearnerPresence : public eprosima::fastdds::dds::DataReaderListener {
   foresight::msg::LearnerAnnouncement self_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   std::mutex mu_;
-  std::vector<foresight::msg::LearnerAnnouncement> older_;  ///< learners that keep the domain
-  std::set<uint64_t> named_;                               ///< younger ones already named in the log
+  std::vector<foresight::msg::LearnerAnnouncement> older_;  ///< before the claim: the oldest learner heard (at most one)
+  std::set<uint64_t> named_;                               ///< others already named in the log (at most kMaxNamed)
+  bool claimed_ = false;
+  std::atomic<uint64_t> ignored_older_{0};
+  static constexpr size_t kMaxNamed = 256;
+  static constexpr uint64_t kOlderLogged = 3;  ///< ignored older-learner announcements named in the log
 };
 
 }  // namespace foresight::learner_app

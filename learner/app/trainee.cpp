@@ -3,6 +3,7 @@
 #include "foresight/common/log.hpp"
 #include "foresight/nets/q_policy.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace foresight::learner_app {
@@ -30,6 +31,7 @@ learner::RateLimiterConfig limiter_of(const fleet::FleetConfig& c) {
   r.min_size_to_sample = c.learner.prefill;
   r.tolerance = c.learner.samples_per_insert_tolerance;
   r.max_inserts = c.fleet.max_env_steps;
+  r.budget_slack = std::max(0, c.fleet.actors * c.actor.envs * c.env.scenario.n_avs - 1);
   return r;
 }
 
@@ -82,6 +84,21 @@ void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now)
     replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
                         terminal, s.unsafe(), s.crashed());
   }
+}
+
+learner::Grants Trainee::grants(double now) const {
+  int64_t credit = limiter.credit();
+  const size_t sampleable = replay.sampleable();
+  if (sampleable < static_cast<size_t>(prefill_))  // the slack: each stream's last step waits for its next frame
+    credit = std::max<int64_t>(credit, static_cast<int64_t>(static_cast<size_t>(prefill_) - sampleable) + 64);
+  const int64_t budget = limiter.config().max_inserts;
+  if (budget > 0) credit = std::min(credit, std::max<int64_t>(0, budget - limiter.inserts()));
+  learner::Grants g = grant_book_.grants(credit, now);
+  if (limiter.budget_spent()) {  // nothing more for anyone, whatever an actor counts as sent
+    std::fill(g.ceilings.begin(), g.ceilings.end(), 0);
+    g.newcomer = 0;
+  }
+  return g;
 }
 
 bool Trainee::warmed_up() const { return !hpn || hpn->updates() >= warmup_updates_; }

@@ -37,8 +37,12 @@ class Trainee {
   /// The last train_once() ran nothing because the rate limiter held the learner back (it is
   /// ahead of the data), not because the replay is still below the prefill.
   bool waiting_for_data() const { return waiting_; }
-  /// The credit split over the actor processes, for the Schedule message (rate limiter on).
-  learner::Grants grants(double now) const { return grant_book_.grants(limiter.credit(), now); }
+  /// The credit split over the actor processes, for the Schedule message (rate limiter on): what
+  /// the rate limiter allows, and while the replay is below the prefill (a resumed learner starts
+  /// with an empty replay but its checkpoint's counts) at least what fills it.
+  learner::Grants grants(double now) const;
+  /// The replay holds fewer sampleable transitions than the prefill (a resumed learner at first).
+  bool below_prefill() const { return replay.sampleable() < static_cast<size_t>(prefill_); }
   /// Whether the VFN+P warm-up is over (always true without prediction).
   bool warmed_up() const;
   FrameSpec frame_spec() const;

@@ -2,13 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <stdexcept>
 
 namespace foresight::learner {
 
 RateLimiter::RateLimiter(const RateLimiterConfig& c) : config_(c) {
-  if (!(c.samples_per_insert >= 0) || c.min_size_to_sample < 1 || !(c.tolerance >= 0) || c.max_inserts < 0)
+  if (!(c.samples_per_insert >= 0) || c.min_size_to_sample < 1 || !(c.tolerance >= 0) || c.max_inserts < 0 ||
+      c.budget_slack < 0)
     throw std::invalid_argument("RateLimiter: samples_per_insert and tolerance must be >= 0, min_size_to_sample >= 1, "
                                 "max_inserts >= 0");
 }
@@ -38,6 +40,15 @@ double RateLimiter::ratio() const {
 }
 
 void GrantBook::received(uint64_t instance, uint64_t n, double now) {
+  if (senders_.size() >= kMaxSenders && senders_.find(instance) == senders_.end()) {
+    for (auto it = senders_.begin(); it != senders_.end();) it = now - it->second.last > active_s_ ? senders_.erase(it) : std::next(it);
+    if (senders_.size() >= kMaxSenders) {  // all active: the one heard from longest ago goes
+      auto oldest = senders_.begin();
+      for (auto it = senders_.begin(); it != senders_.end(); ++it)
+        if (it->second.last < oldest->second.last) oldest = it;
+      senders_.erase(oldest);
+    }
+  }
   Sender& s = senders_[instance];
   s.received += n;
   s.last = now;

@@ -10,7 +10,7 @@ cleanup() {
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
   if declare -F netns_cleanup > /dev/null; then netns_cleanup; fi  # netns_lib.sh: namespaces, links, mounts
   wait 2>/dev/null
-  bash "$CLEAN_SHM"
+  bash "$CLEAN_SHM" --domain "$FORESIGHT_DOMAIN"  # only this test's domain: other fleets on the host keep theirs
   if [ -n "${FORESIGHT_KEEP_WORK:-}" ]; then echo "kept $work (FORESIGHT_KEEP_WORK)"; else rm -rf "$work"; fi
 }
 trap cleanup EXIT

@@ -30,6 +30,8 @@ if sys.argv[2] == "conv3d-a2c":
     for k in ("publish_every", "phase_updates"):
         c["learner"].pop(k, None)
     c["learner"]["a2c"] = {"batch_size": 16}
+if sys.argv[2] == "vfn-p":
+    c["prediction"] = {"warmup_updates": 20}  # seconds of training: a short HPN warm-up before the VFN
 json.dump(c, open(sys.argv[2] + ".json", "w"))
 ' "$BASE" "$approach"
   "$LEARNER" --config "$approach.json" --duration 60 --stats "$approach-learner.json" > "$approach-learner.log" 2>&1 &

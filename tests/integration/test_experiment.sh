@@ -73,7 +73,7 @@ wait_for 300 second_has_checkpoint
 check "the second cell wrote a checkpoint while training ($((SECONDS - t0)) s)" second_has_checkpoint
 kill -9 "$exp"
 wait "$exp" 2>/dev/null
-fleet_pgid=$(cat "$OUT/fleet.pgid" 2>/dev/null)
+fleet_pgid=$(head -n 1 "$OUT/fleet.pgid" 2>/dev/null)
 check "the killed run left its fleet running (its pgid recorded)" kill -0 -- "-$fleet_pgid"
 record_a=$(sha256sum < "$OUT/cells/$A/record.json")
 runs_a=$(grep -c start "$OUT/cells/$A/segments.jsonl")
@@ -113,10 +113,19 @@ check "always-IDLE was evaluated on the same seeds as the reference" \
 check "the report has its row" grep -q "^| always-IDLE, no prioritizer (reference) |" "$OUT/results.md"
 check "the report's learning curves are a PNG" bash -c "file '$OUT/img/results_learning_curves.png' | grep -q PNG"
 
-# -- a changed setting of one approach redoes only its cell
+# -- a changed setting of one approach redoes only its cell; a fleet.pgid that names a process group
+#    not of this experiment (a decoy in a session of its own) is left alone
+setsid sleep 300 &
+decoy=$!
+pids+=("$decoy")
+echo "$decoy" > "$OUT/fleet.pgid"
+check "own-fleet refuses process group 1" bash -c "! (cd '$SRC' && python3 deploy/lib/experiment.py own-fleet 1 '$OUT' > /dev/null)"
 budget "$work/tiny2.json" '{"approach_config": {"vfn": {"learner": {"prefill": 80}}}}'
 run_experiment "$work/tiny2.json" "$work/run3.log" --no-report
 rc=$?
+check "a fleet.pgid naming another process group: that group lives on" kill -0 "$decoy"
+check "... and the experiment said why it left it alone" grep -q "fleet.pgid: process group $decoy .*names no file under.*left alone" "$work/run3.log"
+kill "$decoy" 2> /dev/null
 check "after a change to vfn's settings: exit 0" test "$rc" = 0
 check "... conv3d-dqn's cell skipped" grep -q "cell 1/2 conv3d-dqn highway mixed\] done before" "$work/run3.log"
 check "... vfn's cell redone" grep -q "cell 2/2 vfn highway mixed\] its config changed" "$work/run3.log"

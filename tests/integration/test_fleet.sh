@@ -110,7 +110,12 @@ wait_for 60 grep -q "checkpoint v[1-9]" learner5.log
 "$INJECT" --kind forged-weights > inject5.log 2>&1
 "$INJECT" --kind bad-schedule >> inject5.log 2>&1
 "$INJECT" --kind nan-summary --count 3 >> inject5.log 2>&1
-check "the injector reached the actor and the learner ($(grep -c injected inject5.log) of 3)" test "$(grep -c injected inject5.log)" = 3
+# announcements of an "older" learner (one stopped a running learner with exit 3 within 2 s)
+"$INJECT" --kind older-learner --count 5 >> inject5.log 2>&1
+check "the injector reached the actor and the learner ($(grep -c injected inject5.log) of 4)" test "$(grep -c injected inject5.log)" = 4
+sleep 3
+check "forged announcements of an older learner do not stop the running learner" kill -0 "$lpid"
+check "... which names it, escaped" grep -q 'claims an older learner (the learner on host forged\\x1b\[31m host' learner5.log
 # a second learner on the domain refuses to start (exit 3) and names the first; the first trains on
 rm -rf checkpoints2
 "$LEARNER" --config "$CONFIG" --checkpoint-dir checkpoints2 --duration 30 > learner5b.log 2>&1; rc2=$?
@@ -131,6 +136,8 @@ wait "$a1"; rc1=$?
 check "the first learner is still training" kill -0 "$lpid"
 kill -INT "$lpid"; wait "$lpid"; rcl=$?
 check "actor and learner exit cleanly ($rc1 $rcl)" test "$rc1$rcl" = "00"
+check "... and counts them ($(json learner5.json 'd["older_learner_announcements_ignored"]'))" \
+  test "$(json learner5.json 'd["older_learner_announcements_ignored"]')" -ge 5
 check "the forged version was refused ($(json actor5.json 'd["rejections"]'))" \
   test "$(json actor5.json 'd["rejections"].get("weights_version", 0)')" -ge 1
 check "the actor still took the learner's real versions (v$(json actor5.json 'd["online_version"]'))" \
@@ -147,7 +154,8 @@ echo "== 6. /dev/shm is left clean"
 pids=()
 # every process has ended, two of them by kill -9: deploy/clean-shm.sh must reclaim all they left
 wait 2>/dev/null
-bash "$CLEAN_SHM"
+bash "$CLEAN_SHM" --domain "$FORESIGHT_DOMAIN"
+bash "$CLEAN_SHM" --domain "$((FORESIGHT_DOMAIN + 1))"  # section 5's learner on the next domain
 left=$(comm -13 <(echo "$shm_before") <(ls /dev/shm | sort))
 check "nothing of this test left in /dev/shm after deploy/clean-shm.sh (${left:-none})" test -z "$left"
 [ -z "$left" ] || { ps aux | grep -E "foresight|fastdds" | grep -v grep; fuser -v /dev/shm/* 2>&1 | grep -v "Cannot stat"; }

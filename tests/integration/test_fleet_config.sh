@@ -66,7 +66,7 @@ export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NU
 "$BUILD/learner/foresight-learner" --config "$SRC/tests/data/fleet_test.json" --checkpoint-dir "$work/first" --duration 60 \
   > "$work/first.log" 2>&1 &
 first=$!
-trap 'kill -9 $first 2>/dev/null; bash "$SRC/deploy/clean-shm.sh"; rm -rf "$work"' EXIT
+trap 'kill -9 $first 2>/dev/null; bash "$SRC/deploy/clean-shm.sh" --domain "$FORESIGHT_DOMAIN"; rm -rf "$work"' EXIT
 sleep 3
 cfg="$work/second.json"
 python3 -c 'import json,sys; c=json.load(open(sys.argv[1])); c["learner"]["checkpoint_dir"]=sys.argv[2]; c["fleet"]={"duration_s": 30, "actors": 2}; json.dump(c, open(sys.argv[3], "w"))' \

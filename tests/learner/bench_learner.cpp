@@ -42,6 +42,9 @@ nets::NetworkShape shape_arg(int64_t which) {
     case 0: return nets::fast_network_shape();                   // 4 x 3 x 32 x 128
     case 1: return nets::paper_network_shape();                  // 1 x 10 x 64 x 500
     case 3: return nets::NetworkShape{4, 7, 32, 128, 5};         // VFN+P fast: 3 history + 4 predicted
+    // with the kinematic input (learner.kinematic_input): K of 9 rows x 5 per frame
+    case 4: return nets::NetworkShape{4, 3, 32, 128, 5, nets::Trunk::kConv3d, nets::Head::kQ, 3 * 45};
+    case 5: return nets::NetworkShape{4, 7, 32, 128, 5, nets::Trunk::kConv3d, nets::Head::kQ, 7 * 45};
     default: return nets::NetworkShape{1, 3, 32, 128, 5};        // fast raster, layers summed
   }
 }
@@ -51,8 +54,12 @@ nets::NetworkShape shape_arg(int64_t which) {
 double min_of(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::min_element(v.begin(), v.end()); }
 
 const char* shape_label(int64_t which) {
-  return which == 0 ? "fast 4x3x32x128" : which == 1 ? "paper 1x10x64x500" : which == 3 ? "vfn-p fast 4x7x32x128"
-                                                                                    : "fast-summed 1x3x32x128";
+  return which == 0   ? "fast 4x3x32x128"
+         : which == 1 ? "paper 1x10x64x500"
+         : which == 3 ? "vfn-p fast 4x7x32x128"
+         : which == 4 ? "fast 4x3x32x128 + K 135"
+         : which == 5 ? "vfn-p fast 4x7x32x128 + K 315"
+                      : "fast-summed 1x3x32x128";
 }
 
 void BM_DqnUpdate(benchmark::State& state) {
@@ -66,7 +73,7 @@ void BM_DqnUpdate(benchmark::State& state) {
   state.counters["parameters"] = static_cast<double>(trainer.parameter_count());
   state.SetLabel(shape_label(state.range(0)));
 }
-BENCHMARK(BM_DqnUpdate)->Arg(0)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
+BENCHMARK(BM_DqnUpdate)->Arg(0)->Arg(2)->Arg(3)->Arg(4)->Arg(5)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 BENCHMARK(BM_DqnUpdate)->Arg(1)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics("min", min_of);
 
 void BM_QValuesBatch1(benchmark::State& state) {

@@ -70,6 +70,13 @@ TEST(RateLimiter, stopsGrantingAtTheStepBudget) {
   r.inserted(50);
   EXPECT_TRUE(r.budget_spent());
   EXPECT_EQ(r.credit(), 0);
+  // actors that step 3 AVs at once can leave the last 1 or 2 steps unused: those count as spent
+  c.budget_slack = 2;
+  RateLimiter s(c);
+  s.inserted(47);
+  EXPECT_FALSE(s.budget_spent());
+  s.inserted(1);
+  EXPECT_TRUE(s.budget_spent());
 }
 
 TEST(RateLimiter, offAllowsEverythingAfterThePrefill) {
@@ -114,4 +121,12 @@ TEST(GrantBook, splitsTheCreditOverActiveSendersAndLeavesRoomForANewcomer) {
   g = book.grants(-5, 12.0);
   EXPECT_EQ(g.ceilings[0], 40u);
   EXPECT_EQ(g.newcomer, 0u);
+}
+
+TEST(GrantBook, staysBoundedUnderForgedInstances) {
+  GrantBook book(10.0);
+  for (uint64_t i = 0; i < 3 * GrantBook::kMaxSenders; ++i) book.received(i + 1, 1, static_cast<double>(i) * 0.001);
+  const Grants g = book.grants(100, 12.3);
+  EXPECT_LE(g.instances.size(), GrantBook::kMaxSenders);
+  EXPECT_LE(book.active(12.3), GrantBook::kMaxSenders);
 }

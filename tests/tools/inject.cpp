@@ -3,7 +3,9 @@
 // and, posing as the learner on the domain (it reads the learner's announcement for its
 // instance), weights of version 2^60, schedules with a NaN epsilon or slot 999, and episode
 // summaries with a NaN DT; and, posing as a learner that serves checkpoints, answers to checkpoint
-// requests (foresight-eval --from-fleet) whose chunks do not add up to their checksum.
+// requests (foresight-eval --from-fleet) whose chunks do not add up to their checksum; and
+// learner announcements of a learner "older" than the running one (started at 0), which once
+// stopped it (older-learner).
 #include "foresight/common/chunks.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
@@ -109,7 +111,7 @@ int main(int argc, char** argv) {
   double wait = 10;
   cli::add_choice(app, "--kind", kind,
                   {"wrong-size", "nan", "bad-action", "wrong-dims", "forged-weights", "bad-schedule", "nan-summary",
-                   "corrupt-checkpoint-chunk"},
+                   "corrupt-checkpoint-chunk", "older-learner"},
                   "what is wrong");
   cli::add_integer(app, "--count", count, 1, 1000000, "malformed steps in the batch (messages for the other kinds)");
   cli::add_integer(app, "--channels", c, 1, 64, "VM channels of the frames");
@@ -120,6 +122,24 @@ int main(int argc, char** argv) {
     LearnerSpy spy;
     net::Participant p("foresight-inject");
     if (kind == "corrupt-checkpoint-chunk") return serve_corrupt_checkpoints(p, count, wait);
+    if (kind == "older-learner") {
+      DataWriter* wr = p.writer(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_writer");
+      wait_for_reader(wr, wait, "learner");
+      msg::LearnerAnnouncement a;
+      a.host("forged\x1b[31m host");
+      a.pid(1);
+      a.started(0);  // older than any learner
+      a.checkpoint_dir("nowhere");
+      for (long k = 0; k < count; ++k) {
+        a.learner_instance(0xf0f0f0f0ULL + static_cast<uint64_t>(k));
+        wr->write(&a);
+        usleep(100000);
+      }
+      wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+      usleep(500000);
+      std::printf("injected %ld announcement(s) of an older learner\n", count);
+      return 0;
+    }
     if (kind == "forged-weights" || kind == "bad-schedule") {
       p.reader(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_reader", &spy);
       const double t0 = monotonic_seconds();

@@ -835,6 +835,25 @@ TEST(Handshake, theYoungerOfTwoLearnersRefusesTheOlderNamesIt) {
   EXPECT_TRUE(learner_app::LearnerPresence::older(older, younger));
 }
 
+TEST(Handshake, aRunningLearnerIgnoresAnnouncementsThatClaimTheDomainAfterItsClaim) {
+  learner_app::LearnerPresence me(100, contract3(), "runs/a");
+  me.claim(0.0);  // nobody there: the domain is this learner's
+  msg::LearnerAnnouncement forged = me.self();
+  forged.started(0);  // "older than anything"
+  forged.host("evil\x1b[2J\n");
+  for (uint64_t i = 1; i <= 1000; ++i) {
+    forged.learner_instance(1000 + i);  // (100 is this learner's own)
+    me.add(forged);
+  }
+  EXPECT_EQ(me.conflict(), "") << "a running learner never stops for another's claim";
+  EXPECT_EQ(me.ignored_older(), 1000u);
+  EXPECT_NO_THROW(me.claim(0.0));
+  // what reaches the log is escaped
+  const std::string d = fleet::describe_learner(forged);
+  EXPECT_EQ(d.find('\x1b'), std::string::npos) << d;
+  EXPECT_NE(d.find("evil\\x1b[2J\\x0a"), std::string::npos) << d;
+}
+
 TEST(Handshake, oneCheckpointDirectoryHasOneWriter) {
   const std::string dir = ::testing::TempDir() + "/lock_test_dir";
   {

@@ -131,7 +131,10 @@ int main(int argc, char** argv) {
             report.use_episodes_writer(episodes_writer(*sender));
           });
           credit.learner_replaced();
-          av_sent = 0;
+          // what the new learner will count from this actor first: the batches sent again (its
+          // grants are what it has received plus a share; counting from 0 here would leave this
+          // actor that much credit for ever, and it ran past the step budget)
+          av_sent = out.pending_av_steps();
         }
         followed = instance;
       }
@@ -147,6 +150,7 @@ int main(int argc, char** argv) {
         for (int k = 0; k < en->agent_count(); ++k) needed += en->agent(k).done ? 0 : 1;
       if (!credit.allows(av_sent, needed)) {
         out.close_batch();  // what is held goes out: the learner grants more once it has it
+        out.flush();        // (also with no open batch: held batches wait for a matched learner)
         const double w0 = monotonic_seconds();
         usleep(1000);
         credit_wait_s += monotonic_seconds() - w0;

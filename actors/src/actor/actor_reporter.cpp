@@ -100,6 +100,8 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
   const nlohmann::json stats{{"actor", actor_},
                              {"batches", out.sent_batches()},
                              {"steps", out.sent_steps()},
+                             {"env_steps", env_steps_},
+                             {"rate_wait_s", rate_wait_s_},
                              {"episodes", episodes_},
                              {"masked", masked_},
                              {"fallbacks", fallbacks_},

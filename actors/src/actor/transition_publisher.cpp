@@ -58,6 +58,16 @@ void TransitionPublisher::add(msg::AgentStep&& step) {
   if (batch_frame_bytes_ >= config_.batch_bytes) close_batch();
 }
 
+uint64_t TransitionPublisher::pending_av_steps() const {
+  uint64_t n = 0;
+  auto count = [&n](const msg::TransitionBatch& b) {
+    for (const auto& s : b.steps()) n += !s.unsafe() && !s.final_observation() ? 1 : 0;
+  };
+  for (const auto& b : held_) count(b);
+  count(batch_);
+  return n;
+}
+
 void TransitionPublisher::close_batch() {
   if (batch_.steps().empty()) return;
   batch_.sequence_number(next_sequence_++);

@@ -65,6 +65,10 @@ class TransitionPublisher {
   uint64_t sent_steps() const { return sent_steps_; }
   uint64_t dropped() const { return dropped_; }
   size_t held() const { return held_.size(); }
+  /// The AV steps (not final observations, not unsafe-marked) in what is held and in the open
+  /// batch: what a learner will receive from this actor before anything new (the rate limiter's
+  /// count after a learner is replaced).
+  uint64_t pending_av_steps() const;
   size_t unacknowledged() const { return unacked_.size(); }
   /// The actor now follows another learner instance (the old one is gone): whatever the old one
   /// did not acknowledge goes back to the queue, and `renew` replaces the writer (with its

@@ -1,5 +1,7 @@
 #include "foresight/fleet/contract_msg.hpp"
 
+#include "foresight/common/printable.hpp"
+
 #include <algorithm>
 #include <ctime>
 
@@ -50,8 +52,9 @@ std::string describe_learner(const msg::LearnerAnnouncement& m) {
     gmtime_r(&t, &utc);
     std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &utc);
   }
-  return "the learner on host " + m.host() + " pid " + std::to_string(m.pid()) + " (started " + when +
-         ", checkpoints in " + m.checkpoint_dir() + ")";
+  // host and directory come from the wire: escaped before they reach a log or a terminal
+  return "the learner on host " + log::printable(m.host(), 64) + " pid " + std::to_string(m.pid()) + " (started " + when +
+         ", checkpoints in " + log::printable(m.checkpoint_dir(), 200) + ")";
 }
 
 }  // namespace foresight::fleet

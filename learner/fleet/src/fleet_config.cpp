@@ -92,8 +92,7 @@ LearnerConfig read_learner(ConfigSection s) {
     log::warn(s.file(), ": key '", s.key_path("epsilon_decay_updates"), "' is now '", s.key_path("epsilon_decay_steps"),
               "' (environment steps): reading ", old_decay_updates, " updates as ", c.epsilon_decay_steps, " steps");
   }
-  if (c.samples_per_insert_tolerance == 0) c.samples_per_insert_tolerance = 2.0 * c.dqn.batch_size;
-  if (c.samples_per_insert > 0 && c.samples_per_insert_tolerance < c.dqn.batch_size)
+  if (c.samples_per_insert > 0 && c.samples_per_insert_tolerance > 0 && c.samples_per_insert_tolerance < c.dqn.batch_size)
     s.fail("samples_per_insert_tolerance", "must be at least one batch (dqn.batch_size " + std::to_string(c.dqn.batch_size) +
                                                ") or the learner could never sample");
   s.finish();
@@ -173,6 +172,19 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   c.eval = read_eval(top.section("eval"));
   // every other top-level key belongs to the environment reader, which rejects unknown ones
   c.env = env::read_env_config(c.root, path, sim::scenario_kind(c.scenario), kProcessSections);
+  {
+    // The rate limiter's band must hold a round of every actor (each steps all its envs' AVs at
+    // once) beside a batch, or the actors could wait for credit the learner never grants.
+    auto& l = c.learner;
+    const double round = l.samples_per_insert * c.fleet.actors * c.actor.envs * std::max(1, c.env.scenario.n_avs);
+    const double needed = (l.dqn.batch_size + round) / 2.0 + 1.0;
+    if (l.samples_per_insert_tolerance == 0) l.samples_per_insert_tolerance = std::max(2.0 * l.dqn.batch_size, 2.0 * needed);
+    if (l.samples_per_insert > 0 && l.samples_per_insert_tolerance < needed)
+      top.section("learner").fail("samples_per_insert_tolerance",
+                                  std::to_string(l.samples_per_insert_tolerance) + " is below (batch + samples_per_insert x " +
+                                      "fleet.actors x actor.envs x n_avs) / 2 = " + std::to_string(needed) +
+                                      ": the actors could wait for credit the learner never grants");
+  }
   return c;
 }
 

@@ -26,12 +26,16 @@ struct RateLimiterConfig {
   int64_t min_size_to_sample = 500;
   double tolerance = 256;         ///< [samples] the band either side of the ratio; at least one batch
   int64_t max_inserts = 0;        ///< the budget in environment steps (fleet.max_env_steps); 0: none
+  /// The budget counts as spent this many inserts before max_inserts: the actors step all their
+  /// AVs at once, so the last few steps of the budget may fit no actor's round (fleet.actors x
+  /// actor.envs x n_avs - 1) and would never come
+  int64_t budget_slack = 0;
 };
 
 class RateLimiter {
  public:
-  /// Throws std::invalid_argument for samples_per_insert < 0, min_size_to_sample < 1, tolerance < 0
-  /// or max_inserts < 0.
+  /// Throws std::invalid_argument for samples_per_insert < 0, min_size_to_sample < 1, tolerance < 0,
+  /// max_inserts < 0 or budget_slack < 0.
   explicit RateLimiter(const RateLimiterConfig& config);
 
   bool enabled() const { return config_.samples_per_insert > 0; }
@@ -43,7 +47,7 @@ class RateLimiter {
   /// Inserts still allowed: ceiling() - inserts, at least 0.
   int64_t credit() const;
   /// The environment-step budget is spent (max_inserts > 0 and reached).
-  bool budget_spent() const { return config_.max_inserts > 0 && inserts_ >= config_.max_inserts; }
+  bool budget_spent() const { return config_.max_inserts > 0 && inserts_ + config_.budget_slack >= config_.max_inserts; }
 
   void inserted(int64_t n = 1) { inserts_ += n; }
   void sampled(int64_t n) { samples_ += n; }
@@ -74,6 +78,9 @@ struct Grants {
 
 class GrantBook {
  public:
+  /// The most senders listed (the actors refuse longer lists: WeightsInbox::kMaxGrants); beyond
+  /// it the senders gone quiet are forgotten first, so forged instances cannot grow the book.
+  static constexpr size_t kMaxSenders = 4096;
   explicit GrantBook(double active_s = 10.0) : active_s_(active_s) {}
   /// `n` AV steps of actor process `instance` received at `now`.
   void received(uint64_t instance, uint64_t n, double now);
