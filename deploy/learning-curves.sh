@@ -49,7 +49,7 @@ c["fleet"].update({"max_env_steps": int(steps), "duration_s": 7200, "seed": int(
 c["eval"] = {"episodes": int(episodes)}
 json.dump(c, open(run + "/fleet.json", "w"), indent=1)
 PY
-      last=$(tail -n +2 "$run/greedy_curve.csv" 2>/dev/null | cut -d, -f1 | sort -n | tail -1)
+      last=$({ tail -n +2 "$run/greedy_curve.csv" 2>/dev/null || true; } | cut -d, -f1 | sort -n | tail -1)
       if [ -n "$last" ] && [ "$last" -ge "$STEPS" ]; then
         echo "learning-curves: $sc $ap seed $seed: done"
       else

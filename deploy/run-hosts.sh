@@ -281,7 +281,9 @@ for h in "${host_names[@]}"; do
   echo "run-hosts: $h (${host_addr[$h]}): ${host_actors[$h]} actor(s)$([ "$h" = "$L" ] && echo ', learner')"
 done
 for h in "${monitor_hosts[@]}"; do
-  on_host "$h" "$RUN_DIR/hosts/$h/monitor.log" "$BIN/actors/foresight-monitor" --quiet --prometheus-port "${host_prom[$h]}"
+  # bound to the host's fleet address (the monitor binds 127.0.0.1 unless told): Prometheus elsewhere scrapes it
+  on_host "$h" "$RUN_DIR/hosts/$h/monitor.log" "$BIN/actors/foresight-monitor" --quiet --prometheus-port "${host_prom[$h]}" \
+    --prometheus-address "${host_addr[$h]}"
   procs+=("$started|$h|$RUN_DIR/hosts/$h/monitor.log|monitor|0")
   echo "run-hosts: $h: monitor, Prometheus endpoint http://${host_addr[$h]}:${host_prom[$h]}/metrics"
 done

@@ -9,6 +9,7 @@
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
+#include "foresight/common/printable.hpp"
 #include "foresight/common/process.hpp"
 
 #include "foresightPubSubTypes.h"
@@ -37,7 +38,7 @@ struct Args {
   double duration = 0;  ///< [s]; without --duration, until SIGINT/SIGTERM
   CLI::Option* duration_opt = nullptr;
   int prometheus_port = 0;  ///< 0: no metrics endpoint
-  std::string prometheus_address = "0.0.0.0";
+  std::string prometheus_address = "127.0.0.1";
   bool quiet = false;
 };
 
@@ -48,8 +49,18 @@ class Board : public DataReaderListener {
     SampleInfo info;
     while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
+      // strings from the wire: escaped (a host that is not UTF-8 made --json exit) and bounded
+      s.role(log::printable(s.role(), 16));
+      s.host(log::printable(s.host(), 64));
+      s.rejections(log::printable(s.rejections(), 512));
       std::lock_guard<std::mutex> lock(mu_);
       const std::string key = s.role() + "/" + s.host() + "/" + std::to_string(s.pid());
+      if (rows_.size() >= kMaxRows && rows_.find(key) == rows_.end()) {  // forged processes: the oldest row goes
+        auto oldest = rows_.begin();
+        for (auto it = rows_.begin(); it != rows_.end(); ++it)
+          if (it->second.second < oldest->second.second) oldest = it;
+        rows_.erase(oldest);
+      }
       rows_[key] = {s, monotonic_seconds()};
     }
   }
@@ -66,6 +77,7 @@ class Board : public DataReaderListener {
   }
 
  private:
+  static constexpr size_t kMaxRows = 1024;
   std::mutex mu_;
   std::map<std::string, std::pair<msg::ProcessStatus, double>> rows_;
 };
@@ -74,7 +86,14 @@ class Board : public DataReaderListener {
 class MetricsServer {
  public:
   MetricsServer(Board& board, const std::string& address, int port) {
-    server_.new_task_queue = [] { return new httplib::ThreadPool(2); };
+    // Slow or idle clients are cut after 2 s, requests bounded: a few slow connections cannot
+    // blind the endpoint (two did, with 2 threads and httplib's 5 s keep-alive)
+    server_.new_task_queue = [] { return new httplib::ThreadPool(4); };
+    server_.set_read_timeout(2, 0);
+    server_.set_write_timeout(2, 0);
+    server_.set_keep_alive_timeout(1);
+    server_.set_keep_alive_max_count(20);
+    server_.set_payload_max_length(4096);
     server_.Get("/metrics", [this, &board](const httplib::Request&, httplib::Response& res) {
       res.set_content(exporter_.render(board.rows()), "text/plain; version=0.0.4; charset=utf-8");
     });
@@ -194,7 +213,8 @@ int main(int argc, char** argv) {
   a.duration_opt = cli::add_number_opt(app, "--duration", a.duration, 0, 1000000, "stop after this long [s], default: on SIGINT/SIGTERM");
   CLI::Option* port = cli::add_integer_opt(app, "--prometheus-port", a.prometheus_port, 1, 65535,
                                            "serve Prometheus metrics on GET http://ADDRESS:PORT/metrics");
-  app.add_option("--prometheus-address", a.prometheus_address, "the address the metrics endpoint binds (default 0.0.0.0: all)")
+  app.add_option("--prometheus-address", a.prometheus_address,
+                 "the address the metrics endpoint binds (default 127.0.0.1: this host only; 0.0.0.0: all)")
       ->type_name("ADDRESS")
       ->needs(port);
   app.add_flag("--quiet", a.quiet, "print nothing (with --prometheus-port: only serve the metrics)")->needs(port)->excludes("--json");

@@ -3,7 +3,9 @@
 #include "foresight/common/dds.hpp"
 #include "foresight/common/log.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 
 using namespace eprosima::fastdds::dds;
 
@@ -48,45 +50,94 @@ void Ingest::accept(const msg::EpisodeSummary& e) {
                                                      " with a scenario or behaviour name over " +
                                                      std::to_string(kMaxNameBytes) + " bytes");
   }
-  episodes_.push_back(e);
-  ++episodes_total_;
+  if (take_summary(e)) return;
+  // not (yet) backed: its actor's transitions may still be on their way
+  pending_summaries_.push_back(e);
+  if (pending_summaries_.size() > kMaxPendingSummaries) {
+    ++summaries_rejected_;
+    rejections_.count("summary_unbacked", 1, "an episode summary of actor " + std::to_string(pending_summaries_.front().actor()) +
+                                                 " that no transitions of that actor back (its policy steps beyond the"
+                                                 " AV steps received from it)");
+    pending_summaries_.pop_front();
+  }
 }
 
-bool Ingest::sequence_ok(PerActor& a, const msg::TransitionBatch& b) {
+bool Ingest::take_summary(const msg::EpisodeSummary& e) {
+  // An episode is counted only from an actor whose transitions arrive, and its policy steps (at
+  // least 1) only within the AV steps received from that actor: forged summaries cannot end a run
+  // (--max-episodes) or move the recent C and DT beyond what real data backs.
+  const auto it = actors_.find(e.actor());
+  if (it == actors_.end()) return false;
+  PerActor& a = it->second;
+  const uint64_t length = std::max<uint64_t>(1, e.length());
+  if (a.summarized_steps + length > a.steps) return false;
+  a.summarized_steps += length;
+  episodes_.push_back(e);
+  ++episodes_total_;
+  return true;
+}
+
+Ingest::Sequence Ingest::sequence_ok(PerActor& a, const msg::TransitionBatch& b) {
   const uint64_t seq = b.sequence_number();
-  if (!a.seen || b.actor_instance() != a.instance) {  // the first batch of this actor process
-    a.seen = true;
-    a.instance = b.actor_instance();
-    a.next_sequence = seq;
-    a.missing.clear();
+  auto it = a.streams.find(b.actor_instance());
+  if (it == a.streams.end()) {  // the first batch of this actor process
+    if (a.streams.size() >= kMaxInstancesPerActor) {  // the one heard from longest ago goes
+      auto oldest = a.streams.begin();
+      for (auto j = a.streams.begin(); j != a.streams.end(); ++j)
+        if (j->second.last_used < oldest->second.last_used) oldest = j;
+      a.streams.erase(oldest);
+    }
+    it = a.streams.emplace(b.actor_instance(), Stream{}).first;
+    it->second.next_sequence = seq;
   }
-  if (seq < a.next_sequence && b.actor_instance() == 0) {  // a sender without instances (older actors): a restart
-    a.next_sequence = seq + 1;
-    return true;
+  Stream& st = it->second;
+  st.last_used = a.batches;
+  if (seq < st.next_sequence && (b.actor_instance() == 0 || st.next_sequence - seq > kMaxSequenceJump)) {
+    // a sender without instances (older actors) restarting, or a base far above what this one
+    // sends (forged first): count from here
+    st.next_sequence = seq + 1;
+    st.missing.clear();
+    return Sequence::kNew;
   }
-  if (seq < a.next_sequence) {
-    if (a.missing.erase(seq) == 0) {
+  if (seq < st.next_sequence) {
+    if (st.missing.erase(seq) == 0) {
       ++a.duplicates;
-      return false;
+      return Sequence::kDuplicate;
     }
     --a.gaps;  // late, but here
-    return true;
+    return Sequence::kNew;
   }
-  if (seq > a.next_sequence) {
-    a.gaps += seq - a.next_sequence;
-    for (uint64_t m = a.next_sequence; m < seq && a.missing.size() < kMaxMissing; ++m) a.missing.insert(m);
+  if (seq - st.next_sequence > kMaxSequenceJump) return Sequence::kJump;
+  if (seq > st.next_sequence) {
+    a.gaps += seq - st.next_sequence;
+    for (uint64_t m = st.next_sequence; m < seq && st.missing.size() < kMaxMissing; ++m) st.missing.insert(m);
   }
-  a.next_sequence = seq + 1;
-  return true;
+  st.next_sequence = seq + 1;
+  return Sequence::kNew;
 }
 
 void Ingest::accept(const msg::TransitionBatch& b) {
   const size_t frame = static_cast<size_t>(spec_.channels) * spec_.height * spec_.width;
   std::lock_guard<std::mutex> lock(mu_);
+  if (b.steps().empty()) {  // an actor never sends one (only forged ones did, to move sequences)
+    return rejections_.count("batch_empty", 1, "an empty batch from actor " + std::to_string(b.actor()));
+  }
+  if (actors_.size() >= kMaxActors && actors_.find(b.actor()) == actors_.end()) {
+    return rejections_.count("batch_actors", b.steps().size(),
+                             "a batch of actor id " + std::to_string(b.actor()) + " beyond " + std::to_string(kMaxActors) +
+                                 " actor ids");
+  }
   auto& a = actors_[b.actor()];
-  if (!sequence_ok(a, b)) {
-    ++duplicates_total_;
-    return;
+  switch (sequence_ok(a, b)) {
+    case Sequence::kDuplicate:
+      ++duplicates_total_;
+      return;
+    case Sequence::kJump:
+      return reject(a, b.actor(), b.steps().size(), "batch_sequence_jump",
+                    "a batch with sequence number " + std::to_string(b.sequence_number()) + ", over " +
+                        std::to_string(kMaxSequenceJump) + " above the next expected of its instance");
+    case Sequence::kNew:
+      break;
   }
   ++a.batches;
   if (b.channels() != spec_.channels || b.height() != spec_.height || b.width() != spec_.width ||
@@ -136,6 +187,9 @@ void Ingest::accept(const msg::TransitionBatch& b) {
     ++a.steps;
     ++steps_total_;
   }
+  // summaries of this actor that waited for its transitions
+  for (auto it = pending_summaries_.begin(); it != pending_summaries_.end();)
+    it = it->actor() == b.actor() && take_summary(*it) ? pending_summaries_.erase(it) : std::next(it);
 }
 
 nlohmann::json Ingest::stats() {

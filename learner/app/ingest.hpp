@@ -74,9 +74,18 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   /// "rejections": {reason: count}}
   nlohmann::json stats();
   uint64_t rejected();
-  /// Refusals per reason: batch_frames, step_frame, step_action, step_reward, step_slot,
-  /// step_prediction, summary_values, summary_names.
+  /// Refusals per reason: batch_empty, batch_actors, batch_sequence_jump, batch_frames, step_frame,
+  /// step_action, step_reward, step_slot, step_prediction, summary_values, summary_names,
+  /// summary_unbacked.
   Rejections rejections();
+  /// A batch whose sequence number is this far above the next expected one of its instance is
+  /// refused (a forged jump made every later real batch a "duplicate"); this far below it, the
+  /// instance's count starts again (no real batch is dropped for a forged base).
+  static constexpr uint64_t kMaxSequenceJump = 1u << 20;
+  /// Actor ids and instances per actor id remembered (forged ones cannot grow the learner).
+  static constexpr size_t kMaxActors = 4096, kMaxInstancesPerActor = 8;
+  /// Episode summaries held until their actor's transitions back them (at most this many).
+  static constexpr size_t kMaxPendingSummaries = 256;
 
  private:
   /// Sequence numbers of one actor process (instance): a batch above the next expected one leaves
@@ -84,16 +93,24 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   /// batch below it was received already (resent after a lost link) and is dropped as a duplicate.
   /// The first batch this learner sees of an instance starts its count (a restarted learner does not
   /// count what its predecessor received as gaps). A batch without an instance (0: an older actor)
-  /// below the next expected number is taken as that actor's restart, as before instances.
-  struct PerActor {
-    uint64_t batches = 0, steps = 0, gaps = 0, rejected = 0, next_sequence = 0, duplicates = 0;
-    uint64_t instance = 0;
-    bool seen = false;
+  /// below the next expected number is taken as that actor's restart, as before instances. Each
+  /// instance of an actor id keeps its own count (a forged instance cannot reset the real one's).
+  struct Stream {
+    uint64_t next_sequence = 0;
+    uint64_t last_used = 0;  ///< the actor's batch count when last heard (the oldest goes first)
     std::set<uint64_t> missing;
   };
+  struct PerActor {
+    uint64_t batches = 0, steps = 0, gaps = 0, rejected = 0, duplicates = 0;
+    uint64_t summarized_steps = 0;     ///< policy steps of the summaries taken (at most `steps`)
+    std::map<uint64_t, Stream> streams;  ///< per actor instance
+  };
   static constexpr size_t kMaxMissing = 65536;
-  /// Sequence bookkeeping of `b`; false: a duplicate, to drop.
-  static bool sequence_ok(PerActor& a, const msg::TransitionBatch& b);
+  enum class Sequence { kNew, kDuplicate, kJump };
+  /// Sequence bookkeeping of `b`.
+  static Sequence sequence_ok(PerActor& a, const msg::TransitionBatch& b);
+  /// Takes `e` if its actor's transitions back it (true), else false.
+  bool take_summary(const msg::EpisodeSummary& e);
   void reject(PerActor& a, uint32_t actor, uint64_t steps, const std::string& reason, const std::string& what);
 
   FrameSpec spec_;
@@ -101,6 +118,7 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   std::deque<foresight::msg::AgentStep> queue_;
   std::deque<uint64_t> queue_instances_;  ///< the actor instance of each queued step
   std::deque<foresight::msg::EpisodeSummary> episodes_;
+  std::deque<foresight::msg::EpisodeSummary> pending_summaries_;  ///< not yet backed by transitions
   std::map<uint32_t, PerActor> actors_;
   Rejections rejections_;
   uint64_t steps_total_ = 0, episodes_total_ = 0, summaries_rejected_ = 0, duplicates_total_ = 0;

@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   app.add_flag("--check-config", check_only, "validate the whole config file, print the launcher's values as JSON, exit");
   return cli::run_cli("foresight-learner", app, argc, argv, [&] {
     fleet::FleetConfig fc = fleet::read_fleet_config(config_path);
+    check_memory(fc, config_path);
     if (check_only) return print_launch_values(fc);
     if (!checkpoint_dir.empty()) fc.learner.checkpoint_dir = checkpoint_dir;
     if (max_episodes < 0) max_episodes = fc.fleet.max_episodes > 0 ? fc.fleet.max_episodes : -1;

@@ -1,10 +1,13 @@
 #include "trainee.hpp"
 
+#include "foresight/common/config.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/nets/q_policy.hpp"
 
 #include <algorithm>
 #include <cmath>
+
+#include <unistd.h>
 
 namespace foresight::learner_app {
 namespace {
@@ -36,6 +39,18 @@ learner::RateLimiterConfig limiter_of(const fleet::FleetConfig& c) {
 }
 
 }  // namespace
+
+void check_memory(const fleet::FleetConfig& c, const std::string& path) {
+  const learner::ReplayConfig r = replay_of(c);
+  const size_t need = learner::ReplayBuffer::bytes_for(fleet::network_shape(c), r.capacity, r.predicted_frames, r.k_floats);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || page <= 0) return;  // unknown: nothing to compare with
+  const double have = static_cast<double>(pages) * static_cast<double>(page);
+  if (static_cast<double>(need) > 0.9 * have)
+    throw ConfigError(path + ": key 'learner.replay_capacity': " + std::to_string(r.capacity) + " transitions need " +
+                      std::to_string(need) + " bytes of replay memory, beyond 90 % of this machine's " +
+                      std::to_string(static_cast<uint64_t>(have)) + " bytes");
+}
 
 Trainee::Trainee(const fleet::FleetConfig& c)
     : shape(fleet::network_shape(c)),

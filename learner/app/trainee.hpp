@@ -21,6 +21,11 @@
 
 namespace foresight::learner_app {
 
+/// Refuses (ConfigError naming `path`, the key and the bytes) a replay whose memory need is beyond
+/// 90 % of this machine's physical memory: the replay commits its pages as it fills, so such a
+/// config passed --check-config and died of out-of-memory an hour later without naming the key.
+void check_memory(const fleet::FleetConfig& config, const std::string& path);
+
 class Trainee {
  public:
   explicit Trainee(const fleet::FleetConfig& config);

@@ -38,6 +38,14 @@ printf '{"learner": {"checkpoint_dir": "%s/nested/checkpoints", "prefil": 10}}\n
 grep -q "'learner.prefil'" "$work/out" || { cat "$work/out"; fail "learner.prefil not named"; }
 [ ! -e "$work/nested" ] || fail "learner.prefil: a run directory was made"
 echo "ok: learner.prefil refused"
+# a replay beyond this machine's memory (it passed --check-config and died of out-of-memory later)
+cfg="$work/huge.json"
+printf '{"learner": {"checkpoint_dir": "%s/huge/checkpoints", "replay_capacity": 10000000}}\n' "$work" > "$cfg"
+(cd "$SRC" && bash deploy/run-fleet.sh "$cfg" "$BUILD") > "$work/out" 2>&1 && fail "replay_capacity 1e7: exit 0"
+grep -q "'learner.replay_capacity': 10000000 transitions need [0-9]* bytes of replay memory, beyond 90 % of this machine's" "$work/out" ||
+  { cat "$work/out"; fail "replay_capacity 1e7: the message does not name the key and the bytes"; }
+[ ! -e "$work/huge" ] || fail "replay_capacity 1e7: a run directory was made"
+echo "ok: learner.replay_capacity 1e7 refused: $(grep -m1 -o "'learner.replay_capacity'.*" "$work/out")"
 # the shipped configs pass the same check
 for c in deploy/config/local.json tests/data/fleet_test.json; do
   "$BUILD/learner/foresight-learner" --config "$SRC/$c" --check-config > "$work/out" || fail "$c rejected"

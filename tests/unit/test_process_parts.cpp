@@ -210,6 +210,7 @@ TEST(Ingest, dropsResentDuplicatesAndFillsLateGaps) {
     b.height(2);
     b.width(5);
     b.frame_value_max(4.0f);
+    b.steps().push_back(step_with_frame(10, 0));
     return b;
   };
   for (uint64_t seq : {5, 6, 7, 6, 7, 9, 8, 10}) ingest.accept(batch(seq, 11));  // a learner that joined at 5
@@ -225,6 +226,53 @@ TEST(Ingest, dropsResentDuplicatesAndFillsLateGaps) {
   EXPECT_EQ(a["batches"], 9);
   EXPECT_EQ(a["duplicates"], 2);
   EXPECT_EQ(ingest.stats()["duplicates"], 2);
+}
+
+// issue 23, items 5 and 8: forged batches cannot make real ones duplicates, forged summaries
+// cannot end a run
+TEST(Ingest, forgedSequencesAndSummariesNeitherDropRealDataNorCountEpisodes) {
+  learner_app::Ingest ingest(learner_app::FrameSpec{1, 2, 5, 4.0, 5});
+  auto batch = [](uint32_t actor, uint64_t seq, uint64_t instance, int steps) {
+    msg::TransitionBatch b;
+    b.actor(actor);
+    b.sequence_number(seq);
+    b.actor_instance(instance);
+    b.channels(1);
+    b.height(2);
+    b.width(5);
+    b.frame_value_max(4.0f);
+    for (int i = 0; i < steps; ++i) b.steps().push_back(step_with_frame(10, static_cast<uint32_t>(i)));
+    return b;
+  };
+  for (uint64_t seq = 0; seq < 10; ++seq) ingest.accept(batch(1, seq, 77, 2));
+  ingest.accept(batch(1, 0, 99, 0));  // the hijack: an empty batch of a new instance...
+  ingest.accept(batch(1, 10 + (uint64_t{1} << 40), 77, 1));  // ...then the real instance far ahead
+  ingest.accept(batch(1, 5, 55, 1));  // another instance does not reset the real one's count
+  for (uint64_t seq = 10; seq < 20; ++seq) ingest.accept(batch(1, seq, 77, 2));
+  auto a = ingest.stats()["actors"]["1"];
+  EXPECT_EQ(a["duplicates"], 0) << "no real batch dropped";
+  EXPECT_EQ(a["steps"], 41);  // 40 real, 1 of instance 55
+  EXPECT_EQ(ingest.rejections().of("batch_empty"), 1u);
+  EXPECT_EQ(ingest.rejections().of("batch_sequence_jump"), 1u);
+  // a forged first batch far above the real numbers: the real ones restart the count, none dropped
+  ingest.accept(batch(2, uint64_t{1} << 40, 5, 1));
+  for (uint64_t seq = 0; seq < 3; ++seq) ingest.accept(batch(2, seq, 5, 1));
+  EXPECT_EQ(ingest.stats()["actors"]["2"]["steps"], 4);
+  EXPECT_EQ(ingest.stats()["actors"]["2"]["duplicates"], 0);
+
+  // 600 summaries: of an actor whose transitions never came, and of a real actor beyond its steps
+  msg::EpisodeSummary e;
+  e.scenario("highway");
+  e.length(1);
+  e.actor(42);
+  for (int i = 0; i < 300; ++i) ingest.accept(e);
+  e.actor(1);
+  for (int i = 0; i < 300; ++i) ingest.accept(e);
+  EXPECT_EQ(ingest.stats()["episodes"], 41) << "one policy step per AV step received from actor 1, at most";
+  EXPECT_GE(ingest.rejections().of("summary_unbacked"), 300u);
+  // a held summary is taken once its actor's transitions back it
+  ingest.accept(batch(1, 20, 77, 5));
+  EXPECT_EQ(ingest.stats()["episodes"], 46);
 }
 
 TEST(PolicyRunner, theTrainingSlotActsOnlineTheOthersFrozen) {
