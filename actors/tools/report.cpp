@@ -78,24 +78,70 @@ struct Cell {
 
 void read_episodes(Cell* c, const std::string& epath, long expected);
 
+/// FILE: field 'PATH' ...: the error a bad record gives (no raw type_error reaches the user).
+[[noreturn]] void bad_field(const std::string& file, const std::string& field, const std::string& what) {
+  throw std::runtime_error(file + ": field '" + field + "' " + what);
+}
+
+/// The record's field at `a` (or `a`.`b`) is a number in [lo, hi]; `required`: it must be there.
+void check_number(const json& r, const std::string& file, const std::string& a, const std::string& b, double lo, double hi,
+                  bool required) {
+  const std::string name = b.empty() ? a : a + "." + b;
+  const json* v = r.contains(a) ? &r.at(a) : nullptr;
+  if (v && !b.empty()) v = v->is_object() && v->contains(b) ? &v->at(b) : nullptr;
+  if (!v) {
+    if (required) bad_field(file, name, "is missing");
+    return;
+  }
+  if (!v->is_number() || !(v->get<double>() >= lo && v->get<double>() <= hi))
+    bad_field(file, name, "must be a number in [" + fmt("%g", lo) + ", " + fmt("%g", hi) + "], not " + v->dump().substr(0, 40));
+}
+
+void check_string(const json& r, const std::string& file, const std::string& key, bool required) {
+  if (!r.contains(key)) {
+    if (required) bad_field(file, key, "is missing");
+    return;
+  }
+  if (!r.at(key).is_string()) bad_field(file, key, "must be a string, not " + r.at(key).dump().substr(0, 40));
+}
+
 /// Reads a cell from its directory: record.json and the per-episode results it names. A missing
-/// or malformed file, or a record that does not match its episodes, is an error naming the file.
+/// or malformed file, a field of the wrong type or range, a record that claims another cell or
+/// names another cell's results, or one that does not match its episodes, is an error naming the
+/// file and the field.
 Cell read_cell(const std::string& dir) {
   Cell c;
   c.dir = dir;
   const std::string rpath = dir + "/record.json";
   c.record = read_json(rpath);
-  try {
-    c.id = c.record.at("cell").get<std::string>();
-    c.approach = c.record.at("approach").get<std::string>();
-    c.scenario = c.record.at("scenario").get<std::string>();
-    c.behaviour = c.record.at("behaviour").get<std::string>();
-    c.record.at("train").at("updates");
-    c.record.at("eval").at("n");
-  } catch (const json::exception& e) {
-    throw std::runtime_error(rpath + ": not a cell record (" + e.what() + ")");
-  }
-  read_episodes(&c, dir + "/" + c.record.value("episodes_file", std::string("eval.json")), c.record["eval"]["n"].get<long>());
+  const json& r = c.record;
+  if (!r.is_object()) throw std::runtime_error(rpath + ": not a cell record (not a JSON object)");
+  for (const char* k : {"cell", "approach", "scenario", "behaviour"}) check_string(r, rpath, k, true);
+  for (const char* k : {"episodes_file", "code_version", "cell_hash"}) check_string(r, rpath, k, false);
+  c.id = r.at("cell").get<std::string>();
+  c.approach = r.at("approach").get<std::string>();
+  c.scenario = r.at("scenario").get<std::string>();
+  c.behaviour = r.at("behaviour").get<std::string>();
+  const std::string folder = fs::path(dir).filename().string();
+  if (c.id != folder) bad_field(rpath, "cell", "says '" + c.id + "' but the record is in cells/" + folder);
+  if (c.id != c.approach + "__" + c.scenario + "__" + c.behaviour)
+    bad_field(rpath, "cell", "'" + c.id + "' is not its approach__scenario__behaviour (" + c.approach + "__" + c.scenario + "__" +
+                                 c.behaviour + ")");
+  if (!r.contains("train") || !r.at("train").is_object()) bad_field(rpath, "train", "must be an object");
+  if (!r.contains("eval") || !r.at("eval").is_object()) bad_field(rpath, "eval", "must be an object");
+  check_number(r, rpath, "train", "updates", 0, 1e15, true);
+  check_number(r, rpath, "train", "train_s", 0, 1e9, true);
+  check_number(r, rpath, "train", "episodes", 0, 1e12, false);
+  check_number(r, rpath, "train", "runs", 0, 1e6, false);
+  check_number(r, rpath, "train", "killed_runs", 0, 1e6, false);
+  check_number(r, rpath, "eval", "n", 1, 1e9, true);
+  check_number(r, rpath, "wall_s", "", 0, 1e9, false);
+  check_number(r, rpath, "finished_unix", "", 0, 1e11, false);
+  if (r.contains("observation") && !r.at("observation").is_object()) bad_field(rpath, "observation", "must be an object");
+  const std::string efile = r.value("episodes_file", std::string("eval.json"));
+  if (efile.empty() || efile.find('/') != std::string::npos || efile == "." || efile == "..")
+    bad_field(rpath, "episodes_file", "must name a file in the cell's own folder, not '" + efile + "'");
+  read_episodes(&c, dir + "/" + efile, static_cast<long>(r.at("eval").at("n").get<double>()));
   return c;
 }
 
@@ -113,16 +159,20 @@ void read_episodes(Cell* cp, const std::string& epath, long expected) {
   Cell& c = *cp;
   const json ev = read_json(epath);
   std::vector<double> dts;
-  try {
-    for (const json& e : ev.at("episodes")) {
-      ++c.n;
-      c.crashed += e.at("crashed").get<bool>();
-      c.av_crash += e.at("av_crash").get<bool>();
-      c.hv_only += e.at("hv_only_crash").get<bool>();
-      dts.push_back(e.at("dt_av").get<double>());
-    }
-  } catch (const json::exception& e) {
-    throw std::runtime_error(epath + ": malformed per-episode results (" + e.what() + ")");
+  if (!ev.is_object() || !ev.contains("episodes") || !ev.at("episodes").is_array())
+    throw std::runtime_error(epath + ": malformed per-episode results (no list 'episodes')");
+  for (const json& e : ev.at("episodes")) {
+    const std::string where = "episodes[" + std::to_string(c.n) + "].";
+    if (!e.is_object()) bad_field(epath, "episodes[" + std::to_string(c.n) + "]", "must be an object");
+    for (const char* k : {"crashed", "av_crash", "hv_only_crash"})
+      if (!e.contains(k) || !e.at(k).is_boolean()) bad_field(epath, where + k, "must be true or false");
+    if (!e.contains("dt_av") || !e.at("dt_av").is_number() || !std::isfinite(e.at("dt_av").get<double>()))
+      bad_field(epath, where + "dt_av", "must be a finite number");
+    ++c.n;
+    c.crashed += e.at("crashed").get<bool>();
+    c.av_crash += e.at("av_crash").get<bool>();
+    c.hv_only += e.at("hv_only_crash").get<bool>();
+    dts.push_back(e.at("dt_av").get<double>());
   }
   if (expected >= 0 && c.n != expected)
     throw std::runtime_error(epath + ": " + std::to_string(c.n) + " episodes, its record says " + std::to_string(expected));
@@ -157,7 +207,9 @@ Experiment read_experiment(const std::string& dir) {
   } catch (const json::exception& e) {
     throw std::runtime_error(plan_path + ": no list of cells (" + e.what() + ")");
   }
+  std::set<std::string> planned_once;
   for (const std::string& id : planned) {
+    if (!planned_once.insert(id).second) throw std::runtime_error(plan_path + ": cell '" + id + "' is listed twice");
     const std::string d = dir + "/cells/" + id;
     if (!fs::exists(d + "/record.json")) {
       x.missing.push_back(id);

@@ -438,7 +438,11 @@ def main():
             "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet}
     if sys.argv[1] not in cmds:
         fail("unknown subcommand '%s'" % sys.argv[1])
-    cmds[sys.argv[1]](sys.argv[2:])
+    try:
+        cmds[sys.argv[1]](sys.argv[2:])
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+        # a record or file with a missing or mistyped field: one line, no traceback
+        fail("%s: a file it read is not what it should be (%s: %s)" % (sys.argv[1], type(e).__name__, e))
 
 
 if __name__ == "__main__":

@@ -132,6 +132,24 @@ check "... vfn's cell redone" grep -q "cell 2/2 vfn highway mixed\] its config c
 check "... conv3d-dqn's record unchanged" test "$(sha256sum < "$OUT/cells/$A/record.json")" = "$record_a"
 check "... vfn's redone cell trained once" test "$(json "$OUT/cells/$V/record.json" 'd["train"]["runs"]')" = 1
 
+# -- records that lie: each is exit 1 naming the file and the field, no report, no traceback
+cp "$OUT/cells/$V/record.json" "$work/record_v.json"
+lying() {  # lying NAME FIELD PYTHON-EXPRESSION-ON-r
+  python3 -c "import json,sys; r=json.load(open(sys.argv[1])); $3; json.dump(r, open(sys.argv[2], 'w'))" \
+    "$work/record_v.json" "$OUT/cells/$V/record.json"
+  "$BUILD/actors/foresight-report" "$OUT" --out "$work/lying.md" > "$work/lying.log" 2>&1
+  local rc=$?
+  check "a record with $1: exit $rc, names $V/record.json and '$2', no report" \
+    sh -c "test $rc = 1 && grep -q '$V/record.json: field .$2.' '$work/lying.log' && test ! -e '$work/lying.md' && ! grep -q 'type_error\|Traceback' '$work/lying.log'"
+}
+lying "episodes_file pointing at another cell" episodes_file "r['episodes_file'] = '../$A/eval.json'"
+lying "a cell id of another cell" cell "r['cell'] = '$A'"
+lying "0 evaluation episodes" eval.n "r['eval']['n'] = 0"
+lying "-1 evaluation episodes" eval.n "r['eval']['n'] = -1"
+lying "no train_s" train.train_s "del r['train']['train_s']"
+lying "a train_s that is a string" train.train_s "r['train']['train_s'] = 'long'"
+cp "$work/record_v.json" "$OUT/cells/$V/record.json"
+
 # -- a corrupt record: the report names it and writes nothing
 echo '{"cell": ' > "$OUT/cells/$V/record.json"
 "$BUILD/actors/foresight-report" "$OUT" --out "$work/broken.md" > "$work/report.log" 2>&1

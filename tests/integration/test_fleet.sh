@@ -154,8 +154,18 @@ echo "== 6. /dev/shm is left clean"
 pids=()
 # every process has ended, two of them by kill -9: deploy/clean-shm.sh must reclaim all they left
 wait 2>/dev/null
+# another fleet's port file (a domain of its own, not in use this instant): a launcher's cleanup of
+# its own domain leaves it (the exit handlers once deleted every domain's unused port files)
+other=$(( (FORESIGHT_DOMAIN + 100) % 200 + 20 ))
+other_file=/dev/shm/fastrtps_port$((7400 + 250 * other + 10))
+[ -e "$other_file" ] || { : > "$other_file"; made_other=1; }
 bash "$CLEAN_SHM" --domain "$FORESIGHT_DOMAIN"
 bash "$CLEAN_SHM" --domain "$((FORESIGHT_DOMAIN + 1))"  # section 5's learner on the next domain
+check "clean-shm.sh --domain leaves another domain's port file" test -e "$other_file"
+if [ -n "${made_other:-}" ]; then
+  bash "$CLEAN_SHM" --domain "$other"
+  check "... which its own domain's cleanup removes" test ! -e "$other_file"
+fi
 left=$(comm -13 <(echo "$shm_before") <(ls /dev/shm | sort))
 check "nothing of this test left in /dev/shm after deploy/clean-shm.sh (${left:-none})" test -z "$left"
 [ -z "$left" ] || { ps aux | grep -E "foresight|fastdds" | grep -v grep; fuser -v /dev/shm/* 2>&1 | grep -v "Cannot stat"; }

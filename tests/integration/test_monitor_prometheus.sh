@@ -11,6 +11,7 @@ CONFIG=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
 LEARNER=$BUILD/learner/foresight-learner
 ACTOR=$BUILD/actors/foresight-actor
 MON=$BUILD/actors/foresight-monitor
+INJECT=$BUILD/tests/foresight-inject
 command -v promtool > /dev/null || { echo "SKIP: no promtool (Debian package prometheus)"; exit 77; }
 command -v curl > /dev/null || { echo "SKIP: no curl"; exit 77; }
 # shellcheck source=fleet_lib.sh
@@ -100,6 +101,44 @@ check "its counter keeps its last value ($(metric foresight_transitions_received
 check "without its gauges" test -z "$(metric foresight_updates_per_second learner metrics3.txt)"
 promtool check metrics < metrics3.txt > /dev/null 2>&1
 check "promtool accepts it then too" test $? = 0
+
+# hostile input: statuses whose host is not UTF-8 and holds terminal escapes (one made --json exit);
+# idle connections that never send a request (two blinded the endpoint)
+"$MON" --json --period 0.5 --duration 20 > json.out 2> json.err &
+jpid=$!; pids+=("$jpid")
+sleep 1
+"$INJECT" --kind bad-status --count 3 > inject.log 2>&1
+check "the injector reached the monitors" grep -q injected inject.log
+sleep 1.5
+check "monitor --json lives on" kill -0 "$jpid"
+check "... every line of it is JSON, the host escaped" python3 -c '
+import json, sys
+lines = [json.loads(l) for l in open("json.out")]
+hosts = [p["host"] for l in lines for p in l["processes"]]
+sys.exit(0 if any(h.startswith("\\xff\\xfe\\x1b[2Jevil") for h in hosts) else 1)'
+curl -sf -o metrics4.txt "$url"
+promtool check metrics < metrics4.txt > promtool4.out 2>&1
+rc=$?
+check "/metrics with the hostile rows passes promtool (rc $rc $(head -c 200 promtool4.out | tr '\n' ' '))" test "$rc" = 0
+python3 -c '
+import socket, sys, time
+ss = [socket.create_connection(("127.0.0.1", int(sys.argv[1]))) for _ in range(6)]
+time.sleep(8)' "$port" &
+idle=$!
+sleep 0.5
+t2=$(date +%s%N)
+curl -sf --max-time 5 -o metrics5.txt "$url"
+rc=$?
+check "with 6 idle connections open, /metrics answers (curl $rc, $(( ($(date +%s%N) - t2) / 1000000 )) ms)" test "$rc" = 0
+kill "$idle" 2> /dev/null
+port2=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$MON" --prometheus-port "$port2" --quiet --duration 10 > /dev/null 2>&1 &
+m2=$!; pids+=("$m2")
+bound() { ss -Hltn "sport = :$port2" | grep -q .; }
+wait_for 5 bound
+check "without --prometheus-address the endpoint binds 127.0.0.1 only ($(ss -Hltn "sport = :$port2" | awk '{print $4}'))" \
+  sh -c "ss -Hltn 'sport = :$port2' | awk '{print \$4}' | grep -qx '127.0.0.1:$port2'"
+kill "$m2" 2> /dev/null
 
 kill -TERM "$mpid"
 wait "$mpid"

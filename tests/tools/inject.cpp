@@ -5,7 +5,8 @@
 // summaries with a NaN DT; and, posing as a learner that serves checkpoints, answers to checkpoint
 // requests (foresight-eval --from-fleet) whose chunks do not add up to their checksum; and
 // learner announcements of a learner "older" than the running one (started at 0), which once
-// stopped it (older-learner).
+// stopped it (older-learner); and process statuses whose host is not UTF-8 and carries terminal
+// escapes (bad-status: one made foresight-monitor --json exit).
 #include "foresight/common/chunks.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/dds.hpp"
@@ -111,7 +112,7 @@ int main(int argc, char** argv) {
   double wait = 10;
   cli::add_choice(app, "--kind", kind,
                   {"wrong-size", "nan", "bad-action", "wrong-dims", "forged-weights", "bad-schedule", "nan-summary",
-                   "corrupt-checkpoint-chunk", "older-learner"},
+                   "corrupt-checkpoint-chunk", "older-learner", "bad-status"},
                   "what is wrong");
   cli::add_integer(app, "--count", count, 1, 1000000, "malformed steps in the batch (messages for the other kinds)");
   cli::add_integer(app, "--channels", c, 1, 64, "VM channels of the frames");
@@ -122,6 +123,22 @@ int main(int argc, char** argv) {
     LearnerSpy spy;
     net::Participant p("foresight-inject");
     if (kind == "corrupt-checkpoint-chunk") return serve_corrupt_checkpoints(p, count, wait);
+    if (kind == "bad-status") {
+      DataWriter* wr = p.writer(p.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer");
+      wait_for_reader(wr, wait, "monitor");
+      msg::ProcessStatus st;
+      st.role("actor");
+      st.host("\xff\xfe\x1b[2Jevil\xc3");
+      st.rejections("\x1b]0;owned\x07");
+      for (long k = 0; k < count; ++k) {
+        st.pid(static_cast<uint32_t>(4242 + k));
+        wr->write(&st);
+        usleep(100000);
+      }
+      wr->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+      std::printf("injected %ld status(es) with a host that is not UTF-8\n", count);
+      return 0;
+    }
     if (kind == "older-learner") {
       DataWriter* wr = p.writer(p.topic(net::kLearnerTopic, new msg::LearnerAnnouncementPubSubType()), "latest_writer");
       wait_for_reader(wr, wait, "learner");
