@@ -520,6 +520,26 @@ msg::LearnerAnnouncement announcement_of(uint64_t instance, int64_t version, con
 }
 }  // namespace
 
+// issue 23, item 10: chunks announcing 1 GiB each, before any announcement, took an actor to 3.6 GB
+TEST(WeightsInbox, boundsBlobsByTheActorsOwnNetworkWhateverAnAnnouncementSays) {
+  actor::WeightsInbox inbox(contract3());
+  inbox.bound_blob_bytes(1, 1000);
+  std::vector<uint8_t> out;
+  msg::WeightsChunk big = chunks_of(std::vector<uint8_t>(300, 4), 1, 5, 21)[0];
+  big.total_bytes(uint64_t{1} << 30);
+  big.chunks(1u << 20);
+  inbox.add_chunk(big);
+  EXPECT_EQ(inbox.rejections().of("weights_size"), 1u) << "refused before any announcement, nothing allocated";
+  msg::LearnerAnnouncement a = announcement_of(21, 7);
+  a.max_weights_bytes(uint64_t{1} << 30);  // the announcement cannot lift the actor's own bound
+  inbox.add_announcement(a, 0.0, 1);
+  for (const auto& c : chunks_of(std::vector<uint8_t>(5000, 4), 1, 8, 21)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1);
+  EXPECT_GE(inbox.rejections().of("weights_size"), 2u);
+  for (const auto& c : chunks_of(std::vector<uint8_t>(300, 4), 1, 9, 21)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), 9) << "a blob within the bound arrives";
+}
+
 TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
   actor::WeightsInbox inbox(contract3());
   std::vector<uint8_t> a(350, 1), b(120, 2), out;

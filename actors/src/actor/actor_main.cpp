@@ -87,8 +87,13 @@ int main(int argc, char** argv) {
     out.track_learner_version([&inbox] { return inbox.known_version(); });
     ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, episodes_writer(*sender),
                          participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));
-    inbox.subscribe(participant);
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
+    // No weights blob may announce more than twice what this actor's own networks hold (float32
+    // parameters) plus 1 MiB: three forged chunks of "1 GiB" each, before any announcement, took
+    // an actor from 480 MB to 3.6 GB.
+    const auto blob_bound = [](int64_t parameters) { return 2 * 4 * static_cast<uint64_t>(parameters) + (1u << 20); };
+    inbox.bound_blob_bytes(1, blob_bound(policy.parameter_count()));
+    inbox.bound_blob_bytes(2, blob_bound(policy.parameter_count()));
     log::info("actor ", actor_id, ": ", fc.actor.envs, " ", fc.scenario, " env(s), ", fc.env.scenario.n_avs, " AVs each, frames ",
               oc.channels(), "x", oc.height, "x", oc.width, " coded to ", codec.value_max(), ", device ", device,
               ", approach ", fc.approach, ", safety prioritizer ", fc.safety.enabled ? fc.safety.look_ahead : std::string("off"));
@@ -97,13 +102,16 @@ int main(int argc, char** argv) {
     recorder.send_kinematics(shape.k_floats > 0);
     if (fc.prediction.enabled) {  // VFN+P: the HPN chain for every AV, its frames in the VFN's input
       const predictor::HpnShape hpn_shape = fleet::hpn_shape(fc);
-      policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(hpn_shape),
+      auto hpn = std::make_unique<predictor::HybridPredictiveNetwork>(hpn_shape);
+      inbox.bound_blob_bytes(0, blob_bound(hpn->parameter_count()));
+      policy.enable_prediction(std::move(hpn),
                                std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
                                                                      1.0 / fc.env.scenario.policy_frequency, fc.safety.gp));
       recorder.send_predictions(policy.chain());
       log::info("actor ", actor_id, ": VFN+P: ", hpn_shape.window, " history + ", fc.prediction.horizon_steps,
                 " predicted frames (persistence until the learner's HPN arrives)");
     }
+    inbox.subscribe(participant);  // (after the bounds above)
     std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
     if (fc.safety.enabled && fc.safety.look_ahead == "hpn-gp") {
       prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety, predictor::make_chain_look_ahead(policy.chain_predictions()));

@@ -49,6 +49,8 @@ class PolicyRunner {
               safety::SafetyPrioritizer* prioritizer = nullptr, std::vector<safety::SafeChoice>* choices = nullptr);
 
   int64_t online_version() const { return online_version_; }
+  /// Parameters of the value network (w+ and w- have the same).
+  int64_t parameter_count() const { return online_.parameter_count(); }
   int64_t frozen_version() const { return frozen_version_; }
 
  private:

@@ -52,6 +52,13 @@ void WeightsInbox::on_data_available(DataReader* reader) {
   }
 }
 
+void WeightsInbox::bound_blob_bytes(int model, uint64_t bytes) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (model < 0 || model >= kModels) return;
+  bound_[model] = std::min(bytes, net::ChunkAssembler::kDefaultMaxTotalBytes);
+  assemblers_[model].max_total_bytes = std::min(assemblers_[model].max_total_bytes, bound_[model]);
+}
+
 void WeightsInbox::reset_models() {
   for (auto& a : assemblers_) {  // their refusals are already counted in rejections_
     const uint64_t max_bytes = a.max_total_bytes;
@@ -92,7 +99,7 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
     assembling_instance_ = a.learner_instance();
   }
   for (int m = 0; m < kModels; ++m) {
-    if (a.max_weights_bytes() > 0) assemblers_[m].max_total_bytes = std::min(a.max_weights_bytes(), net::ChunkAssembler::kDefaultMaxTotalBytes);
+    if (a.max_weights_bytes() > 0) assemblers_[m].max_total_bytes = std::min(a.max_weights_bytes(), bound_[m]);
     if (pending_version_[m] > version_ceiling(m)) {
       rejections_.count("weights_version", 1, "weights version " + std::to_string(pending_version_[m]) + " of model " +
                                                   std::to_string(m) + " far above the learner's (" +

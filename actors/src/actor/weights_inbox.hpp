@@ -41,6 +41,9 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   /// `own`: this actor's contract (fleet::fleet_contract of its config).
   explicit WeightsInbox(fleet::FleetContract own);
 
+  /// The largest blob of `model` accepted, whatever an announcement says (the actor's own network
+  /// size with a margin: actor_main); before any announcement too.
+  void bound_blob_bytes(int model, uint64_t bytes);
   /// Subscribes this inbox to the learner, weights and schedule topics of `participant`.
   void subscribe(net::Participant& participant);
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
@@ -91,6 +94,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   std::string misfit_;
   uint64_t assembling_instance_ = 0;  ///< the instance whose chunks the assemblers hold
   net::ChunkAssembler assemblers_[kModels];
+  uint64_t bound_[kModels] = {net::ChunkAssembler::kDefaultMaxTotalBytes, net::ChunkAssembler::kDefaultMaxTotalBytes,
+                              net::ChunkAssembler::kDefaultMaxTotalBytes};
   std::vector<uint8_t> pending_[kModels];
   int64_t pending_version_[kModels] = {-1, -1, -1};
   uint64_t completed_[kModels] = {0, 0, 0};
