@@ -95,6 +95,15 @@ void Checkpointer::maybe_curve(const RunProgress& p) {
   if (curve_every_ == 0 || p.env_steps < curve_next_) return;
   while (curve_next_ <= p.env_steps) curve_next_ += curve_every_;
   if (trainer_.updates() != saved_updates_ || p.transitions != saved_transitions_ || last_saved_.empty()) save("curve", p);
+  copy_to_curve(p);
+}
+
+void Checkpointer::final_curve(const RunProgress& p) {
+  if (curve_every_ == 0 || last_saved_.empty()) return;
+  copy_to_curve(p);
+}
+
+void Checkpointer::copy_to_curve(const RunProgress& p) {
   // the record and its data file, as they are (the record names the file, checksums included)
   namespace fs = std::filesystem;
   try {

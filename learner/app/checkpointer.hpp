@@ -54,6 +54,9 @@ class Checkpointer {
   void keep_curve(std::string dir, uint64_t every_env_steps);
   /// Saves and copies a curve checkpoint when p.env_steps has reached the next multiple.
   void maybe_curve(const RunProgress& p);
+  /// The run's last checkpoint (after save("final")) joins the curve too: a budget in AV steps
+  /// ends a few steps short of the next multiple, and the curve would miss its end.
+  void final_curve(const RunProgress& p);
 
  private:
   learner::Trainer& trainer_;
@@ -68,6 +71,7 @@ class Checkpointer {
   HpnTrainee* hpn_ = nullptr;
   int64_t saved_updates_ = -1;  ///< what the newest checkpoint holds (resumed or saved)
   uint64_t saved_transitions_ = 0;
+  void copy_to_curve(const RunProgress& p);
   std::string curve_dir_;
   uint64_t curve_every_ = 0, curve_next_ = 0;
   std::string last_saved_;  ///< the .json of the newest save

@@ -177,6 +177,7 @@ int main(int argc, char** argv) {
                 t.trainer.updates(), " updates (", t.limiter.ratio(), " samples per AV step): stopping");
     log::info("learner: waited ", rate_wait_s, " s on the rate limiter for data");
     ckpt.save("final", progress);
+    ckpt.final_curve(progress);
     nlohmann::json stats = ingest.stats();
     stats["older_learner_announcements_ignored"] = presence.ignored_older();
     stats["rate_wait_s"] = rate_wait_s;  // the learner ahead of the data, waiting (rate limiter on)

@@ -18,7 +18,8 @@ cd "$work"
 python3 - "$CONFIG" <<'PY'
 import json, sys
 c = json.load(open(sys.argv[1]))
-c["learner"].update({"samples_per_insert": 4, "checkpoint_dir": "checkpoints", "epsilon_decay_steps": 300})
+c["learner"].update({"samples_per_insert": 4, "checkpoint_dir": "checkpoints", "epsilon_decay_steps": 300,
+                     "curve_every_env_steps": 250})
 c["learner"].pop("epsilon_decay_updates", None)
 c["fleet"] = {"actors": 2, "max_env_steps": 600}
 json.dump(c, open("spi.json", "w"))
@@ -45,6 +46,11 @@ check "samples per AV step after the prefill: $spi (4 within the tolerance)" \
 check "the exploration clock is the AV steps: epsilon reached its end ($(grep -c 'phase ' learner1.log) phase changes)" \
   test "$(json learner1.json 'd["env_steps"] >= 300')" = True
 check "the actors are still there, waiting for credit" sh -c "kill -0 $a1 && kill -0 $a2"
+curve_steps=$(python3 -c '
+import glob, json
+print(sorted((lambda m: m.get("metrics", m))(json.load(open(f))).get("env_steps", -1) for f in glob.glob("curve/vfn-*.json")))' 2>&1)
+check "the learning curve kept 250, 500 and the run's end: $curve_steps" \
+  python3 -c "import sys; s = eval(sys.argv[1]); sys.exit(0 if len(s) == 3 and s[0] >= 250 and s[1] >= 500 and s[2] >= 597 else 1)" "$curve_steps"
 
 echo "== 2. a restarted learner with a larger budget: the waiting actors get its credit"
 "$LEARNER" --config spi2.json --duration 90 --stats learner2.json > learner2.log 2>&1 &
