@@ -64,16 +64,34 @@ void CheckpointRequests::on_data_available(DataReader* reader) {
   }
 }
 
-void CheckpointRequests::add(const msg::CheckpointRequest& r) {
+void CheckpointRequests::add(const msg::CheckpointRequest& r) { add(r, monotonic_seconds()); }
+
+uint64_t CheckpointRequests::rate_refused() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return rate_refused_;
+}
+
+void CheckpointRequests::add(const msg::CheckpointRequest& r, double now) {
   {
     std::lock_guard<std::mutex> lock(mu_);
+    if (tokens_at_ >= 0) tokens_ = std::min(kBurst, tokens_ + (now - tokens_at_) * kPerMinute / 60.0);
+    tokens_at_ = now;
+    if (tokens_ < 1) {
+      if (rate_refused_++ % 100 == 0)
+        log::warn("learner: checkpoint requests beyond ", kPerMinute, " a minute (burst ", kBurst, "): refused ", who(r),
+                  " (", rate_refused_, " refused so far)");
+      return;
+    }
+    tokens_ -= 1;
     queue_.erase(std::remove_if(queue_.begin(), queue_.end(),
                                 [&](const msg::CheckpointRequest& q) {
                                   return q.requester() == r.requester() && q.request() < r.request();
                                 }),
                  queue_.end());
     if (queue_.size() >= kMaxQueued) {
-      log::warn("learner: ", queue_.size(), " checkpoint requests waiting: dropped ", who(queue_.front()));
+      if (dropped_++ % 100 == 0)
+        log::warn("learner: ", queue_.size(), " checkpoint requests waiting: dropped ", who(queue_.front()), " (", dropped_,
+                  " so far)");
       queue_.pop_front();
     }
     queue_.push_back(r);

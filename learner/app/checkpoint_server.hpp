@@ -43,8 +43,15 @@ bool find_served_checkpoint(const std::string& dir, int64_t version, nets::Check
 class CheckpointRequests : public eprosima::fastdds::dds::DataReaderListener {
  public:
   static constexpr size_t kMaxQueued = 16;
+  /// Requests admitted: a bucket of kBurst, refilled at kPerMinute a minute (3,000 requests in
+  /// 0.2 s made the learner serve 203 MB and write 3,076 log lines); the rest are refused and
+  /// counted, logged once per 100.
+  static constexpr double kBurst = 8, kPerMinute = 20;
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
   void add(const foresight::msg::CheckpointRequest& request);
+  /// The same at time `now` [s, monotonic] (tests).
+  void add(const foresight::msg::CheckpointRequest& request, double now);
+  uint64_t rate_refused();
   /// Waits up to `wait_s` for the next request; false if none came (or close() was called).
   bool next(foresight::msg::CheckpointRequest* out, double wait_s);
   /// Whether a newer request of `r`'s requester is waiting (then `r` is not worth finishing).
@@ -57,6 +64,8 @@ class CheckpointRequests : public eprosima::fastdds::dds::DataReaderListener {
   std::condition_variable cv_;
   std::deque<foresight::msg::CheckpointRequest> queue_;
   bool closed_ = false;
+  double tokens_ = kBurst, tokens_at_ = -1;
+  uint64_t rate_refused_ = 0, dropped_ = 0;
 };
 
 /// What the server has done, for the log and the tests.

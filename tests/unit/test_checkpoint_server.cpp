@@ -147,3 +147,20 @@ TEST(CheckpointRequests, aNewerRequestOfTheSameRequesterReplacesItsOlderOnes) {
   EXPECT_EQ(r.request(), 2u);
   EXPECT_FALSE(q.next(&r, 0.01));
 }
+
+// issue 23, item 11: 3,000 requests in 0.2 s made the learner serve 203 MB
+TEST(CheckpointRequests, aBurstOfRequestsIsBoundedByTheRateLimit) {
+  learner_app::CheckpointRequests q;
+  msg::CheckpointRequest r;
+  for (uint32_t i = 0; i < 3000; ++i) {
+    r.requester(1000 + i);
+    r.request(1);
+    q.add(r, 10.0 + i * 0.2 / 3000);
+  }
+  EXPECT_EQ(q.queued(), 8u) << "the burst, no more";
+  EXPECT_EQ(q.rate_refused(), 2992u);
+  r.requester(7);
+  q.add(r, 10.2 + 3.0);  // a minute's rate: one more token after 3 s
+  EXPECT_EQ(q.queued(), 9u);
+}
+
