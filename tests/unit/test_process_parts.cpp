@@ -540,6 +540,28 @@ TEST(WeightsInbox, boundsBlobsByTheActorsOwnNetworkWhateverAnAnnouncementSays) {
   EXPECT_EQ(inbox.take_weights(1, &out), 9) << "a blob within the bound arrives";
 }
 
+// issue 23, item 7: the version ceiling follows what was announced and verified, not one announcement
+TEST(WeightsInbox, aForgedAnnouncementOrAnUnloadableBlobCannotFreezeThePolicy) {
+  actor::WeightsInbox inbox(contract3());
+  std::vector<uint8_t> blob(300, 4), out;
+  inbox.add_announcement(announcement_of(21, 7), 0.0, 1);
+  inbox.add_announcement(announcement_of(21, int64_t{1} << 60), 0.5, 1);  // the real instance, a huge version
+  EXPECT_EQ(inbox.rejections().of("announcement_version"), 1u);
+  for (const auto& c : chunks_of(blob, 1, int64_t{1} << 59, 21)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), -1) << "the ceiling did not move";
+  // garbage with its own valid checksum, within the lead: taken, fails to load, forgotten
+  for (const auto& c : chunks_of(blob, 1, 7 + 999, 21)) inbox.add_chunk(c);
+  ASSERT_EQ(inbox.take_weights(1, &out), 1006);
+  inbox.loaded(1, 1006, false);
+  EXPECT_EQ(inbox.rejections().of("weights_unloadable"), 1u);
+  for (const auto& c : chunks_of(blob, 1, 8, 21)) inbox.add_chunk(c);
+  EXPECT_EQ(inbox.take_weights(1, &out), 8) << "the real versions below it are taken again";
+  inbox.loaded(1, 8, true);
+  EXPECT_LT(inbox.known_version(), 1006) << "the policy lag does not count from the forged version";
+  inbox.add_announcement(announcement_of(21, 9), 1.0, 1);  // the real learner's next announcement
+  EXPECT_EQ(inbox.known_version(), 9);
+}
+
 TEST(WeightsInbox, assemblesEachModelAndAcceptsARestartedLearnersVersions) {
   actor::WeightsInbox inbox(contract3());
   std::vector<uint8_t> a(350, 1), b(120, 2), out;

@@ -40,8 +40,10 @@ void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
     try {
       policy.load_weights(blob_);
       *version = v;
+      inbox.loaded(model, v, true);
     } catch (const std::exception& e) {
       log::warn("actor ", actor_id_, ": rejected ", model == 1 ? "online" : "frozen", " weights v", v, ": ", e.what());
+      inbox.loaded(model, v, false);
     }
   };
   load(1, online_, &online_version_);
@@ -53,8 +55,10 @@ void PolicyRunner::load_new_weights(WeightsInbox& inbox) {
       nets::load_hpn_weights(*hpn_, blob_);
       log::info("actor ", actor_id_, ": HPN weights v", v, hpn_version_ < 0 ? " arrived: the chain predicts with them" : "");
       hpn_version_ = v;
+      inbox.loaded(0, v, true);
     } catch (const std::exception& e) {
       log::warn("actor ", actor_id_, ": rejected HPN weights v", v, ": ", e.what());
+      inbox.loaded(0, v, false);
     }
   }
 }

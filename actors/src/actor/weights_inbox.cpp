@@ -118,7 +118,16 @@ void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double no
   std::lock_guard<std::mutex> lock(mu_);
   if (!following_) return follow(a, now);
   if (a.learner_instance() == learner_.learner_instance()) {
-    learner_ = a;  // its versions move on
+    // its versions move on, but not by more than the lead above what was announced and verified
+    // before: one announcement with this instance and version 2^60 lifted the ceiling for good
+    const int64_t base = std::max({learner_.version(), known_version_, int64_t{0}});
+    const int64_t hpn_base = std::max<int64_t>(learner_.hpn_version(), 0);
+    if (a.version() > base + kMaxVersionLead || a.hpn_version() > hpn_base + kMaxVersionLead) {
+      return rejections_.count("announcement_version", 1, "an announcement of the followed learner with version " +
+                                                              std::to_string(a.version()) + " (HPN " + std::to_string(a.hpn_version()) +
+                                                              "), far above " + std::to_string(base));
+    }
+    learner_ = a;
     last_heard_ = now;
     known_version_ = std::max(known_version_, a.version());
     return;
@@ -195,6 +204,22 @@ bool WeightsInbox::learner_fits() {
 std::string WeightsInbox::misfit() {
   std::lock_guard<std::mutex> lock(mu_);
   return misfit_;
+}
+
+void WeightsInbox::loaded(int model, int64_t version, bool ok) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (model < 0 || model >= kModels) return;
+  if (ok) {
+    good_version_[model] = std::max(good_version_[model], version);
+    return;
+  }
+  // a blob that checks out but does not load (garbage with its own checksum): forget its version,
+  // so that the real ones below it are taken again (it froze the policy for up to 999 versions)
+  rejections_.count("weights_unloadable", 1, "a weights blob of model " + std::to_string(model) + " version " +
+                                                 std::to_string(version) + " that does not load");
+  assemblers_[model].completed_version = good_version_[model];
+  assemblers_[model].version = -1;  // (not a version in progress either)
+  if (model != 0) known_version_ = std::max({good_version_[1], good_version_[2], learner_.version()});
 }
 
 int64_t WeightsInbox::take_weights(int model, std::vector<uint8_t>* out) {

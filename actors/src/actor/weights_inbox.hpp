@@ -44,6 +44,9 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   /// The largest blob of `model` accepted, whatever an announcement says (the actor's own network
   /// size with a margin: actor_main); before any announcement too.
   void bound_blob_bytes(int model, uint64_t bytes);
+  /// What became of the blob take_weights() gave: loaded (`ok`), or refused by the network (a
+  /// forged blob with a valid checksum: its version is forgotten, counted `weights_unloadable`).
+  void loaded(int model, int64_t version, bool ok);
   /// Subscribes this inbox to the learner, weights and schedule topics of `participant`.
   void subscribe(net::Participant& participant);
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
@@ -94,6 +97,7 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   std::string misfit_;
   uint64_t assembling_instance_ = 0;  ///< the instance whose chunks the assemblers hold
   net::ChunkAssembler assemblers_[kModels];
+  int64_t good_version_[kModels] = {-1, -1, -1};  ///< the newest version of each model that loaded
   uint64_t bound_[kModels] = {net::ChunkAssembler::kDefaultMaxTotalBytes, net::ChunkAssembler::kDefaultMaxTotalBytes,
                               net::ChunkAssembler::kDefaultMaxTotalBytes};
   std::vector<uint8_t> pending_[kModels];
