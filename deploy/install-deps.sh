@@ -24,6 +24,7 @@ PACKAGES=(
   iproute2 nftables util-linux   # fleets across hosts: ip netns, veth, tc; loss where tc netem is missing; unshare
   libcpp-httplib-dev       # foresight-monitor --prometheus-port: the /metrics endpoint (cpp-httplib)
   prometheus curl          # promtool and curl: the monitor_prometheus test checks and scrapes /metrics
+  openssh-server openssh-client   # hosts_ssh: run-hosts.sh over real ssh, an sshd per test namespace
 )
 
 missing=()
@@ -42,5 +43,14 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 echo "install-deps: installing ${missing[*]}"
 $SUDO apt-get update -q
-DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+# no service is started by a package's install (sshd, prometheus): the tests start what they need,
+# in namespaces of their own
+guard=""
+if [ ! -e /usr/sbin/policy-rc.d ]; then
+  printf '#!/bin/sh\nexit 101\n' | $SUDO tee /usr/sbin/policy-rc.d > /dev/null && $SUDO chmod +x /usr/sbin/policy-rc.d && guard=1
+fi
+rc=0
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}" || rc=$?
+[ -z "$guard" ] || $SUDO rm -f /usr/sbin/policy-rc.d
+[ "$rc" = 0 ] || exit "$rc"
 echo "install-deps: done"

@@ -3,7 +3,7 @@
 # machines"): the discovery server(s), the learner, the actors of every host and, where a host
 # asks for it, the monitor with its Prometheus endpoint; watches them and stops them all.
 # Hosts are reached over ssh ("transport": "ssh", real machines: every host has this checkout,
-# built, at "root") or with `ip netns exec` ("transport": "netns", the test network of
+# built, at "root"; FORESIGHT_SSH_CONFIG=FILE is passed to ssh as -F FILE) or with `ip netns exec` ("transport": "netns", the test network of
 # tests/integration/netns_lib.sh); both go through on_host below, the same code path.
 #
 #   bash deploy/run-hosts.sh HOSTS.json [--duration S] [--run-dir DIR]
@@ -164,6 +164,8 @@ declare -A host_addr host_ssh host_actors host_shm host_prom
 host_names=()
 eval "$plan"
 
+ssh_cmd=(ssh)
+[ -z "${FORESIGHT_SSH_CONFIG:-}" ] || ssh_cmd+=(-F "$FORESIGHT_SSH_CONFIG")
 # quote WORD...: each word in single quotes for any POSIX shell (the remote login shell, dash),
 # a ' inside as '\'' ; printf %q would write bash-only $'...' for some characters
 quote() {
@@ -189,7 +191,7 @@ on_host() {
       'mount --bind "$1" /dev/shm && hostname "$2" && exec sh -c "$3"' sh "${host_shm[$host]}" "$host" "$cmd" > "$log" 2>&1 &
   else
     # -tt: the remote process gets a hang-up when this script's ssh ends; stop_proc sends SIGINT first
-    ssh -tt -o BatchMode=yes "${host_ssh[$host]}" "echo foresight-remote-pid \$\$; $cmd" > "$log" 2>&1 < /dev/null &
+    "${ssh_cmd[@]}" -tt -o BatchMode=yes "${host_ssh[$host]}" "echo foresight-remote-pid \$\$; $cmd" > "$log" 2>&1 < /dev/null &
   fi
   started=$!
 }
@@ -200,7 +202,7 @@ stop_proc() {
   else
     local rpid
     rpid=$(awk '/^foresight-remote-pid/ {print $2; exit}' "$3" 2> /dev/null | tr -d '\r')
-    [[ $rpid =~ ^[1-9][0-9]*$ ]] && ssh -o BatchMode=yes "${host_ssh[$2]}" "kill -$4 $rpid" 2> /dev/null
+    [[ $rpid =~ ^[1-9][0-9]*$ ]] && "${ssh_cmd[@]}" -o BatchMode=yes "${host_ssh[$2]}" "kill -$4 $rpid" 2> /dev/null
     [ "$4" = 9 ] && kill -9 "$1" 2> /dev/null
   fi
 }

@@ -130,6 +130,11 @@ set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_
 add_test(NAME hosts_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts_hostile.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(hosts_hostile PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
 
+# run-hosts.sh over real ssh (an sshd per namespace, keys made by the test), the hostile values
+# proven inert on that path too (root and openssh-server; skipped, code 77, otherwise)
+add_test(NAME hosts_ssh COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts_ssh.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(hosts_ssh PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+
 # The experiment (deploy/experiment.sh) on a tiny budget with real fleets: killed while its second
 # cell trains and run again (finished cells not rerun, the killed one resumed from its
 # checkpoint), a changed setting redoing only its cell, the report with every cell.
