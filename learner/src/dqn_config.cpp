@@ -11,7 +11,7 @@ DqnConfig read_dqn_config(ConfigSection s) {
   c.batch_size = s.integer("batch_size", c.batch_size, 1, 65536);
   c.gamma = s.number("gamma", c.gamma, 0.0, 1.0);
   c.target_update = s.integer("target_update", c.target_update, 1, 1000000000);
-  c.loss = s.choice("loss", "huber", {"huber", "mse"}) == "mse" ? DqnLoss::kMse : DqnLoss::kHuber;
+  c.loss = s.choice("loss", "mse", {"mse", "huber"}) == "mse" ? DqnLoss::kMse : DqnLoss::kHuber;
   c.huber_delta = s.number("huber_delta", c.huber_delta, 1e-6, 1e6);
   c.grad_clip_norm = s.number("grad_clip_norm", c.grad_clip_norm, 0.0, 1e9);
   c.double_dqn = s.boolean("double_dqn", c.double_dqn);

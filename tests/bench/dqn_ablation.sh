@@ -4,7 +4,8 @@
 # (rate-limited: samples_per_insert 8, so every run makes the same updates per AV step for its batch
 # size), then its final network evaluated greedily without the prioritizer (what the DQN learned,
 # not what the prioritizer masks) on EPISODES held-out seeds (3000000...). Variants, one option
-# changed at a time from the default (Huber loss, target copied every 300 updates, batch 64):
+# changed at a time from the base (Huber loss, target copied every 300 updates, batch 64: the
+# defaults before this ablation; the squared error is the default since):
 #   base | mse (the paper's squared error) | target50 (copied every 50 updates) | batch32
 # (n-step returns are not implemented). Prints one line per run and a table of the means over the
 # seeds with their spread (min-max) and the seeds' 95 % intervals; resumable (a run with its
@@ -54,7 +55,9 @@ c["approach"], c["scenario"] = "vfn", sc
 c.pop("prediction", None)
 if sc != "highway":
     c.pop("highway", None)
-dqn = {"base": {}, "mse": {"loss": "mse"}, "target50": {"target_update": 50}, "batch32": {"batch_size": 32}}[v]
+# each variant spelled out (the base is what the default was when the ablation was first run)
+base = {"loss": "huber", "target_update": 300, "batch_size": 64}
+dqn = dict(base, **{"base": {}, "mse": {"loss": "mse"}, "target50": {"target_update": 50}, "batch32": {"batch_size": 32}}[v])
 c["learner"].update({"checkpoint_dir": run + "/checkpoints", "curve_every_env_steps": 0, "checkpoint_every_s": 60, "dqn": dqn})
 c["fleet"].update({"max_env_steps": int(steps), "duration_s": 7200, "seed": int(seed)})
 json.dump(c, open(run + "/fleet.json", "w"), indent=1)

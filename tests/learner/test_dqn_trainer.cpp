@@ -184,7 +184,7 @@ TEST(DqnConfig, readsValidatedKeysWithPaperDefaults) {
   EXPECT_EQ(d.batch_size, 64);
   EXPECT_DOUBLE_EQ(d.gamma, 0.95);
   EXPECT_EQ(d.target_update, 300);
-  EXPECT_EQ(d.loss, DqnLoss::kHuber);
+  EXPECT_EQ(d.loss, DqnLoss::kMse);  // the paper's Eq. 1 (the ablation in docs/learner.md)
   EXPECT_DOUBLE_EQ(d.grad_clip_norm, 10.0);
   EXPECT_TRUE(d.double_dqn);
   // Overrides

@@ -14,14 +14,15 @@ namespace foresight::learner {
 enum class DqnLoss { kHuber, kMse };
 
 /// Defaults: paper Table "Simulation parameters" (Adam lr 5e-4, batch 64, gamma 0.95, target
-/// update 300); Huber loss and gradient clipping as in the DQN literature (the paper is silent).
+/// update 300) and its squared TD error (Eq. 1: docs/learner.md has the ablation against Huber);
+/// gradient clipping as in the DQN literature (the paper is silent).
 struct DqnConfig {
   double learning_rate = 5e-4;  ///< Adam step size
   double adam_epsilon = 1e-8;
   int batch_size = 64;          ///< transitions per update (what the caller samples)
   double gamma = 0.95;          ///< discount per policy step (1 s)
   int target_update = 300;      ///< updates between hard copies w- = w+
-  DqnLoss loss = DqnLoss::kHuber;
+  DqnLoss loss = DqnLoss::kMse;
   double huber_delta = 1.0;     ///< Huber transition point (smooth L1 beta), in reward units
   double grad_clip_norm = 10.0; ///< max global L2 norm of the gradient; 0 = no clipping
   bool double_dqn = true;       ///< false: vanilla DQN target max_a Q_target(s', a)
