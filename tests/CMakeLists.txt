@@ -65,11 +65,11 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
-# The rate limiter over DDS: a step budget met without a stall, the ratio held, credit to late
+# The rate limiter over DDS (its own domain: runs beside the unit tests): a step budget met without a stall, the ratio held, credit to late
 # and waiting actors from a restarted learner
 add_test(NAME fleet_rate_limiter COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_rate_limiter.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
-set_tests_properties(fleet_rate_limiter PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+set_tests_properties(fleet_rate_limiter PROPERTIES TIMEOUT 300)
 
 # foresight-monitor --prometheus-port: a learner and an actor for seconds, /metrics scraped and
 # checked, `promtool check metrics` (Debian prometheus; skipped, code 77, without it or curl)
@@ -128,12 +128,12 @@ set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_
 # run-hosts.sh and a hostile hosts file: bad types and ranges refused (exit 2, the key named), and
 # (root) a fleet over namespaces whose paths and env values hold $(...), `;`, quotes and spaces
 add_test(NAME hosts_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts_hostile.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(hosts_hostile PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+set_tests_properties(hosts_hostile PROPERTIES TIMEOUT 240)  # its own namespaces and domain: runs beside the unit tests
 
 # run-hosts.sh over real ssh (an sshd per namespace, keys made by the test), the hostile values
 # proven inert on that path too (root and openssh-server; skipped, code 77, otherwise)
 add_test(NAME hosts_ssh COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts_ssh.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(hosts_ssh PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+set_tests_properties(hosts_ssh PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240)  # the same
 
 # The experiment (deploy/experiment.sh) on a tiny budget with real fleets: killed while its second
 # cell trains and run again (finished cells not rerun, the killed one resumed from its

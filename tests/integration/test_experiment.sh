@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# deploy/experiment.sh on a tiny budget (two approaches x one scenario, 10 s of training, 6
+# deploy/experiment.sh on a tiny budget (two approaches x one scenario, 14 s of training, 6
 # evaluation episodes per cell), real fleets: it is killed (-9, the script alone: its fleet lives
 # on) while the second cell trains, then run again. Checks: the finished cell is not rerun (its
 # record and its one training run unchanged), the killed cell resumes from its checkpoint with what
@@ -24,7 +24,7 @@ budget() {  # budget FILE [EXTRA_JSON]: the tiny budget, with EXTRA merged in
 import json, sys
 b = {"description": "test: two approaches x one scenario", "base": sys.argv[3],
      "approaches": ["conv3d-dqn", "vfn"], "scenarios": ["highway"], "behaviours": ["mixed"],
-     "train": {"duration_s": 20, "actors": 1}, "eval": {"episodes": 6, "seed": 4000000, "workers": 2},
+     "train": {"duration_s": 14, "actors": 1}, "eval": {"episodes": 6, "seed": 4000000, "workers": 2},
      "config": {"learner": {"checkpoint_every_s": 1}}}
 b.update(json.loads(sys.argv[2]))
 json.dump(b, open(sys.argv[1], "w"), indent=1)
@@ -59,7 +59,7 @@ second_has_checkpoint() {  # a checkpoint of less than half the budget
 import glob, json, sys
 for p in glob.glob(sys.argv[1] + "/*.json"):
     try:
-        if json.load(open(p))["metrics"]["train_s"] < 10:
+        if json.load(open(p))["metrics"]["train_s"] < 7:
             sys.exit(0)
     except (OSError, ValueError, KeyError):
         pass
@@ -95,8 +95,8 @@ runs_v=$(json "$OUT/cells/$V/record.json" 'd["train"]["runs"]')
 killed_v=$(json "$OUT/cells/$V/record.json" 'd["train"]["killed_runs"]')
 check "... in two training runs, one of them killed (runs $runs_v, killed $killed_v)" test "$runs_v" -ge 2 -a "$killed_v" -ge 1
 train_v=$(json "$OUT/cells/$V/record.json" 'd["train"]["train_s"]')
-check "... with the budget's training time in all (train_s $train_v, budget 20)" \
-  python3 -c "import sys; sys.exit(not 19.9 <= float('$train_v') <= 23)"
+check "... with the budget's training time in all (train_s $train_v, budget 14)" \
+  python3 -c "import sys; sys.exit(not 13.9 <= float('$train_v') <= 17)"
 for c in $A $V; do
   check "$c: 6 evaluation episodes on seeds 4000000-4000005" \
     test "$(json "$OUT/cells/$c/eval.json" '",".join(str(e["seed"]) for e in d["episodes"])')" = "4000000,4000001,4000002,4000003,4000004,4000005"

@@ -86,11 +86,13 @@ json.dump({"transport": "netns", "netns_prefix": prefix, "root": root, "build": 
                      {"name": "a1", "address": "10.77.0.2", "actors": 1, "shm": work + "/shm-a1 " + evil}]},
           open(out, "w"), indent=1)
 PY
-bash "$HOSTS_SH" "$work/hosts.json" --duration 15 --run-dir "$run_dir" > hosts.log 2>&1 &
+bash "$HOSTS_SH" "$work/hosts.json" --duration 8 --run-dir "$run_dir" > hosts.log 2>&1 &
 launcher=$!
 pids+=("$launcher")
 actor_pid=""
-find_actor() { actor_pid=$(pgrep -f "foresight-actor --config fleet" | head -1); [ -n "$actor_pid" ]; }
+# this test's processes: the ones whose working directory is its root (other tests may run beside it)
+ours() { local p; for p in $(pgrep -f "$1"); do [ "$(readlink "/proc/$p/cwd")" = "$root" ] && echo "$p"; done; }
+find_actor() { actor_pid=$(ours "foresight-actor --config fleet" | head -1); [ -n "$actor_pid" ]; }
 wait_for 30 find_actor
 got=""
 [ -n "$actor_pid" ] && got=$(tr '\0' '\n' < "/proc/$actor_pid/environ" 2> /dev/null | sed -n 's/^FORESIGHT_HOSTILE=//p')

@@ -82,11 +82,13 @@ json.dump({"transport": "ssh", "root": root, "build": "build " + evil, "config":
           open(out, "w"), indent=1)
 PY
 ip netns exec "${NETNS_PREFIX}ln" env FORESIGHT_SSH_CONFIG="$work/ssh/config" \
-  bash "$SRC/deploy/run-hosts.sh" "$work/hosts.json" --duration 15 --run-dir "$run_dir" > hosts.log 2>&1 &
+  bash "$SRC/deploy/run-hosts.sh" "$work/hosts.json" --duration 8 --run-dir "$run_dir" > hosts.log 2>&1 &
 launcher=$!
 pids+=("$launcher")
 actor_pid=""
-find_actor() { actor_pid=$(pgrep -f "foresight-actor --config fleet" | head -1); [ -n "$actor_pid" ]; }
+# this test's processes: the ones whose working directory is its root (other tests may run beside it)
+ours() { local p; for p in $(pgrep -f "$1"); do [ "$(readlink "/proc/$p/cwd")" = "$root" ] && echo "$p"; done; }
+find_actor() { actor_pid=$(ours "foresight-actor --config fleet" | head -1); [ -n "$actor_pid" ]; }
 wait_for 40 find_actor
 got=""
 [ -n "$actor_pid" ] && got=$(tr '\0' '\n' < "/proc/$actor_pid/environ" 2> /dev/null | sed -n 's/^FORESIGHT_HOSTILE=//p')
@@ -99,7 +101,7 @@ check "the learner on lh trained from a1's steps" \
   python3 -c "import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))['env_steps'] > 0 else 1)" \
   "$run_dir/hosts/lh/learner_stats.json"
 check "nothing the values spelled was executed" sh -c "! find '$work' '$SRC' / -maxdepth 3 -name 'PWNED*' 2> /dev/null | grep -q ."
-left() { ! pgrep -f "foresight-(learner|actor) --config fleet" > /dev/null && ! pgrep -f "fast-discovery-server -i 0 -l 10.77.0.1" > /dev/null; }
+left() { [ -z "$(ours "foresight-(learner|actor) --config fleet")$(ours "fast-discovery-server -i 0 -l 10.77.0.1")" ]; }
 check "no fleet process is left on any host" wait_for 10 left
 [ "$failed" = 0 ] || { tail -20 hosts.log; tail -5 sshd_*.log; }
 echo "hosts over ssh: $passed passed, $failed failed"
