@@ -121,7 +121,7 @@ bool Trainee::warmed_up() const { return !hpn || hpn->updates() >= warmup_update
 Trainee::Step Trainee::train_once(int64_t policy_version) {
   waiting_ = false;
   if (a2c_) return a2c_->train_once(policy_version, &loss) ? Step::kUpdated : Step::kNone;
-  const bool filled = replay.sampleable() >= static_cast<size_t>(prefill_);
+  const bool filled = !below_prefill();
   if (!warmed_up()) {
     // VFN+P's warm-up: the HPN alone, its draws counted by the rate limiter so the actors get credit
     const int hpn_batch = hpn->batch_size();

@@ -61,20 +61,12 @@ fi
 echo "== 2. a fleet whose every free value is hostile, over network namespaces"
 # shellcheck source=netns_lib.sh
 source "$SRC/tests/integration/netns_lib.sh"
+# shellcheck source=hostile_lib.sh
+source "$SRC/tests/integration/hostile_lib.sh"
 netns_init
 netns_add_host lh 10.77.0.1
 netns_add_host a1 10.77.0.2
-evil='$(touch PWNED1); `touch PWNED2`; touch PWNED3 '"'"'q'"'"' "d" sp  ace'
-root="$work/root $evil"
-mkdir -p "$root"
-ln -s "$BUILD" "$root/build $evil"
-cfg="fleet $evil.json"
-python3 - "$SRC/tests/data/fleet_test.json" "$root/$cfg" << 'PY'
-import json, sys
-c = json.load(open(sys.argv[1]))
-c["learner"]["checkpoint_dir"] = "checkpoints"
-json.dump(c, open(sys.argv[2], "w"))
-PY
+hostile_root "$BUILD" "$SRC"
 for h in lh a1; do ln -s "$work/netns-shm/$h" "$work/shm-$h $evil"; done
 run_dir="$work/run $evil"
 python3 - "$work/hosts.json" "$NETNS_PREFIX" "$root" "$cfg" "$evil" "$work" "$FORESIGHT_DOMAIN" << 'PY'
@@ -89,19 +81,12 @@ PY
 bash "$HOSTS_SH" "$work/hosts.json" --duration 8 --run-dir "$run_dir" > hosts.log 2>&1 &
 launcher=$!
 pids+=("$launcher")
-actor_pid=""
-# this test's processes: the ones whose working directory is its root (other tests may run beside it)
-ours() { local p; for p in $(pgrep -f "$1"); do [ "$(readlink "/proc/$p/cwd")" = "$root" ] && echo "$p"; done; }
-find_actor() { actor_pid=$(ours "foresight-actor --config fleet" | head -1); [ -n "$actor_pid" ]; }
 wait_for 30 find_actor
-got=""
-[ -n "$actor_pid" ] && got=$(tr '\0' '\n' < "/proc/$actor_pid/environ" 2> /dev/null | sed -n 's/^FORESIGHT_HOSTILE=//p')
+got=$(actor_env)
 check "the env value reached the remote actor byte for byte" test "$got" = "$evil"
 wait "$launcher"; rc=$?
 check "the fleet ran to its end (run-hosts exit $rc)" test "$rc" = 0
-check "the learner trained from the remote actor's steps" \
-  python3 -c "import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))['env_steps'] > 0 else 1)" \
-  "$run_dir/hosts/lh/learner_stats.json"
+check "the learner trained from the remote actor's steps" learner_trained
 check "nothing the values spelled was executed" sh -c "! find '$work' '$SRC' -maxdepth 3 -name 'PWNED*' | grep -q ."
 [ "$failed" = 0 ] || tail -20 hosts.log
 echo "hosts hostile: $passed passed, $failed failed"

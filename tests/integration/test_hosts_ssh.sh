@@ -17,6 +17,8 @@ SRC=$(cd "$2" && pwd)
 source "$SRC/tests/integration/fleet_lib.sh"
 # shellcheck source=netns_lib.sh
 source "$SRC/tests/integration/netns_lib.sh"
+# shellcheck source=hostile_lib.sh
+source "$SRC/tests/integration/hostile_lib.sh"
 made_run_sshd=""
 [ -d /run/sshd ] || { mkdir -p /run/sshd && made_run_sshd=1; }  # sshd's privilege-separation directory
 trap '[ -z "$made_run_sshd" ] || rmdir /run/sshd 2> /dev/null; cleanup' EXIT
@@ -60,17 +62,7 @@ reach() { ip netns exec "${NETNS_PREFIX}ln" ssh -F "$work/ssh/config" -o BatchMo
 for h in lh a1; do check "ssh from the launcher to $h, key only, host key known" wait_for 15 reach "$h"; done
 
 echo "== a fleet whose every free value is hostile, started over ssh"
-evil='$(touch PWNED1); `touch PWNED2`; touch PWNED3 '"'"'q'"'"' "d" sp  ace'
-root="$work/root $evil"
-mkdir -p "$root"
-ln -s "$BUILD" "$root/build $evil"
-cfg="fleet $evil.json"
-python3 - "$SRC/tests/data/fleet_test.json" "$root/$cfg" << 'PY'
-import json, sys
-c = json.load(open(sys.argv[1]))
-c["learner"]["checkpoint_dir"] = "checkpoints"
-json.dump(c, open(sys.argv[2], "w"))
-PY
+hostile_root "$BUILD" "$SRC"
 run_dir="$work/run $evil"
 python3 - "$work/hosts.json" "$root" "$cfg" "$evil" "$FORESIGHT_DOMAIN" << 'PY'
 import json, sys
@@ -85,21 +77,14 @@ ip netns exec "${NETNS_PREFIX}ln" env FORESIGHT_SSH_CONFIG="$work/ssh/config" \
   bash "$SRC/deploy/run-hosts.sh" "$work/hosts.json" --duration 8 --run-dir "$run_dir" > hosts.log 2>&1 &
 launcher=$!
 pids+=("$launcher")
-actor_pid=""
-# this test's processes: the ones whose working directory is its root (other tests may run beside it)
-ours() { local p; for p in $(pgrep -f "$1"); do [ "$(readlink "/proc/$p/cwd")" = "$root" ] && echo "$p"; done; }
-find_actor() { actor_pid=$(ours "foresight-actor --config fleet" | head -1); [ -n "$actor_pid" ]; }
 wait_for 40 find_actor
-got=""
-[ -n "$actor_pid" ] && got=$(tr '\0' '\n' < "/proc/$actor_pid/environ" 2> /dev/null | sed -n 's/^FORESIGHT_HOSTILE=//p')
+got=$(actor_env)
 check "the env value reached the actor on a1 byte for byte, over ssh" test "$got" = "$evil"
 check "... which runs in host a1's network namespace" \
   sh -c "[ -n '$actor_pid' ] && [ \"\$(ip netns identify $actor_pid)\" = '${NETNS_PREFIX}a1' ]"
 wait "$launcher"; rc=$?
 check "the fleet ran to its end (run-hosts exit $rc)" test "$rc" = 0
-check "the learner on lh trained from a1's steps" \
-  python3 -c "import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))['env_steps'] > 0 else 1)" \
-  "$run_dir/hosts/lh/learner_stats.json"
+check "the learner on lh trained from a1's steps" learner_trained
 check "nothing the values spelled was executed" sh -c "! find '$work' '$SRC' / -maxdepth 3 -name 'PWNED*' 2> /dev/null | grep -q ."
 left() { [ -z "$(ours "foresight-(learner|actor) --config fleet")$(ours "fast-discovery-server -i 0 -l 10.77.0.1")" ]; }
 check "no fleet process is left on any host" wait_for 10 left

@@ -42,6 +42,20 @@ msg::AgentStep step_with_frame(size_t bytes, uint32_t t) {
   return s;
 }
 
+/// A batch of `steps` steps of 1x2x5 frames coded to 4 (the Ingest tests' FrameSpec{1, 2, 5, 4.0, 5}).
+msg::TransitionBatch batch_1x2x5(uint32_t actor, uint64_t seq, uint64_t instance, int steps) {
+  msg::TransitionBatch b;
+  b.actor(actor);
+  b.sequence_number(seq);
+  b.actor_instance(instance);
+  b.channels(1);
+  b.height(2);
+  b.width(5);
+  b.frame_value_max(4.0f);
+  for (int i = 0; i < steps; ++i) b.steps().push_back(step_with_frame(10, static_cast<uint32_t>(i)));
+  return b;
+}
+
 struct FakeLearner {
   bool matched = false;
   bool accepting = true;
@@ -201,18 +215,7 @@ TEST(TransitionPublisher, sendsAgainWhatALostLearnerDidNotAcknowledge) {
 // duplicate, a late one fills its gap, and a new actor process (instance) counts from its first.
 TEST(Ingest, dropsResentDuplicatesAndFillsLateGaps) {
   learner_app::Ingest ingest(learner_app::FrameSpec{1, 2, 5, 4.0, 5});
-  auto batch = [](uint64_t seq, uint64_t instance) {
-    msg::TransitionBatch b;
-    b.actor(3);
-    b.sequence_number(seq);
-    b.actor_instance(instance);
-    b.channels(1);
-    b.height(2);
-    b.width(5);
-    b.frame_value_max(4.0f);
-    b.steps().push_back(step_with_frame(10, 0));
-    return b;
-  };
+  auto batch = [](uint64_t seq, uint64_t instance) { return batch_1x2x5(3, seq, instance, 1); };
   for (uint64_t seq : {5, 6, 7, 6, 7, 9, 8, 10}) ingest.accept(batch(seq, 11));  // a learner that joined at 5
   auto a = ingest.stats()["actors"]["3"];
   EXPECT_EQ(a["batches"], 6);
@@ -232,18 +235,7 @@ TEST(Ingest, dropsResentDuplicatesAndFillsLateGaps) {
 // cannot end a run
 TEST(Ingest, forgedSequencesAndSummariesNeitherDropRealDataNorCountEpisodes) {
   learner_app::Ingest ingest(learner_app::FrameSpec{1, 2, 5, 4.0, 5});
-  auto batch = [](uint32_t actor, uint64_t seq, uint64_t instance, int steps) {
-    msg::TransitionBatch b;
-    b.actor(actor);
-    b.sequence_number(seq);
-    b.actor_instance(instance);
-    b.channels(1);
-    b.height(2);
-    b.width(5);
-    b.frame_value_max(4.0f);
-    for (int i = 0; i < steps; ++i) b.steps().push_back(step_with_frame(10, static_cast<uint32_t>(i)));
-    return b;
-  };
+  const auto batch = batch_1x2x5;
   for (uint64_t seq = 0; seq < 10; ++seq) ingest.accept(batch(1, seq, 77, 2));
   ingest.accept(batch(1, 0, 99, 0));  // the hijack: an empty batch of a new instance...
   ingest.accept(batch(1, 10 + (uint64_t{1} << 40), 77, 1));  // ...then the real instance far ahead
