@@ -65,6 +65,12 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
+# Hostile peers without DDS-Security (issue 23): a fitting impostor heard first, a reader that never
+# takes its samples (its own domain: runs beside the unit tests)
+add_test(NAME fleet_hostile_peers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hostile_peers.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(fleet_hostile_peers PROPERTIES TIMEOUT 300)
+
 # The rate limiter over DDS (its own domain: runs beside the unit tests): a step budget met without a stall, the ratio held, credit to late
 # and waiting actors from a restarted learner
 add_test(NAME fleet_rate_limiter COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_rate_limiter.sh

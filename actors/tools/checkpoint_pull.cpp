@@ -5,6 +5,7 @@
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/contract_msg.hpp"
+#include "foresight/fleet/learner_choice.hpp"
 #include "foresight/nets/checkpoint.hpp"
 
 #include "foresightPubSubTypes.h"
@@ -100,11 +101,14 @@ class Pull {
   }
 
   /// The largest file accepted: twice the announced size of this learner's newest checkpoint (an
-  /// older one of the same network has the same size), else the assembler's default (1 GiB).
+  /// older one of the same network has the same size), else the assembler's default (1 GiB); never
+  /// above the evaluator's own bound (PullOptions::max_bytes: a forged announcement of 1.5 GB lifted
+  /// it to 3 GB).
   uint64_t bound() const {
-    if (!have_checkpoint_ || checkpoint_.learner_instance() != learner_.learner_instance() || checkpoint_.size_bytes() == 0)
-      return net::ChunkAssembler::kDefaultMaxTotalBytes;
-    return std::max<uint64_t>(2 * checkpoint_.size_bytes(), kMinBound);
+    uint64_t b = net::ChunkAssembler::kDefaultMaxTotalBytes;
+    if (have_checkpoint_ && checkpoint_.learner_instance() == learner_.learner_instance() && checkpoint_.size_bytes() > 0)
+      b = std::min(b, std::max<uint64_t>(2 * checkpoint_.size_bytes(), kMinBound));
+    return o_.max_bytes > 0 ? std::min(b, o_.max_bytes) : b;
   }
 
   void take_announcements() {
@@ -118,15 +122,30 @@ class Pull {
     msg::LearnerAnnouncement a;
     while (learners_->take_next_sample(&a, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      if (!have_learner_) {
-        learner_ = a;
-        have_learner_ = true;
-        log::info("eval: found ", fleet::describe_learner(a), ", weights version ", a.version(), ", on DDS domain ",
-                  net::domain_id());
-      } else if (a.learner_instance() != learner_.learner_instance()) {
-        restarted(a);
-      } else {
-        learner_ = a;
+      SubscriptionMatchedStatus writers;
+      learners_->get_subscription_matched_status(writers);
+      // which learner is followed: the actors' rule (fleet::LearnerChoice); announcements of new
+      // instances every 0.3 s made every pull fail ("restarted again")
+      switch (choice_.add(a, monotonic_seconds(), writers.current_count)) {
+        case fleet::LearnerChoice::Verdict::kFirst:
+          learner_ = a;
+          have_learner_ = true;
+          log::info("eval: found ", fleet::describe_learner(a), ", weights version ", a.version(), ", on DDS domain ",
+                    net::domain_id());
+          break;
+        case fleet::LearnerChoice::Verdict::kSame:
+          choice_.refresh(a, monotonic_seconds());
+          learner_ = a;
+          break;
+        case fleet::LearnerChoice::Verdict::kReplaced:
+        case fleet::LearnerChoice::Verdict::kPrecedes:
+          restarted(a);
+          break;
+        case fleet::LearnerChoice::Verdict::kContender:
+          if (++ignored_ == 1)
+            log::warn("eval: another learner announces itself on the domain (", fleet::describe_learner(a), "); pulling from ",
+                      short_name(learner_), ", which is there and started first");
+          break;
       }
     }
   }
@@ -228,6 +247,15 @@ class Pull {
       throw std::runtime_error("checkpoint v" + std::to_string(version_) + " from " + short_name(learner_) +
                                " arrived whole but does not fit its record: " + e.what() + "; nothing written");
     }
+    if (o_.verify) {  // before anything is written: a forged file must not replace a good one of that name
+      try {
+        o_.verify(f);
+      } catch (const std::exception& e) {
+        throw std::runtime_error("checkpoint v" + std::to_string(version_) + " from " + short_name(learner_) +
+                                 " arrived whole and matches its checksum, but does not load: " + e.what() +
+                                 "; nothing written (the files in " + o_.dir + " are as they were)");
+      }
+    }
     PulledCheckpoint p;
     p.json_path = nets::write_checkpoint_files(o_.dir, f);
     p.version = f.version;
@@ -268,6 +296,8 @@ class Pull {
   double t0_ = 0, sent_at_ = 0, gone_at_ = 0;
   bool answered_ = false, gone_noted_ = false;
   int restarts_ = 0, mismatches_ = 0;
+  fleet::LearnerChoice choice_;
+  uint64_t ignored_ = 0;  ///< announcements of other learners while the followed one is there
   net::ChunkAssembler assembler_;
   std::vector<uint8_t> blob_;
   std::string record_;

@@ -17,6 +17,7 @@
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/hpn_weights.hpp"
 #include "foresight/predictor/env_chain.hpp"
+#include "foresight/predictor/hpn.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/safety/episode_safety.hpp"
 #include "foresight/safety/prioritizer.hpp"
@@ -56,6 +57,16 @@ Args pull_from_fleet(const fleet::FleetConfig& fc, Args a) {
   o.version = a.version;
   o.timeout_s = a.pull_timeout_s;
   o.dir = a.checkpoint_dir;
+  // the pulled files are checked against this evaluator's network before they are written, and
+  // their size is bounded by it (whatever the learner announces): online, target and optimizer
+  // state of the VFN (and the HPN's weights and state) are under 16 bytes a parameter
+  const nets::NetworkShape shape = fleet::network_shape(fc);
+  int64_t parameters = nets::QPolicy(shape, "cpu").parameter_count();
+  if (fc.prediction.enabled) parameters += predictor::HybridPredictiveNetwork(fleet::hpn_shape(fc)).parameter_count();
+  o.max_bytes = 2 * 16 * static_cast<uint64_t>(parameters) + (64ULL << 20);
+  o.verify = [shape, need_hpn = fc.prediction.enabled](const nets::CheckpointFiles& f) {
+    nets::verify_checkpoint_files(f, shape, need_hpn);
+  };
   const eval::PulledCheckpoint pulled = eval::pull_checkpoint(o);
   a.updates = static_cast<long>(pulled.updates);
   return a;

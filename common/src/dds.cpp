@@ -174,6 +174,10 @@ class CheckedTopicDataType : public TopicDataType {
 TopicDataType* checked_type(TopicDataType* inner) { return new CheckedTopicDataType(inner); }
 
 Topic* Participant::topic(const std::string& name, TopicDataType* type) {
+  if (const auto it = topics_.find(name); it != topics_.end()) {  // one topic per name and participant
+    delete type;
+    return it->second;
+  }
   TypeSupport support(checked_type(type));
   if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
     throw std::runtime_error("cannot register DDS type " + std::string(support.get_type_name()));
@@ -181,26 +185,60 @@ Topic* Participant::topic(const std::string& name, TopicDataType* type) {
   types_.push_back(support);
   Topic* t = participant_->create_topic(name, support.get_type_name(), TOPIC_QOS_DEFAULT);
   if (!t) throw std::runtime_error("cannot create DDS topic " + name);
+  topics_[name] = t;
   return t;
 }
 
-DataWriter* Participant::writer(Topic* topic, const std::string& profile, DataWriterListener* listener) {
-  DataWriter* w = publisher_->create_datawriter_with_profile(topic, profile, listener);
+Publisher* Participant::publisher_in(const std::string& partition) {
+  if (partition.empty()) return publisher_;
+  auto& p = partition_publishers_[partition];
+  if (p == nullptr) {
+    PublisherQos q = PUBLISHER_QOS_DEFAULT;
+    q.partition().push_back(partition.c_str());
+    p = participant_->create_publisher(q);
+    if (p == nullptr) throw std::runtime_error("cannot create a DDS publisher in partition '" + partition + "'");
+  }
+  return p;
+}
+
+Subscriber* Participant::subscriber_in(const std::string& partition) {
+  if (partition.empty()) return subscriber_;
+  auto& s = partition_subscribers_[partition];
+  if (s == nullptr) {
+    SubscriberQos q = SUBSCRIBER_QOS_DEFAULT;
+    q.partition().push_back(partition.c_str());
+    s = participant_->create_subscriber(q);
+    if (s == nullptr) throw std::runtime_error("cannot create a DDS subscriber in partition '" + partition + "'");
+  }
+  return s;
+}
+
+DataWriter* Participant::writer(Topic* topic, const std::string& profile, DataWriterListener* listener,
+                                const std::string& partition) {
+  DataWriter* w = publisher_in(partition)->create_datawriter_with_profile(topic, profile, listener);
   if (!w) {
     throw std::runtime_error("cannot create DDS writer on " + topic->get_name() + " with profile '" + profile + "'" +
+                             (partition.empty() ? std::string() : " in partition '" + partition + "'") +
                              (security_dir().empty() ? std::string() : " (does this role's permission allow publishing it?)"));
   }
   return w;
 }
 
-DataReader* Participant::reader(Topic* topic, const std::string& profile, DataReaderListener* listener) {
-  DataReader* r = subscriber_->create_datareader_with_profile(topic, profile, listener);
+DataReader* Participant::reader(Topic* topic, const std::string& profile, DataReaderListener* listener,
+                                const std::string& partition) {
+  DataReader* r = subscriber_in(partition)->create_datareader_with_profile(topic, profile, listener);
   if (!r) {
     throw std::runtime_error("cannot create DDS reader on " + topic->get_name() + " with profile '" + profile + "'" +
+                             (partition.empty() ? std::string() : " in partition '" + partition + "'") +
                              (security_dir().empty() ? std::string() : " (does this role's permission allow subscribing to it?)"));
   }
   return r;
 }
 
+std::string learner_partition(uint64_t learner_instance) {
+  char text[48];
+  std::snprintf(text, sizeof text, "%s%016llx", kLearnerPartitionPrefix, static_cast<unsigned long long>(learner_instance));
+  return text;
+}
 
 }  // namespace foresight::net

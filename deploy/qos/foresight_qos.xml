@@ -65,6 +65,19 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
+    <!-- tests only (foresight-inject --kind slow-reader): a reliable reader that never takes its
+         samples and has room for 4; matched with a writer, it would hold that writer's history -->
+    <data_reader profile_name="slow_reader">
+      <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
+        <reliability><kind>RELIABLE</kind></reliability>
+      </qos>
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos><max_samples>4</max_samples><allocated_samples>4</allocated_samples></resourceLimitsQos>
+      </topic>
+    </data_reader>
+
     <!-- the transport benchmark's LoanedBatch (bounded, plain): data-sharing and loaned samples on
          one host (tests/bench/bench_dds.cpp loaned-pub / loaned-sub); not used by the fleet -->
     <data_writer profile_name="loaned_writer">

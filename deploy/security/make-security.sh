@@ -45,14 +45,19 @@ done
 
 not_before=$(date -u -d "-1 day" +%Y-%m-%dT%H:%M:%S)  # a day of slack for hosts whose clocks differ
 not_after=$(date -u -d "+$DAYS days" +%Y-%m-%dT%H:%M:%S)
-topics() {  # topics publish|subscribe NAME...: one <publish>/<subscribe> block
-  local kind=$1
-  shift
+topics() {  # topics publish|subscribe PARTITION NAME...: one <publish>/<subscribe> block ("" : the default partition)
+  local kind=$1 partition=$2
+  shift 2
   printf '          <%s><topics>' "$kind"
   for t in "$@"; do printf '<topic>foresight/%s</topic>' "$t"; done
-  printf '</topics></%s>\n' "$kind"
+  printf '</topics>'
+  if [ -n "$partition" ]; then printf '<partitions><partition>%s</partition></partitions>' "$partition"; fi
+  printf '</%s>\n' "$kind"
 }
-grant() {  # grant ROLE "PUBLISHED..." "SUBSCRIBED..."
+# transitions and episodes travel in the partition of the learner instance they are for
+# (common/dds.hpp, net::learner_partition): the learner's subscriber and the actors' publishers
+LEARNER_PARTITION='foresight.learner.*'
+grant() {  # grant ROLE "PUBLISHED..." "SUBSCRIBED..." ["PUBLISHED IN LEARNER PARTITIONS..." "SUBSCRIBED IN THEM..."]
   cat << GRANT
     <grant name="foresight_$1">
       <subject_name>CN=$1, O=Foresight, C=ES</subject_name>
@@ -62,9 +67,13 @@ grant() {  # grant ROLE "PUBLISHED..." "SUBSCRIBED..."
 GRANT
   set -f  # "*" is a topic pattern here, not a file glob
   # shellcheck disable=SC2086
-  if [ -n "$2" ]; then topics publish $2; fi
+  if [ -n "$2" ]; then topics publish "" $2; fi
   # shellcheck disable=SC2086
-  if [ -n "$3" ]; then topics subscribe $3; fi
+  if [ -n "$3" ]; then topics subscribe "" $3; fi
+  # shellcheck disable=SC2086
+  if [ -n "${4:-}" ]; then topics publish "$LEARNER_PARTITION" $4; fi
+  # shellcheck disable=SC2086
+  if [ -n "${5:-}" ]; then topics subscribe "$LEARNER_PARTITION" $5; fi
   set +f
   cat << GRANT
       </allow_rule>
@@ -78,8 +87,8 @@ GRANT
   echo '     xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_permissions.xsd">'
   echo '  <permissions>'
   grant learner "weights schedule checkpoints checkpoint_data learner status" \
-    "transitions episodes learner checkpoint_request"
-  grant actor "transitions episodes status" "weights schedule learner"
+    "learner checkpoint_request" "" "transitions episodes"
+  grant actor "status" "weights schedule learner" "transitions episodes"
   grant monitor "" "*"
   grant evaluator "checkpoint_request status" "checkpoint_data checkpoints learner"
   echo '  </permissions>'

@@ -71,8 +71,13 @@ int main(int argc, char** argv) {
     // Claim the domain before anything is published: an older learner there makes this one refuse.
     presence.attach(participant);
     presence.claim(fc.learner.claim_wait_s);
-    participant.reader(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_reader", &ingest);
-    participant.reader(participant.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_reader", &ingest);
+    // transitions and episodes of the actors that follow this learner: its partition only (a
+    // reader elsewhere on these topics never holds the actors' writers: net::learner_partition)
+    const std::string partition = net::learner_partition(instance);
+    participant.reader(participant.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_reader", &ingest,
+                       partition);
+    participant.reader(participant.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_reader", &ingest,
+                       partition);
     WeightBroadcaster weights(participant.writer(participant.topic(net::kWeightsTopic, new msg::WeightsChunkPubSubType()), "weights_writer"),
                               static_cast<size_t>(fc.learner.chunk_bytes), instance);
     StatusReporter status(participant.writer(participant.topic(net::kScheduleTopic, new msg::SchedulePubSubType()), "latest_writer"),

@@ -5,6 +5,7 @@
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/contract_msg.hpp"
+#include "foresight/fleet/learner_choice.hpp"
 
 #include <fastdds/dds/publisher/DataWriter.hpp>
 
@@ -41,8 +42,7 @@ void LearnerPresence::on_data_available(DataReader* reader) {
 }
 
 bool LearnerPresence::older(const msg::LearnerAnnouncement& a, const msg::LearnerAnnouncement& b) {
-  if (a.started() != b.started()) return a.started() < b.started();
-  return a.learner_instance() < b.learner_instance();
+  return fleet::learner_precedes(a, b);  // the rule the actors and the checkpoint pull follow too
 }
 
 void LearnerPresence::add(const msg::LearnerAnnouncement& other) {
@@ -59,7 +59,8 @@ void LearnerPresence::add(const msg::LearnerAnnouncement& other) {
     log::error("learner: an announcement on DDS domain ", net::domain_id(), " claims an older learner (",
                fleet::describe_learner(other),
                ") after this learner claimed the domain: ignored (a forged or stray message, or a learner beyond a "
-               "healed partition). This learner keeps training; its actors follow the learner they follow.");
+               "healed partition). This learner keeps training; if that learner keeps announcing itself, the actors "
+               "follow it after a few seconds (the older learner owns the domain): stop one of the two.");
   else
     log::error("learner: a second learner is on DDS domain ", net::domain_id(), ": ", fleet::describe_learner(other),
                "; it started later and should refuse to start. This learner keeps training.");

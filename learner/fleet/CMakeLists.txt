@@ -7,5 +7,5 @@ target_include_directories(foresight_fleet_config PUBLIC include ${CMAKE_CURRENT
 target_link_libraries(foresight_fleet_config PUBLIC foresight_env foresight_nets foresight_safety foresight_env_chain foresight_common)
 
 # foresight_fleet_msg: the fleet contract on the wire (LearnerAnnouncement), for learner and actors.
-add_library(foresight_fleet_msg src/contract_msg.cpp)
+add_library(foresight_fleet_msg src/contract_msg.cpp src/learner_choice.cpp)
 target_link_libraries(foresight_fleet_msg PUBLIC foresight_fleet_config foresight_idl)

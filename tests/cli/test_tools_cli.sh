@@ -52,7 +52,7 @@ printf "a,b\n1,2\n" > "$work/short.csv"
 expect 1 "expected at least 9 columns" "$CURVE" "$work/short.csv" "$work/c.png"
 
 expect 0 "--kind" "$INJECT" --help
-expect 2 "--kind: must be wrong-size, nan, bad-action, wrong-dims, forged-weights, bad-schedule, nan-summary, corrupt-checkpoint-chunk, older-learner or bad-status, got 'huge'" "$INJECT" --kind huge
+expect 2 "--kind: must be wrong-size, nan, bad-action, wrong-dims, forged-weights, bad-schedule, nan-summary, corrupt-checkpoint-chunk, older-learner, bad-status, impostor, announce-churn, slow-reader or forged-checkpoint, got 'huge'" "$INJECT" --kind huge
 expect 2 "--channels: must be an integer in \[1, 64\], got '65'" "$INJECT" --channels 65
 
 if [ -x "$BENCH" ]; then

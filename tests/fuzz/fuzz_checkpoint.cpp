@@ -3,10 +3,13 @@
 // <dir>/vfn-000000000010.json beside a valid vfn-000000000010.ckpt, then read_checkpoint (format,
 // shape, check_record's values, size and checksum of the data file, the container) and
 // load_checkpoint_weights (the newest-first search with the weight blobs checked) read it. The
-// same bytes also go to decode_checkpoint as a .ckpt container.
+// same bytes also go to decode_checkpoint as a .ckpt container, and through a pull's checks
+// (check_checkpoint_files and verify_checkpoint_files) as a record and as a data file.
 // FORESIGHT_FUZZ_WRITE_SEEDS=DIR: writes the valid record and container to DIR and exits.
 #include "fuzz_util.hpp"
 
+#include "foresight/common/atomic_file.hpp"
+#include "foresight/common/checksum.hpp"
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/weights.hpp"
 
@@ -17,6 +20,8 @@ namespace {
 namespace fs = std::filesystem;
 const foresight::nets::NetworkShape kShape{1, 3, 8, 8, 5};
 std::string dir, json_path;
+nlohmann::json valid_record;       ///< the valid record, parsed
+std::vector<uint8_t> valid_data;   ///< the valid container's bytes
 
 std::vector<uint8_t> small_blob(int64_t version) {
   const float w[6] = {0.5f, -1.0f, 2.0f, 0.0f, 1e-3f, 3.0f};
@@ -43,6 +48,9 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
                       {"versions", {{"online", 10}, {"target", 8}}},
                       {"metrics", {{"version", 10}, {"phase", 1}, {"transitions", 1234}, {"crash_percent", 12.5}}}};
   json_path = nets::write_checkpoint(dir, 10, contents, meta);
+  const std::vector<uint8_t> record_text = read_file(json_path);
+  valid_record = nlohmann::json::parse(record_text.begin(), record_text.end());
+  valid_data = read_file((fs::path(dir) / "vfn-000000000010.ckpt").string());
   if (const char* seeds = std::getenv("FORESIGHT_FUZZ_WRITE_SEEDS")) {
     fs::create_directories(seeds);
     fs::copy_file(json_path, fs::path(seeds) / "record.json", fs::copy_options::overwrite_existing);
@@ -70,6 +78,20 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     nlohmann::json meta;
     (void)nets::load_checkpoint_weights(dir, -1, kShape, &online, &meta);
     (void)nets::load_checkpoint_weights(dir, 10, kShape, &online, &meta, &hpn);
+  });
+  // a pull: the input as the record of the valid container, and as a container under a record
+  // made to fit it (check_checkpoint_files, then verify_checkpoint_files before anything is written)
+  fuzz::expect_clean([&] {
+    const nets::CheckpointFiles f = nets::check_checkpoint_files(std::string(data, data + size), valid_data);
+    nets::verify_checkpoint_files(f, kShape, false);
+    nets::verify_checkpoint_files(f, kShape, true);
+  });
+  fuzz::expect_clean([&] {
+    nlohmann::json meta = valid_record;
+    meta["checkpoint_bytes"] = size;
+    meta["checkpoint_checksum"] = nets::hex64(xxh3_64(data, size));
+    const nets::CheckpointFiles f = nets::check_checkpoint_files(meta.dump(2), std::vector<uint8_t>(data, data + size));
+    nets::verify_checkpoint_files(f, kShape, size % 2 == 0);
   });
   fuzz::expect_clean([&] {
     const nets::CheckpointContents c = nets::decode_checkpoint(std::vector<uint8_t>(data, data + size));

@@ -4,8 +4,9 @@
 // kind % 3 == 0: a WeightsChunk (WeightsInbox::add_chunk: the learner instance, the version bound,
 // the per-model ChunkAssembler), 1: a Schedule (add_schedule: epsilon's range, the training slot,
 // the instance), 2: a LearnerAnnouncement (add_announcement: the contract check, following a
-// learner, a second one; the next byte is the matched writers). After each sample the actor's
-// main loop polls (take_weights, schedule, fit, counters).
+// learner, a second one, fleet::LearnerChoice's persistence and silence; the next byte is the
+// matched writers). kind / 3 advances the clock by (kind / 3 + 1) / 10 s before the sample. After
+// each sample the actor's main loop polls (take_weights, schedule, fit, counters, the learner).
 #include "fuzz_dds.hpp"
 
 #include "weights_inbox.hpp"
@@ -29,7 +30,8 @@ fleet::FleetContract own_contract() {
 
 void write_seeds(const std::string& dir) {
   std::vector<uint8_t> seq;
-  auto announce = [&](uint64_t instance, int64_t version, int frames) {
+  auto announce = [&](uint64_t instance, int64_t version, int frames, double started = 0, uint8_t tenths = 5,
+                      uint8_t writers = 1) {
     fleet::FleetContract k = own_contract();
     k.network.frames = frames;
     msg::LearnerAnnouncement a;
@@ -38,8 +40,9 @@ void write_seeds(const std::string& dir) {
     a.version(version);
     a.hpn_version(-1);
     a.max_weights_bytes(4096);
-    fuzz::append_sample(seq, 2, fuzz::encode_sample<msg::LearnerAnnouncementPubSubType>(a));
-    seq.push_back(1);  // matched announcement writers
+    a.started(started);
+    fuzz::append_sample(seq, static_cast<uint8_t>(2 + 3 * (tenths - 1)), fuzz::encode_sample<msg::LearnerAnnouncementPubSubType>(a));
+    seq.push_back(writers);  // matched announcement writers
   };
   uint64_t chunk_instance = 11;
   auto schedule = [&](uint64_t instance, int64_t version, float epsilon) {
@@ -88,6 +91,15 @@ void write_seeds(const std::string& dir) {
   chunk_instance = 21;
   blob(1, 1, 50, 20);
   fuzz::write_file(dir + "/misfit", seq.data(), seq.size());
+  seq.clear();
+  announce(99, 0, 3, 2000);  // an impostor heard first, then the learner that started earlier, every second
+  for (int k = 0; k < 6; ++k) {
+    announce(31, 0, 3, 1000, 10, 2);
+    announce(99, 0, 3, 2000, 1, 2);
+  }
+  chunk_instance = 31;
+  blob(1, 1, 50, 20);
+  fuzz::write_file(dir + "/impostor", seq.data(), seq.size());
 }
 }  // namespace
 
@@ -114,7 +126,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const uint8_t kind = in.get<uint8_t>();
     const uint16_t length = in.get<uint16_t>();
     const std::vector<uint8_t> payload = in.take(length);
-    now += 0.5;
+    now += 0.1 * (kind / 3 + 1);
     if (kind % 3 == 2) {
       (void)fuzz::decode_sample<msg::LearnerAnnouncementPubSubType>(payload.data(), payload.size(), &an);
       const int writers = in.empty() ? 1 : in.get<uint8_t>() % 4;
@@ -140,6 +152,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)inbox.learner_fits();
     (void)inbox.misfit();
     (void)inbox.rejections().text();
+    (void)inbox.followed_instance();
+    (void)inbox.learner_switches();
+    (void)inbox.known_version();
   }
   return 0;
 }

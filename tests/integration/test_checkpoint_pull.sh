@@ -4,7 +4,8 @@
 # of its own that share no file with the learner's: the newest checkpoint while the learner
 # trains, byte for byte; one of a version; an unknown version; the learner killed and restarted
 # during a pull; killed for good during a pull (the timeout); an impostor whose chunks do not add
-# up to their checksum. No pull that fails leaves a file. Usage: test_checkpoint_pull.sh BUILD_DIR CONFIG.json
+# up to their checksum; new learner instances announced every 0.3 s during a pull; a forged checkpoint
+# whose checksum fits its garbage, pulled over a good one. No pull that fails leaves a file. Usage: test_checkpoint_pull.sh BUILD_DIR CONFIG.json
 set -uo pipefail
 BUILD=$1
 CONFIG=$2
@@ -74,6 +75,15 @@ eval_pull pulled3 --config paced.json --version "$older"; rc=$?
 check "version $older (newest $newest): exits 0 ($rc)" test "$rc" = 0
 check "version $older: the record says so" test "$(python3 -c "import json,glob; print(json.load(open(glob.glob('pulled3/*.json')[0]))['metrics']['version'])")" = "$older"
 check "version $older: byte-identical to the learner's" same_files pulled3 checkpoints
+# issue 23, item 11: new learner instances announced every 0.3 s made every pull fail ("restarted again")
+"$INJECT" --kind announce-churn --count 60 > churn.log 2>&1 &
+cpid=$!; pids+=("$cpid")
+sleep 1
+eval_pull pulled2c --config paced.json; rc=$?
+check "new learner instances every 0.3 s: the pull completes ($rc)" test "$rc" = 0
+check "... from the learner, byte for byte" same_files pulled2c checkpoints
+check "... and it named the other learner once" test "$(grep -c 'another learner announces itself' pulled2c.err)" = 1
+kill "$cpid" 2> /dev/null; wait "$cpid" 2> /dev/null
 eval_pull pulled4 --config paced.json --version 999999; rc=$?
 check "an unknown version exits 1 ($rc)" test "$rc" = 1
 check "it names the version and the newest" grep -q "no checkpoint of version 999999 in this learner; newest is $newest" pulled4.err
@@ -116,6 +126,17 @@ check "it asked again once" grep -q "does not match the one its chunks carry; as
 check "then named the mismatch" grep -q "error: checkpoint v3 (.*) from the learner on host .*(forged).*does not match.*again after asking a second time" pulled7.err
 check "it wrote nothing" no_files pulled7
 tail -1 pulled7.err
+
+echo "== 5b. a forged checkpoint whose checksum fits its garbage: refused before it replaces a good one"
+cp -r pulled2 pulled8
+"$INJECT" --kind forged-checkpoint --from checkpoints --count 1 --wait 40 > inject8.log 2>&1 &
+ipid=$!; pids+=("$ipid")
+eval_pull pulled8 --config paced.json --pull-timeout 30; rc=$?
+wait "$ipid"; rci=$?
+check "exits 1 ($rc); the impostor served it ($rci: $(cat inject8.log))" test "$rc$rci" = 10
+check "it says the file matches its checksum but does not load" grep -q "arrived whole and matches its checksum, but does not load: .*nothing written" pulled8.err
+check "the good checkpoint of that name is as it was" same_files pulled8 checkpoints
+tail -1 pulled8.err
 
 echo "== 6. options"
 "$EVAL" --config paced.json --from-fleet --updates 3 > /dev/null 2> usage.err; rc=$?

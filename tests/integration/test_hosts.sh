@@ -5,7 +5,8 @@
 #   1. a secured fleet (DDS-Security: PKI-DH, permissions, AES-GCM) started by deploy/run-hosts.sh:
 #      a1's link cut for 10 s, 50 ms delay and 1 % loss on a2's link; every transition arrives,
 #      weights reach both hosts, the veth counters show the traffic crossed the links;
-#      participants without certificates or with the wrong role get and inject nothing; the
+#      participants without certificates or with the wrong role get and inject nothing (an
+#      impostor, a reader in the learner's partition: issue 23's peers); the
 #      monitor's Prometheus endpoint passes promtool; an evaluator pulls a checkpoint over DDS.
 #   2. the discovery server and its backup, without security: the server killed (running processes
 #      keep talking, a new actor joins through the backup), the learner killed -9 while a1's link
@@ -90,6 +91,20 @@ in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=monitor FO
   FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind wrong-size --wait 10 > intruder_monitor.log 2>&1
 check "a monitor certificate cannot publish transitions ($(grep -m1 -o 'cannot create DDS writer on [a-z/]*' intruder_monitor.log))" \
   grep -q "cannot create DDS writer on foresight/transitions" intruder_monitor.log
+# issue 23 with security on: the hostile peers of test_hostile_peers.sh get nothing
+in_host a2 env -u FORESIGHT_SECURITY FORESIGHT_PEERS=$peers FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN \
+  "$INJECT" --kind impostor --count 10 --wait 6 > intruder_impostor.log 2>&1
+check "without certificates: no learner to pose as ($(tail -1 intruder_impostor.log))" \
+  grep -q "no learner announcement" intruder_impostor.log
+in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=monitor FORESIGHT_PEERS=$peers \
+  FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind slow-reader --in-learner-partition --seconds 3 --wait 10 \
+  > intruder_slow_partition.log 2>&1
+check "a monitor certificate cannot read transitions in the learner's partition ($(grep -m1 -o 'cannot create DDS reader on [a-z/]*' intruder_slow_partition.log))" \
+  grep -q "cannot create DDS reader on foresight/transitions" intruder_slow_partition.log
+in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=monitor FORESIGHT_PEERS=$peers \
+  FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind slow-reader --seconds 4 > intruder_slow.log 2>&1
+check "a monitor certificate's reader outside the partition matches no actor ($(tail -1 intruder_slow.log))" \
+  grep -q "matched 0 transitions writer(s) and 0 episodes writer(s)" intruder_slow.log
 # The monitor's endpoint, scraped from its own host
 scrape() {
   in_host mon curl -sf -o "$work/metrics.txt" http://10.77.0.4:9464/metrics &&
@@ -124,6 +139,8 @@ for pair in a1:0 a2:1; do
     test "$sent" -gt 0 -a "$sent" = "$got" -a "$gaps" = 0
   check "$host: weights arrived ($(json "$A" 'd["versions_received"]') versions, acting with v$(json "$A" 'd["online_version"]'))" \
     test "$(json "$A" 'd["versions_received"]')" -ge 2
+  check "$host: no intruder's message reached the actor ($(json "$A" 'd["rejections"]'), $(json "$A" 'd["learner_switches"]') learner switches)" \
+    test "$(json "$A" 'len(d["rejections"]) + d["learner_switches"]')" = 0
 done
 check "a1 held its batches while its link was cut" grep -qE "no learner matched|sending them again" "$H/a1/actor_0.log"
 fb=$(frame_bytes "$H/a1/actor_0.log")

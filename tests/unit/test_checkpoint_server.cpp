@@ -3,7 +3,9 @@
 #include "checkpoint_server.hpp"
 
 #include "foresight/common/atomic_file.hpp"
+#include "foresight/common/checksum.hpp"
 #include "foresight/nets/checkpoint.hpp"
+#include "foresight/nets/weights.hpp"
 
 #include <gtest/gtest.h>
 
@@ -164,3 +166,34 @@ TEST(CheckpointRequests, aBurstOfRequestsIsBoundedByTheRateLimit) {
   EXPECT_EQ(q.queued(), 9u);
 }
 
+
+// issue 23, item 11: a pulled file was checked against its record only, then renamed over a good
+// one of that name; verify_checkpoint_files decodes it for the network that will load it first
+TEST(CheckpointServer, aPulledCheckpointIsDecodedForItsNetworkBeforeItIsWritten) {
+  ScratchDir from("ckpt-verify-from");
+  nets::CheckpointContents c;
+  const std::vector<float> w(12, 0.5f);
+  nets::WeightsWriter writer(4, 1);
+  writer.add("fc.weight", {3, 4}, w.data());
+  c.online = writer.finish();
+  c.target = c.online;
+  c.optimizer = "adam";
+  const nlohmann::json meta{{"format", nets::kCheckpointFormat}, {"shape", nets::shape_json(kShape)}, {"version", 40},
+                            {"updates", 40}, {"target_version", 40}, {"metrics", {{"version", 4}, {"phase", 0}, {"transitions", 400}}}};
+  const std::string json = nets::write_checkpoint(from.path, 40, c, meta);
+  const std::string record = text_of(json);
+  const std::vector<uint8_t> data = read_file(from.path + "/vfn-000000000040.ckpt");
+  EXPECT_NO_THROW(nets::verify_checkpoint_files(nets::check_checkpoint_files(record, data), kShape, false));
+  EXPECT_THROW(nets::verify_checkpoint_files(nets::check_checkpoint_files(record, data), kShape, true), std::runtime_error)
+      << "VFN+P needs the HPN";
+  EXPECT_THROW(nets::verify_checkpoint_files(nets::check_checkpoint_files(record, data), nets::NetworkShape{1, 4, 8, 8, 5}, false),
+               nets::CheckpointShapeMismatch);
+  // a byte of the weights flipped under a record whose checksum was made to fit: passes the
+  // record's checks, refused by the decoding
+  std::vector<uint8_t> forged = data;
+  forged[30] ^= 0x5a;
+  nlohmann::json forged_record = nlohmann::json::parse(record);
+  forged_record["checkpoint_checksum"] = nets::hex64(xxh3_64(forged.data(), forged.size()));
+  const nets::CheckpointFiles f = nets::check_checkpoint_files(forged_record.dump(2) + "\n", forged);
+  EXPECT_THROW(nets::verify_checkpoint_files(f, kShape, false), std::runtime_error);
+}

@@ -19,6 +19,7 @@
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/fleet/learner_choice.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/predictor/env_chain.hpp"
@@ -1237,4 +1238,67 @@ TEST(KinematicInput, theReplaysStackIsTheActorsNetworkInput) {
   q.q_values(a.data(), 1, qa);
   q.q_values(b.data(), 1, qb);
   EXPECT_NE(std::vector<float>(qa, qa + 5), std::vector<float>(qb, qb + 5));
+}
+
+// issue 23, item 4: a fitting impostor heard first kept the actors on its weights for a whole run
+TEST(LearnerChoice, anImpostorHeardFirstLosesTheActorsToThePersistentLearnerThatStartedEarlier) {
+  actor::WeightsInbox inbox(contract3());
+  msg::LearnerAnnouncement impostor = announcement_of(99, 0), real = announcement_of(21, 0);
+  impostor.started(2000);
+  real.started(1000);
+  inbox.add_announcement(impostor, 0.0, 1);
+  EXPECT_EQ(inbox.followed_instance(), 99u);
+  for (double t : {0.5, 1.5, 2.5}) {  // three announcements, but not yet kPersistS long
+    inbox.add_announcement(real, t, 2);
+    inbox.add_announcement(impostor, t + 0.1, 2);
+    EXPECT_EQ(inbox.followed_instance(), 99u) << t;
+  }
+  inbox.add_announcement(real, 3.5, 2);
+  EXPECT_EQ(inbox.followed_instance(), 21u) << "the learner that owns the domain";
+  EXPECT_EQ(inbox.learner_switches(), 1u);
+  for (double t = 4; t < 20; t += 0.5) {  // it started later: never followed again while the real one is there
+    inbox.add_announcement(impostor, t, 2);
+    if (t == static_cast<int>(t)) inbox.add_announcement(real, t + 0.1, 2);
+  }
+  EXPECT_EQ(inbox.followed_instance(), 21u);
+  EXPECT_EQ(inbox.learner_switches(), 1u);
+  EXPECT_GE(inbox.rejections().of("second_learner"), 30u);
+}
+
+// issue 23, items 3, 4 and 11: one stray announcement, one after a gap, or a new instance every
+// 0.3 s switch nothing; the followed learner gone, its successor is followed at once
+TEST(LearnerChoice, strayGappedOrChurningAnnouncementsSwitchNothing) {
+  fleet::LearnerChoice choice;
+  using V = fleet::LearnerChoice::Verdict;
+  msg::LearnerAnnouncement real = announcement_of(21, 0), older = announcement_of(7, 0);
+  real.started(1000);
+  older.started(0);
+  EXPECT_EQ(choice.add(real, 0.0, 1), V::kFirst);
+  EXPECT_EQ(choice.add(older, 0.5, 2), V::kContender) << "one stray message";
+  for (double t = 1; t <= 20; t += 1) {
+    EXPECT_EQ(choice.add(real, t, 2), V::kSame);
+    choice.refresh(real, t);
+    if (t == 6 || t == 12 || t == 18) {
+      EXPECT_EQ(choice.add(older, t + 0.2, 2), V::kContender) << "gaps start it anew";
+    }
+  }
+  for (int k = 0; k < 100; ++k) {  // announce-churn: a new instance each time, each older than the real one
+    msg::LearnerAnnouncement churn = announcement_of(1000 + static_cast<uint64_t>(k), 0);
+    churn.started(0);
+    EXPECT_EQ(choice.add(churn, 21 + 0.3 * k, 2), V::kContender);
+    if (k % 3 == 0) choice.refresh(real, 21 + 0.3 * k);
+  }
+  EXPECT_LE(choice.contenders(), fleet::LearnerChoice::kMaxContenders);
+  EXPECT_EQ(choice.followed().learner_instance(), 21u);
+  // a persistent older learner (a healed partition): followed after kPersistS of announcements
+  double t = 60;
+  for (; choice.followed().learner_instance() != 7 && t < 70; t += 1) {
+    choice.refresh(real, t);
+    choice.add(older, t + 0.5, 2);
+  }
+  EXPECT_EQ(choice.followed().learner_instance(), 7u);
+  EXPECT_GE(t - 60, fleet::LearnerChoice::kPersistS);
+  // the followed one gone (its writer unmatched): the next announcement is followed at once
+  EXPECT_EQ(choice.add(real, t + 1, 1), V::kReplaced);
+  EXPECT_EQ(choice.followed().learner_instance(), 21u);
 }

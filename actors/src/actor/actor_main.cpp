@@ -64,14 +64,18 @@ int main(int argc, char** argv) {
     // participant's discovery database (the discovery server never retracts it to a client that was
     // away), and its stale reader would keep the reliable writers' histories full for good.
     const std::string sender_name = "foresight-actor-" + std::to_string(actor_id) + "-sender";
+    // Its writers are in the DDS partition of that learner instance (none before one is followed:
+    // instance 0), so that no other reader on the topics can hold them (net::learner_partition).
     auto sender = std::make_unique<net::Participant>(sender_name);
-    const auto transitions_writer = [](net::Participant& p) {
-      return p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer");
+    const auto transitions_writer = [](net::Participant& p, uint64_t learner) {
+      return p.writer(p.topic(net::kTransitionsTopic, new msg::TransitionBatchPubSubType()), "transitions_writer", nullptr,
+                      net::learner_partition(learner));
     };
-    const auto episodes_writer = [](net::Participant& p) {
-      return p.writer(p.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer");
+    const auto episodes_writer = [](net::Participant& p, uint64_t learner) {
+      return p.writer(p.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer", nullptr,
+                      net::learner_partition(learner));
     };
-    DataWriter* w_transitions = transitions_writer(*sender);
+    DataWriter* w_transitions = transitions_writer(*sender, 0);
     // Transitions go out once a learner that this actor fits has announced itself (the handshake).
     TransitionSink sink = dds_sink(&w_transitions);
     sink.matched = [&inbox, dds_matched = sink.matched] { return dds_matched() && inbox.learner_fits(); };
@@ -85,7 +89,7 @@ int main(int argc, char** argv) {
                              actor_instance},
                             std::move(sink));
     out.track_learner_version([&inbox] { return inbox.known_version(); });
-    ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, episodes_writer(*sender),
+    ActorReporter report(static_cast<uint32_t>(actor_id), fc.actor.status_period_s, episodes_writer(*sender, 0),
                          participant.writer(participant.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer"));
     PolicyRunner policy(shape, device, static_cast<uint32_t>(actor_id));
     // No weights blob may announce more than twice what this actor's own networks hold (float32
@@ -131,19 +135,19 @@ int main(int argc, char** argv) {
     for (long long steps = 0; !stop_requested() && monotonic_seconds() - t0 < duration && (max_steps < 0 || steps < max_steps); ++steps) {
       if (misfit = inbox.misfit(); !misfit.empty()) break;
       if (const uint64_t instance = inbox.followed_instance(); instance != followed) {
-        if (followed != 0) {  // a restarted learner: new writers, nothing stale matched to the old one
-          out.learner_replaced([&] {
-            sender.reset();
-            sender = std::make_unique<net::Participant>(sender_name);
-            w_transitions = transitions_writer(*sender);
-            report.use_episodes_writer(episodes_writer(*sender));
-          });
-          credit.learner_replaced();
-          // what the new learner will count from this actor first: the batches sent again (its
-          // grants are what it has received plus a share; counting from 0 here would leave this
-          // actor that much credit for ever, and it ran past the step budget)
-          av_sent = out.pending_av_steps();
-        }
+        // the first learner, or a restarted one: new writers in its partition, nothing stale
+        // matched to the old one
+        out.learner_replaced([&] {
+          sender.reset();
+          sender = std::make_unique<net::Participant>(sender_name);
+          w_transitions = transitions_writer(*sender, instance);
+          report.use_episodes_writer(episodes_writer(*sender, instance));
+        });
+        credit.learner_replaced();
+        // what the new learner will count from this actor first: the batches sent again (its
+        // grants are what it has received plus a share; counting from 0 here would leave this
+        // actor that much credit for ever, and it ran past the step budget)
+        av_sent = out.pending_av_steps();
         followed = instance;
       }
       policy.load_new_weights(inbox);

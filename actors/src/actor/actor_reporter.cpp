@@ -16,11 +16,6 @@ ActorReporter::ActorReporter(uint32_t actor_id, double status_period_s, eprosima
                              eprosima::fastdds::dds::DataWriter* status)
     : actor_(actor_id), period_s_(status_period_s), episodes_writer_(episodes), status_writer_(status) {}
 
-ActorReporter::ActorReporter(net::Participant& p, uint32_t actor_id, double status_period_s)
-    : ActorReporter(actor_id, status_period_s,
-                    p.writer(p.topic(net::kEpisodesTopic, new msg::EpisodeSummaryPubSubType()), "transitions_writer"),
-                    p.writer(p.topic(net::kStatusTopic, new msg::ProcessStatusPubSubType()), "status_writer")) {}
-
 void ActorReporter::wait_for_acknowledgments(double timeout_s) {
   episodes_writer_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(static_cast<long double>(timeout_s)));
 }
@@ -117,6 +112,8 @@ void ActorReporter::write_stats(const std::string& path, const PolicyRunner& pol
                              {"refused_chunks", refused.of("weights_size")},
                              {"rejections", refused.by_reason()},
                              {"versions_received", inbox.completed(1)},
+                             {"learner_instance", inbox.followed_instance()},
+                             {"learner_switches", inbox.learner_switches()},
                              {"hpn_version", policy.hpn_version()},
                              {"hpn_versions_received", inbox.completed(0)}};
   const std::string text = stats.dump(2) + "\n";

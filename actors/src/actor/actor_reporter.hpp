@@ -24,8 +24,6 @@ class ActorReporter {
  public:
   ActorReporter(uint32_t actor_id, double status_period_s, eprosima::fastdds::dds::DataWriter* episodes,
                 eprosima::fastdds::dds::DataWriter* status);
-  /// Creates its writers (episodes, status) on `participant`.
-  ActorReporter(net::Participant& participant, uint32_t actor_id, double status_period_s);
   /// A new learner instance: a new episodes writer (see TransitionPublisher::learner_replaced).
   void use_episodes_writer(eprosima::fastdds::dds::DataWriter* episodes) { episodes_writer_ = episodes; }
   /// Waits up to `timeout_s` for the learner to acknowledge the episode summaries.

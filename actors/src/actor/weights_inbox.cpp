@@ -80,7 +80,7 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
   const bool restart = following_;
   following_ = true;
   learner_ = a;
-  last_heard_ = now;
+  (void)now;  // (choice_ keeps when it was heard)
   known_version_ = a.version();  // a new instance: the versions of the one before mean nothing now
   const std::vector<std::string> differ = fleet::contract_mismatches(fleet::read_contract(a), own_);
   misfit_.clear();
@@ -116,27 +116,37 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
 
 void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double now, int learner_writers) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (!following_) return follow(a, now);
-  if (a.learner_instance() == learner_.learner_instance()) {
-    // its versions move on, but not by more than the lead above what was announced and verified
-    // before: one announcement with this instance and version 2^60 lifted the ceiling for good
-    const int64_t base = std::max({learner_.version(), known_version_, int64_t{0}});
-    const int64_t hpn_base = std::max<int64_t>(learner_.hpn_version(), 0);
-    if (a.version() > base + kMaxVersionLead || a.hpn_version() > hpn_base + kMaxVersionLead) {
-      return rejections_.count("announcement_version", 1, "an announcement of the followed learner with version " +
-                                                              std::to_string(a.version()) + " (HPN " + std::to_string(a.hpn_version()) +
-                                                              "), far above " + std::to_string(base));
-    }
-    learner_ = a;
-    last_heard_ = now;
-    known_version_ = std::max(known_version_, a.version());
-    return;
+  using Verdict = fleet::LearnerChoice::Verdict;
+  const std::string before = following_ ? fleet::describe_learner(learner_) : std::string();
+  switch (choice_.add(a, now, learner_writers)) {
+    case Verdict::kFirst:
+    case Verdict::kReplaced:
+      return follow(a, now);
+    case Verdict::kPrecedes:
+      // two learners announce themselves: the one that owns the domain (the older) is followed,
+      // whichever was heard first (an impostor heard first kept the actors for a whole run)
+      ++learner_switches_;
+      log::warn("actor: two learners announce themselves on the domain; leaving ", before, " for ",
+                fleet::describe_learner(a), ", which started earlier and keeps announcing itself");
+      return follow(a, now);
+    case Verdict::kContender:
+      return rejections_.count("second_learner", 1, "an announcement of a second learner on the domain: " +
+                                                        fleet::describe_learner(a) + "; following " + before);
+    case Verdict::kSame:
+      break;
   }
-  // Another learner instance: the restart of the one followed once that one is gone; else a
-  // second learner on the domain (it refuses to start; this actor keeps the one it follows).
-  if (learner_writers <= 1 || now - last_heard_ > kLearnerSilenceS) return follow(a, now);
-  rejections_.count("second_learner", 1, "an announcement of a second learner on the domain: " + fleet::describe_learner(a) +
-                                             "; following " + fleet::describe_learner(learner_));
+  // its versions move on, but not by more than the lead above what was announced and verified
+  // before: one announcement with this instance and version 2^60 lifted the ceiling for good
+  const int64_t base = std::max({learner_.version(), known_version_, int64_t{0}});
+  const int64_t hpn_base = std::max<int64_t>(learner_.hpn_version(), 0);
+  if (a.version() > base + kMaxVersionLead || a.hpn_version() > hpn_base + kMaxVersionLead) {
+    return rejections_.count("announcement_version", 1, "an announcement of the followed learner with version " +
+                                                            std::to_string(a.version()) + " (HPN " + std::to_string(a.hpn_version()) +
+                                                            "), far above " + std::to_string(base));
+  }
+  choice_.refresh(a, now);
+  learner_ = a;
+  known_version_ = std::max(known_version_, a.version());
 }
 
 void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
@@ -240,6 +250,11 @@ bool WeightsInbox::schedule(msg::Schedule* out) {
 uint64_t WeightsInbox::followed_instance() {
   std::lock_guard<std::mutex> lock(mu_);
   return following_ ? learner_.learner_instance() : 0;
+}
+
+uint64_t WeightsInbox::learner_switches() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return learner_switches_;
 }
 
 uint64_t WeightsInbox::completed(int model) {

@@ -1,8 +1,8 @@
 // The actor's incoming side: the learner's announcement (the handshake), weight chunks (assembled
 // per model id, checksum verified) and the schedule. Every message is checked before it touches
-// state (docs/reliability.md): the actor follows one learner instance (the first that announced
-// itself, or a new one once the old one is gone: a restart renumbers versions from its
-// checkpoint), refuses weights and schedules of any other, weights whose version is far above the
+// state (docs/reliability.md): the actor follows one learner instance (fleet::LearnerChoice: the
+// first that announced itself, a new one once the old one is gone — a restart renumbers versions
+// from its checkpoint —, or one that persistently announces an older start than the one followed), refuses weights and schedules of any other, weights whose version is far above the
 // version the learner announces, impossible chunk sizes, schedules with epsilon outside [0, 1] or a
 // training slot beyond its AVs. Refusals are counted per reason and the first of each is logged.
 // A learner whose contract (observation, network, AV slots, prediction) this actor does not fit
@@ -13,6 +13,7 @@
 #include "foresight/common/chunks.hpp"
 #include "foresight/common/rejections.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/fleet/learner_choice.hpp"
 
 #include "foresightPubSubTypes.h"
 
@@ -35,8 +36,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   /// A weights version more than this above the learner's announced version is implausible.
   static constexpr int64_t kMaxVersionLead = 1000;
   /// The learner followed is gone when unheard for this long (its announcement comes at 1 Hz;
-  /// the participants' lease is 3 s, deploy/qos/foresight_qos.xml).
-  static constexpr double kLearnerSilenceS = 3.0;
+  /// the participants' lease is 3 s, deploy/qos/foresight_qos.xml): fleet::LearnerChoice.
+  static constexpr double kLearnerSilenceS = fleet::LearnerChoice::kSilenceS;
 
   /// `own`: this actor's contract (fleet::fleet_contract of its config).
   explicit WeightsInbox(fleet::FleetContract own);
@@ -71,8 +72,11 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   /// The newest schedule of the learner followed; false if none yet.
   bool schedule(foresight::msg::Schedule* out);
   uint64_t completed(int model);
-  /// The learner instance followed (0: none yet); changes when the actor follows a restarted learner.
+  /// The learner instance followed (0: none yet); changes when the actor follows a restarted learner,
+  /// or a persistent one that precedes it (fleet::LearnerChoice).
   uint64_t followed_instance();
+  /// How often the actor left a live learner for one that precedes it (an impostor heard first).
+  uint64_t learner_switches();
   /// The newest VFN weights version this actor knows of the learner it follows: the larger of
   /// that instance's announced version and of the verified blobs (w+, w-) received from it; -1
   /// while no learner that fits is followed. Starts anew when the actor follows a new instance.
@@ -92,7 +96,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   bool following_ = false;  ///< a learner has announced itself and is followed
   foresight::msg::LearnerAnnouncement learner_;
   int64_t known_version_ = -1;  ///< see known_version(); of learner_'s instance
-  double last_heard_ = 0;
+  fleet::LearnerChoice choice_;  ///< which learner instance is followed (one rule with the checkpoint pull)
+  uint64_t learner_switches_ = 0;
   int learner_writers_ = 0;
   std::string misfit_;
   uint64_t assembling_instance_ = 0;  ///< the instance whose chunks the assemblers hold

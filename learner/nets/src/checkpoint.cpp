@@ -240,6 +240,18 @@ CheckpointFiles check_checkpoint_files(const std::string& record, std::vector<ui
   return f;
 }
 
+void verify_checkpoint_files(const CheckpointFiles& f, const NetworkShape& shape, bool need_hpn) {
+  if (!f.meta.contains("shape") || f.meta.at("shape") != shape_json(shape))
+    throw CheckpointShapeMismatch("the checkpoint is for network shape " + (f.meta.contains("shape") ? f.meta.at("shape").dump() : "(none)") +
+                                  ", this network has " + shape_json(shape).dump());
+  const CheckpointContents c = decode_checkpoint(f.data);
+  parse_weights(c.online);  // a whole, checksummed blob or an error here
+  if (need_hpn) {
+    if (c.hpn.empty()) throw std::runtime_error("it holds no HPN (trained without prediction)");
+    parse_weights(c.hpn);
+  }
+}
+
 std::string write_checkpoint_files(const std::string& dir, const CheckpointFiles& f) {
   create_checkpoint_dir(dir);
   const std::string stem = checkpoint_stem(f.updates);

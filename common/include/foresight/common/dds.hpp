@@ -17,6 +17,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,15 @@ std::string security_role(const std::string& participant_name);
 /// Participant::topic() applies it to every type.
 eprosima::fastdds::dds::TopicDataType* checked_type(eprosima::fastdds::dds::TopicDataType* inner);
 
+/// Transitions and episode summaries travel in the DDS partition of the learner instance they are
+/// for: the learner reads only its own partition, an actor writes only into the partition of the
+/// learner it follows. A reader elsewhere on the topic (a stray tool, a slow or stalled
+/// subscriber) is then never matched with the actors' reliable writers and cannot fill their
+/// histories (one that never took its samples stopped every actor: issue 23, item 6).
+constexpr const char* kLearnerPartitionPrefix = "foresight.learner.";
+/// "foresight.learner.<instance, 16 hex digits>"; instance 0 (no learner followed yet) matches no learner.
+std::string learner_partition(uint64_t learner_instance);
+
 class Participant {
  public:
   explicit Participant(const std::string& name);
@@ -65,19 +75,30 @@ class Participant {
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
 
-  /// Registers the type (once, wrapped by checked_type()) and creates the topic.
+  /// Registers the type (once, wrapped by checked_type()) and creates the topic; a topic of that
+  /// name made before is returned again (`type`, owned, is then deleted).
   eprosima::fastdds::dds::Topic* topic(const std::string& name, eprosima::fastdds::dds::TopicDataType* type);
+  /// A writer (reader) with a profile of deploy/qos/foresight_qos.xml; with `partition`, in a
+  /// publisher (subscriber) of that DDS partition only (learner_partition()), so that it matches
+  /// only readers (writers) of the same partition.
   eprosima::fastdds::dds::DataWriter* writer(eprosima::fastdds::dds::Topic* topic, const std::string& profile,
-                                             eprosima::fastdds::dds::DataWriterListener* listener = nullptr);
+                                             eprosima::fastdds::dds::DataWriterListener* listener = nullptr,
+                                             const std::string& partition = "");
   eprosima::fastdds::dds::DataReader* reader(eprosima::fastdds::dds::Topic* topic, const std::string& profile,
-                                             eprosima::fastdds::dds::DataReaderListener* listener = nullptr);
+                                             eprosima::fastdds::dds::DataReaderListener* listener = nullptr,
+                                             const std::string& partition = "");
   eprosima::fastdds::dds::DomainParticipant* get() { return participant_; }
 
  private:
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::map<std::string, eprosima::fastdds::dds::Publisher*> partition_publishers_;
+  std::map<std::string, eprosima::fastdds::dds::Subscriber*> partition_subscribers_;
   std::vector<eprosima::fastdds::dds::TypeSupport> types_;
+  eprosima::fastdds::dds::Publisher* publisher_in(const std::string& partition);
+  eprosima::fastdds::dds::Subscriber* subscriber_in(const std::string& partition);
 };
 
 }  // namespace foresight::net

@@ -90,6 +90,11 @@ CheckpointFiles read_checkpoint_files(const std::string& json_path);
 /// files on disk (and the record must name <stem>.ckpt of its own updates). Throws
 /// std::runtime_error naming what does not fit.
 CheckpointFiles check_checkpoint_files(const std::string& record, std::vector<uint8_t> data);
+/// Checks files as a pull delivered them against the network that will load them, before they are
+/// written (a forged file with a valid checksum replaced a good one of that name): the record's
+/// shape, the data file decoded, its online weights (with `need_hpn` the HPN's too) whole. Throws
+/// CheckpointShapeMismatch for another shape, std::runtime_error otherwise.
+void verify_checkpoint_files(const CheckpointFiles& files, const NetworkShape& shape, bool need_hpn);
 /// Writes checked files into `dir` under their own name (creates `dir`): <stem>.ckpt, then
 /// <stem>.json with the record byte for byte, each atomically, so that a reader sees the whole
 /// checkpoint or none of it. Returns the .json path; throws std::runtime_error after removing
