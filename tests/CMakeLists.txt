@@ -65,6 +65,9 @@ add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integra
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
+# The library graph in layers (docs/architecture.md): no library links one of a higher layer
+add_test(NAME architecture_layers COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py ${CMAKE_SOURCE_DIR})
+
 # Hostile peers without DDS-Security (issue 23): a fitting impostor heard first, a reader that never
 # takes its samples (its own domain: runs beside the unit tests)
 add_test(NAME fleet_hostile_peers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hostile_peers.sh

@@ -160,10 +160,7 @@ int run(const Args& given) {
     }
     if (use_safety && !prioritizer) {
       safety_config.enabled = true;
-      prioritizer = safety_config.look_ahead == "hpn-gp"
-                        ? std::make_unique<safety::SafetyPrioritizer>(safety_config,
-                                                                      predictor::make_chain_look_ahead(chain->mutable_predictions()))
-                        : std::make_unique<safety::SafetyPrioritizer>(safety_config);
+      prioritizer = std::make_unique<safety::SafetyPrioritizer>(safety_config, chain ? chain->mutable_predictions() : nullptr);
     }
     if (policy == "checkpoint") q.load_weights(weights);
     std::vector<float> stack(static_cast<size_t>(shape.stack_floats()));

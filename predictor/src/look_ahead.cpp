@@ -192,13 +192,15 @@ PredictorOptions default_look_ahead_options() {
   return o;
 }
 
-std::unique_ptr<LookAhead> make_look_ahead(const std::string& method, const PredictorOptions& options) {
+std::unique_ptr<LookAhead> make_look_ahead(const std::string& method, const PredictorOptions& options,
+                                           const std::vector<ChainPrediction>* chain) {
   if (method == "cs") return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("cs"), false);
   if (method == "gp-indirect") {
     return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("gp-indirect", options), true);
   }
   if (method == "hpn-gp") {
-    throw std::invalid_argument("look-ahead 'hpn-gp' reads the HPN chain's output: make it with make_chain_look_ahead");
+    if (chain != nullptr) return make_chain_look_ahead(chain);
+    throw std::invalid_argument("look-ahead 'hpn-gp' reads the HPN chain's output: it needs the chain (the config's prediction section enabled)");
   }
   std::string known;
   for (const auto& n : look_ahead_names()) known += (known.empty() ? "" : ", ") + n;

@@ -116,12 +116,8 @@ int main(int argc, char** argv) {
                 " predicted frames (persistence until the learner's HPN arrives)");
     }
     inbox.subscribe(participant);  // (after the bounds above)
-    std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
-    if (fc.safety.enabled && fc.safety.look_ahead == "hpn-gp") {
-      prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety, predictor::make_chain_look_ahead(policy.chain_predictions()));
-    } else if (fc.safety.enabled) {
-      prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety);
-    }
+    std::unique_ptr<safety::SafetyPrioritizer> prioritizer;  // its look-ahead from the one factory (hpn-gp: the chain's)
+    if (fc.safety.enabled) prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety, policy.chain_predictions());
     std::vector<safety::SafeChoice> choices;
     std::vector<safety::EpisodeSafety> safety_counts(static_cast<size_t>(fc.actor.envs));
     RandomStream rng(seed, 99);

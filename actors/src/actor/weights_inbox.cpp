@@ -6,6 +6,7 @@
 #include "foresight/fleet/contract_msg.hpp"
 
 #include <algorithm>
+#include <limits>
 
 using namespace eprosima::fastdds::dds;
 
@@ -71,9 +72,18 @@ void WeightsInbox::reset_models() {
   }
 }
 
+namespace {
+/// v + WeightsInbox::kMaxVersionLead, saturated: a new instance may announce any version, 2^63 - 1
+/// included (signed overflow found by tests/fuzz/fuzz_weights_inbox)
+int64_t plus_lead(int64_t v) {
+  return v > std::numeric_limits<int64_t>::max() - WeightsInbox::kMaxVersionLead ? std::numeric_limits<int64_t>::max()
+                                                                                  : v + WeightsInbox::kMaxVersionLead;
+}
+}  // namespace
+
 int64_t WeightsInbox::version_ceiling(int model) const {
   const int64_t announced = model == 0 ? std::max<int64_t>(learner_.hpn_version(), 0) : std::max<int64_t>(learner_.version(), 0);
-  return announced + kMaxVersionLead;
+  return plus_lead(announced);
 }
 
 void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
@@ -103,7 +113,7 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
     if (pending_version_[m] > version_ceiling(m)) {
       rejections_.count("weights_version", 1, "weights version " + std::to_string(pending_version_[m]) + " of model " +
                                                   std::to_string(m) + " far above the learner's (" +
-                                                  std::to_string(version_ceiling(m) - kMaxVersionLead) + ")");
+                                                  std::to_string(m == 0 ? learner_.hpn_version() : learner_.version()) + ")");
       pending_[m].clear();
       pending_version_[m] = -1;
       assemblers_[m].completed_version = -1;
@@ -139,7 +149,7 @@ void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double no
   // before: one announcement with this instance and version 2^60 lifted the ceiling for good
   const int64_t base = std::max({learner_.version(), known_version_, int64_t{0}});
   const int64_t hpn_base = std::max<int64_t>(learner_.hpn_version(), 0);
-  if (a.version() > base + kMaxVersionLead || a.hpn_version() > hpn_base + kMaxVersionLead) {
+  if (a.version() > plus_lead(base) || a.hpn_version() > plus_lead(hpn_base)) {
     return rejections_.count("announcement_version", 1, "an announcement of the followed learner with version " +
                                                             std::to_string(a.version()) + " (HPN " + std::to_string(a.hpn_version()) +
                                                             "), far above " + std::to_string(base));
@@ -164,7 +174,7 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
   if (c.version() < 0 || (following_ && c.version() > version_ceiling(c.model()))) {
     return rejections_.count("weights_version", 1, "weights version " + std::to_string(c.version()) + " of model " +
                                                      std::to_string(c.model()) + " (the learner announces " +
-                                                     std::to_string(version_ceiling(c.model()) - kMaxVersionLead) + ")");
+                                                     std::to_string(c.model() == 0 ? learner_.hpn_version() : learner_.version()) + ")");
   }
   net::ChunkAssembler& as = assemblers_[c.model()];
   std::vector<uint8_t> blob;

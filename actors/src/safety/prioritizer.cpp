@@ -51,8 +51,8 @@ nlohmann::json to_json(const SafetyConfig& c) {
           {"gp", gp}};
 }
 
-SafetyPrioritizer::SafetyPrioritizer(const SafetyConfig& config)
-    : config_(config), look_ahead_(predictor::make_look_ahead(config.look_ahead, config.gp)) {}
+SafetyPrioritizer::SafetyPrioritizer(const SafetyConfig& config, const std::vector<predictor::ChainPrediction>* chain)
+    : config_(config), look_ahead_(predictor::make_look_ahead(config.look_ahead, config.gp, chain)) {}
 
 SafetyPrioritizer::SafetyPrioritizer(const SafetyConfig& config, std::unique_ptr<predictor::LookAhead> look_ahead)
     : config_(config), look_ahead_(std::move(look_ahead)) {

@@ -70,9 +70,10 @@ struct SafeChoice {
 
 class SafetyPrioritizer {
  public:
-  /// Throws std::invalid_argument for an unknown look-ahead, and for "hpn-gp" (it needs the chain:
-  /// use the constructor below with predictor::make_chain_look_ahead).
-  explicit SafetyPrioritizer(const SafetyConfig& config);
+  /// The look-ahead config.look_ahead names, made by predictor::make_look_ahead (for "hpn-gp" from
+  /// `chain`, the predictions of the HPN chain that runs before every decision). Throws
+  /// std::invalid_argument for an unknown look-ahead, and for "hpn-gp" without a chain.
+  explicit SafetyPrioritizer(const SafetyConfig& config, const std::vector<predictor::ChainPrediction>* chain = nullptr);
   /// With a look-ahead made by the caller (config.look_ahead only names it in messages).
   SafetyPrioritizer(const SafetyConfig& config, std::unique_ptr<predictor::LookAhead> look_ahead);
 

@@ -69,10 +69,13 @@ const std::vector<std::string>& look_ahead_names();
 /// (predictor/config/look_ahead_gp.json; docs/safety.md says how).
 PredictorOptions default_look_ahead_options();
 
-/// "cs" or "gp-indirect" (`options` only matter for the GP; without fixed hyperparameters it
-/// fits each vehicle's series per call, ~100x slower). Throws std::invalid_argument for another
-/// name (the message lists the known ones) and for "hpn-gp", which make_chain_look_ahead makes.
+/// The one factory of look-aheads: "cs", "gp-indirect" (`options` only matter for the GP; without
+/// fixed hyperparameters it fits each vehicle's series per call, ~100x slower) or "hpn-gp" (reads
+/// `chain`, the predictions of the HPN chain that runs before the prioritizer: the actor's and the
+/// evaluator's EnvChain). Throws std::invalid_argument for another name (the message lists the
+/// known ones) and for "hpn-gp" without a chain.
 std::unique_ptr<LookAhead> make_look_ahead(const std::string& method,
-                                           const PredictorOptions& options = default_look_ahead_options());
+                                           const PredictorOptions& options = default_look_ahead_options(),
+                                           const std::vector<ChainPrediction>* chain = nullptr);
 
 }  // namespace foresight::predictor
