@@ -57,6 +57,7 @@ add_subdirectory(idl)
 add_subdirectory(actors)
 add_subdirectory(predictor)
 add_subdirectory(learner)
+add_subdirectory(actors/decision actors_decision)
 add_subdirectory(learner/app learner_app)
 
 if(FORESIGHT_BUILD_TESTS OR FORESIGHT_BUILD_BENCHMARKS)

@@ -56,9 +56,8 @@ add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor
                                     src/actor/policy_runner.cpp src/actor/step_recorder.cpp src/actor/actor_reporter.cpp
                                     src/actor/credit_gate.cpp)
 target_include_directories(foresight_actor_process PUBLIC src/actor)
-target_link_libraries(foresight_actor_process PUBLIC foresight_env foresight_nets foresight_safety foresight_dds foresight_idl foresight_env_chain foresight_fleet_msg)
+target_link_libraries(foresight_actor_process PUBLIC foresight_decision foresight_dds foresight_idl foresight_fleet_msg)
 add_executable(foresight-actor src/actor/actor_main.cpp)
 target_link_libraries(foresight-actor PRIVATE foresight_actor_process foresight_fleet_config)
 add_executable(foresight-eval tools/eval.cpp tools/checkpoint_pull.cpp)
-target_link_libraries(foresight-eval PRIVATE foresight_env foresight_nets foresight_safety foresight_fleet_config foresight_env_chain
-                                             foresight_dds foresight_idl foresight_fleet_msg)
+target_link_libraries(foresight-eval PRIVATE foresight_decision foresight_fleet_config foresight_dds foresight_idl foresight_fleet_msg)

@@ -4,7 +4,8 @@
 // the fleet's (learner/fleet), read and validated by the same reader as the learner's.
 // --safety on wraps any policy with the safety prioritizer (paper Algorithm 3, test mode: the
 // policy's preferred action first, then Q order; the same code as the actors'); without the flag
-// a checkpoint runs with the prioritizer it was trained with, the baselines without one.
+// a checkpoint runs with the prioritizer it was trained with, the baselines without one. The
+// decision itself is the actor's: decision::Policy, greedy (actors/decision).
 // --from-fleet pulls the checkpoint from the learner over DDS first (checkpoint_pull.hpp) into a
 // directory of its own and then evaluates it as a local one.
 #include "checkpoint_pull.hpp"
@@ -12,6 +13,7 @@
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/log.hpp"
+#include "foresight/decision/policy.hpp"
 #include "foresight/env/env.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/nets/checkpoint.hpp"
@@ -118,22 +120,17 @@ int run(const Args& given) {
   std::string approach = policy == "checkpoint" ? "" : policy == "untrained" ? fc.approach : policy;
   safety::SafetyConfig safety_config = fc.safety;
   bool use_safety = a.safety == "on";
-  std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
-  // Always-IDLE under the prioritizer: IDLE first, then the careful actions before the others.
-  const std::array<sim::MetaAction, sim::kActionCount> idle_order{sim::MetaAction::kIdle, sim::MetaAction::kSlower,
-                                                                  sim::MetaAction::kLaneLeft, sim::MetaAction::kLaneRight,
-                                                                  sim::MetaAction::kFaster};
-  std::vector<float> no_q(sim::kActionCount, 0.0f), q_values(sim::kActionCount);
+  bool prioritized = false;
   // VFN+P: the HPN chain runs for every driving AV before the decisions (its frames extend the
-  // VFN's input, its K' is the "hpn-gp" look-ahead); the HPN comes from the checkpoint
+  // VFN's input, its K' is the "hpn-gp" look-ahead); the HPN comes from the checkpoint (without
+  // one the chain predicts by persistence, as the actor's before the learner's first HPN)
   std::vector<uint8_t> hpn_weights;
-  std::unique_ptr<predictor::HybridPredictiveNetwork> hpn;
-  std::unique_ptr<predictor::EnvChain> chain;
+  const decision::Kind kind = policy == "idle" ? decision::Kind::kIdle : policy == "random" ? decision::Kind::kRandom
+                                                                                             : decision::Kind::kNetwork;
   for (const auto& name : scenarios) {
     env::MultiAgentEnv en(fc.env_for(name));
     const nets::NetworkShape shape = fleet::network_shape(fc);
     nets::seed_initial_weights(seed);  // the untrained network is the same in every run
-    nets::QPolicy q(shape, nets::default_device());
     if (policy == "checkpoint" && !loaded) {
       if (!nets::load_checkpoint_weights(dir, a.updates, shape, &weights, &meta,
                                          fc.prediction.enabled ? &hpn_weights : nullptr)) {
@@ -150,51 +147,37 @@ int run(const Args& given) {
         use_safety = safety_config.enabled;
       }
     }
+    // the actor's decision policy, greedy: one network for every AV (no frozen copy)
+    decision::Policy decide(shape, nets::default_device(), kind);
+    decide.set_greedy(true);
     const bool needs_chain = fc.prediction.enabled || (use_safety && safety_config.look_ahead == "hpn-gp");
-    if (needs_chain && !chain) {
+    if (needs_chain) {
       if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
-      hpn = std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc), 1e-3, seed);
-      if (!hpn_weights.empty()) nets::load_hpn_weights(*hpn, hpn_weights);
-      chain = std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps, 1.0 / en.config().scenario.policy_frequency,
-                                                    safety_config.gp);
+      decide.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc), 1e-3, seed),
+                               std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
+                                                                     1.0 / en.config().scenario.policy_frequency, safety_config.gp));
+      if (!hpn_weights.empty()) decide.load_hpn_weights(hpn_weights, 0);
     }
-    if (use_safety && !prioritizer) {
+    if (policy == "checkpoint") {
+      decide.load_weights(false, weights, 0);
+    } else {
+      decide.use_initial_weights(0);
+    }
+    std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
+    if (use_safety) {
       safety_config.enabled = true;
-      prioritizer = std::make_unique<safety::SafetyPrioritizer>(safety_config, chain ? chain->mutable_predictions() : nullptr);
+      prioritizer = decide.make_prioritizer(safety_config);
+      prioritized = true;
     }
-    if (policy == "checkpoint") q.load_weights(weights);
-    std::vector<float> stack(static_cast<size_t>(shape.stack_floats()));
     safety::EpisodeSafety counts;
+    std::vector<sim::MetaAction> actions;
+    std::vector<int> online;
+    std::vector<safety::SafeChoice> choices;
     for (int e = 0; e < episodes; ++e) {
       en.reset(seed + static_cast<uint64_t>(e));
-      std::vector<sim::MetaAction> actions(en.agent_count(), sim::MetaAction::kIdle);
       while (!en.episode_done()) {
-        if (chain) chain->run(en, hpn.get(), hpn_weights.empty() ? -1 : 0);
-        for (int k = 0; k < en.agent_count(); ++k) {
-          if (en.agent(k).done) continue;
-          std::array<sim::MetaAction, sim::kActionCount> order = idle_order;
-          if (policy == "random") {
-            if (!prioritizer) {  // the draws of the runs before the prioritizer existed
-              actions[k] = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
-              continue;
-            }
-            order = safety::exploration_order(no_q.data(), 1.0, rng);
-          } else if (policy != "idle") {
-            // s_t = [o_{t-N..t}(, o'_{t+1..t+M})(, K, K')]
-            predictor::write_network_input(en, k, shape.frames, shape.k_floats,
-                                           fc.prediction.enabled ? &chain->predictions()[static_cast<size_t>(k)] : nullptr,
-                                           stack.data());
-            q.q_values(stack.data(), 1, q_values.data());
-            order = safety::exploration_order(q_values.data(), 0.0, rng);
-          }
-          if (prioritizer) {
-            const safety::SafeChoice c = prioritizer->choose(en, k, order);
-            counts.add(c);
-            actions[k] = c.action;
-          } else {
-            actions[k] = order[0];
-          }
-        }
+        decide.choose(en, 0, 0.0, rng, &actions, &online, prioritizer.get(), &choices);
+        counts.add(choices);
         en.step(actions.data());
       }
       env::EpisodeMetrics m = en.metrics();
@@ -205,7 +188,7 @@ int run(const Args& given) {
     }
   }
   const std::string what = policy == "checkpoint" ? " (" + std::to_string(meta.value("updates", 0L)) + " updates)" : "";
-  const std::string guard = prioritizer ? "on (" + safety_config.look_ahead + " look-ahead)" : std::string("off");
+  const std::string guard = prioritized ? "on (" + safety_config.look_ahead + " look-ahead)" : std::string("off");
   std::printf("policy: %s%s, approach %s, safety prioritizer %s, %d episode(s) per scenario from seed %lu\n%s", policy.c_str(),
               what.c_str(), approach.c_str(), guard.c_str(), episodes, (unsigned long)seed, agg.table().c_str());
   if (!a.json.empty()) {
@@ -213,11 +196,11 @@ int run(const Args& given) {
     nlohmann::json rows = agg.to_json();
     for (auto& r : rows) {
       r["approach"] = approach;
-      r["safety"] = prioritizer != nullptr;
+      r["safety"] = prioritized;
     }
     nlohmann::json out{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"approach", approach},
-                       {"safety", prioritizer != nullptr}, {"rows", rows}, {"episodes", per_episode}};
-    if (prioritizer) out["safety_config"] = safety::to_json(safety_config);
+                       {"safety", prioritized}, {"rows", rows}, {"episodes", per_episode}};
+    if (prioritized) out["safety_config"] = safety::to_json(safety_config);
     const std::string text = out.dump(2) + "\n";
     write_file_atomic(a.json, text.data(), text.size());
   }

@@ -20,6 +20,7 @@
 #include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/fleet/learner_choice.hpp"
+#include "foresight/decision/policy.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/predictor/env_chain.hpp"
@@ -1301,4 +1302,37 @@ TEST(LearnerChoice, strayGappedOrChurningAnnouncementsSwitchNothing) {
   // the followed one gone (its writer unmatched): the next announcement is followed at once
   EXPECT_EQ(choice.add(real, t + 1, 1), V::kReplaced);
   EXPECT_EQ(choice.followed().learner_instance(), 21u);
+}
+
+// issue 24: one decision policy for the actor and the evaluator; the evaluator's uses are greedy
+// and the baselines
+TEST(DecisionPolicy, greedyIgnoresEpsilonAndTheBaselinesActAsNamed) {
+  const auto root = nlohmann::json::parse(R"({"approach": "vfn", "highway": {"n_avs": 3, "n_hvs": 8}})");
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "vfn.json");
+  env::MultiAgentEnv env(fc.env);
+  const nets::NetworkShape shape = fleet::network_shape(fc);
+  env.reset(3);
+  std::vector<sim::MetaAction> a1, a2, idle;
+  std::vector<int> online;
+  decision::Policy greedy(shape, "cpu");
+  greedy.use_initial_weights(0);
+  greedy.set_greedy(true);
+  RandomStream r1(1), r2(2);
+  greedy.choose(env, 0, 1.0, r1, &a1, &online);  // epsilon 1 would be uniformly random
+  greedy.choose(env, 0, 1.0, r2, &a2, &online);
+  EXPECT_EQ(a1, a2) << "greedy: the same actions whatever the random stream";
+  EXPECT_EQ(online, std::vector<int>(3, 1)) << "no frozen copy: every AV acts with w+";
+  decision::Policy always_idle(shape, "cpu", decision::Kind::kIdle);
+  always_idle.choose(env, 0, 1.0, r1, &idle, &online);
+  EXPECT_EQ(idle, std::vector<sim::MetaAction>(3, sim::MetaAction::kIdle));
+  // under a prioritizer (made by the policy's one factory) every action is the safe choice
+  std::vector<safety::SafeChoice> choices;
+  const auto prioritizer = always_idle.make_prioritizer(fc.safety);
+  always_idle.choose(env, 0, 1.0, r1, &idle, &online, prioritizer.get(), &choices);
+  ASSERT_EQ(choices.size(), 3u);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(idle[k], choices[k].action);
+  // hpn-gp without a chain: the factory says what is missing
+  safety::SafetyConfig hpn_gp = fc.safety;
+  hpn_gp.look_ahead = "hpn-gp";
+  EXPECT_THROW(greedy.make_prioritizer(hpn_gp), std::invalid_argument);
 }

@@ -117,7 +117,7 @@ int main(int argc, char** argv) {
     }
     inbox.subscribe(participant);  // (after the bounds above)
     std::unique_ptr<safety::SafetyPrioritizer> prioritizer;  // its look-ahead from the one factory (hpn-gp: the chain's)
-    if (fc.safety.enabled) prioritizer = std::make_unique<safety::SafetyPrioritizer>(fc.safety, policy.chain_predictions());
+    if (fc.safety.enabled) prioritizer = policy.make_prioritizer(fc.safety);
     std::vector<safety::SafeChoice> choices;
     std::vector<safety::EpisodeSafety> safety_counts(static_cast<size_t>(fc.actor.envs));
     RandomStream rng(seed, 99);
