@@ -2,7 +2,7 @@
 # Its parts are a library so that unit tests and the DDS benchmark use the product's code.
 add_library(foresight_learner_process ingest.cpp weight_broadcaster.cpp checkpointer.cpp checkpoint_server.cpp episode_log.cpp trainee.cpp hpn_trainee.cpp learner_presence.cpp
                                       on_policy_trainee.cpp
-                                      learner_status.cpp)
+                                      learner_status.cpp training_loop.cpp)
 target_include_directories(foresight_learner_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(foresight_learner_process PUBLIC foresight_learn foresight_fleet_config foresight_fleet_msg foresight_dds foresight_idl foresight_env_chain)
 

@@ -10,6 +10,7 @@
 #include "learner_presence.hpp"
 #include "learner_status.hpp"
 #include "trainee.hpp"
+#include "training_loop.hpp"
 #include "weight_broadcaster.hpp"
 
 #include "foresight/common/atomic_file.hpp"
@@ -99,93 +100,20 @@ int main(int argc, char** argv) {
     learner::SemiSequentialSchedule schedule(schedule_config(fc), progress.phase, t.trainer.updates());
     EpisodeLog episodes(episodes_path);
 
-    // the first broadcast: the announcement, online and frozen weights and the schedule
-    const std::vector<uint8_t> first = t.trainer.online_weights();
-    const int64_t hpn_first = t.hpn ? t.hpn->updates() : -1;
-    presence.announce(progress.version, hpn_first,
-                      std::max<uint64_t>(first.size(), t.hpn ? t.hpn->weights().size() : 0));
-    weights.publish(Model::kOnline, progress.version, first);
-    weights.publish(Model::kFrozen, progress.version, t.trainer.target_weights());
-    if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
-    status.publish_schedule(schedule, t, progress.version, monotonic_seconds());
+    TrainingLoop loop({t, ingest, weights, status, ckpt, schedule, episodes,
+                       [&presence](int64_t v, int64_t hpn_v, uint64_t bytes) { presence.announce(v, hpn_v, bytes); }},
+                      progress, {duration, max_updates, max_episodes, fc.fleet.max_env_steps});
+    loop.broadcast_first();
     t.log_start(fc);
     log::info("learner: ", threads, " intra-op thread(s); rate limiter ",
               t.limiter.enabled() ? std::to_string(fc.learner.samples_per_insert) + " samples per AV step (+-" +
                                         std::to_string(static_cast<int>(fc.learner.samples_per_insert_tolerance)) + ")"
                                   : std::string("off"),
               fc.fleet.max_env_steps > 0 ? ", budget " + std::to_string(fc.fleet.max_env_steps) + " AV steps" : std::string());
-    const double t0 = monotonic_seconds();
-    // Training time and episodes add up over the runs of one checkpoint directory (a resumed run
-    // goes on from the checkpoint's): the episode log's time axis, the checkpoint's train_s.
-    const double train_s_at_start = progress.train_s;
-    std::vector<msg::EpisodeSummary> new_episodes;
-    auto take_queued = [&] {
-      const double now = monotonic_seconds();
-      ingest.drain([&](const msg::AgentStep& s, uint64_t sender) { t.push(s, sender, now); }, &new_episodes);
-      progress.transitions = t.transitions_at_start + t.received;
-      progress.env_steps = t.env_steps;
-      progress.samples = static_cast<uint64_t>(t.limiter.samples());
-      if (new_episodes.empty()) return;  // the window only changes with new episodes
-      for (const auto& e : new_episodes) episodes.add(e, train_s_at_start + monotonic_seconds() - t0, progress.version, t.trainer.updates());
-      progress.episodes += new_episodes.size();
-      progress.recent_crash_percent = episodes.recent().crash_percent();
-      progress.recent_dt = episodes.recent().mean_dt();
-      progress.recent_masked = episodes.recent().mean_masked();
-    };
-    t.transitions_at_start = progress.transitions;
-    double rate_wait_s = 0;  // the learner held back by the rate limiter (ahead of the data)
-    bool steps_spent = false;
-    auto budget_left = [&] {
-      return monotonic_seconds() - t0 < duration && (max_updates < 0 || t.trainer.updates() < max_updates) &&
-             (max_episodes < 0 || progress.episodes < static_cast<uint64_t>(max_episodes)) && !steps_spent;
-    };
-    while (!stop_requested() && budget_left()) {
-      take_queued();
-      const Trainee::Step done = t.train_once(progress.version);
-      if (done == Trainee::Step::kHpnOnly) {
-        if (t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
-      } else if (done == Trainee::Step::kUpdated) {
-        const learner::ScheduleStep step = schedule.after_update(t.trainer.updates());
-        if (step.publish_online) {
-          const std::vector<uint8_t> w = t.trainer.online_weights();
-          weights.publish(Model::kOnline, ++progress.version, w);
-          if (step.publish_frozen) weights.publish(Model::kFrozen, progress.version, w);  // w- = w+
-        }
-        if (t.hpn && t.hpn->publish_due()) weights.publish(Model::kHpn, t.hpn->updates(), t.hpn->weights());
-        progress.phase = schedule.phase();
-        if (step.phase_changed) status.phase_changed(schedule, t, progress.version, monotonic_seconds());
-      } else {
-        // the step budget is spent once every AV step was received and no further update is allowed
-        // (below the prefill with the budget spent: no more data comes, e.g. a learner resumed at its budget)
-        if (t.limiter.budget_spent() && (t.waiting_for_data() || !t.limiter.enabled() || t.below_prefill())) steps_spent = true;
-        const double w0 = monotonic_seconds();
-        usleep(t.limiter.enabled() ? 500 : 2000);
-        if (t.waiting_for_data()) rate_wait_s += monotonic_seconds() - w0;
-      }
-      const double now = monotonic_seconds();
-      status.maybe_publish_grants(schedule, t, progress.version, now);
-      if (status.maybe_publish(now, now - t0, schedule, t, progress, ingest.rejections(), rate_wait_s)) {
-        // (an announcement claiming an older learner, now, is ignored and counted: LearnerPresence)
-        presence.announce(progress.version, t.hpn ? t.hpn->updates() : -1, weights.max_bytes());
-      }
-      progress.train_s = train_s_at_start + (now - t0);
-      progress.samples = static_cast<uint64_t>(t.limiter.samples());
-      ckpt.maybe_save(now, progress);
-      ckpt.maybe_curve(progress);
-    }
-    take_queued();  // what is still queued, then the final checkpoint
-    progress.train_s = train_s_at_start + (monotonic_seconds() - t0);
-    if (max_episodes >= 0 && progress.episodes >= static_cast<uint64_t>(max_episodes))
-      log::info("learner: ", progress.episodes, " episodes received (--max-episodes ", max_episodes, "): stopping");
-    if (steps_spent)
-      log::info("learner: ", t.env_steps, " AV steps received (fleet.max_env_steps ", fc.fleet.max_env_steps, "), ",
-                t.trainer.updates(), " updates (", t.limiter.ratio(), " samples per AV step): stopping");
-    log::info("learner: waited ", rate_wait_s, " s on the rate limiter for data");
-    ckpt.save("final", progress);
-    ckpt.final_curve(progress);
+    loop.run();
     nlohmann::json stats = ingest.stats();
     stats["older_learner_announcements_ignored"] = presence.ignored_older();
-    stats["rate_wait_s"] = rate_wait_s;  // the learner ahead of the data, waiting (rate limiter on)
+    stats["rate_wait_s"] = loop.rate_wait_s();  // the learner ahead of the data, waiting (rate limiter on)
     const int code = write_learner_stats(stats_path, stats, t, progress);
     if (!episodes.failure().empty()) throw std::runtime_error(episodes.failure());
     return code;

@@ -43,7 +43,8 @@ void StatusReporter::publish_schedule(const learner::SemiSequentialSchedule& s, 
     m.grant_steps(g.ceilings);
     m.grant_newcomer(g.newcomer);
   }
-  schedule_->write(&m);
+  if (schedule_ != nullptr) schedule_->write(&m);
+  ++schedules_;
   last_grants_ = now;
   granted_ceiling_ = t.limiter.ceiling();
 }
@@ -96,7 +97,7 @@ bool StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.hpn_updates(t.hpn ? static_cast<uint64_t>(t.hpn->updates()) : 0);
   st.hpn_loss(t.hpn ? t.hpn->loss() : 0.0);
   st.hpn_validation_loss(t.hpn ? t.hpn->validation_loss() : -1.0);
-  status_->write(&st);
+  if (status_ != nullptr) status_->write(&st);
   publish_schedule(s, t, p.version, now);
   last_ = now;
   last_updates_ = t.trainer.updates();

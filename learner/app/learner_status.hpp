@@ -25,7 +25,10 @@ learner::ScheduleConfig schedule_config(const fleet::FleetConfig& config);
 
 class StatusReporter {
  public:
+  /// A writer nullptr: that message is not written (the training loop's unit tests).
   StatusReporter(eprosima::fastdds::dds::DataWriter* schedule, eprosima::fastdds::dds::DataWriter* status, uint64_t instance);
+  /// Schedules published so far (written or not).
+  uint64_t schedules() const { return schedules_; }
   /// The schedule: phase, training slot, epsilon at the environment steps received, and with the
   /// rate limiter on the actors' grants.
   void publish_schedule(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version, double now);
@@ -49,6 +52,7 @@ class StatusReporter {
   uint64_t last_received_ = 0;
   double last_grants_ = -1;
   int64_t granted_ceiling_ = -1;
+  uint64_t schedules_ = 0;
 };
 
 /// --check-config: {"actors", "duration_s", "max_episodes", "run_dir", "scenario", "approach", "safety",

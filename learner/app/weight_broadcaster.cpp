@@ -23,6 +23,9 @@ uint32_t WeightBroadcaster::publish(Model model, int64_t version, const std::vec
   m.checksum(split.checksum());
   m.learner_instance(instance_);
   max_bytes_ = std::max<uint64_t>(max_bytes_, blob.size());
+  ++published_[static_cast<size_t>(model)];
+  last_version_[static_cast<size_t>(model)] = version;
+  if (writer_ == nullptr) return split.chunks();  // no DDS (the training loop's unit tests)
   for (uint32_t c = 0; c < split.chunks(); ++c) {
     const auto [p, n] = split.chunk(c);
     m.chunk(c);

@@ -9,6 +9,7 @@
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
 #include "trainee.hpp"
+#include "training_loop.hpp"
 #include "transition_publisher.hpp"
 #include "weights_inbox.hpp"
 
@@ -17,17 +18,21 @@
 #include "foresight/common/cli.hpp"
 #include "foresight/common/config.hpp"
 #include "foresight/common/frame_codec.hpp"
+#include "foresight/common/process.hpp"
 #include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/fleet/learner_choice.hpp"
 #include "foresight/decision/policy.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
+#include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/predictor/env_chain.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <thread>
+#include <filesystem>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -1335,4 +1340,101 @@ TEST(DecisionPolicy, greedyIgnoresEpsilonAndTheBaselinesActAsNamed) {
   safety::SafetyConfig hpn_gp = fc.safety;
   hpn_gp.look_ahead = "hpn-gp";
   EXPECT_THROW(greedy.make_prioritizer(hpn_gp), std::invalid_argument);
+}
+
+// issue 24: the learner's training loop without DDS (its parts with no writers): a phase change,
+// weights published, a checkpoint, an update limit, a stop
+namespace {
+struct LoopRig {
+  explicit LoopRig(const std::string& dir)
+      : fc(fleet::read_fleet_config(nlohmann::json::parse(R"({"approach": "vfn", "observation": {"preset": "fast"},
+             "highway": {"n_avs": 2, "n_hvs": 4, "duration": 10},
+             "learner": {"replay_capacity": 2000, "prefill": 32, "max_replay_ratio": 8, "publish_every": 2,
+                         "phase_updates": 5, "checkpoint_every_s": 1e9, "checkpoint_dir": ")" + dir + R"(",
+                         "dqn": {"batch_size": 8}}})"), "loop.json")),
+        trainee(fc),
+        ingest(trainee.frame_spec()),
+        weights(nullptr, 1 << 20, 77),
+        status(nullptr, nullptr, 77),
+        checkpoints(trainee.trainer, dir, fc.learner.checkpoint_every_s, fc.scenario, fc.hash(), nullptr, 77),
+        schedule(learner_app::schedule_config(fc), 0, 0),
+        episodes("") {}
+  learner_app::TrainingLoop loop(learner_app::LoopLimits limits) {
+    checkpoints.resume(&progress);
+    return learner_app::TrainingLoop({trainee, ingest, weights, status, checkpoints, schedule, episodes,
+                                      [this](int64_t, int64_t, uint64_t) { ++announcements; }},
+                                     progress, limits);
+  }
+  fleet::FleetConfig fc;
+  learner_app::Trainee trainee;
+  learner_app::Ingest ingest;
+  learner_app::WeightBroadcaster weights;
+  learner_app::StatusReporter status;
+  learner_app::Checkpointer checkpoints;
+  learner::SemiSequentialSchedule schedule;
+  learner_app::EpisodeLog episodes;
+  learner_app::RunProgress progress;
+  int announcements = 0;
+};
+}  // namespace
+
+TEST(LearnerLoop, trainsQueuedTransitionsThroughAPhaseChangeToItsUpdateLimitAndCheckpoints) {
+  const std::string dir = ::testing::TempDir() + "/loop_test_" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  LoopRig rig(dir);
+  {  // an actor's transitions, queued in the intake (the loop drains it)
+    ActorSide side(rig.fc);
+    auto& [env, codec, shape, policy, recorder, wire, out] = side;
+    std::vector<sim::MetaAction> actions(2, sim::MetaAction::kIdle);
+    std::vector<int> online(2, 1);
+    for (uint64_t seed = 0; seed < 3; ++seed) {
+      env.reset(seed);
+      while (!env.episode_done()) {
+        recorder.before(env, 0, seed, actions);
+        env.step(actions.data());
+        recorder.after(env, online, policy, &out);
+      }
+    }
+    out.close_batch();
+    for (const auto& b : wire) rig.ingest.accept(b);
+  }
+  learner_app::TrainingLoop loop = rig.loop({60, 12, -1, 0});
+  loop.broadcast_first();
+  EXPECT_EQ(rig.weights.published(learner_app::Model::kOnline), 1u);
+  EXPECT_EQ(rig.weights.published(learner_app::Model::kFrozen), 1u);
+  EXPECT_EQ(loop.run(), learner_app::TrainingLoop::Ended::kUpdates);
+  EXPECT_EQ(rig.trainee.trainer.updates(), 12);
+  EXPECT_GT(rig.trainee.received, 0u);
+  EXPECT_EQ(rig.progress.phase, 2u) << "phases of 5 updates: changed at 5 and 10";
+  EXPECT_EQ(rig.progress.version, 7) << "w+ published every 2 updates and at the phase change at 5";
+  EXPECT_EQ(rig.weights.last_version(learner_app::Model::kOnline), 7);
+  EXPECT_GE(rig.weights.published(learner_app::Model::kFrozen), 3u) << "w- = w+ at each phase change";
+  EXPECT_GE(rig.status.schedules(), 3u);
+  EXPECT_GE(rig.announcements, 1);
+  // the final checkpoint, which a new learner resumes from
+  EXPECT_TRUE(std::filesystem::exists(dir + "/" + nets::checkpoint_stem(12) + ".json"));
+  LoopRig again(dir);
+  learner_app::RunProgress resumed;
+  ASSERT_TRUE(again.checkpoints.resume(&resumed));
+  EXPECT_EQ(again.trainee.trainer.updates(), 12);
+  EXPECT_EQ(resumed.version, 7);
+  EXPECT_EQ(resumed.phase, 2u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(LearnerLoop, stopEndsTheRunWithAFinalCheckpoint) {
+  const std::string dir = ::testing::TempDir() + "/loop_stop_" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  LoopRig rig(dir);
+  learner_app::TrainingLoop loop = rig.loop({60, -1, -1, 0});
+  learner_app::TrainingLoop::Ended ended = learner_app::TrainingLoop::Ended::kDuration;
+  const double t0 = monotonic_seconds();
+  std::thread runner([&] { ended = loop.run(); });
+  usleep(200000);
+  loop.stop();
+  runner.join();
+  EXPECT_EQ(ended, learner_app::TrainingLoop::Ended::kStopped);
+  EXPECT_LT(monotonic_seconds() - t0, 10.0);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/" + nets::checkpoint_stem(0) + ".json")) << "the final checkpoint";
+  std::filesystem::remove_all(dir);
 }
