@@ -139,12 +139,12 @@ class Pull {
           break;
         case fleet::LearnerChoice::Verdict::kReplaced:
         case fleet::LearnerChoice::Verdict::kPrecedes:
-          restarted(a);
+          restarted(choice_.followed());
           break;
         case fleet::LearnerChoice::Verdict::kContender:
           if (++ignored_ == 1)
             log::warn("eval: another learner announces itself on the domain (", fleet::describe_learner(a), "); pulling from ",
-                      short_name(learner_), ", which is there and started first");
+                      short_name(learner_), ", the one followed (the actors' rule: docs/reliability.md, row 16k)");
           break;
       }
     }
@@ -152,8 +152,11 @@ class Pull {
 
   /// Another learner instance announced itself: the learner was restarted.
   void restarted(const msg::LearnerAnnouncement& a) {
-    if (request_ == 0) {  // nothing asked yet: simply follow the new one
+    if (request_ == 0 || !answered_) {  // nothing asked yet, or nothing received: simply follow the new one
+      if (request_ != 0) log::info("eval: now pulling from ", short_name(a), " (", short_name(learner_), " sent nothing)");
       learner_ = a;
+      request_ = 0;  // sent once the new learner's writer and reader match
+      gone_noted_ = false;
       return;
     }
     if (++restarts_ > 1)

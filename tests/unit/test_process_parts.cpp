@@ -1438,3 +1438,20 @@ TEST(LearnerLoop, stopEndsTheRunWithAFinalCheckpoint) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/" + nets::checkpoint_stem(0) + ".json")) << "the final checkpoint";
   std::filesystem::remove_all(dir);
 }
+
+// issue 23, item 11 (found under ASan's slower timing): a pull that heard a churn instance first
+// was handed from one churn instance to the next; once the followed one is gone, the live
+// contender that precedes the newcomer is followed instead
+TEST(LearnerChoice, whenTheFollowedOneIsGoneTheLiveLearnerThatPrecedesIsFollowed) {
+  fleet::LearnerChoice choice;
+  using V = fleet::LearnerChoice::Verdict;
+  msg::LearnerAnnouncement churn = announcement_of(500, 0), real = announcement_of(21, 0), next = announcement_of(501, 0);
+  churn.started(2000);
+  next.started(2000);
+  real.started(1000);
+  EXPECT_EQ(choice.add(churn, 0.0, 2), V::kFirst);
+  EXPECT_EQ(choice.add(real, 0.5, 2), V::kContender);
+  EXPECT_EQ(choice.add(real, 1.5, 2), V::kContender);
+  EXPECT_EQ(choice.add(next, 3.5, 2), V::kReplaced) << "the churn instance followed fell silent";
+  EXPECT_EQ(choice.followed().learner_instance(), 21u) << "not the newcomer: the live learner that started earlier";
+}

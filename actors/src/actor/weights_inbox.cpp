@@ -131,7 +131,7 @@ void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double no
   switch (choice_.add(a, now, learner_writers)) {
     case Verdict::kFirst:
     case Verdict::kReplaced:
-      return follow(a, now);
+      return follow(choice_.followed(), now);
     case Verdict::kPrecedes:
       // two learners announce themselves: the one that owns the domain (the older) is followed,
       // whichever was heard first (an impostor heard first kept the actors for a whole run)

@@ -29,7 +29,12 @@ LearnerChoice::Verdict LearnerChoice::add(const msg::LearnerAnnouncement& a, dou
   }
   if (a.learner_instance() == followed_.learner_instance()) return Verdict::kSame;  // the caller checks, then refresh()
   if (writers <= 1 || now - last_heard_ > kSilenceS) {
-    follow(a, now);
+    // the followed one is gone: of this one and the contenders heard within the silence, the
+    // one that precedes the others (a churn of new instances does not outlast the real learner)
+    msg::LearnerAnnouncement next = a;
+    for (const auto& [instance, h] : contenders_)
+      if (now - h.last <= kSilenceS && learner_precedes(h.announcement, next)) next = h.announcement;
+    follow(next, now);
     return Verdict::kReplaced;
   }
   auto it = contenders_.find(a.learner_instance());

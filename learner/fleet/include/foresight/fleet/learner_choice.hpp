@@ -5,7 +5,8 @@
 //
 // - The first learner heard is followed.
 // - Another instance replaces it when the followed one is gone: unheard for kSilenceS, or its
-//   announcement writer no longer matched (a restart).
+//   announcement writer no longer matched (a restart); of that one and the contenders heard
+//   within kSilenceS, the one that precedes the others (followed() says which).
 // - While the followed one is alive, another instance is a contender. It is followed instead only
 //   if it precedes the followed one and has announced itself persistently (kPersistS, at least
 //   kPersistCount announcements, the last within kSilenceS): one forged or stray announcement
@@ -36,7 +37,7 @@ class LearnerChoice {
   enum class Verdict {
     kFirst,      ///< the first learner heard: now followed
     kSame,       ///< the followed learner's own announcement
-    kReplaced,   ///< the followed learner was gone: this one is followed now
+    kReplaced,   ///< the followed learner was gone: followed() is followed now (this one or a live contender)
     kPrecedes,   ///< a persistent contender that precedes the followed one: followed now
     kContender,  ///< another learner while the followed one is alive: not followed (counted by the caller)
   };
