@@ -1189,6 +1189,24 @@ TEST(CreditGate, stepsWithinTheGrantOnly) {
   EXPECT_FALSE(gate.allows(0, 1));
   actor::CreditGate free(1, false);
   EXPECT_TRUE(free.allows(0, 1000));
+  // a new learner while 12 AV steps are held to be sent again: no newcomer share until it lists
+  // this actor (it granted others before those steps arrived: its budget overshot by them)
+  actor::CreditGate resend(42, true);
+  resend.learner_replaced(12);
+  msg::Schedule fresh;
+  fresh.rate_limited(true);
+  fresh.grant_newcomer(50);
+  resend.update(fresh, 12);
+  EXPECT_EQ(resend.allowed(), 12u) << "what it holds, nothing more";
+  EXPECT_FALSE(resend.allows(12, 1));
+  fresh.grant_instances({42});
+  fresh.grant_steps({40});
+  resend.update(fresh, 12);
+  EXPECT_TRUE(resend.allows(12, 28)) << "listed: its grant";
+  fresh.grant_instances({});
+  fresh.grant_steps({});
+  resend.update(fresh, 40);
+  EXPECT_EQ(resend.allowed(), 90u) << "unlisted again later: the newcomer share as before";
 }
 
 // The kinematic input (learner.kinematic_input): what the learner samples from its replay is the
@@ -1269,6 +1287,14 @@ TEST(LearnerChoice, anImpostorHeardFirstLosesTheActorsToThePersistentLearnerThat
   EXPECT_EQ(inbox.followed_instance(), 21u);
   EXPECT_EQ(inbox.learner_switches(), 1u);
   EXPECT_GE(inbox.rejections().of("second_learner"), 30u);
+  // the contract is checked on every announcement: the followed instance with another network is refused
+  fleet::FleetContract other = contract3();
+  other.network.frames = 7;
+  msg::LearnerAnnouncement changed = announcement_of(21, 0, other);
+  changed.started(1000);
+  inbox.add_announcement(changed, 20.0, 2);
+  EXPECT_EQ(inbox.rejections().of("announcement_contract"), 1u);
+  EXPECT_TRUE(inbox.learner_fits()) << "the contract it follows is unchanged";
 }
 
 // issue 23, items 3, 4 and 11: one stray announcement, one after a gap, or a new instance every

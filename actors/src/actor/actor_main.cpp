@@ -139,11 +139,12 @@ int main(int argc, char** argv) {
           w_transitions = transitions_writer(*sender, instance);
           report.use_episodes_writer(episodes_writer(*sender, instance));
         });
-        credit.learner_replaced();
         // what the new learner will count from this actor first: the batches sent again (its
         // grants are what it has received plus a share; counting from 0 here would leave this
-        // actor that much credit for ever, and it ran past the step budget)
+        // actor that much credit for ever, and it ran past the step budget); no newcomer share
+        // until it lists this actor
         av_sent = out.pending_av_steps();
+        credit.learner_replaced(av_sent);
         followed = instance;
       }
       policy.load_new_weights(inbox);

@@ -15,20 +15,22 @@ void CreditGate::update(const msg::Schedule& s, uint64_t sent) {
     if (ids[i] != instance_) continue;
     allowed_ = steps[i];
     missing_ = false;
+    resending_ = false;
     return;
   }
   if (!missing_) {
     missing_ = true;
     missing_base_ = sent;
   }
-  allowed_ = missing_base_ + s.grant_newcomer();
+  allowed_ = missing_base_ + (resending_ ? 0 : s.grant_newcomer());
 }
 
-void CreditGate::learner_replaced() {
+void CreditGate::learner_replaced(uint64_t resending) {
   limited_ = limited_at_start_;
   allowed_ = limited_at_start_ ? 0 : kAll;
   missing_ = false;
   missing_base_ = 0;
+  resending_ = resending > 0;
 }
 
 }  // namespace foresight::actor

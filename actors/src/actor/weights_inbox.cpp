@@ -145,6 +145,12 @@ void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double no
     case Verdict::kSame:
       break;
   }
+  // the contract is checked again on every announcement: the followed instance cannot change what
+  // it trains (a forged announcement of its instance with another network or observation)
+  if (const auto differ = fleet::contract_mismatches(fleet::read_contract(a), fleet::read_contract(learner_)); !differ.empty()) {
+    return rejections_.count("announcement_contract", 1,
+                             "an announcement of the followed learner with another contract (" + differ.front() + ")");
+  }
   // its versions move on, but not by more than the lead above what was announced and verified
   // before: one announcement with this instance and version 2^60 lifted the ceiling for good
   const int64_t base = std::max({learner_.version(), known_version_, int64_t{0}});

@@ -83,7 +83,8 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   int64_t known_version();
   /// Messages refused, per reason: weights_model, weights_size, weights_checksum,
   /// weights_other_learner, weights_version, schedule_epsilon, schedule_slot,
-  /// schedule_other_learner, second_learner.
+  /// schedule_other_learner, schedule_grants, second_learner, announcement_version,
+  /// announcement_contract, weights_unloadable.
   Rejections rejections();
 
  private:
