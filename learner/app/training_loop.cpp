@@ -10,17 +10,6 @@ namespace foresight::learner_app {
 TrainingLoop::TrainingLoop(Parts parts, RunProgress& progress, LoopLimits limits)
     : p_(std::move(parts)), progress_(progress), limits_(limits) {}
 
-const char* TrainingLoop::name(Ended e) {
-  switch (e) {
-    case Ended::kStopped: return "stopped";
-    case Ended::kDuration: return "duration";
-    case Ended::kUpdates: return "max updates";
-    case Ended::kEpisodes: return "max episodes";
-    case Ended::kStepBudget: return "step budget";
-  }
-  return "?";
-}
-
 void TrainingLoop::broadcast_first() {
   Trainee& t = p_.trainee;
   const std::vector<uint8_t> first = t.trainer.online_weights();

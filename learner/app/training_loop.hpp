@@ -57,7 +57,6 @@ class TrainingLoop {
   void stop() { stop_ = true; }
   /// Seconds the learner waited on the rate limiter for data (ahead of the actors).
   double rate_wait_s() const { return rate_wait_s_; }
-  static const char* name(Ended e);
 
  private:
   void take_queued();

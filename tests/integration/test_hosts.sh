@@ -73,36 +73,38 @@ sleep 10
 netns_link a1 up
 # Intruders on a2: no certificates at all, then valid certificates of the wrong role.
 peers=10.77.0.1,10.77.0.2,10.77.0.3,10.77.0.4
-in_host a2 env -u FORESIGHT_SECURITY FORESIGHT_PEERS=$peers FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN \
-  "$INJECT" --kind wrong-size --count 50 --wait 6 > intruder_plain.log 2>&1
+intrude() {  # intrude ROLE LOG INJECT-ARGS...: foresight-inject on a2 with ROLE's certificate ("": none)
+  local role=$1 log=$2
+  shift 2
+  if [ -z "$role" ]; then
+    in_host a2 env -u FORESIGHT_SECURITY FORESIGHT_PEERS=$peers FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" "$@" > "$log" 2>&1
+  else
+    in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE="$role" FORESIGHT_PEERS=$peers \
+      FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" "$@" > "$log" 2>&1
+  fi
+}
+intrude "" intruder_plain.log --kind wrong-size --count 50 --wait 6
 rc_plain=$?
 check "without certificates: no learner to send to (exit $rc_plain: $(tail -1 intruder_plain.log))" \
   test "$rc_plain" != 0 -a "$(grep -c 'injected' intruder_plain.log)" = 0
-in_host a2 env -u FORESIGHT_SECURITY FORESIGHT_PEERS=$peers FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN \
-  "$INJECT" --kind forged-weights --wait 6 > intruder_plain_w.log 2>&1
+intrude "" intruder_plain_w.log --kind forged-weights --wait 6
 check "without certificates: the learner's announcement is not seen ($(tail -1 intruder_plain_w.log))" \
   grep -q "no learner announcement" intruder_plain_w.log
-in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=actor FORESIGHT_PEERS=$peers \
-  FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind forged-weights --wait 10 > intruder_actor.log 2>&1
+intrude actor intruder_actor.log --kind forged-weights --wait 10
 rc_actor=$?
 check "an actor certificate cannot publish weights (exit $rc_actor: $(grep -m1 -o 'cannot create DDS writer on [a-z/]*' intruder_actor.log))" \
   grep -q "cannot create DDS writer on foresight/weights" intruder_actor.log
-in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=monitor FORESIGHT_PEERS=$peers \
-  FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind wrong-size --wait 10 > intruder_monitor.log 2>&1
+intrude monitor intruder_monitor.log --kind wrong-size --wait 10
 check "a monitor certificate cannot publish transitions ($(grep -m1 -o 'cannot create DDS writer on [a-z/]*' intruder_monitor.log))" \
   grep -q "cannot create DDS writer on foresight/transitions" intruder_monitor.log
 # issue 23 with security on: the hostile peers of test_hostile_peers.sh get nothing
-in_host a2 env -u FORESIGHT_SECURITY FORESIGHT_PEERS=$peers FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN \
-  "$INJECT" --kind impostor --count 10 --wait 6 > intruder_impostor.log 2>&1
+intrude "" intruder_impostor.log --kind impostor --count 10 --wait 6
 check "without certificates: no learner to pose as ($(tail -1 intruder_impostor.log))" \
   grep -q "no learner announcement" intruder_impostor.log
-in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=monitor FORESIGHT_PEERS=$peers \
-  FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind slow-reader --in-learner-partition --seconds 3 --wait 10 \
-  > intruder_slow_partition.log 2>&1
+intrude monitor intruder_slow_partition.log --kind slow-reader --in-learner-partition --seconds 3 --wait 10
 check "a monitor certificate cannot read transitions in the learner's partition ($(grep -m1 -o 'cannot create DDS reader on [a-z/]*' intruder_slow_partition.log))" \
   grep -q "cannot create DDS reader on foresight/transitions" intruder_slow_partition.log
-in_host a2 env FORESIGHT_SECURITY="$work/sec" FORESIGHT_SECURITY_ROLE=monitor FORESIGHT_PEERS=$peers \
-  FORESIGHT_DOMAIN=$FORESIGHT_DOMAIN "$INJECT" --kind slow-reader --seconds 4 > intruder_slow.log 2>&1
+intrude monitor intruder_slow.log --kind slow-reader --seconds 4
 check "a monitor certificate's reader outside the partition matches no actor ($(tail -1 intruder_slow.log))" \
   grep -q "matched 0 transitions writer(s) and 0 episodes writer(s)" intruder_slow.log
 # The monitor's endpoint, scraped from its own host

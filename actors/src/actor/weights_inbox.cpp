@@ -81,16 +81,15 @@ int64_t plus_lead(int64_t v) {
 }
 }  // namespace
 
-int64_t WeightsInbox::version_ceiling(int model) const {
-  const int64_t announced = model == 0 ? std::max<int64_t>(learner_.hpn_version(), 0) : std::max<int64_t>(learner_.version(), 0);
-  return plus_lead(announced);
+int64_t WeightsInbox::announced_version(int model) const {
+  const msg::LearnerAnnouncement& l = choice_.followed();
+  return std::max<int64_t>(model == 0 ? l.hpn_version() : l.version(), 0);
 }
 
-void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
-  const bool restart = following_;
-  following_ = true;
-  learner_ = a;
-  (void)now;  // (choice_ keeps when it was heard)
+int64_t WeightsInbox::version_ceiling(int model) const { return plus_lead(announced_version(model)); }
+
+void WeightsInbox::follow(bool restart) {
+  const msg::LearnerAnnouncement& a = choice_.followed();
   known_version_ = a.version();  // a new instance: the versions of the one before mean nothing now
   const std::vector<std::string> differ = fleet::contract_mismatches(fleet::read_contract(a), own_);
   misfit_.clear();
@@ -113,7 +112,7 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
     if (pending_version_[m] > version_ceiling(m)) {
       rejections_.count("weights_version", 1, "weights version " + std::to_string(pending_version_[m]) + " of model " +
                                                   std::to_string(m) + " far above the learner's (" +
-                                                  std::to_string(m == 0 ? learner_.hpn_version() : learner_.version()) + ")");
+                                                  std::to_string(announced_version(m)) + ")");
       pending_[m].clear();
       pending_version_[m] = -1;
       assemblers_[m].completed_version = -1;
@@ -127,18 +126,19 @@ void WeightsInbox::follow(const msg::LearnerAnnouncement& a, double now) {
 void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double now, int learner_writers) {
   std::lock_guard<std::mutex> lock(mu_);
   using Verdict = fleet::LearnerChoice::Verdict;
-  const std::string before = following_ ? fleet::describe_learner(learner_) : std::string();
+  const std::string before = choice_.following() ? fleet::describe_learner(choice_.followed()) : std::string();
   switch (choice_.add(a, now, learner_writers)) {
     case Verdict::kFirst:
+      return follow(false);
     case Verdict::kReplaced:
-      return follow(choice_.followed(), now);
+      return follow(true);
     case Verdict::kPrecedes:
       // two learners announce themselves: the one that owns the domain (the older) is followed,
       // whichever was heard first (an impostor heard first kept the actors for a whole run)
       ++learner_switches_;
       log::warn("actor: two learners announce themselves on the domain; leaving ", before, " for ",
                 fleet::describe_learner(a), ", which started earlier and keeps announcing itself");
-      return follow(a, now);
+      return follow(true);
     case Verdict::kContender:
       return rejections_.count("second_learner", 1, "an announcement of a second learner on the domain: " +
                                                         fleet::describe_learner(a) + "; following " + before);
@@ -147,21 +147,20 @@ void WeightsInbox::add_announcement(const msg::LearnerAnnouncement& a, double no
   }
   // the contract is checked again on every announcement: the followed instance cannot change what
   // it trains (a forged announcement of its instance with another network or observation)
-  if (const auto differ = fleet::contract_mismatches(fleet::read_contract(a), fleet::read_contract(learner_)); !differ.empty()) {
+  if (const auto differ = fleet::contract_mismatches(fleet::read_contract(a), fleet::read_contract(choice_.followed())); !differ.empty()) {
     return rejections_.count("announcement_contract", 1,
                              "an announcement of the followed learner with another contract (" + differ.front() + ")");
   }
   // its versions move on, but not by more than the lead above what was announced and verified
   // before: one announcement with this instance and version 2^60 lifted the ceiling for good
-  const int64_t base = std::max({learner_.version(), known_version_, int64_t{0}});
-  const int64_t hpn_base = std::max<int64_t>(learner_.hpn_version(), 0);
+  const int64_t base = std::max({choice_.followed().version(), known_version_, int64_t{0}});
+  const int64_t hpn_base = std::max<int64_t>(choice_.followed().hpn_version(), 0);
   if (a.version() > plus_lead(base) || a.hpn_version() > plus_lead(hpn_base)) {
     return rejections_.count("announcement_version", 1, "an announcement of the followed learner with version " +
                                                             std::to_string(a.version()) + " (HPN " + std::to_string(a.hpn_version()) +
                                                             "), far above " + std::to_string(base));
   }
   choice_.refresh(a, now);
-  learner_ = a;
   known_version_ = std::max(known_version_, a.version());
 }
 
@@ -169,18 +168,18 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
   std::lock_guard<std::mutex> lock(mu_);
   // 0 HPN (VFN+P fleets publish it), 1 VFN w+, 2 VFN w-; anything else is not ours
   if (c.model() >= kModels) return rejections_.count("weights_model", 1, "a weights chunk of model " + std::to_string(c.model()));
-  if (following_ && c.learner_instance() != learner_.learner_instance()) {
+  if (choice_.following() && c.learner_instance() != choice_.followed().learner_instance()) {
     return rejections_.count("weights_other_learner", 1, "weights of learner instance " + std::to_string(c.learner_instance()) +
-                                                           " while following " + fleet::describe_learner(learner_));
+                                                           " while following " + fleet::describe_learner(choice_.followed()));
   }
-  if (!following_ && c.learner_instance() != assembling_instance_) {  // before any announcement: the newest instance
+  if (!choice_.following() && c.learner_instance() != assembling_instance_) {  // before any announcement: the newest instance
     reset_models();
     assembling_instance_ = c.learner_instance();
   }
-  if (c.version() < 0 || (following_ && c.version() > version_ceiling(c.model()))) {
+  if (c.version() < 0 || (choice_.following() && c.version() > version_ceiling(c.model()))) {
     return rejections_.count("weights_version", 1, "weights version " + std::to_string(c.version()) + " of model " +
                                                      std::to_string(c.model()) + " (the learner announces " +
-                                                     std::to_string(c.model() == 0 ? learner_.hpn_version() : learner_.version()) + ")");
+                                                     std::to_string(announced_version(c.model())) + ")");
   }
   net::ChunkAssembler& as = assemblers_[c.model()];
   std::vector<uint8_t> blob;
@@ -196,7 +195,7 @@ void WeightsInbox::add_chunk(const msg::WeightsChunk& c) {
     pending_version_[c.model()] = c.version();
     ++completed_[c.model()];
     // a verified VFN blob (HPN versions count HPN updates) of the instance followed: the learner is there at least
-    if (following_ && c.model() != 0) known_version_ = std::max(known_version_, c.version());
+    if (choice_.following() && c.model() != 0) known_version_ = std::max(known_version_, c.version());
   }
 }
 
@@ -209,9 +208,9 @@ void WeightsInbox::add_schedule(const msg::Schedule& s) {
     return rejections_.count("schedule_slot", 1, "a schedule with training slot " + std::to_string(s.training_slot()) +
                                                    " (this actor has " + std::to_string(own_.slots) + " AV slots)");
   }
-  if (following_ && s.learner_instance() != learner_.learner_instance()) {
+  if (choice_.following() && s.learner_instance() != choice_.followed().learner_instance()) {
     return rejections_.count("schedule_other_learner", 1, "a schedule of learner instance " + std::to_string(s.learner_instance()) +
-                                                            " while following " + fleet::describe_learner(learner_));
+                                                            " while following " + fleet::describe_learner(choice_.followed()));
   }
   if (s.grant_instances().size() != s.grant_steps().size() || s.grant_instances().size() > kMaxGrants) {
     return rejections_.count("schedule_grants", 1, "a schedule with " + std::to_string(s.grant_instances().size()) +
@@ -224,7 +223,7 @@ void WeightsInbox::add_schedule(const msg::Schedule& s) {
 
 bool WeightsInbox::learner_fits() {
   std::lock_guard<std::mutex> lock(mu_);
-  return following_ && misfit_.empty();
+  return choice_.following() && misfit_.empty();
 }
 
 std::string WeightsInbox::misfit() {
@@ -245,12 +244,12 @@ void WeightsInbox::loaded(int model, int64_t version, bool ok) {
                                                  std::to_string(version) + " that does not load");
   assemblers_[model].completed_version = good_version_[model];
   assemblers_[model].version = -1;  // (not a version in progress either)
-  if (model != 0) known_version_ = std::max({good_version_[1], good_version_[2], learner_.version()});
+  if (model != 0) known_version_ = std::max({good_version_[1], good_version_[2], choice_.followed().version()});
 }
 
 int64_t WeightsInbox::take_weights(int model, std::vector<uint8_t>* out) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (!following_ || !misfit_.empty() || pending_[model].empty() || assembling_instance_ != learner_.learner_instance()) return -1;
+  if (!choice_.following() || !misfit_.empty() || pending_[model].empty() || assembling_instance_ != choice_.followed().learner_instance()) return -1;
   out->swap(pending_[model]);
   pending_[model].clear();
   return pending_version_[model];
@@ -258,14 +257,14 @@ int64_t WeightsInbox::take_weights(int model, std::vector<uint8_t>* out) {
 
 bool WeightsInbox::schedule(msg::Schedule* out) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (!has_schedule_ || !following_ || !misfit_.empty() || schedule_.learner_instance() != learner_.learner_instance()) return false;
+  if (!has_schedule_ || !choice_.following() || !misfit_.empty() || schedule_.learner_instance() != choice_.followed().learner_instance()) return false;
   *out = schedule_;
   return true;
 }
 
 uint64_t WeightsInbox::followed_instance() {
   std::lock_guard<std::mutex> lock(mu_);
-  return following_ ? learner_.learner_instance() : 0;
+  return choice_.following() ? choice_.followed().learner_instance() : 0;
 }
 
 uint64_t WeightsInbox::learner_switches() {
@@ -280,7 +279,7 @@ uint64_t WeightsInbox::completed(int model) {
 
 int64_t WeightsInbox::known_version() {
   std::lock_guard<std::mutex> lock(mu_);
-  return following_ && misfit_.empty() ? known_version_ : -1;
+  return choice_.following() && misfit_.empty() ? known_version_ : -1;
 }
 
 Rejections WeightsInbox::rejections() {

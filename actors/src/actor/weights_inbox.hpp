@@ -88,15 +88,15 @@ class WeightsInbox : public eprosima::fastdds::dds::DataReaderListener {
   Rejections rejections();
 
  private:
-  void follow(const foresight::msg::LearnerAnnouncement& a, double now);     // mu_ held
+  /// Takes the learner choice_ now follows (`restart`: another was followed before).
+  void follow(bool restart);  // mu_ held
   void reset_models();                                                       // mu_ held
+  int64_t announced_version(int model) const;  ///< the followed learner's announced version of `model` (>= 0); mu_ held
   int64_t version_ceiling(int model) const;                                  // mu_ held
 
   fleet::FleetContract own_;
   std::mutex mu_;
-  bool following_ = false;  ///< a learner has announced itself and is followed
-  foresight::msg::LearnerAnnouncement learner_;
-  int64_t known_version_ = -1;  ///< see known_version(); of learner_'s instance
+  int64_t known_version_ = -1;  ///< see known_version(); of the followed instance
   fleet::LearnerChoice choice_;  ///< which learner instance is followed (one rule with the checkpoint pull)
   uint64_t learner_switches_ = 0;
   int learner_writers_ = 0;

@@ -49,8 +49,6 @@ class LearnerChoice {
   const foresight::msg::LearnerAnnouncement& followed() const { return followed_; }
   /// Records the followed learner's newest announcement (after the caller's own checks of it).
   void refresh(const foresight::msg::LearnerAnnouncement& a, double now);
-  /// Seconds since the followed learner was last heard (0 before any).
-  double silent_for(double now) const { return following_ ? now - last_heard_ : 0; }
   size_t contenders() const { return contenders_.size(); }
 
  private:
