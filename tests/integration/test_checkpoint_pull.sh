@@ -78,6 +78,7 @@ check "version $older: byte-identical to the learner's" same_files pulled3 check
 # issue 23, item 11: new learner instances announced every 0.3 s made every pull fail ("restarted again")
 "$INJECT" --kind announce-churn --count 60 > churn.log 2>&1 &
 cpid=$!; pids+=("$cpid")
+wait_for 30 grep -q "copied the announcement" churn.log
 sleep 1
 eval_pull pulled2c --config paced.json; rc=$?
 check "new learner instances every 0.3 s: the pull completes ($rc)" test "$rc" = 0

@@ -26,6 +26,8 @@ wait_for 60 grep -q "checkpoint v" learner1a.log
 # start an hour later, every 0.5 s for 60 s
 "$INJECT" --kind impostor --count 120 > impostor.log 2>&1 &
 ipid=$!; pids+=("$ipid")
+# (it copies the learner's announcement first: on a slow machine that takes more than a second)
+check "the impostor copied the learner's announcement" wait_for 30 grep -q "copied the announcement" impostor.log
 sleep 1
 kill -INT "$lpid"; wait "$lpid"
 # only the impostor announces itself now: the actor follows it

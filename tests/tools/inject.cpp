@@ -94,6 +94,9 @@ int announce_impostor(net::Participant& p, LearnerSpy& spy, long count, double p
   a.version(0);
   a.hpn_version(-1);
   const uint64_t base = 0x1111000000000000ULL | (new_process_instance() & 0xffffffffULL);
+  // a script waits for this line before it stops the learner that was copied
+  std::printf("copied the announcement of learner instance %llx; announcing\n", static_cast<unsigned long long>(spy.instance));
+  std::fflush(stdout);
   for (long k = 0; k < count; ++k) {
     a.learner_instance(base + static_cast<uint64_t>(churn ? k : 0));
     wr->write(&a);
