@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # The paper's comparison in one command (docs/results.md): every cell approach x scenario x
-# behaviour trains with the local fleet (deploy/run-fleet.sh --train-only) on the budget's settings,
-# is evaluated greedily on held-out seeds shared by all cells (the budget's eval.seed onward, split
-# over eval.workers processes), and is recorded in OUT/cells/ID/record.json with its config hash,
-# code version, wall time, episodes and updates. Then foresight-report writes OUT/results.md.
+# behaviour x training seed trains with the local fleet (deploy/run-fleet.sh --train-only) on the
+# budget's settings (the same AV steps for every cell), its kept checkpoints give its greedy
+# learning curve (deploy/curve.sh), it is evaluated greedily on held-out seeds shared by all cells
+# (the budget's eval.seed onward, split over eval.workers processes), and is recorded in
+# OUT/cells/ID/record.json with its config hash, code version, wall time, AV steps, episodes and
+# updates. Each scenario's references are evaluated on the same seeds first (always-IDLE without and
+# under each prioritizer, each approach's untrained network). Then foresight-report writes
+# OUT/results.md.
 #
 # Usage: bash deploy/experiment.sh [--budget quick|full|FILE.json] [--approaches a,b,...]
 #          [--scenarios s,...] [--behaviours b,...] [--out runs/experiment] [--build build]
@@ -62,11 +66,13 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM
 export FORESIGHT_DOMAIN
 
 plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
-read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S < <(python3 -c '
+read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S CURVE_EPISODES < <(python3 -c '
 import json, sys
 b = json.load(open(sys.argv[1])); e = b["eval"]; t = b["train"]
-print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60))
+print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
+      t.get("curve_episodes", 0) if t.get("curve_every_env_steps") else 0)
 ' "$BUDGET_FILE")
+APPROACH_LIST=$(python3 -c 'import json,sys; print(",".join(json.load(open(sys.argv[1]))["approaches"]))' "$OUT/experiment.json")
 total=$(echo "$plan" | wc -l)
 { printf 'bash deploy/experiment.sh'; [ ${#ARGS[@]} -gt 0 ] && printf ' %q' "${ARGS[@]}"; echo; } > "$OUT/command.txt"
 echo "experiment: budget $BUDGET_FILE, $total cells, out $OUT/ ($(echo "$plan" | grep -c ' done$' || true) already done)"
@@ -135,12 +141,45 @@ evaluate() {
   summary=$($PY merge-eval "$dir" "$(( $(date +%s) - eval_start ))" "${files[@]}")
 }
 
+# references SCENARIO BEHAVIOUR: on the cells' evaluation seeds, always-IDLE without a prioritizer
+# (OUT/baselines/S__B), under each prioritizer the approaches use (OUT/references/S__B/idle_LOOKAHEAD)
+# and each approach's untrained network under its prioritizer (untrained_APPROACH); skipped when done
+references() {
+  local scenario=$1 behaviour=$2 r a safety b=$OUT/baselines/${1}__$2
+  r=$($PY ref-configs "$BUDGET_FILE" "$OUT" "$scenario" "$behaviour" "$ROOT" "$APPROACH_LIST") || exit 2
+  if [ ! -f "$b/eval.json" ]; then
+    mkdir -p "$b"
+    evaluate "$b" "$r/${APPROACH_LIST%%,*}.json" "[baseline idle $scenario $behaviour]" --policy idle --safety off
+    echo "[baseline idle $scenario $behaviour] $summary"
+  fi
+  for a in ${APPROACH_LIST//,/ }; do
+    safety=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["safety"])' \
+      "$("$BUILD/learner/foresight-learner" --config "$r/$a.json" --check-config)") || exit 2
+    if [ "$safety" != off ] && [ ! -f "$r/idle_$safety/eval.json" ]; then
+      mkdir -p "$r/idle_$safety"
+      evaluate "$r/idle_$safety" "$r/$a.json" "[reference idle + $safety $scenario $behaviour]" --policy idle --safety on
+      echo "[reference idle + $safety prioritizer $scenario $behaviour] $summary"
+    fi
+    if [ ! -f "$r/untrained_$a/eval.json" ]; then
+      mkdir -p "$r/untrained_$a"
+      evaluate "$r/untrained_$a" "$r/$a.json" "[reference untrained $a $scenario $behaviour]" --policy untrained \
+        --safety "$([ "$safety" = off ] && echo off || echo on)"
+      echo "[reference untrained $a ($safety) $scenario $behaviour] $summary"
+    fi
+  done
+}
+
 walls=()
 done_n=0
 start_all=$(date +%s)
-while read -r idx cid approach scenario behaviour hash state; do
+block=""
+while read -r idx cid approach scenario behaviour hash state seed; do
   d=$OUT/cells/$cid
-  tag="[cell $idx/$total $approach $scenario $behaviour]"
+  tag="[cell $idx/$total $approach $scenario $behaviour$([ "$seed" = 0 ] || echo " seed $seed")]"
+  if [ "$block" != "$scenario $behaviour" ]; then  # a new scenario: its references first
+    block="$scenario $behaviour"
+    references "$scenario" "$behaviour"
+  fi
   if [ "$state" = done ]; then
     done_n=$((done_n + 1))
     echo "$tag done before (record.json, hash $hash): skipped"
@@ -156,8 +195,7 @@ while read -r idx cid approach scenario behaviour hash state; do
   while :; do
     prep=$($PY prepare "$BUDGET_FILE" "$OUT" "$cid" "$ROOT") || exit 2
     [ "$prep" = trained ] && break
-    read -r _ left done_s done_episodes <<< "$prep"
-    echo "$tag training ${left}s (${done_s}s and $done_episodes episodes in its checkpoint)"
+    echo "$tag training ${prep#train }"
     # an earlier run's logs stay beside the new ones
     run_n=$(find "$d" -maxdepth 1 -name "fleet.out*" | wc -l)
     if [ "$run_n" -gt 0 ]; then
@@ -198,6 +236,22 @@ json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts
     fi
   done
   [ -f "$d/trained.json" ] || $PY trained "$d"
+  if [ "$CURVE_EPISODES" -gt 0 ]; then  # the greedy learning curve: every kept checkpoint on held-out seeds
+    curve_start=$(date +%s)
+    bash deploy/curve.sh "$d/cell.json" --run-dir "$d" --build "$BUILD" --episodes "$CURVE_EPISODES" \
+      --seed $((EVAL_SEED + 1000000)) > "$d/curve.log" 2>&1 9>&- &
+    evaluators+=("$!")
+    rc=0
+    wait "$!" || rc=$?
+    evaluators=()
+    [ "$interrupted" = 1 ] && exit 130
+    if [ "$rc" != 0 ]; then
+      echo "experiment: $tag greedy curve failed (exit $rc): $(tail -3 "$d/curve.log" | tr '\n' ' ')" >&2
+      exit 1
+    fi
+    echo $(( $(date +%s) - curve_start )) > "$d/curve_wall_s"
+    echo "$tag greedy curve: $(tail -n +2 "$d/greedy_curve.csv" | awk -F, '{ printf "%s%s steps C %.0f%% DT %.0f m", s, $1, $3, $6; s="; " }')"
+  fi
   evaluate "$d" "$d/cell.json" "$tag"
   wall=$($PY record "$OUT" "$cid" "$ROOT")
   walls+=("$wall")
@@ -207,15 +261,6 @@ json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts
        "cells done $done_n/$total, left $left_n, ETA $($PY eta "$left_n" "$FALLBACK_S" "${walls[@]}")"
 done <<< "$plan"
 echo "experiment: all $total cells recorded in $OUT/cells/ ($(( $(date +%s) - start_all ))s this run)"
-# The reference the report sets beside every scenario: always-IDLE AVs without a prioritizer on the
-# same seeds (OUT/baselines/SCENARIO__BEHAVIOUR/eval.json; skipped when done).
-while read -r _ cid _ scenario behaviour _; do
-  b=$OUT/baselines/${scenario}__$behaviour
-  [ -f "$b/eval.json" ] && continue
-  mkdir -p "$b"
-  evaluate "$b" "$OUT/cells/$cid/cell.json" "[baseline idle $scenario $behaviour]" --policy idle --safety off
-  echo "[baseline idle $scenario $behaviour] $summary"
-done < <(echo "$plan" | sort -u -k4,5)
 trap - EXIT INT TERM
 if [ "$NO_REPORT" = 0 ]; then
   "$BUILD/actors/foresight-report" "$OUT" --out "$REPORT"

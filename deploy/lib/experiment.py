@@ -2,15 +2,23 @@
 """The bookkeeping of deploy/experiment.sh: which cells a budget has, each cell's fleet config and
 hash, what a cell has done so far (from its directory), the merged evaluation and the cell record.
 
-A cell is one approach x scenario x behaviour. Its directory OUT/cells/ID holds:
-  cell.json       the fleet config the cell trains with (the budget's fleet.duration_s)
+A cell is one approach x scenario x behaviour x training seed (fleet.seed; the ID names the seed
+when it is not 0). Its directory OUT/cells/ID holds:
+  cell.json       the fleet config the cell trains with (the budget's fleet.max_env_steps or
+                  fleet.duration_s)
   cell_hash       the hash of cell.json and of the evaluation settings: the cell's identity
   run.json        the config of the current training run (duration_s: what is left of the budget)
   checkpoints/    the learner's; a killed run resumes from the newest (train_s, episodes add up)
   segments.jsonl  one line per training run: start, end (null: killed), the learner's exit
   trained.json    written when training is done
+  curve/, greedy_curve.csv  the checkpoints kept every train.curve_every_env_steps AV steps and
+                  their greedy evaluations (deploy/curve.sh)
   eval_w*.json    the evaluation workers' foresight-eval --json; eval.json merged
   record.json     written last: the cell is finished
+OUT/references/SCENARIO__BEHAVIOUR/ holds the references on the same evaluation seeds: always-IDLE
+under each prioritizer of the approaches (idle_LOOKAHEAD) and each approach's untrained network
+under its prioritizer (untrained_APPROACH); OUT/baselines/SCENARIO__BEHAVIOUR is always-IDLE
+without a prioritizer.
 Subcommands print what the shell needs on stdout; errors are one line on stderr and exit 2.
 """
 import copy
@@ -29,7 +37,7 @@ BEHAVIOURS = ["mixed", "conservative", "moderate", "aggressive"]
 SINGULAR = {"approaches": "approach", "scenarios": "scenario", "behaviours": "behaviour"}
 BUDGET_KEYS = {"description", "base", "approaches", "scenarios", "behaviours", "sweep", "train", "eval", "config",
                "approach_config", "scenario_config", "measured_cell_s"}
-TRAIN_KEYS = {"duration_s", "max_episodes", "actors"}
+TRAIN_KEYS = {"duration_s", "max_episodes", "max_env_steps", "actors", "seeds", "curve_every_env_steps", "curve_episodes"}
 EVAL_KEYS = {"episodes", "seed", "workers"}
 
 
@@ -99,8 +107,14 @@ def read_budget(path):
             if k not in keys:
                 fail("budget %s: unknown key '%s.%s' (allowed: %s)" % (path, section, k, ", ".join(sorted(keys))))
     t, e = b["train"], b["eval"]
-    if not (t.get("duration_s", 0) > 0 or t.get("max_episodes", 0) > 0):
-        fail("budget %s: train needs duration_s > 0 or max_episodes > 0" % path)
+    if not (t.get("duration_s", 0) > 0 or t.get("max_episodes", 0) > 0 or t.get("max_env_steps", 0) > 0):
+        fail("budget %s: train needs max_env_steps > 0, duration_s > 0 or max_episodes > 0" % path)
+    for k in ("max_env_steps", "curve_every_env_steps", "curve_episodes"):
+        if k in t and (not isinstance(t[k], int) or isinstance(t[k], bool) or t[k] < 1):
+            fail("budget %s: train.%s must be a positive integer" % (path, k))
+    if "curve_every_env_steps" in t and "max_env_steps" not in t:
+        fail("budget %s: train.curve_every_env_steps needs train.max_env_steps (the curve's axis)" % path)
+    seeds_of(b, APPROACHES[0], path)  # checks train.seeds
     if e.get("episodes", 0) < 1 or e.get("workers", 1) < 1 or e.get("workers", 1) > e.get("episodes", 0):
         fail("budget %s: eval.episodes must be >= 1 and eval.workers in [1, episodes]" % path)
     sweep = b.get("sweep")
@@ -116,19 +130,31 @@ def read_budget(path):
     return b
 
 
+def seeds_of(b, approach, where="budget"):
+    """The training seeds (fleet.seed) of an approach's cells: train.seeds is a list for every
+    approach, or {"default": [...], APPROACH: [...]}; [0] when absent."""
+    seeds = b["train"].get("seeds", [0])
+    if isinstance(seeds, dict):
+        for k in seeds:
+            if k != "default" and k not in APPROACHES:
+                fail("%s: train.seeds names unknown approach '%s'" % (where, k))
+        seeds = seeds.get(approach, seeds.get("default", [0]))
+    if (not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds) or
+            any(not isinstance(x, int) or isinstance(x, bool) or not 0 <= x <= 1000000 for x in seeds)):
+        fail("%s: train.seeds must be a non-empty list of distinct integers in [0, 1000000] "
+             "(or an object of such lists by approach)" % where)
+    return seeds
+
+
 def plan_cells(b, approaches, scenarios, behaviours):
-    """approaches x scenarios x behaviours, then the sweep's behaviours on its scenario (when the
-    behaviours were not given on the command line); the paper's order, no cell twice."""
-    cells = []
-    for a in approaches:
-        for s in scenarios:
-            for h in behaviours:
-                cells.append((a, s, h))
+    """Scenario by scenario (scenarios x behaviours, then the sweep's behaviours on its scenario when
+    the behaviours were not given on the command line), each with every approach and its seeds: a
+    run cut short leaves whole scenarios. No cell twice."""
+    blocks = [(s, h) for s in scenarios for h in behaviours]
     sweep = b.get("sweep")
     if sweep and behaviours == b["behaviours"] and sweep["scenario"] in scenarios:
-        for a in approaches:
-            for h in sweep["behaviours"]:
-                cells.append((a, sweep["scenario"], h))
+        blocks += [(sweep["scenario"], h) for h in sweep["behaviours"]]
+    cells = [(a, s, h, seed) for s, h in blocks for a in approaches for seed in seeds_of(b, a)]
     seen, out = set(), []
     for c in cells:
         if c not in seen:
@@ -137,11 +163,23 @@ def plan_cells(b, approaches, scenarios, behaviours):
     return out
 
 
-def cell_id(a, s, h):
-    return "%s__%s__%s" % (a, s, h)
+def cell_id(a, s, h, seed=0):
+    return "%s__%s__%s" % (a, s, h) + ("__seed%d" % seed if seed else "")
 
 
-def cell_config(b, base, a, s, h, cell_dir):
+def parse_cell_id(cid):
+    """(approach, scenario, behaviour, seed) of a cell ID."""
+    parts = cid.split("__")
+    seed = 0
+    if len(parts) == 4 and parts[3].startswith("seed") and parts[3][4:].isdigit():
+        seed = int(parts[3][4:])
+        parts = parts[:3]
+    if len(parts) != 3:
+        fail("not a cell ID: '%s'" % cid)
+    return parts[0], parts[1], parts[2], seed
+
+
+def cell_config(b, base, a, s, h, cell_dir, seed=0):
     c = merge_patch(base, b.get("config", {}))
     c = merge_patch(c, b.get("scenario_config", {}).get(s, {}))
     c = merge_patch(c, b.get("approach_config", {}).get(a, {}))
@@ -156,16 +194,26 @@ def cell_config(b, base, a, s, h, cell_dir):
     t = b["train"]
     fleet = c.setdefault("fleet", {})
     fleet["actors"] = t.get("actors", fleet.get("actors", 2))
-    # an episodes budget still needs a time limit for the launcher: a day per cell at most
+    # an episodes or steps budget still needs a time limit for the launcher: a day per cell at most
     fleet["duration_s"] = float(t.get("duration_s", 0)) or 86400.0
     if t.get("max_episodes", 0) > 0:
         fleet["max_episodes"] = int(t["max_episodes"])
+    if t.get("max_env_steps", 0) > 0:  # the same AV steps for every cell, rate-limited (samples_per_insert)
+        fleet["max_env_steps"] = int(t["max_env_steps"])
+    else:
+        fleet.pop("max_env_steps", None)
+    if "seeds" in t or seed:
+        fleet["seed"] = int(seed)
+    if t.get("curve_every_env_steps", 0) > 0:
+        c["learner"]["curve_every_env_steps"] = int(t["curve_every_env_steps"])
     c["eval"] = {"episodes": int(b["eval"]["episodes"]), "scenarios": [s]}
     return c
 
 
 def cell_hash(config, b):
     identity = {"config": config, "eval": {"episodes": b["eval"]["episodes"], "seed": b["eval"].get("seed", 1000000)}}
+    if "curve_episodes" in b["train"]:  # the greedy curve's evaluations (a budget without one keeps its old hashes)
+        identity["curve_episodes"] = b["train"]["curve_episodes"]
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"))
     # the checkpoint directory moves with --out and does not change what is trained
     text = text.replace(json.dumps(config["learner"]["checkpoint_dir"]), '"<cell>/checkpoints"')
@@ -261,10 +309,10 @@ def cmd_plan(args):
     cells = plan_cells(b, approaches, scenarios, behaviours)
     os.makedirs(os.path.join(out, "cells"), exist_ok=True)
     lines = []
-    for i, (a, s, h) in enumerate(cells):
-        cid = cell_id(a, s, h)
+    for i, (a, s, h, seed) in enumerate(cells):
+        cid = cell_id(a, s, h, seed)
         d = os.path.join(out, "cells", cid)
-        cfg = cell_config(b, base, a, s, h, d)
+        cfg = cell_config(b, base, a, s, h, d, seed)
         hsh = cell_hash(cfg, b)
         state = "new"
         old = None
@@ -278,23 +326,24 @@ def cmd_plan(args):
             state = "trained"
         elif newest_checkpoint(d) is not None:
             state = "partial"
-        lines.append("%d %s %s %s %s %s %s" % (i + 1, cid, a, s, h, hsh, state))
+        lines.append("%d %s %s %s %s %s %s %d" % (i + 1, cid, a, s, h, hsh, state, seed))
     write_atomic(os.path.join(out, "experiment.json"), {
         "budget": os.path.relpath(budget_path, root) if not os.path.isabs(budget_path) else budget_path,
         "budget_contents": b, "base": b["base"], "approaches": approaches, "scenarios": scenarios,
-        "behaviours": behaviours, "cells": [cell_id(*c) for c in cells], "planned_unix": time.time()})
+        "behaviours": behaviours, "cells": [cell_id(*c) for c in cells],
+        "seeds": {a: seeds_of(b, a) for a in approaches}, "planned_unix": time.time()})
     print("\n".join(lines))
 
 
 def cmd_prepare(args):
     """prepare BUDGET OUT ID ROOT: (re)writes the cell's cell.json and cell_hash, and run.json with
-    what is left of the training budget; prints 'train SECONDS' or 'trained'."""
+    what is left of the training budget; prints 'train WHAT IS LEFT' or 'trained'."""
     budget_path, out, cid, root = args
     b = read_budget(budget_path)
     base = read_base(b, root)
-    a, s, h = cid.split("__")
+    a, s, h, seed = parse_cell_id(cid)
     d = os.path.join(out, "cells", cid)
-    cfg = cell_config(b, base, a, s, h, d)
+    cfg = cell_config(b, base, a, s, h, d, seed)
     hsh = cell_hash(cfg, b)
     os.makedirs(d, exist_ok=True)
     write_atomic(os.path.join(d, "cell.json"), cfg)
@@ -303,15 +352,45 @@ def cmd_prepare(args):
     ck = newest_checkpoint(d)
     done_s = ck["metrics"].get("train_s", 0.0) if ck else 0.0
     done_episodes = ck["metrics"].get("episodes", 0) if ck else 0
+    done_steps = (ck["metrics"].get("env_steps", 0) or 0) if ck else 0
     t = b["train"]
     left = cfg["fleet"]["duration_s"] - done_s
-    if (t.get("max_episodes", 0) > 0 and done_episodes >= t["max_episodes"]) or left < 1.0:
+    # a steps budget ends a few AV steps short at most: the actors step all their AVs at once
+    slack = cfg["fleet"]["actors"] * cfg.get("actor", {}).get("envs", 1) * cfg.get(s, {}).get("n_avs", 3)
+    steps_done = t.get("max_env_steps", 0) > 0 and done_steps >= t["max_env_steps"] - max(slack, 64)
+    # a run that ended cleanly without a step more (a learner resumed at its budget) is the end too
+    segs = segments(d)
+    seen_path = os.path.join(d, "prepared_steps")
+    if ck and segs and segs[-1]["rc"] == 0 and os.path.exists(seen_path) and open(seen_path).read().strip() == str(done_steps):
+        steps_done = steps_done or t.get("max_env_steps", 0) > 0
+    with open(seen_path, "w") as f:
+        f.write("%d\n" % done_steps)
+    if (t.get("max_episodes", 0) > 0 and done_episodes >= t["max_episodes"]) or left < 1.0 or steps_done:
         print("trained")
         return
     run = copy.deepcopy(cfg)
-    run["fleet"]["duration_s"] = round(left, 3)
+    run["fleet"]["duration_s"] = round(left, 3)  # (the learner resumes its AV steps from the checkpoint)
     write_atomic(os.path.join(d, "run.json"), run)
-    print("train %.1f %.1f %d" % (left, done_s, done_episodes))
+    if t.get("max_env_steps", 0) > 0:
+        print("train to %d AV steps (%d, %.0f s and %d episodes in its checkpoint)" % (t["max_env_steps"], done_steps, done_s,
+                                                                                      done_episodes))
+    else:
+        print("train %.1f s (%.1f s and %d episodes in its checkpoint)" % (left, done_s, done_episodes))
+
+
+def cmd_ref_configs(args):
+    """ref-configs BUDGET OUT SCENARIO BEHAVIOUR ROOT APPROACHES: writes the config of each approach's
+    first-seed cell as OUT/references/SCENARIO__BEHAVIOUR/APPROACH.json (for the references on the
+    cells' evaluation seeds); prints the directory."""
+    budget_path, out, s, h, root, approaches = args
+    b = read_budget(budget_path)
+    base = read_base(b, root)
+    d = os.path.join(out, "references", "%s__%s" % (s, h))
+    os.makedirs(d, exist_ok=True)
+    for a in approaches.split(","):
+        cfg = cell_config(b, base, a, s, h, os.path.join(d, a), seeds_of(b, a)[0])
+        write_atomic(os.path.join(d, a + ".json"), cfg)
+    print(d)
 
 
 def cmd_segment(args):
@@ -332,7 +411,7 @@ def cmd_trained(args):
     m = ck["metrics"]
     write_atomic(os.path.join(d, "trained.json"), {
         "updates": ck.get("updates"), "version": ck.get("version"), "episodes": m.get("episodes", 0),
-        "transitions": m.get("transitions", 0), "train_s": m.get("train_s", 0.0),
+        "transitions": m.get("transitions", 0), "train_s": m.get("train_s", 0.0), "env_steps": m.get("env_steps"),
         "hpn_updates": m.get("hpn_updates"), "runs": len(segs), "killed_runs": sum(1 for s in segs if s["end"] is None),
         "train_wall_s": segment_wall(d, segs), "checkpoint": ck.get("checkpoint_file")})
 
@@ -358,15 +437,19 @@ def cmd_record(args):
     """record OUT ID ROOT: record.json, the cell's line in the report."""
     out, cid, root = args
     d = os.path.join(out, "cells", cid)
-    a, s, h = cid.split("__")
+    a, s, h, seed = parse_cell_id(cid)
     tr = load_json(os.path.join(d, "trained.json"), "training summary")
     ev = load_json(os.path.join(d, "eval.json"), "evaluation")
     cfg = load_json(os.path.join(d, "cell.json"), "cell config")
-    record = {"cell": cid, "approach": a, "scenario": s, "behaviour": h,
+    record = {"cell": cid, "approach": a, "scenario": s, "behaviour": h, "seed": seed,
               "cell_hash": open(os.path.join(d, "cell_hash")).read().strip(), "code_version": code_version(root),
               "finished_unix": time.time(), "wall_s": tr["train_wall_s"] + ev["eval_wall_s"], "train": tr,
               "eval": {k: v for k, v in ev.items() if k != "episodes"}, "episodes_file": "eval.json",
               "fleet": cfg["fleet"], "observation": cfg.get("observation", {}), "scenario_section": cfg.get(s, {})}
+    if os.path.exists(os.path.join(d, "greedy_curve.csv")):
+        record["curve_file"] = "greedy_curve.csv"
+        record["curve_wall_s"] = float(open(os.path.join(d, "curve_wall_s")).read()) if os.path.exists(
+            os.path.join(d, "curve_wall_s")) else None
     write_atomic(os.path.join(d, "record.json"), record)
     print("%.0f" % record["wall_s"])
 
@@ -433,8 +516,8 @@ def cmd_own_fleet(args):
 
 def main():
     if len(sys.argv) < 2:
-        fail("usage: experiment.py plan|prepare|segment|trained|merge-eval|record|eta|own-fleet ARGS")
-    cmds = {"plan": cmd_plan, "prepare": cmd_prepare, "segment": cmd_segment, "trained": cmd_trained,
+        fail("usage: experiment.py plan|prepare|ref-configs|segment|trained|merge-eval|record|eta|own-fleet ARGS")
+    cmds = {"plan": cmd_plan, "prepare": cmd_prepare, "ref-configs": cmd_ref_configs, "segment": cmd_segment, "trained": cmd_trained,
             "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet}
     if sys.argv[1] not in cmds:
         fail("unknown subcommand '%s'" % sys.argv[1])

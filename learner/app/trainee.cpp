@@ -73,6 +73,11 @@ Trainee::Trainee(const fleet::FleetConfig& c)
 
 void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now) {
   const bool real = !s.unsafe() && !s.final_observation();
+  if (!limiter.enabled() && limiter.config().max_inserts > 0 &&
+      limiter.inserts() >= limiter.config().max_inserts) {  // the budget is spent: nothing more is trained on
+    ++over_budget;
+    return;
+  }
   if (real) {
     ++env_steps;
     limiter.inserted(1);

@@ -31,6 +31,8 @@ class Trainee {
   explicit Trainee(const fleet::FleetConfig& config);
   /// Stores one received step (its frame as it arrived) of actor process `actor_instance`. A
   /// truncated step (the time limit) is stored as not terminal; a final observation completes it.
+  /// Without the rate limiter nothing paces the actors: steps past fleet.max_env_steps are not
+  /// stored (counted in `over_budget`), so no approach trains on more AV steps than the budget.
   void push(const foresight::msg::AgentStep& step, uint64_t actor_instance = 0, double now = 0);
   enum class Step { kNone, kHpnOnly, kUpdated };
   /// One update when the replay is filled past prefill and the rate limiter (or the replay ratio)
@@ -75,6 +77,7 @@ class Trainee {
   /// AV steps received (real ones: not masked unsafe copies, not final observations), resumed ones
   /// included: the exploration schedule's clock and the rate limiter's inserts
   uint64_t env_steps = 0;
+  uint64_t over_budget = 0;  ///< steps received past the budget without the rate limiter, not stored
   learner::RateLimiter limiter;
   double loss = 0;
 

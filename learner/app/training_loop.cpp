@@ -46,7 +46,8 @@ bool TrainingLoop::should_end(Ended* why) const {
     *why = Ended::kUpdates;
   } else if (limits_.max_episodes >= 0 && progress_.episodes >= static_cast<uint64_t>(limits_.max_episodes)) {
     *why = Ended::kEpisodes;
-  } else if (steps_spent_) {
+  } else if (steps_spent_ || (!p_.trainee.limiter.enabled() && p_.trainee.limiter.budget_spent())) {
+    // (without the rate limiter nothing paces the actors: the budget ends the run once received)
     *why = Ended::kStepBudget;
   } else {
     return false;
@@ -109,6 +110,7 @@ TrainingLoop::Ended TrainingLoop::run() {
     log::info("learner: ", t.env_steps, " AV steps received (fleet.max_env_steps ", limits_.max_env_steps, "), ",
               t.trainer.updates(), " updates (", t.limiter.ratio(), " samples per AV step): stopping");
   log::info("learner: waited ", rate_wait_s_, " s on the rate limiter for data");
+  if (t.over_budget > 0) log::info("learner: ", t.over_budget, " steps received past the step budget, not stored");
   p_.checkpoints.save("final", progress_);
   p_.checkpoints.final_curve(progress_);
   return ended;

@@ -157,6 +157,33 @@ rc=$?
 check "a corrupt record makes the report exit 1 naming it" test "$rc" = 1 -a -n "$(grep "$V/record.json" "$work/report.log")"
 check "... and no report is written" test ! -e "$work/broken.md"
 
+# -- issue 25: a budget in AV steps with training seeds, greedy curves and the references (with the
+#    rate limiter, as the budgets have it: 2 samples per AV step)
+budget "$work/steps.json" '{"approaches": ["vfn"], "train": {"max_env_steps": 400, "actors": 1, "seeds": {"vfn": [0, 1]},
+  "curve_every_env_steps": 200, "curve_episodes": 2}, "config": {"learner": {"checkpoint_every_s": 1, "samples_per_insert": 2}}}'
+run_experiment "$work/steps.json" "$work/steps.log" --out "$work/exp_steps" --no-report
+rc=$?
+S=$work/exp_steps
+check "a steps budget with two seeds: exit 0 ($rc)" test "$rc" = 0
+[ "$rc" = 0 ] || tail -20 "$work/steps.log"
+for c in vfn__highway__mixed vfn__highway__mixed__seed1; do
+  # (the rate limiter's slack: the actors step all their AVs at once)
+  check "$c: trained to the budget of 400 AV steps ($(json "$S/cells/$c/record.json" 'd["train"]["env_steps"]'))" \
+    jtrue "$S/cells/$c/record.json" '398 <= d["train"]["env_steps"] <= 401 and d["fleet"]["max_env_steps"] == 400'
+  points=$(tail -n +2 "$S/cells/$c/greedy_curve.csv" | cut -d, -f1 | tr '\n' ' ')
+  # (the final checkpoint at the budget may add a point beside the one kept there: more updates)
+  check "$c: its greedy curve at 0, ~200 and the end ($points)" \
+    python3 -c "import sys; p = [int(x) for x in '$points'.split()]; sys.exit(not (p[0] == 0 and 200 <= p[1] <= 210 and p[-1] >= 398 and len(p) <= 4))"
+done
+check "the seeds are the cells' fleet.seed (0, 1)" test "$(json "$S/cells/vfn__highway__mixed/cell.json" 'd["fleet"]["seed"]')$(json "$S/cells/vfn__highway__mixed__seed1/record.json" 'd["seed"]')" = 01
+check "the seed-1 cell's tag names its seed" grep -q "cell 2/2 vfn highway mixed seed 1\] recorded" "$work/steps.log"
+for r in baselines/highway__mixed references/highway__mixed/idle_gp-indirect references/highway__mixed/untrained_vfn; do
+  check "the reference $r on the cells' seeds" \
+    test "$(json "$S/$r/eval.json" '",".join(str(e["seed"]) for e in d["episodes"])')" = "4000000,4000001,4000002,4000003,4000004,4000005"
+done
+run_experiment "$work/steps.json" "$work/steps2.log" --out "$work/exp_steps" --no-report
+check "run again: both cells done before" test "$(grep -c "done before" "$work/steps2.log")" = 2
+
 no_leftovers() { ! pgrep -f -- "[f]oresight-.*$work/|[e]xperiment.sh.*$work/" > /dev/null; }
 
 # -- a cell handed to the multi-host launcher (--hosts): two network namespaces, the learner on one

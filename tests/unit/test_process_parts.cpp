@@ -1372,12 +1372,9 @@ TEST(DecisionPolicy, greedyIgnoresEpsilonAndTheBaselinesActAsNamed) {
 // weights published, a checkpoint, an update limit, a stop
 namespace {
 struct LoopRig {
-  explicit LoopRig(const std::string& dir)
-      : fc(fleet::read_fleet_config(nlohmann::json::parse(R"({"approach": "vfn", "observation": {"preset": "fast"},
-             "highway": {"n_avs": 2, "n_hvs": 4, "duration": 10},
-             "learner": {"replay_capacity": 2000, "prefill": 32, "max_replay_ratio": 8, "publish_every": 2,
-                         "phase_updates": 5, "checkpoint_every_s": 1e9, "checkpoint_dir": ")" + dir + R"(",
-                         "dqn": {"batch_size": 8}}})"), "loop.json")),
+  /// `patch`: a JSON merge patch into the rig's config
+  explicit LoopRig(const std::string& dir, const std::string& patch = "{}")
+      : fc(fleet::read_fleet_config(config(dir, patch), "loop.json")),
         trainee(fc),
         ingest(trainee.frame_spec()),
         weights(nullptr, 1 << 20, 77),
@@ -1385,6 +1382,32 @@ struct LoopRig {
         checkpoints(trainee.trainer, dir, fc.learner.checkpoint_every_s, fc.scenario, fc.hash(), nullptr, 77),
         schedule(learner_app::schedule_config(fc), 0, 0),
         episodes("") {}
+  static nlohmann::json config(const std::string& dir, const std::string& patch) {
+    nlohmann::json c = nlohmann::json::parse(R"({"approach": "vfn", "observation": {"preset": "fast"},
+             "highway": {"n_avs": 2, "n_hvs": 4, "duration": 10},
+             "learner": {"replay_capacity": 2000, "prefill": 32, "max_replay_ratio": 8, "publish_every": 2,
+                         "phase_updates": 5, "checkpoint_every_s": 1e9, "dqn": {"batch_size": 8}}})");
+    c["learner"]["checkpoint_dir"] = dir;
+    c.merge_patch(nlohmann::json::parse(patch));
+    return c;
+  }
+  /// An actor's transitions of `count` episodes, queued in the intake (the loop drains it).
+  void queue_episodes(uint64_t count) {
+    ActorSide side(fc);
+    auto& [env, codec, shape, policy, recorder, wire, out] = side;
+    std::vector<sim::MetaAction> actions(2, sim::MetaAction::kIdle);
+    std::vector<int> online(2, 1);
+    for (uint64_t seed = 0; seed < count; ++seed) {
+      env.reset(seed);
+      while (!env.episode_done()) {
+        recorder.before(env, 0, seed, actions);
+        env.step(actions.data());
+        recorder.after(env, online, policy, &out);
+      }
+    }
+    out.close_batch();
+    for (const auto& b : wire) ingest.accept(b);
+  }
   learner_app::TrainingLoop loop(learner_app::LoopLimits limits) {
     checkpoints.resume(&progress);
     return learner_app::TrainingLoop({trainee, ingest, weights, status, checkpoints, schedule, episodes,
@@ -1408,22 +1431,7 @@ TEST(LearnerLoop, trainsQueuedTransitionsThroughAPhaseChangeToItsUpdateLimitAndC
   const std::string dir = ::testing::TempDir() + "/loop_test_" + std::to_string(getpid());
   std::filesystem::remove_all(dir);
   LoopRig rig(dir);
-  {  // an actor's transitions, queued in the intake (the loop drains it)
-    ActorSide side(rig.fc);
-    auto& [env, codec, shape, policy, recorder, wire, out] = side;
-    std::vector<sim::MetaAction> actions(2, sim::MetaAction::kIdle);
-    std::vector<int> online(2, 1);
-    for (uint64_t seed = 0; seed < 3; ++seed) {
-      env.reset(seed);
-      while (!env.episode_done()) {
-        recorder.before(env, 0, seed, actions);
-        env.step(actions.data());
-        recorder.after(env, online, policy, &out);
-      }
-    }
-    out.close_batch();
-    for (const auto& b : wire) rig.ingest.accept(b);
-  }
+  rig.queue_episodes(3);
   learner_app::TrainingLoop loop = rig.loop({60, 12, -1, 0});
   loop.broadcast_first();
   EXPECT_EQ(rig.weights.published(learner_app::Model::kOnline), 1u);
@@ -1445,6 +1453,25 @@ TEST(LearnerLoop, trainsQueuedTransitionsThroughAPhaseChangeToItsUpdateLimitAndC
   EXPECT_EQ(again.trainee.trainer.updates(), 12);
   EXPECT_EQ(resumed.version, 7);
   EXPECT_EQ(resumed.phase, 2u);
+  std::filesystem::remove_all(dir);
+}
+
+// issue 25: a budget in AV steps ends the run without the rate limiter too (nothing paces the
+// actors then: the learner stops once the budget is received; before, it trained on for ever)
+TEST(LearnerLoop, theStepBudgetEndsARunWithoutTheRateLimiter) {
+  const std::string dir = ::testing::TempDir() + "/loop_budget_" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  // (a replay ratio that never stops the updates, as fresh data from running actors does not)
+  LoopRig rig(dir, R"({"fleet": {"max_env_steps": 100}, "learner": {"max_replay_ratio": 1000}})");
+  ASSERT_FALSE(rig.trainee.limiter.enabled());
+  rig.queue_episodes(8);  // 8 episodes of ~10 steps of 2 AVs: more than 100 AV steps
+  learner_app::TrainingLoop loop = rig.loop({30, -1, -1, 100});
+  const double t0 = monotonic_seconds();
+  EXPECT_EQ(loop.run(), learner_app::TrainingLoop::Ended::kStepBudget);
+  EXPECT_LT(monotonic_seconds() - t0, 20.0) << "the budget, not the 30 s limit";
+  EXPECT_EQ(rig.trainee.env_steps, 100u) << "steps past the budget are not stored";
+  EXPECT_GT(rig.trainee.over_budget, 0u);
+  EXPECT_TRUE(rig.trainee.limiter.budget_spent());
   std::filesystem::remove_all(dir);
 }
 
