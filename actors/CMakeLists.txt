@@ -45,7 +45,7 @@ add_executable(foresight-curve tools/curve.cpp)
 target_link_libraries(foresight-curve PRIVATE foresight_common foresight_plot)
 
 # The experiment's report (deploy/experiment.sh's cell records -> docs/results.md and its PNGs).
-add_executable(foresight-report tools/report.cpp)
+add_executable(foresight-report tools/report.cpp tools/report_verdicts.cpp)
 target_link_libraries(foresight-report PRIVATE foresight_common foresight_plot)
 target_compile_definitions(foresight-report PRIVATE
   FORESIGHT_PAPER_TABLE="${CMAKE_SOURCE_DIR}/deploy/config/experiment/paper-table3.json")
@@ -57,7 +57,7 @@ add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor
                                     src/actor/credit_gate.cpp)
 target_include_directories(foresight_actor_process PUBLIC src/actor)
 target_link_libraries(foresight_actor_process PUBLIC foresight_decision foresight_dds foresight_idl foresight_fleet_msg)
-add_executable(foresight-actor src/actor/actor_main.cpp)
+add_executable(foresight-actor src/actor/actor_main.cpp src/actor/actor_app.cpp)
 target_link_libraries(foresight-actor PRIVATE foresight_actor_process foresight_fleet_config)
 add_executable(foresight-eval tools/eval.cpp tools/checkpoint_pull.cpp)
 target_link_libraries(foresight-eval PRIVATE foresight_decision foresight_fleet_config foresight_dds foresight_idl foresight_fleet_msg)

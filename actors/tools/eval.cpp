@@ -91,119 +91,136 @@ int export_hpn(const fleet::FleetConfig& fc, const Args& a) {
   return 0;
 }
 
+/// What the evaluation acts with: the checkpoint's weights (and HPN) or none, the approach named,
+/// and the prioritizer (the checkpoint's own unless --safety says).
+struct Source {
+  std::vector<uint8_t> weights, hpn_weights;
+  nlohmann::json meta;
+  std::string approach;
+  safety::SafetyConfig safety;
+  bool use_safety = false;
+};
+
+Source load_source(const fleet::FleetConfig& fc, const Args& a) {
+  Source src;
+  src.approach = a.policy == "checkpoint" ? "" : a.policy == "untrained" ? fc.approach : a.policy;
+  src.safety = fc.safety;
+  src.use_safety = a.safety == "on";
+  if (a.policy != "checkpoint") return src;
+  const std::string dir = !a.checkpoint_dir.empty() ? a.checkpoint_dir : fc.learner.checkpoint_dir;
+  if (!nets::load_checkpoint_weights(dir, a.updates, fleet::network_shape(fc), &src.weights, &src.meta,
+                                     fc.prediction.enabled ? &src.hpn_weights : nullptr)) {
+    throw std::runtime_error("no valid checkpoint" + (a.updates >= 0 ? " after " + std::to_string(a.updates) + " updates" : std::string()) +
+                             " in '" + dir + "'");
+  }
+  log::info("eval: checkpoint after ", src.meta.value("updates", 0L), " updates from ", dir);
+  const nlohmann::json& m = src.meta.contains("metrics") ? src.meta["metrics"] : src.meta;
+  src.approach = m.value("approach", std::string("unknown"));
+  if (a.safety.empty() && m.contains("safety")) {
+    // the prioritizer the checkpoint was trained with (its recorded "safety" section)
+    src.safety = safety::read_safety_config(ConfigSection(&m["safety"], dir + " (checkpoint's safety section)"));
+    src.use_safety = src.safety.enabled;
+  }
+  return src;
+}
+
+std::vector<std::string> scenarios_of(const fleet::FleetConfig& fc, const Args& a) {
+  if (a.scenarios.empty()) return fc.eval.scenarios.empty() ? std::vector<std::string>{fc.scenario} : fc.eval.scenarios;
+  std::vector<std::string> scenarios = cli::split_list(a.scenarios);
+  for (const std::string& s : scenarios) {
+    try {
+      sim::scenario_kind(s);
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(std::string("--scenarios: ") + e.what());
+    }
+  }
+  return scenarios;
+}
+
+/// The actor's decision policy, greedy: one network for every AV (no frozen copy). VFN+P: the HPN
+/// chain runs for every driving AV before the decisions (its frames extend the VFN's input, its K'
+/// is the "hpn-gp" look-ahead); the HPN comes from the checkpoint (without one the chain predicts
+/// by persistence, as the actor's before the learner's first HPN).
+std::unique_ptr<decision::Policy> make_decision(const fleet::FleetConfig& fc, const env::MultiAgentEnv& en, const Args& a,
+                                                const Source& src, uint64_t seed) {
+  const decision::Kind kind = a.policy == "idle" ? decision::Kind::kIdle : a.policy == "random" ? decision::Kind::kRandom
+                                                                                                 : decision::Kind::kNetwork;
+  nets::seed_initial_weights(seed);  // the untrained network is the same in every run
+  auto decide = std::make_unique<decision::Policy>(fleet::network_shape(fc), nets::default_device(), kind);
+  decide->set_greedy(true);
+  if (fc.prediction.enabled || (src.use_safety && src.safety.look_ahead == "hpn-gp")) {
+    if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
+    decide->enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc), 1e-3, seed),
+                              std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
+                                                                    1.0 / en.config().scenario.policy_frequency, src.safety.gp));
+    if (!src.hpn_weights.empty()) decide->load_hpn_weights(src.hpn_weights, 0);
+  }
+  if (a.policy == "checkpoint") {
+    decide->load_weights(false, src.weights, 0);
+  } else {
+    decide->use_initial_weights(0);
+  }
+  return decide;
+}
+
+/// `episodes` greedy episodes from `seed` on; each one's result in `per_episode` (what
+/// foresight-report's intervals are computed from).
+void run_episodes(env::MultiAgentEnv& en, decision::Policy& decide, safety::SafetyPrioritizer* prioritizer, int episodes,
+                  uint64_t seed, RandomStream& rng, env::MetricsAggregator* agg, nlohmann::json* per_episode) {
+  safety::EpisodeSafety counts;
+  std::vector<sim::MetaAction> actions;
+  std::vector<int> online;
+  std::vector<safety::SafeChoice> choices;
+  for (int e = 0; e < episodes; ++e) {
+    en.reset(seed + static_cast<uint64_t>(e));
+    while (!en.episode_done()) {
+      decide.choose(en, 0, 0.0, rng, &actions, &online, prioritizer, &choices);
+      counts.add(choices);
+      en.step(actions.data());
+    }
+    env::EpisodeMetrics m = en.metrics();
+    counts.finish(&m);
+    agg->add(m);
+    per_episode->push_back({{"scenario", m.scenario}, {"seed", m.seed}, {"crashed", m.crashed}, {"av_crash", m.av_crash},
+                            {"hv_only_crash", m.hv_only_crash}, {"dt_av", m.dt_av}, {"masked", m.masked}});
+  }
+}
+
 int run(const Args& given) {
   const fleet::FleetConfig fc = fleet::read_fleet_config(given.config);
   const Args a = given.from_fleet ? pull_from_fleet(fc, given) : given;
   if (!a.export_hpn.empty()) return export_hpn(fc, a);
-  std::vector<std::string> scenarios = fc.eval.scenarios.empty() ? std::vector<std::string>{fc.scenario} : fc.eval.scenarios;
+  const std::vector<std::string> scenarios = scenarios_of(fc, a);
   const int episodes = a.episodes_opt->count() ? a.episodes : fc.eval.episodes;
-  if (!a.scenarios.empty()) {
-    scenarios = cli::split_list(a.scenarios);
-    for (const std::string& s : scenarios) {
-      try {
-        sim::scenario_kind(s);
-      } catch (const std::invalid_argument& e) {
-        throw cli::UsageError(std::string("--scenarios: ") + e.what());
-      }
-    }
-  }
-  const std::string& policy = a.policy;
   const uint64_t seed = static_cast<uint64_t>(a.seed);
-  const std::string dir = !a.checkpoint_dir.empty() ? a.checkpoint_dir : fc.learner.checkpoint_dir;
-
-  std::vector<uint8_t> weights;
-  nlohmann::json meta;
-  bool loaded = false;
+  Source src = load_source(fc, a);
   env::MetricsAggregator agg;
-  nlohmann::json per_episode = nlohmann::json::array();  // what foresight-report's intervals are computed from
+  nlohmann::json per_episode = nlohmann::json::array();
   RandomStream rng(seed, 5);
-  std::string approach = policy == "checkpoint" ? "" : policy == "untrained" ? fc.approach : policy;
-  safety::SafetyConfig safety_config = fc.safety;
-  bool use_safety = a.safety == "on";
-  bool prioritized = false;
-  // VFN+P: the HPN chain runs for every driving AV before the decisions (its frames extend the
-  // VFN's input, its K' is the "hpn-gp" look-ahead); the HPN comes from the checkpoint (without
-  // one the chain predicts by persistence, as the actor's before the learner's first HPN)
-  std::vector<uint8_t> hpn_weights;
-  const decision::Kind kind = policy == "idle" ? decision::Kind::kIdle : policy == "random" ? decision::Kind::kRandom
-                                                                                             : decision::Kind::kNetwork;
+  if (src.use_safety) src.safety.enabled = true;
   for (const auto& name : scenarios) {
     env::MultiAgentEnv en(fc.env_for(name));
-    const nets::NetworkShape shape = fleet::network_shape(fc);
-    nets::seed_initial_weights(seed);  // the untrained network is the same in every run
-    if (policy == "checkpoint" && !loaded) {
-      if (!nets::load_checkpoint_weights(dir, a.updates, shape, &weights, &meta,
-                                         fc.prediction.enabled ? &hpn_weights : nullptr)) {
-        throw std::runtime_error("no valid checkpoint" + (a.updates >= 0 ? " after " + std::to_string(a.updates) + " updates" : std::string()) +
-                                 " in '" + dir + "'");
-      }
-      loaded = true;
-      log::info("eval: checkpoint after ", meta.value("updates", 0L), " updates from ", dir);
-      const nlohmann::json& m = meta.contains("metrics") ? meta["metrics"] : meta;
-      approach = m.value("approach", std::string("unknown"));
-      if (a.safety.empty() && m.contains("safety")) {
-        // the prioritizer the checkpoint was trained with (its recorded "safety" section)
-        safety_config = safety::read_safety_config(ConfigSection(&m["safety"], dir + " (checkpoint's safety section)"));
-        use_safety = safety_config.enabled;
-      }
-    }
-    // the actor's decision policy, greedy: one network for every AV (no frozen copy)
-    decision::Policy decide(shape, nets::default_device(), kind);
-    decide.set_greedy(true);
-    const bool needs_chain = fc.prediction.enabled || (use_safety && safety_config.look_ahead == "hpn-gp");
-    if (needs_chain) {
-      if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
-      decide.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc), 1e-3, seed),
-                               std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
-                                                                     1.0 / en.config().scenario.policy_frequency, safety_config.gp));
-      if (!hpn_weights.empty()) decide.load_hpn_weights(hpn_weights, 0);
-    }
-    if (policy == "checkpoint") {
-      decide.load_weights(false, weights, 0);
-    } else {
-      decide.use_initial_weights(0);
-    }
-    std::unique_ptr<safety::SafetyPrioritizer> prioritizer;
-    if (use_safety) {
-      safety_config.enabled = true;
-      prioritizer = decide.make_prioritizer(safety_config);
-      prioritized = true;
-    }
-    safety::EpisodeSafety counts;
-    std::vector<sim::MetaAction> actions;
-    std::vector<int> online;
-    std::vector<safety::SafeChoice> choices;
-    for (int e = 0; e < episodes; ++e) {
-      en.reset(seed + static_cast<uint64_t>(e));
-      while (!en.episode_done()) {
-        decide.choose(en, 0, 0.0, rng, &actions, &online, prioritizer.get(), &choices);
-        counts.add(choices);
-        en.step(actions.data());
-      }
-      env::EpisodeMetrics m = en.metrics();
-      counts.finish(&m);
-      agg.add(m);
-      per_episode.push_back({{"scenario", m.scenario}, {"seed", m.seed}, {"crashed", m.crashed}, {"av_crash", m.av_crash},
-                             {"hv_only_crash", m.hv_only_crash}, {"dt_av", m.dt_av}, {"masked", m.masked}});
-    }
+    const auto decide = make_decision(fc, en, a, src, seed);
+    const auto prioritizer = src.use_safety ? decide->make_prioritizer(src.safety) : nullptr;
+    run_episodes(en, *decide, prioritizer.get(), episodes, seed, rng, &agg, &per_episode);
   }
-  const std::string what = policy == "checkpoint" ? " (" + std::to_string(meta.value("updates", 0L)) + " updates)" : "";
-  const std::string guard = prioritized ? "on (" + safety_config.look_ahead + " look-ahead)" : std::string("off");
-  std::printf("policy: %s%s, approach %s, safety prioritizer %s, %d episode(s) per scenario from seed %lu\n%s", policy.c_str(),
-              what.c_str(), approach.c_str(), guard.c_str(), episodes, (unsigned long)seed, agg.table().c_str());
-  if (!a.json.empty()) {
-    // atomic and checked: a full disk or an unwritable path is an error, not a lost result
-    nlohmann::json rows = agg.to_json();
-    for (auto& r : rows) {
-      r["approach"] = approach;
-      r["safety"] = prioritized;
-    }
-    nlohmann::json out{{"policy", policy}, {"checkpoint", meta}, {"seed", seed}, {"approach", approach},
-                       {"safety", prioritized}, {"rows", rows}, {"episodes", per_episode}};
-    if (prioritized) out["safety_config"] = safety::to_json(safety_config);
-    const std::string text = out.dump(2) + "\n";
-    write_file_atomic(a.json, text.data(), text.size());
+  const bool prioritized = src.use_safety;
+  const std::string what = a.policy == "checkpoint" ? " (" + std::to_string(src.meta.value("updates", 0L)) + " updates)" : "";
+  const std::string guard = prioritized ? "on (" + src.safety.look_ahead + " look-ahead)" : std::string("off");
+  std::printf("policy: %s%s, approach %s, safety prioritizer %s, %d episode(s) per scenario from seed %lu\n%s", a.policy.c_str(),
+              what.c_str(), src.approach.c_str(), guard.c_str(), episodes, (unsigned long)seed, agg.table().c_str());
+  if (a.json.empty()) return 0;
+  // atomic and checked: a full disk or an unwritable path is an error, not a lost result
+  nlohmann::json rows = agg.to_json();
+  for (auto& r : rows) {
+    r["approach"] = src.approach;
+    r["safety"] = prioritized;
   }
+  nlohmann::json out{{"policy", a.policy}, {"checkpoint", src.meta}, {"seed", seed}, {"approach", src.approach},
+                     {"safety", prioritized}, {"rows", rows}, {"episodes", per_episode}};
+  if (prioritized) out["safety_config"] = safety::to_json(src.safety);
+  const std::string text = out.dump(2) + "\n";
+  write_file_atomic(a.json, text.data(), text.size());
   return 0;
 }
 

@@ -5,6 +5,8 @@
 // curves as PNG (foresight/common/plot.hpp), H1 from deploy/predict-eval.sh's output, H2 from the
 // VFN+P / VFN cells, and a discussion of the differences from the measured figures. Every number
 // in it comes from a file under the experiment directory or the predictor's evaluation.
+#include "report_model.hpp"
+
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/cli.hpp"
 #include "foresight/common/config.hpp"
@@ -24,13 +26,10 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
-namespace fs = std::filesystem;
-using nlohmann::json;
-using namespace foresight;
-
-namespace {
+namespace foresight::report {
 
 const std::vector<std::string> kApproaches{"conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"};
 const std::map<std::string, std::string> kApproachNames{{"conv2d-dqn", "Conv2D+DQN"}, {"conv3d-a2c", "Conv3D+A2C"},
@@ -66,17 +65,30 @@ std::string read_text(const std::string& path) {
 
 json read_json(const std::string& path) { return parse_json_bounded(read_text(path), path); }
 
-struct Cell {
-  std::string id, approach, scenario, behaviour, dir;
-  json record;
-  long n = 0, crashed = 0, av_crash = 0, hv_only = 0;
-  stats::Interval c_ci;  ///< share, [0, 1]
-  stats::MeanSd dt;
-  stats::Interval dt_ci;
-  double c() const { return n ? 100.0 * crashed / n : 0.0; }
-};
-
 void read_episodes(Cell* c, const std::string& epath, long expected);
+std::vector<std::vector<std::string>> read_csv(const std::string& path);
+
+/// A cell's greedy learning curve: deploy/curve.sh's CSV (env_steps, updates, crash_percent,
+/// crash_lo, crash_hi, dt_mean, ...), sorted by AV steps then updates.
+void read_curve(Cell* c, const std::string& path) {
+  const auto rows = read_csv(path);
+  if (rows.empty() || rows[0].size() < 6 || rows[0][0] != "env_steps" || rows[0][2] != "crash_percent" || rows[0][5] != "dt_mean")
+    throw std::runtime_error(path + ": not a greedy curve (deploy/curve.sh's header env_steps,updates,crash_percent,...)");
+  for (size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].size() < 6) throw std::runtime_error(path + ": line " + std::to_string(i + 1) + " has fewer than 6 fields");
+    CurvePoint p;
+    double* fields[] = {&p.env_steps, &p.updates, &p.c, &p.c_lo, &p.c_hi, &p.dt};
+    for (size_t k = 0; k < 6; ++k) {
+      char* end = nullptr;
+      *fields[k] = std::strtod(rows[i][k].c_str(), &end);
+      if (rows[i][k].empty() || *end != '\0' || !std::isfinite(*fields[k]))
+        throw std::runtime_error(path + ": line " + std::to_string(i + 1) + ": '" + rows[i][k] + "' is not a number");
+    }
+    c->curve.push_back(p);
+  }
+  std::sort(c->curve.begin(), c->curve.end(),
+            [](const CurvePoint& a, const CurvePoint& b) { return std::tie(a.env_steps, a.updates) < std::tie(b.env_steps, b.updates); });
+}
 
 /// FILE: field 'PATH' ...: the error a bad record gives (no raw type_error reaches the user).
 [[noreturn]] void bad_field(const std::string& file, const std::string& field, const std::string& what) {
@@ -118,15 +130,17 @@ Cell read_cell(const std::string& dir) {
   if (!r.is_object()) throw std::runtime_error(rpath + ": not a cell record (not a JSON object)");
   for (const char* k : {"cell", "approach", "scenario", "behaviour"}) check_string(r, rpath, k, true);
   for (const char* k : {"episodes_file", "code_version", "cell_hash"}) check_string(r, rpath, k, false);
+  check_number(r, rpath, "seed", "", 0, 1e6, false);
   c.id = r.at("cell").get<std::string>();
   c.approach = r.at("approach").get<std::string>();
   c.scenario = r.at("scenario").get<std::string>();
   c.behaviour = r.at("behaviour").get<std::string>();
+  c.seed = static_cast<int>(r.value("seed", 0.0));
   const std::string folder = fs::path(dir).filename().string();
   if (c.id != folder) bad_field(rpath, "cell", "says '" + c.id + "' but the record is in cells/" + folder);
-  if (c.id != c.approach + "__" + c.scenario + "__" + c.behaviour)
-    bad_field(rpath, "cell", "'" + c.id + "' is not its approach__scenario__behaviour (" + c.approach + "__" + c.scenario + "__" +
-                                 c.behaviour + ")");
+  const std::string expected = c.approach + "__" + c.scenario + "__" + c.behaviour + (c.seed ? "__seed" + std::to_string(c.seed) : "");
+  if (c.id != expected)
+    bad_field(rpath, "cell", "'" + c.id + "' is not its approach__scenario__behaviour[__seedN] (" + expected + ")");
   if (!r.contains("train") || !r.at("train").is_object()) bad_field(rpath, "train", "must be an object");
   if (!r.contains("eval") || !r.at("eval").is_object()) bad_field(rpath, "eval", "must be an object");
   check_number(r, rpath, "train", "updates", 0, 1e15, true);
@@ -142,7 +156,25 @@ Cell read_cell(const std::string& dir) {
   if (efile.empty() || efile.find('/') != std::string::npos || efile == "." || efile == "..")
     bad_field(rpath, "episodes_file", "must name a file in the cell's own folder, not '" + efile + "'");
   read_episodes(&c, dir + "/" + efile, static_cast<long>(r.at("eval").at("n").get<double>()));
+  if (r.contains("curve_file")) {
+    check_string(r, rpath, "curve_file", true);
+    read_curve(&c, dir + "/" + r.at("curve_file").get<std::string>());
+  }
   return c;
+}
+
+/// OUT/references/S__B/*/eval.json: always-IDLE under each prioritizer, each untrained network.
+void read_references(Experiment* x, const std::string& scenario, const std::string& behaviour) {
+  const fs::path dir = fs::path(x->dir) / "references" / (scenario + "__" + behaviour);
+  if (!fs::is_directory(dir)) return;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_directory() || !fs::exists(e.path() / "eval.json")) continue;
+    Cell c;
+    c.approach = name, c.scenario = scenario, c.behaviour = behaviour, c.dir = e.path().string();
+    read_episodes(&c, (e.path() / "eval.json").string(), -1);
+    x->references[scenario + "__" + behaviour + "/" + name] = c;
+  }
 }
 
 /// Always-IDLE on a scenario's seeds (OUT/baselines/S__B/eval.json), or nothing.
@@ -155,10 +187,15 @@ std::optional<Cell> read_baseline(const std::string& dir, const std::string& sce
   return c;
 }
 
+void summarise(Cell* c) {
+  c->c_ci = stats::wilson(c->crashed, c->n);
+  c->dt = stats::mean_sd(c->dts);
+  c->dt_ci = stats::mean_interval(c->dt);
+}
+
 void read_episodes(Cell* cp, const std::string& epath, long expected) {
   Cell& c = *cp;
   const json ev = read_json(epath);
-  std::vector<double> dts;
   if (!ev.is_object() || !ev.contains("episodes") || !ev.at("episodes").is_array())
     throw std::runtime_error(epath + ": malformed per-episode results (no list 'episodes')");
   for (const json& e : ev.at("episodes")) {
@@ -172,28 +209,25 @@ void read_episodes(Cell* cp, const std::string& epath, long expected) {
     c.crashed += e.at("crashed").get<bool>();
     c.av_crash += e.at("av_crash").get<bool>();
     c.hv_only += e.at("hv_only_crash").get<bool>();
-    dts.push_back(e.at("dt_av").get<double>());
+    c.dts.push_back(e.at("dt_av").get<double>());
   }
   if (expected >= 0 && c.n != expected)
     throw std::runtime_error(epath + ": " + std::to_string(c.n) + " episodes, its record says " + std::to_string(expected));
-  c.c_ci = stats::wilson(c.crashed, c.n);
-  c.dt = stats::mean_sd(dts);
-  c.dt_ci = stats::mean_interval(c.dt);
+  summarise(&c);
 }
 
-struct Experiment {
-  std::string dir;
-  json plan;
-  std::vector<Cell> cells;
-  std::vector<std::string> missing;  ///< planned cells without a record
-  std::vector<Cell> baselines;       ///< always-IDLE per scenario and behaviour (approach "idle")
-  const Cell* find(const std::string& a, const std::string& s, const std::string& b) const {
-    for (const Cell& c : a == "idle" ? baselines : cells) {
-      if (c.approach == a && c.scenario == s && c.behaviour == b) return &c;
-    }
-    return nullptr;
+/// The seeds of one approach x scenario x behaviour as one cell: their episodes together.
+Cell pool(const std::vector<const Cell*>& seeds) {
+  Cell p = *seeds.front();
+  p.seeds = static_cast<int>(seeds.size());
+  for (size_t i = 1; i < seeds.size(); ++i) {
+    const Cell& c = *seeds[i];
+    p.n += c.n, p.crashed += c.crashed, p.av_crash += c.av_crash, p.hv_only += c.hv_only;
+    p.dts.insert(p.dts.end(), c.dts.begin(), c.dts.end());
   }
-};
+  summarise(&p);
+  return p;
+}
 
 Experiment read_experiment(const std::string& dir) {
   Experiment x;
@@ -218,11 +252,50 @@ Experiment read_experiment(const std::string& dir) {
     x.cells.push_back(read_cell(d));
   }
   std::set<std::pair<std::string, std::string>> seen;
+  std::set<std::tuple<std::string, std::string, std::string>> pooled;
   for (const Cell& c : x.cells) {
+    if (pooled.insert({c.approach, c.scenario, c.behaviour}).second) x.pooled.push_back(pool(x.seeds_of(c.approach, c.scenario, c.behaviour)));
     if (!seen.insert({c.scenario, c.behaviour}).second) continue;
     if (auto b = read_baseline(dir, c.scenario, c.behaviour)) x.baselines.push_back(*b);
+    read_references(&x, c.scenario, c.behaviour);
   }
   return x;
+}
+
+const Cell* Experiment::find(const std::string& a, const std::string& s, const std::string& b) const {
+  for (const Cell& c : a == "idle" ? baselines : pooled) {
+    if (c.approach == a && c.scenario == s && c.behaviour == b) return &c;
+  }
+  return nullptr;
+}
+
+std::vector<const Cell*> Experiment::seeds_of(const std::string& a, const std::string& s, const std::string& b) const {
+  std::vector<const Cell*> out;
+  for (const Cell& c : cells) {
+    if (c.approach == a && c.scenario == s && c.behaviour == b) out.push_back(&c);
+  }
+  std::sort(out.begin(), out.end(), [](const Cell* p, const Cell* q) { return p->seed < q->seed; });
+  return out;
+}
+
+const Cell* Experiment::reference(const std::string& s, const std::string& b, const std::string& name) const {
+  const auto it = references.find(s + "__" + b + "/" + name);
+  return it == references.end() ? nullptr : &it->second;
+}
+
+std::vector<std::pair<std::string, std::string>> blocks(const Report& r) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& s : r.scenarios) out.push_back({s, "mixed"});
+  for (const auto& b : kSweep) {
+    if (b == "mixed") continue;
+    for (const Cell& c : r.x.pooled) {
+      if (c.scenario == "merge" && c.behaviour == b) {
+        out.push_back({"merge", b});
+        break;
+      }
+    }
+  }
+  return out;
 }
 
 std::string c_cell(const Cell* c) {
@@ -271,15 +344,6 @@ double kendall_tau(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 // ---- sections ----------------------------------------------------------------------------------
-
-struct Report {
-  const Experiment& x;
-  json paper;
-  std::string img_dir, img_rel, predict_dir;
-  std::ostringstream md;
-  std::vector<std::string> approaches, scenarios;  ///< present in the experiment, in the paper's order
-  std::string command;  ///< this report's command line
-};
 
 double paper_c(const Report& r, const std::string& a, const std::string& s) {
   if (!r.paper.contains("approaches") || !r.paper["approaches"].contains(a)) return NAN;
@@ -451,6 +515,7 @@ void order(Report& r) {
     }
     md << "\n";
   }
+  r.order_same = same, r.order_total = total;
   md << "\nSame rank as the paper in " << same << " of " << total << " cells. Kendall's τ between our order and the paper's per "
      << "scenario (1: the same order, 0: unrelated, −1: reversed): ";
   for (size_t i = 0; i < taus.size(); ++i) md << (i ? ", " : "") << taus[i];
@@ -759,14 +824,6 @@ void discussion(Report& r, const std::string& notes_path) {
     md << "**Budget.** A cell trained on a median of " << fmt("%.0f", eps[eps.size() / 2]) << " episodes ("
        << fmt("%.0f", eps.front()) << "–" << fmt("%.0f", eps.back()) << "); the paper trains 15,000 per cell, "
        << fmt("%.0f", 15000.0 / std::max(1.0, eps[eps.size() / 2])) << "× more.\n\n";
-    int higher = 0, compared = 0;
-    for (const Cell& c : r.x.cells) {
-      const double p = c.behaviour == "mixed" ? paper_c(r, c.approach, c.scenario) : NAN;
-      if (!std::isfinite(p)) continue;
-      ++compared;
-      higher += c.c() > p;
-    }
-    md << "**Against the paper's Table III**, our C is higher in " << higher << " of " << compared << " cells.\n\n";
   }
   if (!r.x.cells.empty()) {
     const json& obs = r.x.cells[0].record.value("observation", json::object());
@@ -776,7 +833,13 @@ void discussion(Report& r, const std::string& notes_path) {
        << "defaults unless set).\n\n";
   }
   if (!notes_path.empty()) {
-    md << read_text(notes_path);
+    // hand-written text explains causes only (the verdicts are computed above) and says which run
+    // it was written for: its first line names the code version
+    const std::string notes = read_text(notes_path);
+    const std::string first = notes.substr(0, notes.find('\n'));
+    if (first.find("code version") == std::string::npos)
+      std::fprintf(stderr, "report: warning: %s: its first line does not name the code version it was written for\n", notes_path.c_str());
+    md << "*Hand-written notes (`" << fs::path(notes_path).filename().string() << "`): causes, not verdicts.*\n\n" << notes;
     if (md.str().back() != '\n') md << "\n";
   }
 }
@@ -808,19 +871,23 @@ int run(const std::string& dir, const std::string& out, std::string img_dir, con
     }
   }
   header(r);
+  comparison(r);
+  greedy_curves(r);
   table_iii(r);
   order(r);
   sweep_figure(r);
   learning_curves(r);
   h1(r);
   h2(r);
+  verdicts(r);
   discussion(r, notes);
-  r.md << "## Every cell\n\n| cell | hash | code | episodes | updates | train (s) | wall (s) | n | C (%) | AV C (%) | HV-only (%) | DT (m) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  r.md << "## Every cell\n\n| cell | hash | code | AV steps | episodes | updates | train (s) | wall (s) | n | C (%) | AV C (%) | HV-only (%) | DT (m) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Cell& c : x.cells) {
     const json& t = c.record["train"];
+    const std::string steps = t.contains("env_steps") && t["env_steps"].is_number() ? fmt("%.0f", t["env_steps"].get<double>()) : "–";
     r.md << "| `" << c.id << "` | `" << c.record.value("cell_hash", std::string()) << "` | `" << c.record.value("code_version", std::string())
-         << "` | " << t.value("episodes", 0L) << " | " << t.value("updates", 0L) << " | " << fmt("%.0f", t.value("train_s", 0.0)) << " | "
+         << "` | " << steps << " | " << t.value("episodes", 0L) << " | " << t.value("updates", 0L) << " | " << fmt("%.0f", t.value("train_s", 0.0)) << " | "
          << fmt("%.0f", c.record.value("wall_s", 0.0)) << " | " << c.n << " | " << fmt("%.1f", c.c()) << " | "
          << fmt("%.1f", 100.0 * c.av_crash / std::max(1L, c.n)) << " | " << fmt("%.1f", 100.0 * c.hv_only / std::max(1L, c.n))
          << " | " << fmt("%.1f", c.dt.mean) << " |\n";
@@ -831,9 +898,10 @@ int run(const std::string& dir, const std::string& out, std::string img_dir, con
   return 0;
 }
 
-}  // namespace
+}  // namespace foresight::report
 
 int main(int argc, char** argv) {
+  using namespace foresight;
   CLI::App app{"Writes the experiment's report (Markdown and PNG figures) from the cell records of deploy/experiment.sh:\n"
                "Table III beside the paper's, DT, 95 % intervals, the order against the paper's, the merge behaviour\n"
                "sweep, learning curves, H1 (from deploy/predict-eval.sh's output) and H2.",
@@ -847,5 +915,5 @@ int main(int argc, char** argv) {
   app.add_option("--notes", notes, "Markdown appended to the discussion (written after reading the numbers)")->type_name("FILE.md");
   std::string command = "build/actors/foresight-report";
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
-  return cli::run_cli("foresight-report", app, argc, argv, [&] { return run(dir, out, img_dir, paper, predict, notes, command); });
+  return cli::run_cli("foresight-report", app, argc, argv, [&] { return report::run(dir, out, img_dir, paper, predict, notes, command); });
 }

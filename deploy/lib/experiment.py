@@ -426,6 +426,7 @@ def cmd_merge_eval(args):
     dt = [e["dt_av"] for e in episodes]
     merged = {"policy": parts[0]["policy"], "approach": parts[0]["approach"], "safety": parts[0]["safety"],
               "checkpoint_updates": (parts[0].get("checkpoint") or {}).get("updates"),
+              "look_ahead": (parts[0].get("safety_config") or {}).get("look_ahead") if parts[0].get("safety") else "off",
               "seed": min(p["seed"] for p in parts), "workers": len(parts), "eval_wall_s": wall,
               "episodes": episodes, "n": n, "crash_percent": 100.0 * crashed / n if n else 0.0,
               "dt_mean": sum(dt) / n if n else 0.0}

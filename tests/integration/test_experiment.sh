@@ -171,9 +171,10 @@ for c in vfn__highway__mixed vfn__highway__mixed__seed1; do
   check "$c: trained to the budget of 400 AV steps ($(json "$S/cells/$c/record.json" 'd["train"]["env_steps"]'))" \
     jtrue "$S/cells/$c/record.json" '398 <= d["train"]["env_steps"] <= 401 and d["fleet"]["max_env_steps"] == 400'
   points=$(tail -n +2 "$S/cells/$c/greedy_curve.csv" | cut -d, -f1 | tr '\n' ' ')
-  # (the final checkpoint at the budget may add a point beside the one kept there: more updates)
+  # (a point is kept at the first batch received at or past 200 AV steps; the final checkpoint at the
+  # budget may add a point beside the one kept there: more updates)
   check "$c: its greedy curve at 0, ~200 and the end ($points)" \
-    python3 -c "import sys; p = [int(x) for x in '$points'.split()]; sys.exit(not (p[0] == 0 and 200 <= p[1] <= 210 and p[-1] >= 398 and len(p) <= 4))"
+    python3 -c "import sys; p = [int(x) for x in '$points'.split()]; sys.exit(not (p[0] == 0 and 200 <= p[1] < 300 and p[-1] >= 398 and len(p) <= 4))"
 done
 check "the seeds are the cells' fleet.seed (0, 1)" test "$(json "$S/cells/vfn__highway__mixed/cell.json" 'd["fleet"]["seed"]')$(json "$S/cells/vfn__highway__mixed__seed1/record.json" 'd["seed"]')" = 01
 check "the seed-1 cell's tag names its seed" grep -q "cell 2/2 vfn highway mixed seed 1\] recorded" "$work/steps.log"
@@ -183,6 +184,13 @@ for r in baselines/highway__mixed references/highway__mixed/idle_gp-indirect ref
 done
 run_experiment "$work/steps.json" "$work/steps2.log" --out "$work/exp_steps" --no-report
 check "run again: both cells done before" test "$(grep -c "done before" "$work/steps2.log")" = 2
+"$BUILD/actors/foresight-report" "$S" --out "$S/results.md" > "$work/steps_report.log" 2>&1
+check "the report of the seeds: exit 0" test "$?" = 0
+check "... the VFN's row has its 2 seeds and the budget's AV steps" grep -qE '^\| \*\*VFN\*\* \| 2 \| (399|400|401) \|' "$S/results.md"
+check "... beside the references" grep -q '^| always-IDLE + prioritizer (gp-indirect) |' "$S/results.md"
+check "... whether it beats its prioritizer alone, computed" grep -qE '^\| \*\*VFN\*\* .*\| (\*\*yes\*\*|no: [CD]T?)' "$S/results.md"
+check "... the greedy curves' figure" bash -c "file '$S/img/results_greedy_highway_mixed.png' | grep -q PNG"
+check "... and the computed verdicts" grep -q "^\*\*Against the prioritizer alone\*\*" "$S/results.md"
 
 no_leftovers() { ! pgrep -f -- "[f]oresight-.*$work/|[e]xperiment.sh.*$work/" > /dev/null; }
 

@@ -1,0 +1,321 @@
+// foresight-report, issue 25: the comparison at equal AV steps beside the references (always-IDLE
+// without and under each prioritizer, each approach's untrained network, on the cells' evaluation
+// seeds), the training seeds' spread, each block's greedy learning curves, and every sentence that
+// judges (who wins, who beats its prioritizer alone, H2 at equal AV steps and at equal updates,
+// how many cells beat the paper) computed from the records with its threshold stated.
+#include "report_model.hpp"
+
+#include "foresight/common/plot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace foresight::report {
+namespace {
+
+/// A metric over the training seeds of one approach x scenario x behaviour.
+struct Spread {
+  double mean = NAN, lo = NAN, hi = NAN;
+  int n = 0;
+};
+
+Spread spread(const std::vector<double>& v) {
+  Spread s;
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) return s;
+  s.lo = *std::min_element(v.begin(), v.end());
+  s.hi = *std::max_element(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  return s;
+}
+
+Spread c_spread(const std::vector<const Cell*>& seeds) {
+  std::vector<double> v;
+  for (const Cell* c : seeds) v.push_back(c->c());
+  return spread(v);
+}
+
+Spread dt_spread(const std::vector<const Cell*>& seeds) {
+  std::vector<double> v;
+  for (const Cell* c : seeds) v.push_back(c->dt.mean);
+  return spread(v);
+}
+
+double train_median(const std::vector<const Cell*>& seeds, const char* key) {
+  std::vector<double> v;
+  for (const Cell* c : seeds) {
+    const json& t = c->record.value("train", json::object());
+    if (t.contains(key) && t[key].is_number()) v.push_back(t[key].get<double>());
+  }
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+std::string spread_text(const Spread& s, const char* f) {
+  if (s.n == 0) return "–";
+  std::string t = fmt(f, s.mean);
+  if (s.n > 1) t += " [" + fmt(f, s.lo) + "–" + fmt(f, s.hi) + "]";
+  return t;
+}
+
+/// The look-ahead of the prioritizer an evaluation ran with ("off": none), from its eval.json or the
+/// first worker's file (foresight-eval's safety_config).
+std::string look_ahead_of(const Cell& c) {
+  for (const char* f : {"/eval.json", "/eval_w0.json"}) {
+    std::ifstream in(c.dir + f);
+    if (!in) continue;
+    json e;
+    try {
+      e = json::parse(in);
+    } catch (const json::exception&) {
+      continue;
+    }
+    if (e.contains("look_ahead") && e["look_ahead"].is_string()) return e["look_ahead"].get<std::string>();
+    if (e.contains("safety") && e["safety"].is_boolean() && !e["safety"].get<bool>()) return "off";
+    if (e.contains("safety_config") && e["safety_config"].is_object())
+      return e["safety_config"].value("look_ahead", std::string("?"));
+  }
+  return "?";
+}
+
+/// The prioritizer alone for approach a: always-IDLE under the look-ahead its untrained network ran
+/// with (without a prioritizer: always-IDLE without one).
+const Cell* prioritizer_alone(const Report& r, const std::string& a, const std::string& s, const std::string& b, std::string* look) {
+  const Cell* u = r.x.reference(s, b, "untrained_" + a);
+  *look = u ? look_ahead_of(*u) : "?";
+  if (*look == "off") return r.x.find("idle", s, b);
+  return r.x.reference(s, b, "idle_" + *look);
+}
+
+/// Whether seeds (trained) beat reference ref: C no higher (mean over seeds) and DT higher.
+std::string against(const std::vector<const Cell*>& seeds, const Cell* ref, bool* beats) {
+  *beats = false;
+  if (!ref || seeds.empty()) return "–";
+  const Spread c = c_spread(seeds), d = dt_spread(seeds);
+  *beats = c.mean <= ref->c() && d.mean > ref->dt.mean;
+  if (*beats) return "**yes** (C " + fmt("%.1f", c.mean) + " ≤ " + fmt("%.1f", ref->c()) + ", DT " + fmt("%.0f", d.mean) + " > " + fmt("%.0f", ref->dt.mean) + ")";
+  if (c.mean > ref->c()) return "no: C " + fmt("%.1f", c.mean) + " > " + fmt("%.1f", ref->c());
+  return "no: DT " + fmt("%.0f", d.mean) + " ≤ " + fmt("%.0f", ref->dt.mean);
+}
+
+std::string reference_row(const Cell* c, const std::string& label) {
+  if (!c) return "";
+  return "| " + label + " | – | – | – | " + c_cell(c) + " | " + dt_cell(c) + " | | |\n";
+}
+
+void comparison_block(Report& r, const std::string& s, const std::string& b) {
+  auto& md = r.md;
+  md << "### " << s << ", " << b << " drivers\n\n"
+     << "| policy | seeds | AV steps | updates | C (%) mean [seeds' range] (pooled 95 % CI) | DT (m) mean [seeds' range] (pooled) | "
+        "beats its prioritizer alone? | beats its untrained network? |\n|---|---|---|---|---|---|---|---|\n";
+  md << reference_row(r.x.find("idle", s, b), "always-IDLE, no prioritizer");
+  std::set<std::string> looks;
+  for (const auto& a : r.approaches) {
+    std::string look;
+    prioritizer_alone(r, a, s, b, &look);
+    if (look != "off" && looks.insert(look).second) md << reference_row(r.x.reference(s, b, "idle_" + look), "always-IDLE + prioritizer (" + look + ")");
+  }
+  for (const auto& a : r.approaches) {
+    std::string look;
+    prioritizer_alone(r, a, s, b, &look);
+    md << reference_row(r.x.reference(s, b, "untrained_" + a), "untrained " + name_of(a) + (look == "off" ? "" : " + " + look));
+  }
+  for (const auto& a : r.approaches) {
+    const auto seeds = r.x.seeds_of(a, s, b);
+    if (seeds.empty()) continue;
+    const Cell* pooled = r.x.find(a, s, b);
+    std::string look;
+    bool beats_p = false, beats_u = false;
+    const std::string vs_p = against(seeds, prioritizer_alone(r, a, s, b, &look), &beats_p);
+    const std::string vs_u = against(seeds, r.x.reference(s, b, "untrained_" + a), &beats_u);
+    md << "| **" << name_of(a) << "** | " << seeds.size() << " | " << fmt("%.0f", train_median(seeds, "env_steps")) << " | "
+       << fmt("%.0f", train_median(seeds, "updates")) << " | " << spread_text(c_spread(seeds), "%.1f") << " ("
+       << fmt("%.1f–", 100 * pooled->c_ci.lo) << fmt("%.1f", 100 * pooled->c_ci.hi) << ") | " << spread_text(dt_spread(seeds), "%.0f")
+       << " | " << vs_p << " | " << vs_u << " |\n";
+  }
+  md << "\n";
+}
+
+/// The mean curve over an approach's seeds: one point per multiple of `every` AV steps that every
+/// seed has (the point with the most updates where a seed has two, e.g. its final checkpoint).
+std::vector<CurvePoint> mean_curve(const std::vector<const Cell*>& seeds, double every) {
+  std::map<long, std::vector<CurvePoint>> at;
+  for (const Cell* c : seeds) {
+    std::map<long, CurvePoint> mine;
+    for (const CurvePoint& p : c->curve) {
+      const long k = every > 0 ? std::lround(p.env_steps / every) : static_cast<long>(p.env_steps);
+      if (!mine.count(k) || p.updates >= mine[k].updates) mine[k] = p;
+    }
+    for (const auto& [k, p] : mine) at[k].push_back(p);
+  }
+  std::vector<CurvePoint> out;
+  for (const auto& [k, ps] : at) {
+    if (ps.size() != seeds.size()) continue;
+    CurvePoint m;
+    for (const CurvePoint& p : ps) m.env_steps += p.env_steps, m.updates += p.updates, m.c += p.c, m.dt += p.dt;
+    const double n = static_cast<double>(ps.size());
+    m.env_steps /= n, m.updates /= n, m.c /= n, m.dt /= n;
+    out.push_back(m);
+  }
+  return out;
+}
+
+double curve_every(const Report& r) {
+  const json& b = r.x.plan.value("budget_contents", json::object());
+  return b.contains("train") ? b["train"].value("curve_every_env_steps", 0.0) : 0.0;
+}
+
+/// Flat at the end: the last step of the mean curve changes C by at most 5 pp and DT by at most 5 %.
+bool flat_at_end(const std::vector<CurvePoint>& m) {
+  if (m.size() < 3) return false;
+  const CurvePoint &a = m[m.size() - 2], &z = m.back();
+  return std::fabs(z.c - a.c) <= 5.0 && std::fabs(z.dt - a.dt) <= 0.05 * std::max(1.0, a.dt);
+}
+
+/// C of the mean curve at `updates` updates, linear between its points (NaN outside them).
+double c_at_updates(const std::vector<CurvePoint>& m, double updates) {
+  for (size_t i = 1; i < m.size(); ++i) {
+    if (updates >= m[i - 1].updates && updates <= m[i].updates) {
+      const double w = m[i].updates > m[i - 1].updates ? (updates - m[i - 1].updates) / (m[i].updates - m[i - 1].updates) : 1.0;
+      return m[i - 1].c + w * (m[i].c - m[i - 1].c);
+    }
+  }
+  return NAN;
+}
+
+}  // namespace
+
+void comparison(Report& r) {
+  const json& b = r.x.plan.value("budget_contents", json::object());
+  const json t = b.value("train", json::object());
+  if (!t.contains("max_env_steps") && r.x.references.empty()) return;  // a budget of seconds: the tables below
+  auto& md = r.md;
+  md << "## The comparison at equal AV steps, beside the references\n\n"
+     << "Every cell trained to the same budget in AV steps (the rate limiter's samples per AV step), with the training seeds "
+        "(`fleet.seed`) the budget names; each evaluated greedily with its prioritizer on the held-out seeds above. The "
+        "references ran on the same seeds: always-IDLE without a prioritizer and under each prioritizer the approaches use, "
+        "and each approach's untrained network under its prioritizer. C and DT: the mean over the training seeds, the seeds' "
+        "range in brackets, the 95 % interval of the seeds' episodes pooled in parentheses. **Beats** a reference: a mean C no "
+        "higher than the reference's and a mean DT higher.\n\n";
+  for (const auto& [s, bh] : blocks(r)) comparison_block(r, s, bh);
+}
+
+void greedy_curves(Report& r) {
+  const double every = curve_every(r);
+  int drawn = 0, flat = 0, curves = 0;
+  std::string flat_list;
+  std::ostringstream figs;
+  for (const auto& [s, b] : blocks(r)) {
+    plot::Panel pc{s + " (" + b + "): greedy C (%)", "AV steps", "C [%]", {}, true};
+    plot::Panel pd{s + " (" + b + "): greedy DT (m)", "AV steps", "DT [m]", {}, true};
+    pc.x_from_zero = pd.x_from_zero = true;
+    int k = 0;
+    for (const auto& a : r.approaches) {
+      const auto m = mean_curve(r.x.seeds_of(a, s, b), every);
+      ++k;
+      if (m.size() < 2) continue;
+      plot::Series sc{name_of(a), {}, {}, false, k - 1}, sd{name_of(a), {}, {}, false, k - 1};
+      for (const CurvePoint& p : m) sc.x.push_back(p.env_steps), sc.y.push_back(p.c), sd.x.push_back(p.env_steps), sd.y.push_back(p.dt);
+      pc.series.push_back(sc), pd.series.push_back(sd);
+      ++curves;
+      if (flat_at_end(m)) {
+        ++flat;
+      } else {
+        flat_list += (flat_list.empty() ? "" : ", ") + name_of(a) + " on " + s + " (" + b + ")";
+      }
+    }
+    if (pc.series.empty()) continue;
+    const std::string png = "results_greedy_" + s + "_" + b + ".png";
+    plot::write_png(r.img_dir + "/" + png, {pc, pd}, 2, 560, 360);
+    figs << "![greedy curves " << s << " " << b << "](" << r.img_rel << "/" << png << ")\n";
+    ++drawn;
+  }
+  if (drawn == 0) return;
+  auto& md = r.md;
+  md << "## Greedy learning curves\n\nEach cell's kept checkpoints (every " << fmt("%.0f", every)
+     << " AV steps) and its untrained network at 0, evaluated greedily with its prioritizer on held-out seeds of their own "
+        "(`deploy/curve.sh`: the same seeds for every cell); the mean over the training seeds per approach.\n\n"
+     << figs.str() << "\n**Flat by the end** (the mean curve's last step changes C by at most 5 pp and DT by at most 5 %): "
+     << flat << " of " << curves << " curves" << (flat_list.empty() ? "." : "; not flat: " + flat_list + ".") << "\n\n";
+}
+
+void verdicts(Report& r) {
+  auto& md = r.md;
+  md << "## Verdicts, computed from the records\n\nEvery sentence in this section is generated from the records above with "
+        "the threshold it states; a re-run rewrites them.\n\n";
+  std::map<std::string, int> beats_p, beats_u, present;
+  int h2_le = 0, h2_blocks = 0, h2_better_spread = 0, h2_worse_spread = 0, h2u_le = 0, h2u_blocks = 0;
+  const double every = curve_every(r);
+  for (const auto& [s, b] : blocks(r)) {
+    std::string best;
+    double best_c = INFINITY;
+    for (const auto& a : r.approaches) {
+      const auto seeds = r.x.seeds_of(a, s, b);
+      if (seeds.empty()) continue;
+      ++present[a];
+      std::string look;
+      bool yes = false;
+      against(seeds, prioritizer_alone(r, a, s, b, &look), &yes);
+      beats_p[a] += yes;
+      against(seeds, r.x.reference(s, b, "untrained_" + a), &yes);
+      beats_u[a] += yes;
+      const double c = c_spread(seeds).mean;
+      if (c < best_c) best_c = c, best = name_of(a);
+    }
+    if (!best.empty()) md << "- " << s << " (" << b << "): the lowest mean C is " << best << "'s, " << fmt("%.1f %%", best_c) << ".\n";
+    const auto p = r.x.seeds_of("vfn-p", s, b), v = r.x.seeds_of("vfn", s, b);
+    if (p.empty() || v.empty()) continue;
+    const Spread cp = c_spread(p), cv = c_spread(v);
+    ++h2_blocks;
+    h2_le += cp.mean <= cv.mean;
+    h2_better_spread += cp.hi < cv.lo;
+    h2_worse_spread += cp.lo > cv.hi;
+    const auto mp = mean_curve(p, every), mv = mean_curve(v, every);
+    if (mp.empty() || mv.empty()) continue;
+    const double cv_at = c_at_updates(mv, mp.back().updates);
+    if (!std::isfinite(cv_at)) continue;
+    ++h2u_blocks;
+    h2u_le += mp.back().c <= cv_at;
+  }
+  md << "\n**Against the prioritizer alone** (always-IDLE under the approach's own prioritizer; C no higher and DT higher), "
+        "and **against the untrained network** under the same prioritizer, in how many of each approach's blocks:";
+  for (const auto& a : r.approaches) {
+    if (!present.count(a)) continue;
+    md << " " << name_of(a) << " " << beats_p[a] << " and " << beats_u[a] << " of " << present[a] << ";";
+  }
+  md << "\n\n";
+  if (h2_blocks > 0) {
+    const bool holds = h2_le * 2 > h2_blocks && h2_worse_spread == 0;
+    md << "**H2 at equal AV steps** (VFN+P's mean C no higher than the VFN's): in " << h2_le << " of " << h2_blocks << " blocks; "
+       << "lower beyond the seeds' spread (its highest seed below the VFN's lowest) in " << h2_better_spread << ", higher beyond it in "
+       << h2_worse_spread << ". Rule: H2 holds where VFN+P's C is no higher in more than half the blocks and higher beyond "
+          "the spread in none: **" << (holds ? "it holds" : "it does not hold") << "** at this budget.\n\n";
+  }
+  if (h2u_blocks > 0) {
+    md << "**H2 at equal updates** (VFN+P makes fewer updates in the same AV steps): VFN+P's last greedy-curve point against the "
+          "VFN's mean curve interpolated at VFN+P's number of updates, on the curves' seeds: VFN+P's C no higher in "
+       << h2u_le << " of " << h2u_blocks << " blocks: **" << (h2u_le * 2 > h2u_blocks ? "it holds" : "it does not hold")
+       << "** by the same majority rule (without the seeds' spread: the curves are means).\n\n";
+  }
+  int compared = 0, no_higher = 0;
+  for (const Cell& c : r.x.pooled) {
+    const double p = c.behaviour == "mixed" ? paper_c(r, c.approach, c.scenario) : NAN;
+    if (!std::isfinite(p)) continue;
+    ++compared;
+    no_higher += c.c() <= p;
+  }
+  if (compared > 0)
+    md << "**Against the paper's Table III**: our C (the seeds pooled) is no higher than the paper's in " << no_higher << " of "
+       << compared << " cells; the approaches' order per scenario is the paper's in " << r.order_same << " of " << r.order_total
+       << " cells (section above).\n\n";
+}
+
+}  // namespace foresight::report
