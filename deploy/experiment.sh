@@ -65,6 +65,9 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM
 [[ ${FORESIGHT_DOMAIN:-} =~ ^[0-9]+$ ]] || FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 10 ))
 export FORESIGHT_DOMAIN
 
+# the one approach table (names, scenarios, behaviours): the learner's
+"$BUILD/learner/foresight-learner" --list-approaches > "$OUT/approaches.json.tmp" && mv "$OUT/approaches.json.tmp" "$OUT/approaches.json" ||
+  { echo "experiment: $BUILD/learner/foresight-learner --list-approaches failed" >&2; exit 1; }
 plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
 read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S CURVE_EPISODES < <(python3 -c '
 import json, sys

@@ -187,6 +187,11 @@ const std::vector<std::string>& scenario_names() {
   return names;
 }
 
+const std::vector<std::string>& behaviour_names() {
+  static const std::vector<std::string> names{"default", "aggressive", "moderate", "conservative", "mixed"};
+  return names;
+}
+
 ScenarioKind scenario_kind(const std::string& name) {
   const auto& names = scenario_names();
   for (size_t i = 0; i < names.size(); ++i) {
@@ -264,7 +269,7 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
   }
   const int max_avs = kind == ScenarioKind::kIntersection || kind == ScenarioKind::kRoundabout ? 4 : 32;
   c.n_avs = s.integer("n_avs", c.n_avs, 1, max_avs);
-  c.behaviour = s.choice("behaviour", c.behaviour, {"default", "aggressive", "moderate", "conservative", "mixed"});
+  c.behaviour = s.choice("behaviour", c.behaviour, behaviour_names());
   c.randomize_delta = s.boolean("randomize_delta", c.randomize_delta);
   c.av_target_speeds = s.numbers("av_target_speeds", c.av_target_speeds, 0, 40);
   if (c.av_target_speeds.size() < 2) {

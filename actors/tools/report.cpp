@@ -31,17 +31,14 @@
 
 namespace foresight::report {
 
-const std::vector<std::string> kApproaches{"conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"};
-const std::map<std::string, std::string> kApproachNames{{"conv2d-dqn", "Conv2D+DQN"}, {"conv3d-a2c", "Conv3D+A2C"},
-                                                        {"conv3d-dqn", "Conv3D+DQN"}, {"safe-dqn", "Safe DQN"},
-                                                        {"vfn", "VFN"},               {"vfn-p", "VFN+P"},
-                                                        {"idle", "always-IDLE (reference)"}};
-const std::vector<std::string> kPaperScenarios{"exit", "merge", "roundabout", "intersection", "highway"};
+// The approaches' names: the experiment's approach table (foresight-learner --list-approaches,
+// kept in its plan); "idle" is the reference.
+std::map<std::string, std::string> g_names{{"idle", "always-IDLE (reference)"}};
 const std::vector<std::string> kSweep{"conservative", "aggressive", "mixed"};
 
 std::string name_of(const std::string& approach) {
-  const auto it = kApproachNames.find(approach);
-  return it == kApproachNames.end() ? approach : it->second;
+  const auto it = g_names.find(approach);
+  return it == g_names.end() ? approach : it->second;
 }
 
 std::string fmt(const char* f, double a) {
@@ -854,7 +851,17 @@ int run(const std::string& dir, const std::string& out, std::string img_dir, con
   fs::create_directories(img_dir);
   r.img_dir = img_dir;
   r.img_rel = fs::relative(fs::absolute(img_dir), fs::absolute(out_dir)).string();
-  for (const auto& a : kApproaches) {
+  // the approaches in the table's order (the paper's), else the budget's; the scenarios in Table III's
+  std::vector<std::string> listed;
+  if (x.plan.contains("approach_table") && x.plan["approach_table"].contains("approaches")) {
+    for (const json& a : x.plan["approach_table"]["approaches"]) {
+      listed.push_back(a.at("name").get<std::string>());
+      g_names[listed.back()] = a.value("paper_name", listed.back());
+    }
+  } else {
+    listed = x.plan.value("approaches", std::vector<std::string>{});
+  }
+  for (const auto& a : listed) {
     for (const Cell& c : x.cells) {
       if (c.approach == a) {
         r.approaches.push_back(a);
@@ -862,7 +869,7 @@ int run(const std::string& dir, const std::string& out, std::string img_dir, con
       }
     }
   }
-  for (const auto& s : kPaperScenarios) {
+  for (const auto& s : r.paper.value("scenarios", std::vector<std::string>{})) {
     for (const Cell& c : x.cells) {
       if (c.scenario == s) {
         r.scenarios.push_back(s);

@@ -20,9 +20,7 @@ namespace foresight::report {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-extern const std::vector<std::string> kApproaches;      ///< the paper's six, in its order
-extern const std::vector<std::string> kPaperScenarios;  ///< the paper's Table III columns
-extern const std::vector<std::string> kSweep;           ///< the merge figure's behaviours
+extern const std::vector<std::string> kSweep;  ///< the merge figure's behaviours
 
 /// One point of a cell's greedy learning curve (deploy/curve.sh's greedy_curve.csv).
 struct CurvePoint {

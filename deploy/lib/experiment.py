@@ -31,9 +31,9 @@ import subprocess
 import sys
 import time
 
-APPROACHES = ["conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"]
-SCENARIOS = ["highway", "merge", "exit", "intersection", "roundabout"]
-BEHAVIOURS = ["mixed", "conservative", "moderate", "aggressive"]
+# The approaches, scenarios and behaviours come from the one table the learner prints
+# (foresight-learner --list-approaches; experiment.sh writes it to OUT/approaches.json first).
+APPROACHES, SCENARIOS, BEHAVIOURS = [], [], []
 SINGULAR = {"approaches": "approach", "scenarios": "scenario", "behaviours": "behaviour"}
 BUDGET_KEYS = {"description", "base", "approaches", "scenarios", "behaviours", "sweep", "train", "eval", "config",
                "approach_config", "scenario_config", "measured_cell_s"}
@@ -44,6 +44,19 @@ EVAL_KEYS = {"episodes", "seed", "workers"}
 def fail(msg):
     print("experiment: " + msg, file=sys.stderr)
     sys.exit(2)
+
+
+def use_table(out):
+    """Reads OUT/approaches.json (foresight-learner --list-approaches) into the lists above."""
+    path = os.path.join(out, "approaches.json")
+    t = load_json(path, "approach table (foresight-learner --list-approaches)")
+    try:
+        APPROACHES[:] = [a["name"] for a in t["approaches"]]
+        SCENARIOS[:] = list(t["scenarios"])
+        BEHAVIOURS[:] = list(t["behaviours"])
+    except (KeyError, TypeError) as e:
+        fail("%s is not foresight-learner --list-approaches' table (%s)" % (path, e))
+    return t
 
 
 def load_json(path, what):
@@ -301,6 +314,7 @@ def cmd_plan(args):
     line per cell: index, id, approach, scenario, behaviour, hash, state (new, changed, done,
     trained, partial)."""
     budget_path, out, approaches, scenarios, behaviours, root = args
+    table = use_table(out)
     b = read_budget(budget_path)
     base = read_base(b, root)
     approaches = pick(approaches, b["approaches"], APPROACHES, "approaches")
@@ -331,7 +345,7 @@ def cmd_plan(args):
         "budget": os.path.relpath(budget_path, root) if not os.path.isabs(budget_path) else budget_path,
         "budget_contents": b, "base": b["base"], "approaches": approaches, "scenarios": scenarios,
         "behaviours": behaviours, "cells": [cell_id(*c) for c in cells],
-        "seeds": {a: seeds_of(b, a) for a in approaches}, "planned_unix": time.time()})
+        "seeds": {a: seeds_of(b, a) for a in approaches}, "approach_table": table, "planned_unix": time.time()})
     print("\n".join(lines))
 
 
@@ -339,6 +353,7 @@ def cmd_prepare(args):
     """prepare BUDGET OUT ID ROOT: (re)writes the cell's cell.json and cell_hash, and run.json with
     what is left of the training budget; prints 'train WHAT IS LEFT' or 'trained'."""
     budget_path, out, cid, root = args
+    use_table(out)
     b = read_budget(budget_path)
     base = read_base(b, root)
     a, s, h, seed = parse_cell_id(cid)
@@ -383,6 +398,7 @@ def cmd_ref_configs(args):
     first-seed cell as OUT/references/SCENARIO__BEHAVIOUR/APPROACH.json (for the references on the
     cells' evaluation seeds); prints the directory."""
     budget_path, out, s, h, root, approaches = args
+    use_table(out)
     b = read_budget(budget_path)
     base = read_base(b, root)
     d = os.path.join(out, "references", "%s__%s" % (s, h))

@@ -1,5 +1,7 @@
 #include "foresight/fleet/approach.hpp"
 
+#include "foresight/sim/scenario.hpp"
+
 #include <stdexcept>
 
 namespace foresight::fleet {
@@ -72,6 +74,19 @@ const ApproachPreset& approach_preset(const std::string& name) {
   for (const auto& p : approach_presets())
     if (p.name == name) return p;
   throw std::invalid_argument("unknown approach '" + name + "'");
+}
+
+nlohmann::json approach_table() {
+  json approaches = json::array();
+  for (const auto& p : approach_presets()) {
+    if (!p.implemented) continue;
+    approaches.push_back({{"name", p.name}, {"paper_name", p.paper_name}, {"network", p.network}, {"algorithm", p.algorithm},
+                          {"inputs", p.inputs}, {"look_ahead", p.look_ahead.empty() ? "off" : p.look_ahead}});
+  }
+  json behaviours = json::array();
+  for (const auto& b : sim::behaviour_names())
+    if (b != "default") behaviours.push_back(b);
+  return json{{"approaches", approaches}, {"scenarios", sim::scenario_names()}, {"behaviours", behaviours}};
 }
 
 std::vector<std::string> apply_approach_preset(const ApproachPreset& preset, json* root) {

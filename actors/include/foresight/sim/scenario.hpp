@@ -17,6 +17,8 @@ namespace foresight::sim {
 
 enum class ScenarioKind { kHighway, kMerge, kExit, kIntersection, kRoundabout };
 const std::vector<std::string>& scenario_names();
+/// The human drivers' behaviours a scenario section may name ("behaviour"), "default" first.
+const std::vector<std::string>& behaviour_names();
 ScenarioKind scenario_kind(const std::string& name);  ///< throws std::invalid_argument
 
 struct ScenarioConfig {

@@ -30,6 +30,11 @@ const std::vector<ApproachPreset>& approach_presets();
 std::vector<std::string> approach_names();
 /// Throws std::invalid_argument for an unknown name.
 const ApproachPreset& approach_preset(const std::string& name);
+/// The one approach table for the tools outside C++ (`foresight-learner --list-approaches`: the
+/// experiment and, through its plan, the report): {"approaches": [{name, paper_name, network,
+/// algorithm, inputs, look_ahead ("off": none)}, ...] in the paper's order, "scenarios": [...],
+/// "behaviours": [...]} (the names a fleet config accepts).
+nlohmann::json approach_table();
 /// The approach a config without the key trains: the paper's method as far as it is built.
 constexpr const char* kDefaultApproach = "vfn";
 
