@@ -180,6 +180,29 @@ bool flat_at_end(const std::vector<CurvePoint>& m) {
   return std::fabs(z.c - a.c) <= 5.0 && std::fabs(z.dt - a.dt) <= 0.05 * std::max(1.0, a.dt);
 }
 
+/// One H2 comparison per block: VFN+P's seeds against the VFN's (C, %).
+struct H2Count {
+  int blocks = 0, no_higher = 0, lower_beyond = 0, higher_beyond = 0;
+  void add(const Spread& p, const Spread& v) {
+    ++blocks;
+    no_higher += p.mean <= v.mean;
+    lower_beyond += p.hi < v.lo;    // its highest seed below the VFN's lowest
+    higher_beyond += p.lo > v.hi;
+  }
+  /// holds: lower beyond the seeds' spread in more than half the blocks and higher beyond it in none;
+  /// against it: higher beyond the spread in more blocks than lower; otherwise not shown.
+  std::string verdict() const {
+    if (lower_beyond * 2 > blocks && higher_beyond == 0) return "it holds";
+    if (higher_beyond > lower_beyond) return "the results are against it";
+    return "it is not shown";
+  }
+  std::string text() const {
+    return "VFN+P's mean C is no higher than the VFN's in " + std::to_string(no_higher) + " of " + std::to_string(blocks) +
+           " blocks; lower beyond the seeds' spread (its highest seed below the VFN's lowest) in " + std::to_string(lower_beyond) +
+           ", higher beyond it (its lowest above the VFN's highest) in " + std::to_string(higher_beyond) + ": **" + verdict() + "**";
+  }
+};
+
 /// C of the mean curve at `updates` updates, linear between its points (NaN outside them).
 double c_at_updates(const std::vector<CurvePoint>& m, double updates) {
   for (size_t i = 1; i < m.size(); ++i) {
@@ -252,7 +275,7 @@ void verdicts(Report& r) {
   md << "## Verdicts, computed from the records\n\nEvery sentence in this section is generated from the records above with "
         "the threshold it states; a re-run rewrites them.\n\n";
   std::map<std::string, int> beats_p, beats_u, present;
-  int h2_le = 0, h2_blocks = 0, h2_better_spread = 0, h2_worse_spread = 0, h2u_le = 0, h2u_blocks = 0;
+  H2Count steps, updates;
   const double every = curve_every(r);
   for (const auto& [s, b] : blocks(r)) {
     std::string best;
@@ -273,17 +296,20 @@ void verdicts(Report& r) {
     if (!best.empty()) md << "- " << s << " (" << b << "): the lowest mean C is " << best << "'s, " << fmt("%.1f %%", best_c) << ".\n";
     const auto p = r.x.seeds_of("vfn-p", s, b), v = r.x.seeds_of("vfn", s, b);
     if (p.empty() || v.empty()) continue;
-    const Spread cp = c_spread(p), cv = c_spread(v);
-    ++h2_blocks;
-    h2_le += cp.mean <= cv.mean;
-    h2_better_spread += cp.hi < cv.lo;
-    h2_worse_spread += cp.lo > cv.hi;
-    const auto mp = mean_curve(p, every), mv = mean_curve(v, every);
-    if (mp.empty() || mv.empty()) continue;
-    const double cv_at = c_at_updates(mv, mp.back().updates);
-    if (!std::isfinite(cv_at)) continue;
-    ++h2u_blocks;
-    h2u_le += mp.back().c <= cv_at;
+    steps.add(c_spread(p), c_spread(v));
+    // at equal updates: each VFN+P seed's last curve point; each VFN seed's curve at VFN+P's median updates
+    const auto mp = mean_curve(p, every);
+    if (mp.empty()) continue;
+    std::vector<double> pc, vc;
+    for (const Cell* c : p) {
+      const auto m = mean_curve({c}, every);
+      if (!m.empty()) pc.push_back(m.back().c);
+    }
+    for (const Cell* c : v) {
+      const double at = c_at_updates(mean_curve({c}, every), mp.back().updates);
+      if (std::isfinite(at)) vc.push_back(at);
+    }
+    if (!pc.empty() && !vc.empty()) updates.add(spread(pc), spread(vc));
   }
   md << "\n**Against the prioritizer alone** (always-IDLE under the approach's own prioritizer; C no higher and DT higher), "
         "and **against the untrained network** under the same prioritizer, in how many of each approach's blocks:";
@@ -292,19 +318,15 @@ void verdicts(Report& r) {
     md << " " << name_of(a) << " " << beats_p[a] << " and " << beats_u[a] << " of " << present[a] << ";";
   }
   md << "\n\n";
-  if (h2_blocks > 0) {
-    const bool holds = h2_le * 2 > h2_blocks && h2_worse_spread == 0;
-    md << "**H2 at equal AV steps** (VFN+P's mean C no higher than the VFN's): in " << h2_le << " of " << h2_blocks << " blocks; "
-       << "lower beyond the seeds' spread (its highest seed below the VFN's lowest) in " << h2_better_spread << ", higher beyond it in "
-       << h2_worse_spread << ". Rule: H2 holds where VFN+P's C is no higher in more than half the blocks and higher beyond "
-          "the spread in none: **" << (holds ? "it holds" : "it does not hold") << "** at this budget.\n\n";
-  }
-  if (h2u_blocks > 0) {
-    md << "**H2 at equal updates** (VFN+P makes fewer updates in the same AV steps): VFN+P's last greedy-curve point against the "
-          "VFN's mean curve interpolated at VFN+P's number of updates, on the curves' seeds: VFN+P's C no higher in "
-       << h2u_le << " of " << h2u_blocks << " blocks: **" << (h2u_le * 2 > h2u_blocks ? "it holds" : "it does not hold")
-       << "** by the same majority rule (without the seeds' spread: the curves are means).\n\n";
-  }
+  md << "**H2** (VFN+P crashes less than the VFN). The rule: it *holds* where VFN+P's C is lower beyond the training seeds' "
+        "spread in more than half the blocks and higher beyond it in none; the results are *against it* where it is higher "
+        "beyond the spread in more blocks than lower; otherwise it is *not shown*.\n\n";
+  if (steps.blocks > 0) md << "- **At equal AV steps** (the cells' evaluations): " << steps.text() << ".\n";
+  if (updates.blocks > 0)
+    md << "- **At equal updates** (VFN+P makes fewer updates in the same AV steps: its HPN warm-up's draws count for the rate "
+          "limiter): each VFN+P seed's last greedy-curve point against each VFN seed's curve interpolated at VFN+P's mean number "
+          "of updates, on the curves' seeds: " << updates.text() << ".\n";
+  md << "\n";
   int compared = 0, no_higher = 0;
   for (const Cell& c : r.x.pooled) {
     const double p = c.behaviour == "mixed" ? paper_c(r, c.approach, c.scenario) : NAN;
