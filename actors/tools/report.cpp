@@ -639,15 +639,9 @@ std::vector<std::vector<std::string>> read_csv(const std::string& path) {
   return rows;
 }
 
-void h1(Report& r) {
+/// H1's first part: which method predicts the kinematics best (pe.csv of deploy/predict-eval.sh).
+void h1_pe(Report& r, const std::string& pe) {
   auto& md = r.md;
-  md << "## H1: kinematic prediction (PE) and the history's effect on the VelocityMap prediction (PRE)\n\n";
-  const std::string pe = r.predict_dir + "/pe.csv", pre = r.predict_dir + "/highway_pre/pre.csv";
-  if (!fs::exists(pe)) {
-    md << "Not evaluated: `" << pe << "` does not exist. Run `bash deploy/predict-eval.sh` (its output is what this "
-       << "section reads) and the report again.\n\n";
-    return;
-  }
   const auto rows = read_csv(pe);
   if (rows.empty()) throw std::runtime_error(pe + " is empty");
   const auto& head = rows[0];
@@ -697,10 +691,11 @@ void h1(Report& r) {
   md << "\n**GP-indirect has the lowest PE at " << h_last << " in " << gp_best << " of " << order_s.size()
      << " scenarios** (the paper: in every one).";
   md << (gp_best == static_cast<int>(order_s.size()) ? " H1's first part holds here.\n\n" : " H1's first part does not hold on our simulator; docs/predictor.md analyses why (heading and speed extrapolation over 4 s).\n\n");
-  if (!fs::exists(pre)) {
-    md << "PRE: `" << pre << "` does not exist (predict-eval's HPN step did not run).\n\n";
-    return;
-  }
+}
+
+/// H1's second part: the history's effect on the VelocityMap prediction along the chain (pre.csv).
+void h1_pre(Report& r, const std::string& pre) {
+  auto& md = r.md;
   const auto prows = read_csv(pre);
   std::vector<double> with, without;
   std::string with_name, without_name;
@@ -744,6 +739,22 @@ void h1(Report& r) {
          : mean <= 5 ? "Within ±5 %: the history makes no material difference here, and H1's second part is not shown."
                      : "The history makes PRE worse here: H1's second part does not hold.")
      << "\n\n";
+}
+
+void h1(Report& r) {
+  r.md << "## H1: kinematic prediction (PE) and the history's effect on the VelocityMap prediction (PRE)\n\n";
+  const std::string pe = r.predict_dir + "/pe.csv", pre = r.predict_dir + "/highway_pre/pre.csv";
+  if (!fs::exists(pe)) {
+    r.md << "Not evaluated: `" << pe << "` does not exist. Run `bash deploy/predict-eval.sh` (its output is what this "
+         << "section reads) and the report again.\n\n";
+    return;
+  }
+  h1_pe(r, pe);
+  if (!fs::exists(pre)) {
+    r.md << "PRE: `" << pre << "` does not exist (predict-eval's HPN step did not run).\n\n";
+    return;
+  }
+  h1_pre(r, pre);
 }
 
 struct Diff {
