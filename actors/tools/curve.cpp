@@ -81,24 +81,9 @@ int draw_greedy(const std::string& list, const std::string& label_list, const st
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"Draws the learning curve (mean return and C (%) per block of episodes against training time)\n"
-               "from the learner's --episodes-log CSV.",
-               "foresight-curve"};
-  std::string csv_path, png_path;
-  int block = 50;
-  app.add_option("episodes", csv_path, "episode log of the learner")->required()->type_name("EPISODES.csv");
-  app.add_option("out", png_path, "picture")->required()->type_name("OUT.png");
-  foresight::cli::add_integer(app, "block", block, 1, 100000, "episodes per point");
-  bool greedy = false;
-  std::string labels;
-  app.add_flag("--greedy", greedy,
-               "the first argument is one or more greedy_curve.csv of deploy/curve.sh, comma-separated (one series each)");
-  app.add_option("--labels", labels, "--greedy: the series' names, comma-separated (default: the files' folders)");
-  if (const auto code = foresight::cli::parse_args("foresight-curve", app, argc, argv)) return *code;
-  if (greedy) return draw_greedy(csv_path, labels, png_path);
+/// The learner's episode log (--episodes-log): mean return, C and DT per block of `block` episodes
+/// against training time.
+int draw_episodes(const std::string& csv_path, const std::string& png_path, int block) {
   std::ifstream in(csv_path);
   if (!in) {
     std::fprintf(stderr, "foresight-curve: error: cannot open %s\n", csv_path.c_str());
@@ -166,4 +151,25 @@ int main(int argc, char** argv) {
   }
   std::printf("learning curve: %s (%zu blocks)\n", png_path.c_str(), pts.size());
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Draws the learning curve (mean return and C (%) per block of episodes against training time)\n"
+               "from the learner's --episodes-log CSV.",
+               "foresight-curve"};
+  std::string csv_path, png_path;
+  int block = 50;
+  app.add_option("episodes", csv_path, "episode log of the learner")->required()->type_name("EPISODES.csv");
+  app.add_option("out", png_path, "picture")->required()->type_name("OUT.png");
+  foresight::cli::add_integer(app, "block", block, 1, 100000, "episodes per point");
+  bool greedy = false;
+  std::string labels;
+  app.add_flag("--greedy", greedy,
+               "the first argument is one or more greedy_curve.csv of deploy/curve.sh, comma-separated (one series each)");
+  app.add_option("--labels", labels, "--greedy: the series' names, comma-separated (default: the files' folders)");
+  if (const auto code = foresight::cli::parse_args("foresight-curve", app, argc, argv)) return *code;
+  if (greedy) return draw_greedy(csv_path, labels, png_path);
+  return draw_episodes(csv_path, png_path, block);
 }
