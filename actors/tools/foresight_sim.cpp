@@ -178,44 +178,66 @@ int cmd_snapshot(const Args& a) {
   return 0;
 }
 
+/// "vehicle 12 (HV aggressive) at (103.2, 4.0) a-b-1", "vehicle 3 (AV) ...", "obstacle 0".
+std::string describe_vehicle(const Simulation& sim, int id) {
+  if (id < 0) return "obstacle " + std::to_string(-1 - id);
+  const int i = sim.road().index_of_id(id);
+  const Vehicle* v = i >= 0 ? &sim.road().vehicles()[i] : nullptr;
+  bool av = false;
+  for (int k = 0; k < sim.av_count(); ++k) av |= sim.av_id(k) == id;
+  std::string role = !v ? "" : av ? " (AV)" : v->is_mission ? " (mission HV)" : std::string(" (HV ") + behaviour_name(v->behaviour) + ")";
+  if (v) {
+    char at[96];
+    std::snprintf(at, sizeof at, " at (%.1f, %.1f) %s-%s-%d", v->position.x, v->position.y,
+                  sim.road().network().node_name(v->lane_index.from).c_str(),
+                  sim.road().network().node_name(v->lane_index.to).c_str(), v->lane_index.id);
+    role += at;
+  }
+  return "vehicle " + std::to_string(id) + role;
+}
+
+/// --video: every simulation frame drawn top-down with, as an inset, what AV 0 sees.
+std::unique_ptr<VideoWriter> attach_video(env::MultiAgentEnv& e, const std::string& path, const long& seed, const long& episode) {
+  const Simulation& sim = e.simulation();
+  const env::EnvConfig& env_cfg = e.config();
+  const View v0 = view_for(sim);
+  auto video = std::make_unique<VideoWriter>(path, v0.width, v0.height, env_cfg.scenario.simulation_frequency);
+  VideoWriter* out = video.get();
+  e.set_frame_callback([&sim, &env_cfg, &seed, &episode, out, frame = std::vector<unsigned char>(),
+                        vm = std::vector<float>(env_cfg.observation.frame_floats()), visible = std::vector<unsigned char>(),
+                        av_list = std::vector<int>()](const Road& road) mutable {
+    const auto& oc = env_cfg.observation;
+    char line[160];
+    std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", env_cfg.scenario.name.c_str(), seed + episode, sim.time());
+    const View view = view_for(sim);
+    render_top_down(road, view, &frame, {line});
+    // inset: what AV 0 sees (its VelocityMap, upscaled)
+    av_list.clear();
+    for (int k = 0; k < sim.av_count(); ++k) av_list.push_back(sim.av_index(k));
+    if (!av_list.empty() && av_list[0] >= 0) {
+      env::perceived_vehicles(road, oc, av_list[0], av_list, &visible);
+      env::render_velocity_map(road, oc, av_list[0], visible, vm.data());
+      const int scale = std::max(1, std::min(view.width / 3 / oc.width, (view.height / 3) / oc.height));
+      const auto inset = velocity_map_picture(vm.data(), oc.channels(), oc.width, oc.height, scale);
+      paste(&frame, view.width, view.height, inset, oc.width * scale, oc.height * scale, view.width - oc.width * scale - 4,
+            view.height - oc.height * scale - 4);
+    }
+    out->write(frame);
+  });
+  return video;
+}
+
 int cmd_run(const Args& a) {
   env::EnvConfig env_cfg = env_from_args(a);
   const std::string& policy = a.policy;
   if (policy == "idm") env_cfg.scenario.av_driver = "idm";
   const ScenarioConfig& cfg = env_cfg.scenario;
-  const auto& oc = env_cfg.observation;
-  std::vector<float> vm(oc.frame_floats());
-  std::vector<unsigned char> visible;
-  std::vector<int> av_list;
   const long seed = a.seed;
   const long episodes = a.episodes;
   env::MultiAgentEnv e(env_cfg);
   const Simulation& sim = e.simulation();
-  std::unique_ptr<VideoWriter> video;
-  std::vector<unsigned char> frame;
   long episode = 0;
-  if (!a.video.empty()) {
-    const View v0 = view_for(sim);
-    video = std::make_unique<VideoWriter>(a.video, v0.width, v0.height, cfg.simulation_frequency);
-    e.set_frame_callback([&](const Road& road) {
-      char line[160];
-      std::snprintf(line, sizeof line, "%s  seed %ld  t=%.1fs", cfg.name.c_str(), seed + episode, sim.time());
-      const View view = view_for(sim);
-      render_top_down(road, view, &frame, {line});
-      // inset: what AV 0 sees (its VelocityMap, upscaled)
-      av_list.clear();
-      for (int k = 0; k < sim.av_count(); ++k) av_list.push_back(sim.av_index(k));
-      if (!av_list.empty() && av_list[0] >= 0) {
-        env::perceived_vehicles(road, oc, av_list[0], av_list, &visible);
-        env::render_velocity_map(road, oc, av_list[0], visible, vm.data());
-        const int scale = std::max(1, std::min(view.width / 3 / oc.width, (view.height / 3) / oc.height));
-        const auto inset = velocity_map_picture(vm.data(), oc.channels(), oc.width, oc.height, scale);
-        paste(&frame, view.width, view.height, inset, oc.width * scale, oc.height * scale,
-              view.width - oc.width * scale - 4, view.height - oc.height * scale - 4);
-      }
-      video->write(frame);
-    });
-  }
+  std::unique_ptr<VideoWriter> video = a.video.empty() ? nullptr : attach_video(e, a.video, seed, episode);
   RandomStream policy_rng(static_cast<uint64_t>(seed), 7);
   env::MetricsAggregator totals;
   for (episode = 0; episode < episodes; ++episode) {
@@ -231,23 +253,7 @@ int cmd_run(const Args& a) {
       }
       e.step(actions.data());
       const auto& ev = e.events();
-      auto who = [&](int id) {
-        if (id < 0) return "obstacle " + std::to_string(-1 - id);
-        const int i = sim.road().index_of_id(id);
-        const Vehicle* v = i >= 0 ? &sim.road().vehicles()[i] : nullptr;
-        bool av = false;
-        for (int k = 0; k < sim.av_count(); ++k) av |= sim.av_id(k) == id;
-        std::string role = !v ? "" : av ? " (AV)" : v->is_mission ? " (mission HV)"
-                                              : std::string(" (HV ") + behaviour_name(v->behaviour) + ")";
-        if (v) {
-          char at[96];
-          std::snprintf(at, sizeof at, " at (%.1f, %.1f) %s-%s-%d", v->position.x, v->position.y,
-                        sim.road().network().node_name(v->lane_index.from).c_str(),
-                        sim.road().network().node_name(v->lane_index.to).c_str(), v->lane_index.id);
-          role += at;
-        }
-        return "vehicle " + std::to_string(id) + role;
-      };
+      auto who = [&sim](int id) { return describe_vehicle(sim, id); };
       for (const auto& c : ev.frames.crashes) {
         ++crashes;
         std::printf("  t=%4.1fs crash: %s with %s\n", sim.time(), who(c.a).c_str(), who(c.b).c_str());

@@ -44,97 +44,121 @@ void dashed_line(cv::Mat& img, cv::Point a, cv::Point b, const cv::Scalar& c) {
   }
 }
 
-void draw_panel(cv::Mat& img, const Panel& p, int ox, int oy, int w, int h) {
-  const int left = 66, right = 16, top = 48, bottom = 46;
-  const int px0 = ox + left, px1 = ox + w - right, py0 = oy + top, py1 = oy + h - bottom;
+/// A panel's plotting area in pixels and the data range it shows.
+struct Frame {
+  int px0, px1, py0, py1;
   double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
+  int X(double x) const { return px0 + static_cast<int>(std::lround((x - xmin) / (xmax - xmin) * (px1 - px0))); }
+  int Y(double y) const { return py1 - static_cast<int>(std::lround((y - ymin) / (ymax - ymin) * (py1 - py0))); }
+};
+
+/// The range of the finite points (and their error bars' ends); xmin stays infinite when none.
+void data_range(const Panel& p, Frame* f) {
   for (const Series& s : p.series) {
     if (s.x.size() != s.y.size()) throw std::runtime_error("plot: series '" + s.label + "' has x and y of unequal length");
     const bool bars = s.y_lo.size() == s.x.size() && s.y_hi.size() == s.x.size();
     for (size_t i = 0; i < s.x.size(); ++i) {
       if (!std::isfinite(s.y[i]) || !std::isfinite(s.x[i])) continue;
-      xmin = std::min(xmin, s.x[i]), xmax = std::max(xmax, s.x[i]);
-      ymin = std::min(ymin, s.y[i]), ymax = std::max(ymax, s.y[i]);
+      f->xmin = std::min(f->xmin, s.x[i]), f->xmax = std::max(f->xmax, s.x[i]);
+      f->ymin = std::min(f->ymin, s.y[i]), f->ymax = std::max(f->ymax, s.y[i]);
       if (!bars) continue;
       for (double e : {s.y_lo[i], s.y_hi[i]}) {
-        if (std::isfinite(e)) ymin = std::min(ymin, e), ymax = std::max(ymax, e);
+        if (std::isfinite(e)) f->ymin = std::min(f->ymin, e), f->ymax = std::max(f->ymax, e);
       }
     }
   }
-  const int categories = static_cast<int>(p.x_categories.size());
-  cv::putText(img, p.title, {ox + 8, oy + 18}, kFont, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
-  cv::rectangle(img, {px0, py0}, {px1, py1}, {0, 0, 0}, 1);
-  if (!std::isfinite(xmin)) return;  // nothing to draw
-  if (std::isfinite(p.y_min) && std::isfinite(p.y_max) && p.y_max > p.y_min) {
-    ymin = p.y_min, ymax = p.y_max;
-  } else {
-    if (p.y_from_zero) ymin = std::min(0.0, ymin), ymax = std::max(0.0, ymax);
-    if (ymax - ymin < 1e-12) ymin -= 0.5, ymax += 0.5;
-    // Round the y range out to the ticks, so the top and bottom lines are labelled.
-    const double step = nice_step(ymax - ymin, 5);
-    ymin = std::floor(ymin / step + 1e-9) * step, ymax = std::ceil(ymax / step - 1e-9) * step;
-  }
-  if (p.x_from_zero) xmin = std::min(0.0, xmin), xmax = std::max(0.0, xmax);
-  if (categories > 0) xmin = -0.5, xmax = categories - 0.5;
-  if (xmax - xmin < 1e-12) xmin -= 0.5, xmax += 0.5;
-  auto X = [&](double x) { return px0 + static_cast<int>(std::lround((x - xmin) / (xmax - xmin) * (px1 - px0))); };
-  auto Y = [&](double y) { return py1 - static_cast<int>(std::lround((y - ymin) / (ymax - ymin) * (py1 - py0))); };
+}
 
-  const std::vector<double> yt = ticks(ymin, ymax, 5);
+/// The axes' ranges from the data and the panel's settings (fixed y, from zero, categories).
+void settle_range(const Panel& p, Frame* f) {
+  if (std::isfinite(p.y_min) && std::isfinite(p.y_max) && p.y_max > p.y_min) {
+    f->ymin = p.y_min, f->ymax = p.y_max;
+  } else {
+    if (p.y_from_zero) f->ymin = std::min(0.0, f->ymin), f->ymax = std::max(0.0, f->ymax);
+    if (f->ymax - f->ymin < 1e-12) f->ymin -= 0.5, f->ymax += 0.5;
+    // Round the y range out to the ticks, so the top and bottom lines are labelled.
+    const double step = nice_step(f->ymax - f->ymin, 5);
+    f->ymin = std::floor(f->ymin / step + 1e-9) * step, f->ymax = std::ceil(f->ymax / step - 1e-9) * step;
+  }
+  const int categories = static_cast<int>(p.x_categories.size());
+  if (p.x_from_zero) f->xmin = std::min(0.0, f->xmin), f->xmax = std::max(0.0, f->xmax);
+  if (categories > 0) f->xmin = -0.5, f->xmax = categories - 0.5;
+  if (f->xmax - f->xmin < 1e-12) f->xmin -= 0.5, f->xmax += 0.5;
+}
+
+/// Grid lines, ticks and their labels, the frame and the axis labels.
+void draw_axes(cv::Mat& img, const Panel& p, const Frame& f, int ox) {
+  const int categories = static_cast<int>(p.x_categories.size());
+  const std::vector<double> yt = ticks(f.ymin, f.ymax, 5);
   std::vector<double> xt;
   if (categories > 0) {
     for (int k = 0; k < categories; ++k) xt.push_back(k);
   } else {
-    xt = ticks(xmin, xmax, std::max(4, (px1 - px0) / 70));
+    xt = ticks(f.xmin, f.xmax, std::max(4, (f.px1 - f.px0) / 70));
   }
   for (double v : yt) {
     const std::string s = tick_label(v, yt.size() > 1 ? yt[1] - yt[0] : 1);
-    cv::line(img, {px0, Y(v)}, {px1, Y(v)}, {225, 225, 225}, 1);
-    cv::line(img, {px0 - 4, Y(v)}, {px0, Y(v)}, {0, 0, 0}, 1);
-    cv::putText(img, s, {px0 - 7 - text_width(s, 0.38), Y(v) + 4}, kFont, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::line(img, {f.px0, f.Y(v)}, {f.px1, f.Y(v)}, {225, 225, 225}, 1);
+    cv::line(img, {f.px0 - 4, f.Y(v)}, {f.px0, f.Y(v)}, {0, 0, 0}, 1);
+    cv::putText(img, s, {f.px0 - 7 - text_width(s, 0.38), f.Y(v) + 4}, kFont, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
   }
   for (double v : xt) {
     const std::string s = categories > 0 ? p.x_categories[static_cast<size_t>(v)] : tick_label(v, xt.size() > 1 ? xt[1] - xt[0] : 1);
-    cv::line(img, {X(v), py1}, {X(v), py1 + 4}, {0, 0, 0}, 1);
-    cv::putText(img, s, {X(v) - text_width(s, 0.38) / 2, py1 + 17}, kFont, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::line(img, {f.X(v), f.py1}, {f.X(v), f.py1 + 4}, {0, 0, 0}, 1);
+    cv::putText(img, s, {f.X(v) - text_width(s, 0.38) / 2, f.py1 + 17}, kFont, 0.38, {0, 0, 0}, 1, cv::LINE_AA);
   }
-  cv::rectangle(img, {px0, py0}, {px1, py1}, {0, 0, 0}, 1);
-  cv::putText(img, p.x_label, {(px0 + px1) / 2 - text_width(p.x_label, 0.45) / 2, py1 + 37}, kFont, 0.45, {0, 0, 0},
+  cv::rectangle(img, {f.px0, f.py0}, {f.px1, f.py1}, {0, 0, 0}, 1);
+  cv::putText(img, p.x_label, {(f.px0 + f.px1) / 2 - text_width(p.x_label, 0.45) / 2, f.py1 + 37}, kFont, 0.45, {0, 0, 0},
               1, cv::LINE_AA);
   // The y label above the y axis (OpenCV draws no rotated text).
-  cv::putText(img, p.y_label, {ox + 8, py0 - 9}, kFont, 0.42, {60, 60, 60}, 1, cv::LINE_AA);
+  cv::putText(img, p.y_label, {ox + 8, f.py0 - 9}, kFont, 0.42, {60, 60, 60}, 1, cv::LINE_AA);
+}
 
-  int legend_y = py0 + 18;
+/// One series: its error bars, its line (solid or dashed; none for points_only), its markers.
+void draw_series(cv::Mat& img, const Series& s, const Frame& f, const cv::Scalar& c) {
+  cv::Point prev{-1, -1};
+  const bool bars = s.y_lo.size() == s.x.size() && s.y_hi.size() == s.x.size();
+  const bool lines = !(s.points_only && s.x.size() <= 40);
+  for (size_t i = 0; i < s.x.size(); ++i) {
+    if (!std::isfinite(s.y[i]) || !std::isfinite(s.x[i])) {
+      prev = {-1, -1};
+      continue;
+    }
+    const cv::Point q{f.X(s.x[i]), f.Y(std::clamp(s.y[i], f.ymin, f.ymax))};
+    if (bars && std::isfinite(s.y_lo[i]) && std::isfinite(s.y_hi[i])) {
+      const int lo = f.Y(std::clamp(s.y_lo[i], f.ymin, f.ymax)), hi = f.Y(std::clamp(s.y_hi[i], f.ymin, f.ymax));
+      cv::line(img, {q.x, lo}, {q.x, hi}, c, 1, cv::LINE_AA);
+      cv::line(img, {q.x - 4, lo}, {q.x + 4, lo}, c, 1, cv::LINE_AA);
+      cv::line(img, {q.x - 4, hi}, {q.x + 4, hi}, c, 1, cv::LINE_AA);
+    }
+    if (prev.x >= 0 && lines) {
+      if (s.dashed) {
+        dashed_line(img, prev, q, c);
+      } else {
+        cv::line(img, prev, q, c, 2, cv::LINE_AA);
+      }
+    }
+    if (s.x.size() <= 40) cv::circle(img, q, 3, c, -1, cv::LINE_AA);
+    prev = q;
+  }
+}
+
+void draw_panel(cv::Mat& img, const Panel& p, int ox, int oy, int w, int h) {
+  const int left = 66, right = 16, top = 48, bottom = 46;
+  Frame f{ox + left, ox + w - right, oy + top, oy + h - bottom};
+  data_range(p, &f);
+  cv::putText(img, p.title, {ox + 8, oy + 18}, kFont, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::rectangle(img, {f.px0, f.py0}, {f.px1, f.py1}, {0, 0, 0}, 1);
+  if (!std::isfinite(f.xmin)) return;  // nothing to draw
+  settle_range(p, &f);
+  draw_axes(img, p, f, ox);
+  int legend_y = f.py0 + 18;
   for (size_t k = 0; k < p.series.size(); ++k) {
     const Series& s = p.series[k];
     const cv::Scalar c = kPalette[(s.colour >= 0 ? s.colour : static_cast<int>(k)) % kPaletteSize];
-    cv::Point prev{-1, -1};
-    const bool bars = s.y_lo.size() == s.x.size() && s.y_hi.size() == s.x.size();
-    const bool lines = !(s.points_only && s.x.size() <= 40);
-    for (size_t i = 0; i < s.x.size(); ++i) {
-      if (!std::isfinite(s.y[i]) || !std::isfinite(s.x[i])) {
-        prev = {-1, -1};
-        continue;
-      }
-      const cv::Point q{X(s.x[i]), Y(std::clamp(s.y[i], ymin, ymax))};
-      if (bars && std::isfinite(s.y_lo[i]) && std::isfinite(s.y_hi[i])) {
-        const int lo = Y(std::clamp(s.y_lo[i], ymin, ymax)), hi = Y(std::clamp(s.y_hi[i], ymin, ymax));
-        cv::line(img, {q.x, lo}, {q.x, hi}, c, 1, cv::LINE_AA);
-        cv::line(img, {q.x - 4, lo}, {q.x + 4, lo}, c, 1, cv::LINE_AA);
-        cv::line(img, {q.x - 4, hi}, {q.x + 4, hi}, c, 1, cv::LINE_AA);
-      }
-      if (prev.x >= 0 && lines) {
-        if (s.dashed) {
-          dashed_line(img, prev, q, c);
-        } else {
-          cv::line(img, prev, q, c, 2, cv::LINE_AA);
-        }
-      }
-      if (s.x.size() <= 40) cv::circle(img, q, 3, c, -1, cv::LINE_AA);
-      prev = q;
-    }
+    draw_series(img, s, f, c);
     if (s.label.empty()) continue;
-    const int lx = px0 + 10;
+    const int lx = f.px0 + 10;
     if (s.dashed) {
       dashed_line(img, {lx, legend_y - 4}, {lx + 24, legend_y - 4}, c);
     } else {
