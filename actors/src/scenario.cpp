@@ -436,170 +436,192 @@ bool Simulation::reached_goal(const Vehicle& v) const {
   return false;
 }
 
+void Simulation::add_av(Vehicle v) { av_ids_.push_back(road_->vehicles()[road_->add_vehicle(make_av(std::move(v)))].id); }
+
 void Simulation::build() {
+  switch (config_.kind) {
+    case ScenarioKind::kHighway:
+      build_highway();
+      break;
+    case ScenarioKind::kMerge:
+    case ScenarioKind::kExit:
+      build_merge_or_exit();
+      break;
+    case ScenarioKind::kIntersection:
+      build_intersection();
+      break;
+    case ScenarioKind::kRoundabout:
+      build_roundabout();
+      break;
+  }
+}
+
+void Simulation::build_highway() {
   Road& road = *road_;
   const RoadNetwork& net = road.network();
   const auto& c = config_;
-  auto add_av = [&](Vehicle v) { av_ids_.push_back(road.vehicles()[road.add_vehicle(make_av(std::move(v)))].id); };
-  switch (c.kind) {
-    case ScenarioKind::kHighway: {
-      // highway-env HighwayEnv._create_vehicles: each AV followed by its share of HVs, every
-      // vehicle placed ahead of the furthest one (Vehicle.create_random).
-      const int from = net.find_node("0"), to = net.find_node("1");
-      auto create_random = [&](double speed, double spacing) {
-        const int lane_id = rng_.integer(c.lanes);
-        const LaneIndex li{from, to, lane_id};
-        const Lane& lane = net.lane(li);
-        if (speed < 0) speed = rng_.uniform(0.7 * lane.speed_limit, 0.8 * lane.speed_limit);
-        const double offset = spacing * (12 + 1.0 * speed) * std::exp(-5.0 / 40.0 * c.lanes);
-        double x0 = 3 * offset;
-        if (road.vehicle_count() > 0) {
-          x0 = -1e300;
-          for (const auto& v : road.vehicles()) x0 = std::max(x0, lane.local_coordinates(v.position).s);
-        }
-        x0 += offset * rng_.uniform(0.9, 1.1);
-        return std::make_tuple(lane.position(x0, 0), lane.heading_at(x0), speed);
-      };
-      for (int k = 0; k < c.n_avs; ++k) {
-        // near_split: the first (n_hvs % n_avs) AVs get one more HV
-        const int others = c.n_hvs / c.n_avs + (k < c.n_hvs % c.n_avs ? 1 : 0);
-        const auto [p, h, sp] = create_random(c.av_speed, c.ego_spacing);
-        add_av(road.make_controlled(p, h, sp, &c.av_target_speeds));
-        for (int o = 0; o < others; ++o) {
-          const auto [q, hq, sq] = create_random(-1, 1.0 / c.vehicles_density);
-          road.add_vehicle(make_hv(road.make_human(q, hq, sq)));
-        }
-      }
-      break;
+  // highway-env HighwayEnv._create_vehicles: each AV followed by its share of HVs, every
+  // vehicle placed ahead of the furthest one (Vehicle.create_random).
+  const int from = net.find_node("0"), to = net.find_node("1");
+  auto create_random = [&](double speed, double spacing) {
+    const int lane_id = rng_.integer(c.lanes);
+    const LaneIndex li{from, to, lane_id};
+    const Lane& lane = net.lane(li);
+    if (speed < 0) speed = rng_.uniform(0.7 * lane.speed_limit, 0.8 * lane.speed_limit);
+    const double offset = spacing * (12 + 1.0 * speed) * std::exp(-5.0 / 40.0 * c.lanes);
+    double x0 = 3 * offset;
+    if (road.vehicle_count() > 0) {
+      x0 = -1e300;
+      for (const auto& v : road.vehicles()) x0 = std::max(x0, lane.local_coordinates(v.position).s);
     }
-    case ScenarioKind::kMerge:
-    case ScenarioKind::kExit: {
-      // AVs and HVs in a random order, spread over the lanes in turn, from front_x backwards
-      // with random gaps; in the exit scenario the exiting HV's spot on the rightmost lane is kept
-      // free.
-      const bool merge = c.kind == ScenarioKind::kMerge;
-      const int n = c.n_avs + c.n_hvs;
-      std::vector<int> slots(n);
-      for (int k = 0; k < n; ++k) slots[k] = k < c.n_avs ? 1 : 0;
-      for (int k = n - 1; k > 0; --k) std::swap(slots[k], slots[rng_.integer(k + 1)]);
-      std::vector<double> next_x(c.lanes, c.front_x);
-      const std::string first_from = merge ? "a" : "0", first_to = merge ? "b" : "1";
-      auto main_lane = [&](double x, int id) -> LaneIndex {
-        if (merge && x >= 230) return {net.find_node("b"), net.find_node("c"), id};
-        return {net.find_node(first_from), net.find_node(first_to), id};
-      };
-      for (int k = 0; k < n; ++k) {
-        const int lane_id = k % c.lanes;
-        double x = next_x[lane_id];
-        if (!merge && lane_id == c.lanes - 1 && x > c.mission_position - c.gap_min &&
-            x < c.mission_position + c.gap_min) {
-          x = c.mission_position - c.gap_min;
-        }
-        if (x < (merge ? -c.approach_length : 0.0)) {
-          throw std::invalid_argument(c.name + ": the vehicles do not fit behind front_x");
-        }
-        next_x[lane_id] = x - rng_.uniform(c.gap_min, c.gap_max);
-        const Lane& lane = net.lane(main_lane(x, lane_id));
-        const double s = lane.local_coordinates({x, lane.start.y}).s;
-        if (slots[k]) {
-          add_av(road.make_controlled(lane.position(s, 0), lane.heading_at(s), c.av_speed, &c.av_target_speeds));
-        } else {
-          const double speed = merge ? rng_.uniform(c.hv_speed_min, c.hv_speed_max) : lane.speed_limit;
-          Vehicle v = make_hv(road.make_human(lane.position(s, 0), lane.heading_at(s), speed));
-          v.enable_lane_change = merge || c.hv_lane_change;
-          road.add_vehicle(std::move(v));
-        }
-      }
-      if (merge) {
-        const LaneIndex ramp{net.find_node("j"), net.find_node("k"), 0};
-        Vehicle m = make_hv(road.make_human_on_lane(ramp, c.mission_position, c.mission_speed));
-        m.target_speed = c.mission_target_speed;
-        m.is_mission = true;
-        mission_id_ = road.vehicles()[road.add_vehicle(std::move(m))].id;
-        const Lane& bc_ramp = net.lane({net.find_node("b"), net.find_node("c"), c.lanes});
-        road.add_object(road.make_obstacle(bc_ramp.position(80, 0)));
-      } else {
-        // The exiting HV drives on the rightmost lane and has a route through the extra lane.
-        const int from = net.find_node("0"), to = net.find_node("1");
-        const Lane& lane = net.lane({from, to, c.lanes - 1});
-        const double x = c.mission_position;
-        Vehicle m = make_hv(road.make_human(lane.position(x, 0), lane.heading_at(x), c.mission_speed,
-                                            c.mission_target_speed));
-        m.route = {{from, to, -1}, {to, net.find_node("2"), c.lanes}, {net.find_node("2"), net.find_node("exit"), 0}};
-        m.is_mission = true;
-        mission_id_ = road.vehicles()[road.add_vehicle(std::move(m))].id;
-      }
-      break;
+    x0 += offset * rng_.uniform(0.9, 1.1);
+    return std::make_tuple(lane.position(x0, 0), lane.heading_at(x0), speed);
+  };
+  for (int k = 0; k < c.n_avs; ++k) {
+    // near_split: the first (n_hvs % n_avs) AVs get one more HV
+    const int others = c.n_hvs / c.n_avs + (k < c.n_hvs % c.n_avs ? 1 : 0);
+    const auto [p, h, sp] = create_random(c.av_speed, c.ego_spacing);
+    add_av(road.make_controlled(p, h, sp, &c.av_target_speeds));
+    for (int o = 0; o < others; ++o) {
+      const auto [q, hq, sq] = create_random(-1, 1.0 / c.vehicles_density);
+      road.add_vehicle(make_hv(road.make_human(q, hq, sq)));
     }
-    case ScenarioKind::kIntersection: {
-      road.set_regulated(true);
-      RoadRules rules;
-      rules.committed_keep_going = c.committed_keep_going;
-      rules.yield_until_clear = c.yield_until_clear;
-      road.set_rules(rules);
-      for (int t = 0; t + 1 < c.initial_vehicles; ++t) {
-        const double lon = c.initial_vehicles > 1 ? 80.0 * t / (c.initial_vehicles - 1) : 0.0;
-        spawn_intersection_vehicle(lon, 1.0, 1.0, c.spawn_probability, false);
-      }
-      const double dt = 1.0 / c.simulation_frequency;
-      for (int k = 0; k < 3 * c.simulation_frequency; ++k) {
-        road.act();
-        road.step(dt);
-      }
-      spawn_intersection_vehicle(60, 0.1, 0.0, 1.0, true);  // the challenger
-      for (int k = 0; k < c.n_avs; ++k) {
-        const std::string corner = std::to_string(k % 4);
-        const LaneIndex li{net.find_node("o" + corner), net.find_node("ir" + corner), 0};
-        const Lane& lane = net.lane(li);
-        const int dest_corner = (k + 1 + rng_.integer(3)) % 4;
-        Vehicle v = road.make_controlled(lane.position(60 + 5 * (1 + rng_.normal()), 0), lane.heading_at(60),
-                                         lane.speed_limit, &c.av_target_speeds, lane.speed_limit);
-        road.plan_route_to(v, net.find_node("o" + std::to_string(dest_corner)));
-        const Vec2 p = v.position;
-        add_av(std::move(v));
-        // prevent early collisions
-        road.retain_vehicles([&](const Vehicle& o) { return is_av(o.id) || (o.position - p).norm() >= 20; });
-      }
-      break;
+  }
+}
+
+void Simulation::build_merge_or_exit() {
+  Road& road = *road_;
+  const RoadNetwork& net = road.network();
+  const auto& c = config_;
+  // AVs and HVs in a random order, spread over the lanes in turn, from front_x backwards
+  // with random gaps; in the exit scenario the exiting HV's spot on the rightmost lane is kept
+  // free.
+  const bool merge = c.kind == ScenarioKind::kMerge;
+  const int n = c.n_avs + c.n_hvs;
+  std::vector<int> slots(n);
+  for (int k = 0; k < n; ++k) slots[k] = k < c.n_avs ? 1 : 0;
+  for (int k = n - 1; k > 0; --k) std::swap(slots[k], slots[rng_.integer(k + 1)]);
+  std::vector<double> next_x(c.lanes, c.front_x);
+  const std::string first_from = merge ? "a" : "0", first_to = merge ? "b" : "1";
+  auto main_lane = [&](double x, int id) -> LaneIndex {
+    if (merge && x >= 230) return {net.find_node("b"), net.find_node("c"), id};
+    return {net.find_node(first_from), net.find_node(first_to), id};
+  };
+  for (int k = 0; k < n; ++k) {
+    const int lane_id = k % c.lanes;
+    double x = next_x[lane_id];
+    if (!merge && lane_id == c.lanes - 1 && x > c.mission_position - c.gap_min &&
+        x < c.mission_position + c.gap_min) {
+      x = c.mission_position - c.gap_min;
     }
-    case ScenarioKind::kRoundabout: {
-      road.set_regulated(c.right_of_way);
-      RoadRules rules;
-      rules.exit_from_nearest_lane = c.exit_from_outer_lane;
-      rules.exit_lookahead = c.exit_lookahead;
-      rules.yield_until_clear = c.yield_until_clear;
-      road.set_rules(rules);
-      const char* entries[4][3] = {{"ser", "ses", "nxs"}, {"ner", "nes", "sxs"}, {"eer", "ees", "wxs"}, {"wer", "wes", "exs"}};
-      for (int k = 0; k < c.n_avs; ++k) {
-        const LaneIndex li{net.find_node(entries[k][0]), net.find_node(entries[k][1]), 0};
-        const Lane& lane = net.lane(li);
-        Vehicle v = road.make_controlled(lane.position(125, 0), lane.heading_at(140), c.av_speed, &c.av_target_speeds);
-        road.plan_route_to(v, net.find_node(entries[k][2]));
-        add_av(std::move(v));
-      }
-      // highway-env's four HVs first (incoming on the inner ring, two on the outer ring, one
-      // entering from the east), then further ones around the ring and at the free entries.
-      struct Slot { const char* from; const char* to; int id; double s; };
-      std::vector<Slot> hv_slots = {{"we", "sx", 1, 5},  {"we", "sx", 0, 20}, {"we", "sx", 0, -20},
-                                    {"eer", "ees", 0, 50}, {"ee", "nx", 0, 10}, {"ne", "wx", 1, 12},
-                                    {"ex", "ee", 1, 8},  {"nx", "ne", 0, 6},  {"wer", "wes", 0, 60},
-                                    {"ser", "ses", 0, 40}, {"ner", "nes", 0, 40}, {"sx", "se", 1, 8}};
-      const char* destinations[3] = {"exr", "sxr", "nxr"};
-      int placed = 0;
-      for (const auto& slot : hv_slots) {
-        if (placed >= c.n_hvs) break;
-        const LaneIndex li{net.find_node(slot.from), net.find_node(slot.to), slot.id};
-        const double s = slot.s + rng_.normal() * 2;
-        Vehicle v = make_hv(road.make_human_on_lane(li, s, 16 + rng_.normal() * 2));
-        bool clear = true;
-        for (const auto& o : road.vehicles()) clear &= (o.position - v.position).norm() > 15;
-        if (!clear) continue;
-        road.plan_route_to(v, net.find_node(destinations[rng_.integer(3)]));
-        road.add_vehicle(std::move(v));
-        ++placed;
-      }
-      break;
+    if (x < (merge ? -c.approach_length : 0.0)) {
+      throw std::invalid_argument(c.name + ": the vehicles do not fit behind front_x");
     }
+    next_x[lane_id] = x - rng_.uniform(c.gap_min, c.gap_max);
+    const Lane& lane = net.lane(main_lane(x, lane_id));
+    const double s = lane.local_coordinates({x, lane.start.y}).s;
+    if (slots[k]) {
+      add_av(road.make_controlled(lane.position(s, 0), lane.heading_at(s), c.av_speed, &c.av_target_speeds));
+    } else {
+      const double speed = merge ? rng_.uniform(c.hv_speed_min, c.hv_speed_max) : lane.speed_limit;
+      Vehicle v = make_hv(road.make_human(lane.position(s, 0), lane.heading_at(s), speed));
+      v.enable_lane_change = merge || c.hv_lane_change;
+      road.add_vehicle(std::move(v));
+    }
+  }
+  if (merge) {
+    const LaneIndex ramp{net.find_node("j"), net.find_node("k"), 0};
+    Vehicle m = make_hv(road.make_human_on_lane(ramp, c.mission_position, c.mission_speed));
+    m.target_speed = c.mission_target_speed;
+    m.is_mission = true;
+    mission_id_ = road.vehicles()[road.add_vehicle(std::move(m))].id;
+    const Lane& bc_ramp = net.lane({net.find_node("b"), net.find_node("c"), c.lanes});
+    road.add_object(road.make_obstacle(bc_ramp.position(80, 0)));
+  } else {
+    // The exiting HV drives on the rightmost lane and has a route through the extra lane.
+    const int from = net.find_node("0"), to = net.find_node("1");
+    const Lane& lane = net.lane({from, to, c.lanes - 1});
+    const double x = c.mission_position;
+    Vehicle m = make_hv(road.make_human(lane.position(x, 0), lane.heading_at(x), c.mission_speed,
+                                        c.mission_target_speed));
+    m.route = {{from, to, -1}, {to, net.find_node("2"), c.lanes}, {net.find_node("2"), net.find_node("exit"), 0}};
+    m.is_mission = true;
+    mission_id_ = road.vehicles()[road.add_vehicle(std::move(m))].id;
+  }
+}
+
+void Simulation::build_intersection() {
+  Road& road = *road_;
+  const RoadNetwork& net = road.network();
+  const auto& c = config_;
+  road.set_regulated(true);
+  RoadRules rules;
+  rules.committed_keep_going = c.committed_keep_going;
+  rules.yield_until_clear = c.yield_until_clear;
+  road.set_rules(rules);
+  for (int t = 0; t + 1 < c.initial_vehicles; ++t) {
+    const double lon = c.initial_vehicles > 1 ? 80.0 * t / (c.initial_vehicles - 1) : 0.0;
+    spawn_intersection_vehicle(lon, 1.0, 1.0, c.spawn_probability, false);
+  }
+  const double dt = 1.0 / c.simulation_frequency;
+  for (int k = 0; k < 3 * c.simulation_frequency; ++k) {
+    road.act();
+    road.step(dt);
+  }
+  spawn_intersection_vehicle(60, 0.1, 0.0, 1.0, true);  // the challenger
+  for (int k = 0; k < c.n_avs; ++k) {
+    const std::string corner = std::to_string(k % 4);
+    const LaneIndex li{net.find_node("o" + corner), net.find_node("ir" + corner), 0};
+    const Lane& lane = net.lane(li);
+    const int dest_corner = (k + 1 + rng_.integer(3)) % 4;
+    Vehicle v = road.make_controlled(lane.position(60 + 5 * (1 + rng_.normal()), 0), lane.heading_at(60),
+                                     lane.speed_limit, &c.av_target_speeds, lane.speed_limit);
+    road.plan_route_to(v, net.find_node("o" + std::to_string(dest_corner)));
+    const Vec2 p = v.position;
+    add_av(std::move(v));
+    // prevent early collisions
+    road.retain_vehicles([&](const Vehicle& o) { return is_av(o.id) || (o.position - p).norm() >= 20; });
+  }
+}
+
+void Simulation::build_roundabout() {
+  Road& road = *road_;
+  const RoadNetwork& net = road.network();
+  const auto& c = config_;
+  road.set_regulated(c.right_of_way);
+  RoadRules rules;
+  rules.exit_from_nearest_lane = c.exit_from_outer_lane;
+  rules.exit_lookahead = c.exit_lookahead;
+  rules.yield_until_clear = c.yield_until_clear;
+  road.set_rules(rules);
+  const char* entries[4][3] = {{"ser", "ses", "nxs"}, {"ner", "nes", "sxs"}, {"eer", "ees", "wxs"}, {"wer", "wes", "exs"}};
+  for (int k = 0; k < c.n_avs; ++k) {
+    const LaneIndex li{net.find_node(entries[k][0]), net.find_node(entries[k][1]), 0};
+    const Lane& lane = net.lane(li);
+    Vehicle v = road.make_controlled(lane.position(125, 0), lane.heading_at(140), c.av_speed, &c.av_target_speeds);
+    road.plan_route_to(v, net.find_node(entries[k][2]));
+    add_av(std::move(v));
+  }
+  // highway-env's four HVs first (incoming on the inner ring, two on the outer ring, one
+  // entering from the east), then further ones around the ring and at the free entries.
+  struct Slot { const char* from; const char* to; int id; double s; };
+  std::vector<Slot> hv_slots = {{"we", "sx", 1, 5},  {"we", "sx", 0, 20}, {"we", "sx", 0, -20},
+                                {"eer", "ees", 0, 50}, {"ee", "nx", 0, 10}, {"ne", "wx", 1, 12},
+                                {"ex", "ee", 1, 8},  {"nx", "ne", 0, 6},  {"wer", "wes", 0, 60},
+                                {"ser", "ses", 0, 40}, {"ner", "nes", 0, 40}, {"sx", "se", 1, 8}};
+  const char* destinations[3] = {"exr", "sxr", "nxr"};
+  int placed = 0;
+  for (const auto& slot : hv_slots) {
+    if (placed >= c.n_hvs) break;
+    const LaneIndex li{net.find_node(slot.from), net.find_node(slot.to), slot.id};
+    const double s = slot.s + rng_.normal() * 2;
+    Vehicle v = make_hv(road.make_human_on_lane(li, s, 16 + rng_.normal() * 2));
+    bool clear = true;
+    for (const auto& o : road.vehicles()) clear &= (o.position - v.position).norm() > 15;
+    if (!clear) continue;
+    road.plan_route_to(v, net.find_node(destinations[rng_.integer(3)]));
+    road.add_vehicle(std::move(v));
+    ++placed;
   }
 }
 

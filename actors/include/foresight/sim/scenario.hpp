@@ -113,6 +113,12 @@ class Simulation {
 
  private:
   void build();
+  // build()'s parts, one per scenario kind (merge and exit share one)
+  void build_highway();
+  void build_merge_or_exit();
+  void build_intersection();
+  void build_roundabout();
+  void add_av(Vehicle v);
   void spawn_intersection_vehicle(double longitudinal, double position_deviation, double speed_deviation,
                                   double probability, bool go_straight);
   void clear_intersection_vehicles();
