@@ -9,7 +9,7 @@
 # under each prioritizer, each approach's untrained network). Then foresight-report writes
 # OUT/results.md.
 #
-# Usage: bash deploy/experiment.sh [--budget quick|full|FILE.json] [--approaches a,b,...]
+# Usage: bash deploy/experiment.sh [--budget quick|standard|full|FILE.json] [--approaches a,b,...]
 #          [--scenarios s,...] [--behaviours b,...] [--out runs/experiment] [--build build]
 #          [--report OUT.md] [--no-report] [--hosts HOSTS.json]
 #   --budget: deploy/config/experiment/NAME.json or a file (default quick)
@@ -40,7 +40,7 @@ while [ $# -gt 0 ]; do
       esac
       shift 2 ;;
     --no-report) NO_REPORT=1; shift ;;
-    -h|--help) sed -n 2,25p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,26p "$0"; exit 0 ;;
     *) echo "experiment: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
