@@ -153,25 +153,6 @@ TEST(TransitionPublisher, holdsBatchesWhileNoLearnerIsMatchedThenSendsThemInOrde
   EXPECT_EQ(p.dropped(), 0u);
 }
 
-// An actor stopped after its learner ended (a step budget, --duration) waited the whole drain
-// timeout, 10 s, for a learner that would not come: ~13 s of every experiment cell
-TEST(TransitionPublisher, drainGivesUpAfterTheGraceWithoutALearnerAndWaitsForAMatchedOne) {
-  FakeLearner l;
-  actor::TransitionPublisher p(small_batches(8), l.sink());
-  for (uint32_t t = 0; t < 4; ++t) p.add(step_with_frame(10, t));
-  double t0 = monotonic_seconds();
-  p.drain(10.0, 0.3);
-  EXPECT_LT(monotonic_seconds() - t0, 2.0) << "no learner matched: the grace, not the timeout";
-  EXPECT_EQ(p.held(), 2u) << "what could not go stays held (and is counted at exit)";
-  // a matched learner that takes the batches: they go out
-  l.matched = true;
-  t0 = monotonic_seconds();
-  p.drain(10.0, 0.3);
-  EXPECT_EQ(p.held(), 0u);
-  EXPECT_EQ(l.received.size(), 2u);
-  EXPECT_LT(monotonic_seconds() - t0, 2.0);
-}
-
 TEST(TransitionPublisher, dropsTheOldestBatchWhenTheBufferIsFull) {
   FakeLearner l;
   actor::TransitionPublisher p(small_batches(2), l.sink());

@@ -167,21 +167,15 @@ void TransitionPublisher::flush() {
   }
 }
 
-void TransitionPublisher::drain(double timeout_s, double unmatched_grace_s) {
+void TransitionPublisher::drain(double timeout_s) {
   close_batch();
   const double until = monotonic_seconds() + timeout_s;
-  double last_matched = monotonic_seconds();
-  const auto waiting = [&] {
-    const double now = monotonic_seconds();
-    if (sink_.matched()) last_matched = now;
-    return now < until && now - last_matched < unmatched_grace_s;
-  };
-  while (!held_.empty() && waiting()) {
+  while (!held_.empty() && monotonic_seconds() < until) {
     flush();
     if (!held_.empty()) usleep(50000);
   }
   // the last batches: wait (within the timeout) for the learner to confirm them
-  while (!unacked_.empty() && waiting()) {
+  while (!unacked_.empty() && monotonic_seconds() < until) {
     flush();
     if (!unacked_.empty()) usleep(50000);
   }

@@ -55,10 +55,8 @@ class TransitionPublisher {
   void close_batch();
   /// Sends held batches while a learner is matched and the writer takes them.
   void flush();
-  /// close_batch(), then flushes until nothing is held or `timeout_s` has passed, or no learner has
-  /// been matched for `unmatched_grace_s` (a learner that ended its run takes nothing more: an
-  /// actor stopped after it need not wait the whole timeout).
-  void drain(double timeout_s, double unmatched_grace_s = 2.0);
+  /// close_batch(), then flushes until nothing is held or `timeout_s` has passed.
+  void drain(double timeout_s);
   /// Where the newest learner version the actor knows comes from (WeightsInbox::known_version;
   /// -1: none yet). Without it every batch's lag is -1.
   void track_learner_version(std::function<int64_t()> known_version) { known_version_ = std::move(known_version); }
