@@ -160,6 +160,16 @@ Cell read_cell(const std::string& dir) {
   return c;
 }
 
+/// The look-ahead an evaluation (foresight-eval's or merged) names: "off" without a prioritizer, "?"
+/// when it does not say.
+std::string look_ahead_in(const json& e) {
+  if (!e.is_object()) return "?";
+  if (e.contains("look_ahead") && e["look_ahead"].is_string()) return e["look_ahead"].get<std::string>();
+  if (e.contains("safety") && e["safety"].is_boolean() && !e["safety"].get<bool>()) return "off";
+  if (e.contains("safety_config") && e["safety_config"].is_object()) return e["safety_config"].value("look_ahead", std::string("?"));
+  return "?";
+}
+
 /// OUT/references/S__B/*/eval.json: always-IDLE under each prioritizer, each untrained network.
 void read_references(Experiment* x, const std::string& scenario, const std::string& behaviour) {
   const fs::path dir = fs::path(x->dir) / "references" / (scenario + "__" + behaviour);
@@ -170,6 +180,7 @@ void read_references(Experiment* x, const std::string& scenario, const std::stri
     Cell c;
     c.approach = name, c.scenario = scenario, c.behaviour = behaviour, c.dir = e.path().string();
     read_episodes(&c, (e.path() / "eval.json").string(), -1);
+    if (c.look_ahead == "?" && fs::exists(e.path() / "eval_w0.json")) c.look_ahead = look_ahead_in(read_json((e.path() / "eval_w0.json").string()));
     x->references[scenario + "__" + behaviour + "/" + name] = c;
   }
 }
@@ -210,6 +221,7 @@ void read_episodes(Cell* cp, const std::string& epath, long expected) {
   }
   if (expected >= 0 && c.n != expected)
     throw std::runtime_error(epath + ": " + std::to_string(c.n) + " episodes, its record says " + std::to_string(expected));
+  c.look_ahead = look_ahead_in(ev);
   summarise(&c);
 }
 

@@ -38,6 +38,9 @@ struct Cell {
   stats::MeanSd dt;
   stats::Interval dt_ci;
   std::vector<CurvePoint> curve;  ///< greedy learning curve, oldest first (empty: none recorded)
+  /// The prioritizer's look-ahead the evaluation ran with ("off": none; "?": not recorded), from its
+  /// eval.json or, for one merged before eval.json named it, the first worker's file
+  std::string look_ahead = "?";
   double c() const { return n ? 100.0 * crashed / n : 0.0; }
 };
 

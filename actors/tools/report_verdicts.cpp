@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <set>
 #include <string>
@@ -66,31 +65,11 @@ std::string spread_text(const Spread& s, const char* f) {
   return t;
 }
 
-/// The look-ahead of the prioritizer an evaluation ran with ("off": none), from its eval.json or the
-/// first worker's file (foresight-eval's safety_config).
-std::string look_ahead_of(const Cell& c) {
-  for (const char* f : {"/eval.json", "/eval_w0.json"}) {
-    std::ifstream in(c.dir + f);
-    if (!in) continue;
-    json e;
-    try {
-      e = json::parse(in);
-    } catch (const json::exception&) {
-      continue;
-    }
-    if (e.contains("look_ahead") && e["look_ahead"].is_string()) return e["look_ahead"].get<std::string>();
-    if (e.contains("safety") && e["safety"].is_boolean() && !e["safety"].get<bool>()) return "off";
-    if (e.contains("safety_config") && e["safety_config"].is_object())
-      return e["safety_config"].value("look_ahead", std::string("?"));
-  }
-  return "?";
-}
-
 /// The prioritizer alone for approach a: always-IDLE under the look-ahead its untrained network ran
 /// with (without a prioritizer: always-IDLE without one).
 const Cell* prioritizer_alone(const Report& r, const std::string& a, const std::string& s, const std::string& b, std::string* look) {
   const Cell* u = r.x.reference(s, b, "untrained_" + a);
-  *look = u ? look_ahead_of(*u) : "?";
+  *look = u ? u->look_ahead : "?";
   if (*look == "off") return r.x.find("idle", s, b);
   return r.x.reference(s, b, "idle_" + *look);
 }
