@@ -38,8 +38,15 @@ target_link_libraries(foresight_prometheus PUBLIC foresight_idl)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
+# the page (issue 26): page.html embedded in the binary, so that the monitor serves it from anywhere
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/src/monitor/page.html FORESIGHT_MONITOR_PAGE)
+configure_file(src/monitor/page_html.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/page_html.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/monitor/page.html)
+add_library(foresight_monitor_web src/monitor/web.cpp ${CMAKE_CURRENT_BINARY_DIR}/page_html.cpp)
+target_include_directories(foresight_monitor_web PUBLIC src/monitor)
+target_link_libraries(foresight_monitor_web PUBLIC foresight_prometheus foresight_idl foresight_common)
 add_executable(foresight-monitor tools/monitor.cpp)
-target_link_libraries(foresight-monitor PRIVATE foresight_prometheus foresight_dds foresight_idl PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(foresight-monitor PRIVATE foresight_monitor_web foresight_dds foresight_idl PkgConfig::HTTPLIB Threads::Threads)
 
 add_executable(foresight-curve tools/curve.cpp)
 target_link_libraries(foresight-curve PRIVATE foresight_common foresight_plot)
@@ -54,7 +61,7 @@ target_compile_definitions(foresight-report PRIVATE
 # Its parts are a library so that unit tests use the product's code.
 add_library(foresight_actor_process src/actor/transition_publisher.cpp src/actor/weights_inbox.cpp
                                     src/actor/policy_runner.cpp src/actor/step_recorder.cpp src/actor/actor_reporter.cpp
-                                    src/actor/credit_gate.cpp)
+                                    src/actor/credit_gate.cpp src/actor/av_watch.cpp)
 target_include_directories(foresight_actor_process PUBLIC src/actor)
 target_link_libraries(foresight_actor_process PUBLIC foresight_decision foresight_dds foresight_idl foresight_fleet_msg)
 add_executable(foresight-actor src/actor/actor_main.cpp src/actor/actor_app.cpp)

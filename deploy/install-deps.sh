@@ -25,6 +25,8 @@ PACKAGES=(
   libcpp-httplib-dev       # foresight-monitor --prometheus-port: the /metrics endpoint (cpp-httplib)
   prometheus curl          # promtool and curl: the monitor_prometheus test checks and scrapes /metrics
   openssh-server openssh-client   # hosts_ssh: run-hosts.sh over real ssh, an sshd per test namespace
+  libjs-chart.js           # foresight-monitor --http-port: the page's charts (Chart.js, served by the monitor)
+  chromium fonts-dejavu-core      # monitor_page: the page in headless Chromium (DevTools protocol), with a font
 )
 
 missing=()

@@ -3,22 +3,33 @@
 # trains for fleet.duration_s seconds (or until Ctrl-C), stops everything cleanly (the learner
 # writes a final checkpoint), then evaluates the checkpoint beside an untrained network and
 # always-IDLE on the same seeds, and draws the learning curve.
-# Usage: bash deploy/run-fleet.sh [CONFIG.json] [BUILD_DIR] [--train-only]
+# Usage: bash deploy/run-fleet.sh [CONFIG.json] [BUILD_DIR] [--train-only] [--http-port P]
 #   --train-only: no evaluation and no learning curve after training (deploy/experiment.sh evaluates
 #   its cells itself and foresight-report draws the curves);
 #   the exit code is then the training's (0 after the learner's final checkpoint).
+#   --http-port P: the fleet's page on http://127.0.0.1:P/ while it trains and evaluates
+#   (foresight-monitor --http-port, docs/distributed.md "The fleet in a browser"); a port in use
+#   is a warning, not a failure. deploy/train.sh passes $FORESIGHT_HTTP_PORT, default 8765.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TRAIN_ONLY=0
+HTTP_PORT=""
 positional=()
-for a in "$@"; do
-  case $a in
+while [ $# -gt 0 ]; do
+  case $1 in
     --train-only) TRAIN_ONLY=1 ;;
-    -h|--help) sed -n 2,10p "$0"; exit 0 ;;
-    -*) echo "run-fleet: unknown option $a" >&2; exit 2 ;;
-    *) positional+=("$a") ;;
+    --http-port) HTTP_PORT=${2:-}; shift ;;
+    --http-port=*) HTTP_PORT=${1#--http-port=} ;;
+    -h|--help) sed -n 2,13p "$0"; exit 0 ;;
+    -*) echo "run-fleet: unknown option $1" >&2; exit 2 ;;
+    *) positional+=("$1") ;;
   esac
+  shift
 done
+case $HTTP_PORT in
+  '') ;;
+  *[!0-9]*|0) echo "run-fleet: --http-port needs a port number (1-65535), not '$HTTP_PORT'" >&2; exit 2 ;;
+esac
 CONFIG=${positional[0]:-deploy/config/local.json}
 BUILD=${positional[1]:-build}
 BIN=$BUILD
@@ -57,10 +68,22 @@ stop_all() {
 }
 # Whatever ends this script (an error, a signal), no process it started is left behind.
 monitor=""
-trap 'for p in "${pids[@]}" $monitor; do kill -9 "$p" 2>/dev/null || true; done; bash deploy/clean-shm.sh --domain "$FORESIGHT_DOMAIN" > /dev/null 2>&1 || true' EXIT
+page=""
+trap 'for p in "${pids[@]}" $monitor $page; do kill -9 "$p" 2>/dev/null || true; done; bash deploy/clean-shm.sh --domain "$FORESIGHT_DOMAIN" > /dev/null 2>&1 || true' EXIT
 # Ctrl-C: stop the processes (the learner writes its final checkpoint), then evaluate as usual
 trap 'echo; echo "fleet: stopping early (Ctrl-C)"; for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done' INT TERM
 
+if [ -n "$HTTP_PORT" ]; then  # the page: until this script ends (it lists the evaluations as they come)
+  "$BIN/actors/foresight-monitor" --http-port "$HTTP_PORT" --eval-dir "$RUN_DIR" --quiet > "$RUN_DIR/page_monitor.log" 2>&1 &
+  page=$!
+  sleep 0.5
+  if kill -0 "$page" 2> /dev/null; then
+    echo "fleet: watch it on http://127.0.0.1:$HTTP_PORT/ (from another machine: ssh -L $HTTP_PORT:127.0.0.1:$HTTP_PORT this-host)"
+  else
+    echo "fleet: warning: no page on port $HTTP_PORT: $(tail -1 "$RUN_DIR/page_monitor.log")" >&2
+    page=""
+  fi
+fi
 OMP_NUM_THREADS=$LEARNER_THREADS OPENBLAS_NUM_THREADS=$LEARNER_THREADS \
 "$BIN/learner/foresight-learner" --config "$CONFIG" --duration "$DURATION" --stats "$RUN_DIR/learner_stats.json" \
   --episodes-log "$RUN_DIR/episodes.csv" > "$RUN_DIR/learner.log" 2>&1 &
@@ -176,4 +199,8 @@ fi
 # the greedy learning curve, where the learner kept checkpoints for it (learner.curve_every_env_steps)
 if [ -d "$RUN_DIR/curve" ]; then
   bash deploy/curve.sh "$CONFIG" --run-dir "$RUN_DIR" --build "$BUILD" --episodes "${FORESIGHT_CURVE_EPISODES:-30}"
+fi
+if [ -n "$page" ]; then
+  kill -TERM "$page" 2> /dev/null || true
+  wait "$page" 2> /dev/null || true
 fi

@@ -24,15 +24,15 @@ if(FORESIGHT_BUILD_TESTS)
   target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds foresight_idl GTest::gtest GTest::gtest_main)
   add_executable(foresight_process_tests unit/test_process_parts.cpp unit/test_checkpoint_server.cpp)
   target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
-                                                      GTest::gtest GTest::gtest_main)
+                                                      foresight_monitor_web GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # The safety prioritizer's core (rollout, TTC, look-ahead, Algorithms 2 and 3): no torch, no DDS.
   add_executable(foresight_safety_tests unit/test_safety.cpp)
   target_link_libraries(foresight_safety_tests PRIVATE foresight_safety GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_safety_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   # The monitor's Prometheus exposition, without HTTP.
-  add_executable(foresight_monitor_tests unit/test_prometheus.cpp)
-  target_link_libraries(foresight_monitor_tests PRIVATE foresight_prometheus GTest::gtest GTest::gtest_main)
+  add_executable(foresight_monitor_tests unit/test_prometheus.cpp unit/test_monitor_web.cpp)
+  target_link_libraries(foresight_monitor_tests PRIVATE foresight_monitor_web GTest::gtest GTest::gtest_main)
   add_executable(foresight_alloc_test unit/test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
   if(FORESIGHT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -86,6 +86,13 @@ add_test(NAME monitor_prometheus COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integr
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
 set_tests_properties(monitor_prometheus PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
 
+# foresight-monitor --http-port: the fleet's page in headless Chromium (DevTools protocol) against
+# --json, its charts, one AV's view, checkpoints with evaluations, bad requests (skipped, code 77,
+# without Chromium or curl); the screenshot is kept in Testing/artefacts/monitor_page.png
+add_test(NAME monitor_page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_monitor_page.sh
+         ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
+set_tests_properties(monitor_page PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+
 # Checkpoints pulled over DDS by foresight-eval --from-fleet: newest, a version, an unknown one, the
 # learner killed (and restarted) during a pull, corrupt chunks; no partial file left
 add_test(NAME checkpoint_pull COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_checkpoint_pull.sh
@@ -111,6 +118,8 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   # The safety prioritizer in an actor's policy step (VFN forward + checks + env.step): docs/safety.md.
   add_executable(foresight_bench_vfnp bench/bench_vfnp.cpp)
   target_link_libraries(foresight_bench_vfnp PRIVATE foresight_safety foresight_nets foresight_env_chain benchmark::benchmark)
+  add_executable(foresight_bench_watch bench/bench_watch.cpp)
+  target_link_libraries(foresight_bench_watch PRIVATE foresight_actor_process foresight_fleet_config benchmark::benchmark)
   add_executable(foresight_bench_safety bench/bench_safety.cpp)
   target_link_libraries(foresight_bench_safety PRIVATE foresight_safety foresight_nets benchmark::benchmark)
 endif()

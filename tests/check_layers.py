@@ -12,7 +12,7 @@ import tempfile
 
 LAYERS = {
     "foresight_common": 0, "foresight_idl": 0, "foresight_plot": 0,
-    "foresight_dds": 1, "foresight_prometheus": 1,
+    "foresight_dds": 1, "foresight_prometheus": 1, "foresight_monitor_web": 1,
     "foresight_sim": 2, "foresight_render": 2,
     "foresight_env": 3,
     "foresight_predictor": 4, "foresight_hpn": 4, "foresight_predict_data": 4, "foresight_env_chain": 4,

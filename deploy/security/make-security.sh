@@ -7,8 +7,10 @@
 #   OUT/permissions.p7s               the grants of every role, signed by the CA:
 #       learner   publishes weights, schedule, checkpoints, checkpoint data, learner, status;
 #                 subscribes transitions, episodes, learner, checkpoint requests
-#       actor     publishes transitions, episodes, status; subscribes weights, schedule, learner
-#       monitor   publishes nothing; subscribes every foresight/ topic
+#       actor     publishes transitions, episodes, status, av_view; subscribes weights, schedule, learner,
+#                 watch_request
+#       monitor   publishes watch_request (its page asks an actor for an AV's view); subscribes every
+#                 foresight/ topic
 #       evaluator publishes checkpoint requests, status; subscribes checkpoint data, checkpoints, learner
 # Point processes at OUT with FORESIGHT_SECURITY=OUT (each takes its role's identity). Copy OUT
 # without ca.key to every host (an actor host needs only ca.pem, the .p7s files and actor/).
@@ -88,8 +90,8 @@ GRANT
   echo '  <permissions>'
   grant learner "weights schedule checkpoints checkpoint_data learner status" \
     "learner checkpoint_request" "" "transitions episodes"
-  grant actor "status" "weights schedule learner" "transitions episodes"
-  grant monitor "" "*"
+  grant actor "status av_view" "weights schedule learner watch_request" "transitions episodes"
+  grant monitor "watch_request" "*"
   grant evaluator "checkpoint_request status" "checkpoint_data checkpoints learner"
   echo '  </permissions>'
   echo '</dds>'

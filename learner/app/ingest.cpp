@@ -203,6 +203,13 @@ nlohmann::json Ingest::stats() {
           {"episodes", episodes_total_}, {"episodes_rejected", summaries_rejected_}, {"rejections", rejections_.by_reason()}};
 }
 
+uint64_t Ingest::gaps() {
+  std::lock_guard<std::mutex> lock(mu_);
+  uint64_t n = 0;
+  for (const auto& [id, a] : actors_) n += a.gaps;
+  return n;
+}
+
 uint64_t Ingest::rejected() {
   std::lock_guard<std::mutex> lock(mu_);
   return rejections_.total();

@@ -74,6 +74,8 @@ class Ingest : public eprosima::fastdds::dds::DataReaderListener {
   /// "rejections": {reason: count}}
   nlohmann::json stats();
   uint64_t rejected();
+  /// Batches missing from the sequence numbers of every actor instance so far (lost on the way).
+  uint64_t gaps();
   /// Refusals per reason: batch_empty, batch_actors, batch_sequence_jump, batch_frames, step_frame,
   /// step_action, step_reward, step_slot, step_prediction, summary_values, summary_names,
   /// summary_unbacked.

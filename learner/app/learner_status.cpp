@@ -64,7 +64,7 @@ void StatusReporter::phase_changed(const learner::SemiSequentialSchedule& s, con
 
 bool StatusReporter::maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s,
                                    const Trainee& t, const RunProgress& p, const Rejections& rejected,
-                                   double rate_wait_s) {
+                                   double rate_wait_s, uint64_t gaps) {
   if (last_ < 0) {
     last_ = now;
     last_updates_ = t.trainer.updates();
@@ -90,6 +90,7 @@ bool StatusReporter::maybe_publish(double now, double uptime, const learner::Sem
   st.version(p.version);
   st.rejected(rejected.total() + t.rejected_steps());
   st.rejections(rejected.text());
+  st.gaps(gaps);
   st.recent_crash_percent(p.recent_crash_percent);
   st.recent_dt(p.recent_dt);
   st.recent_masked_per_episode(p.recent_masked);

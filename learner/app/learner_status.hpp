@@ -39,9 +39,9 @@ class StatusReporter {
   void maybe_publish_grants(const learner::SemiSequentialSchedule& s, const Trainee& t, int64_t version, double now);
   /// Once a second: rates, replay, loss, epsilon, version, rejections, recent episodes, the rate
   /// limiter's waiting; and the schedule again (late joiners also get it from TRANSIENT_LOCAL).
-  /// Returns whether it published.
+  /// `gaps`: batches lost on the way (Ingest::gaps). Returns whether it published.
   bool maybe_publish(double now, double uptime, const learner::SemiSequentialSchedule& s, const Trainee& t,
-                     const RunProgress& p, const Rejections& rejected, double rate_wait_s);
+                     const RunProgress& p, const Rejections& rejected, double rate_wait_s, uint64_t gaps = 0);
 
  private:
   eprosima::fastdds::dds::DataWriter* schedule_;

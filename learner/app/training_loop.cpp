@@ -93,7 +93,7 @@ TrainingLoop::Ended TrainingLoop::run() {
     train_step();
     const double now = monotonic_seconds();
     p_.status.maybe_publish_grants(p_.schedule, t, progress_.version, now);
-    if (p_.status.maybe_publish(now, now - t0_, p_.schedule, t, progress_, p_.ingest.rejections(), rate_wait_s_) && p_.announce) {
+    if (p_.status.maybe_publish(now, now - t0_, p_.schedule, t, progress_, p_.ingest.rejections(), rate_wait_s_, p_.ingest.gaps()) && p_.announce) {
       // (an announcement claiming an older learner, now, is ignored and counted: LearnerPresence)
       p_.announce(progress_.version, t.hpn ? t.hpn->updates() : -1, p_.weights.max_bytes());
     }

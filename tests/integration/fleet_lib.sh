@@ -37,3 +37,8 @@ wait_for() {  # wait_for SECONDS COMMAND...: polls until the command succeeds
   done
   return 1
 }
+binds_loopback_only() {  # binds_loopback_only PORT: waits (5 s) for a listener on PORT, true if it is 127.0.0.1 only
+  local port=$1
+  wait_for 5 sh -c "ss -Hltn 'sport = :$port' | grep -q ."
+  [ "$(ss -Hltn "sport = :$port" | awk '{print $4}')" = "127.0.0.1:$port" ]
+}

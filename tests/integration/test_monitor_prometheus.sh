@@ -106,9 +106,10 @@ check "promtool accepts it then too" test $? = 0
 # idle connections that never send a request (two blinded the endpoint)
 "$MON" --json --period 0.5 --duration 20 > json.out 2> json.err &
 jpid=$!; pids+=("$jpid")
-sleep 1
-"$INJECT" --kind bad-status --count 3 > inject.log 2>&1
-check "the injector reached the monitors" grep -q injected inject.log
+# the injector waits for a monitor's reader, not for this one's (best effort: statuses sent before
+# it matched are lost on a busy machine): again until this monitor has printed one
+injected() { "$INJECT" --kind bad-status --count 3 > inject.log 2>&1; sleep 0.5; grep -q evil json.out; }
+check "the injector reached the monitors" wait_for 15 injected
 sleep 1.5
 check "monitor --json lives on" kill -0 "$jpid"
 check "... every line of it is JSON, the host escaped" python3 -c '
@@ -134,10 +135,7 @@ kill "$idle" 2> /dev/null
 port2=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 "$MON" --prometheus-port "$port2" --quiet --duration 10 > /dev/null 2>&1 &
 m2=$!; pids+=("$m2")
-bound() { ss -Hltn "sport = :$port2" | grep -q .; }
-wait_for 5 bound
-check "without --prometheus-address the endpoint binds 127.0.0.1 only ($(ss -Hltn "sport = :$port2" | awk '{print $4}'))" \
-  sh -c "ss -Hltn 'sport = :$port2' | awk '{print \$4}' | grep -qx '127.0.0.1:$port2'"
+check "without --prometheus-address the endpoint binds 127.0.0.1 only" binds_loopback_only "$port2"
 kill "$m2" 2> /dev/null
 
 kill -TERM "$mpid"

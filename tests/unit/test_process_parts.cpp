@@ -5,6 +5,7 @@
 #include "episode_log.hpp"
 #include "ingest.hpp"
 #include "learner_presence.hpp"
+#include "av_watch.hpp"
 #include "credit_gate.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
@@ -12,6 +13,7 @@
 #include "training_loop.hpp"
 #include "transition_publisher.hpp"
 #include "weights_inbox.hpp"
+#include "web.hpp"
 
 #include "foresight/common/atomic_file.hpp"
 #include "foresight/common/chunks.hpp"
@@ -795,6 +797,78 @@ TEST(PolicyRunner, withAPrioritizerEveryActionIsTheSafeChoice) {
     }
   }
   EXPECT_GT(masked, 0) << "random proposals on the highway are sometimes unsafe";
+}
+
+// issue 26: one AV's view for foresight-monitor's page, only while watched
+TEST(AvWatch, sendsTheWatchedAvsViewWhileARequestHoldsWithThePredictionBesideTheFramesThatCame) {
+  const auto root = nlohmann::json::parse(R"({"approach": "vfn-p", "highway": {"n_avs": 2, "n_hvs": 6}})");
+  const fleet::FleetConfig fc = fleet::read_fleet_config(root, "vfn-p.json");
+  ASSERT_TRUE(fc.prediction.enabled);
+  const int m = fc.prediction.horizon_steps;
+  env::MultiAgentEnv env(fc.env);
+  actor::PolicyRunner policy(fleet::network_shape(fc), "cpu", 0);
+  policy.enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc)),
+                           std::make_unique<predictor::EnvChain>(m, 1.0 / fc.env.scenario.policy_frequency, fc.safety.gp));
+  policy.use_initial_weights(0);
+  auto prioritizer = policy.make_prioritizer(fc.safety);
+  const FrameCodec codec(fc.env.observation.frame_value_max());
+  actor::AvWatch watch(7, codec, m);
+  std::vector<msg::AvView> views;
+  watch.send_to([&](const msg::AvView& v) { views.push_back(v); });
+  RandomStream rng(3);
+  std::vector<sim::MetaAction> actions;
+  std::vector<int> online;
+  std::vector<safety::SafeChoice> choices;
+  env.reset(11);
+  double now = 100;
+  EXPECT_FALSE(watch.watched(now)) << "nobody watching: nothing to record";
+  msg::WatchRequest r;
+  r.actor(6);  // another actor's request
+  r.slot(1);
+  r.lease_s(3);
+  watch.request(r, now);
+  EXPECT_FALSE(watch.watched(now));
+  r.actor(7);
+  r.lease_s(1000);  // capped
+  watch.request(r, now);
+  EXPECT_TRUE(watch.watched(now + actor::AvWatch::kMaxLeaseS - 0.1));
+  EXPECT_FALSE(watch.watched(now + actor::AvWatch::kMaxLeaseS + 0.1));
+  std::vector<std::vector<uint8_t>> frames;  // AV 1's frame at each step, in the frame code
+  for (int step = 0; step < m + 3 && !env.episode_done(); ++step, now += 0.3) {
+    policy.choose(env, 0, 0.0, rng, &actions, &online, prioritizer.get(), &choices);
+    watch.record(now, env, 0, policy, actions, online, choices);
+    frames.emplace_back(fc.env.observation.frame_floats());
+    codec.encode(env.vm_frame(1, 0), frames.back().size(), frames.back().data());
+    env.step(actions.data());
+  }
+  ASSERT_GE(views.size(), 3u) << "at most one view per 0.5 s";
+  EXPECT_LE(views.size(), static_cast<size_t>(m + 3) / 2 + 1);
+  for (const msg::AvView& v : views) {
+    EXPECT_EQ(v.actor(), 7u);
+    EXPECT_EQ(v.slot(), 1);
+    EXPECT_EQ(monitor::view_problem(v), "") << "the monitor takes it";
+    ASSERT_EQ(v.q().size(), 5u) << "the untrained network's Q-values";
+    EXPECT_TRUE(v.prioritized());
+    EXPECT_EQ(v.checked()[v.action()], 1) << "the action taken was checked";
+    EXPECT_EQ(v.masked()[v.action()], 0);
+    EXPECT_EQ(v.frame(), frames[v.t() - views.front().t()]) << "the frame of its step";
+  }
+  const msg::AvView& last = views.back();
+  ASSERT_EQ(last.predicted().size(), static_cast<size_t>(m) * fc.env.observation.frame_floats())
+      << "after M watched steps: the chain's M frames";
+  EXPECT_EQ(last.predicted_at(), last.t() - static_cast<uint32_t>(m));
+  const size_t frame = fc.env.observation.frame_floats();
+  for (int i = 0; i < m; ++i) {  // the frames that came after the prediction, in order
+    const auto& came = frames[last.predicted_at() + 1 + static_cast<uint32_t>(i) - views.front().t()];
+    EXPECT_TRUE(std::equal(came.begin(), came.end(), last.arrived().begin() + static_cast<long>(i * frame))) << "frame " << i;
+  }
+  // a slot the environment does not have: nothing
+  r.slot(9);
+  watch.request(r, now);
+  const size_t before = views.size();
+  policy.choose(env, 0, 0.0, rng, &actions, &online, prioritizer.get(), &choices);
+  watch.record(now + 5, env, 0, policy, actions, online, choices);
+  EXPECT_EQ(views.size(), before);
 }
 
 // issue 12, item 11: poisoned values at the boundary

@@ -52,6 +52,8 @@ void Policy::choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsi
   const int n = env.agent_count();
   actions->resize(n);
   online->assign(n, 0);
+  has_values_.assign(static_cast<size_t>(n), 0);
+  values_.resize(static_cast<size_t>(n) * static_cast<size_t>(shape_.actions));
   if (prioritizer != nullptr) {
     if (choices == nullptr) throw std::invalid_argument("decision::Policy::choose: a prioritizer needs a choices vector");
     choices->resize(n);  // entries keep their buffers from step to step
@@ -74,6 +76,11 @@ void Policy::choose(env::MultiAgentEnv& env, uint32_t training_slot, double epsi
   }
   act(online_, online_version_, with_online, env, epsilon, rng, actions, prioritizer, choices);
   act(frozen_, frozen_version_, with_frozen, env, epsilon, rng, actions, prioritizer, choices);
+}
+
+const float* Policy::last_values(int agent) const {
+  if (agent < 0 || static_cast<size_t>(agent) >= has_values_.size() || !has_values_[static_cast<size_t>(agent)]) return nullptr;
+  return values_.data() + static_cast<size_t>(agent) * shape_.actions;
 }
 
 void Policy::act_baseline(env::MultiAgentEnv& env, RandomStream& rng, std::vector<sim::MetaAction>* actions,
@@ -111,7 +118,14 @@ void Policy::act(nets::QPolicy& policy, int64_t version, const std::vector<int>&
                                      chain_ ? &chain_->predictions()[static_cast<size_t>(slots[j])] : nullptr, out);
     }
   }
-  if (version >= 0) policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
+  if (version >= 0) {
+    policy.q_values(stacks_.data(), static_cast<int>(slots.size()), q_.data());
+    for (size_t j = 0; j < slots.size(); ++j) {
+      if (env.agent(slots[j]).done) continue;
+      std::copy_n(q_.data() + j * shape_.actions, shape_.actions, values_.data() + static_cast<size_t>(slots[j]) * shape_.actions);
+      has_values_[static_cast<size_t>(slots[j])] = 1;
+    }
+  }
   // An actor-critic's policy is stochastic (A2C, on-policy): its actions are drawn from
   // softmax(logits), epsilon is not used; without weights yet the logits are 0 (uniform).
   const bool sampled = shape_.head == nets::Head::kActorCritic && !greedy_;

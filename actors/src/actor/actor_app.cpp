@@ -1,6 +1,7 @@
 #include "actor_app.hpp"
 
 #include "actor_reporter.hpp"
+#include "av_watch.hpp"
 #include "credit_gate.hpp"
 #include "policy_runner.hpp"
 #include "step_recorder.hpp"
@@ -79,6 +80,7 @@ struct ActorApp::Impl {
   std::vector<std::unique_ptr<env::MultiAgentEnv>> envs;
   std::vector<uint64_t> episode;
   WeightsInbox inbox;  // (before the participant: a reader's listener outlives the participant that calls it)
+  AvWatch watch;       // foresight-monitor's page: one AV's view while someone watches (likewise before it)
   net::Participant participant;
   // Transitions and episodes go out through a participant of their own, made anew for each learner
   // instance followed: a learner that died while this host was cut off can stay in the
@@ -115,6 +117,7 @@ ActorApp::Impl::Impl(const fleet::FleetConfig& config, const ActorOptions& optio
       codec(config.env.observation.frame_value_max()),
       episode(static_cast<size_t>(config.actor.envs), 0),
       inbox(fleet::fleet_contract(config)),
+      watch(static_cast<uint32_t>(options.actor_id), codec, config.prediction.enabled ? config.prediction.horizon_steps : 0),
       participant("foresight-actor-" + std::to_string(options.actor_id)),
       sender_name("foresight-actor-" + std::to_string(options.actor_id) + "-sender"),
       sender(std::make_unique<net::Participant>(sender_name)),
@@ -146,6 +149,7 @@ ActorApp::Impl::Impl(const fleet::FleetConfig& config, const ActorOptions& optio
   recorder.send_kinematics(shape.k_floats > 0);
   if (fc.prediction.enabled) wire_prediction();
   inbox.subscribe(participant);  // (after the bounds above)
+  watch.subscribe(participant);
   if (fc.safety.enabled) prioritizer = policy.make_prioritizer(fc.safety);
 }
 
@@ -200,6 +204,7 @@ void ActorApp::Impl::step_envs() {
   for (int e = 0; e < fc.actor.envs; ++e) {
     env::MultiAgentEnv& en = *envs[e];
     policy.choose(en, training_slot, epsilon, rng, &actions, &online, prioritizer.get(), &choices);
+    if (e == 0 && watch.watched(monotonic_seconds())) watch.record(monotonic_seconds(), en, episode[0], policy, actions, online, choices);
     safety_counts[e].add(choices);
     recorder.before(en, e, episode[e], actions, choices);
     en.step(actions.data());

@@ -64,6 +64,7 @@ void ActorReporter::maybe_publish_status(double now, double uptime, double epsil
   st.version(policy.online_version());
   st.buffered(out.held());
   st.dropped(out.dropped());
+  st.resent(out.resent_batches());
   st.recent_crash_percent(recent_.crash_percent());
   st.recent_dt(recent_.mean_dt());
   st.episodes(episodes_);

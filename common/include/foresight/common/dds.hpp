@@ -33,6 +33,8 @@ constexpr const char* kCheckpointsTopic = "foresight/checkpoints";
 constexpr const char* kLearnerTopic = "foresight/learner";
 constexpr const char* kCheckpointRequestTopic = "foresight/checkpoint_request";
 constexpr const char* kCheckpointDataTopic = "foresight/checkpoint_data";
+constexpr const char* kWatchRequestTopic = "foresight/watch_request";  ///< foresight-monitor's page asks an actor for an AvView
+constexpr const char* kAvViewTopic = "foresight/av_view";
 
 /// The QoS profile file: $FORESIGHT_QOS, else the one in the source tree this was built from.
 std::string qos_profile_path();

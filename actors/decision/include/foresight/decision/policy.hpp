@@ -71,6 +71,13 @@ class Policy {
               std::vector<sim::MetaAction>* actions, std::vector<int>* online,
               safety::SafetyPrioritizer* prioritizer = nullptr, std::vector<safety::SafeChoice>* choices = nullptr);
 
+  /// The network's values of AV `agent`'s actions at the last choose(): shape.actions Q-values
+  /// (an actor-critic's logits), or nullptr (a baseline, no weights yet, or an AV already done).
+  /// What foresight-monitor's page shows of one AV (actor::AvWatch).
+  const float* last_values(int agent) const;
+  /// True when last_values() are an actor-critic's logits, not Q-values.
+  bool values_are_logits() const { return shape_.head == nets::Head::kActorCritic; }
+
   Kind kind() const { return kind_; }
   int64_t online_version() const { return online_version_; }
   int64_t frozen_version() const { return frozen_version_; }
@@ -95,6 +102,8 @@ class Policy {
   int64_t hpn_version_ = -1;
   bool greedy_ = false;
   std::vector<float> stacks_, q_;
+  std::vector<float> values_;      // per AV: shape.actions values of the last choose()
+  std::vector<uint8_t> has_values_;  // per AV: 1 where values_ holds them
 };
 
 }  // namespace foresight::decision
