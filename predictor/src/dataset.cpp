@@ -99,6 +99,113 @@ std::string split_of_seed(uint64_t seed) {
   return r <= 7 ? "train" : r == 8 ? "validation" : "test";
 }
 
+namespace {
+
+/// One recorded episode: per AV its frames (in the frame code) and K matrices, every vehicle's
+/// track per policy step and at the kinematic rate.
+struct EpisodeRecording {
+  int steps = 0;
+  std::vector<std::vector<uint8_t>> vm;
+  std::vector<std::vector<float>> km;
+  std::vector<int> frames;
+  std::vector<bool> stopped;
+  std::vector<double> track;  // rows id, t, x, y, v, psi
+  // Every vehicle at the kinematic rate: the environment keeps history_seconds of samples per
+  // vehicle, more than one policy step, so each step appends the samples newer than the last.
+  std::vector<double> kin;    // rows id, t, x, y, v, psi, is_av
+  std::vector<double> kin_last_t;
+  std::vector<env::KinematicSample> kin_buf = std::vector<env::KinematicSample>(256);
+  std::vector<char> is_av;
+
+  explicit EpisodeRecording(const env::MultiAgentEnv& e) {
+    const int n = e.agent_count();
+    vm.resize(n);
+    km.resize(n);
+    frames.assign(n, 0);
+    stopped.assign(n, false);
+    for (int k = 0; k < n; ++k) {
+      const int id = e.agent(k).vehicle_id;
+      if (id >= static_cast<int>(is_av.size())) is_av.resize(id + 1, 0);
+      is_av[id] = 1;
+    }
+  }
+
+  void observe(const env::MultiAgentEnv& e, const FrameCodec& codec) {
+    const env::ObservationConfig& oc = e.config().observation;
+    const size_t ff = oc.frame_floats(), kf = static_cast<size_t>(oc.k_rows()) * env::ObservationConfig::kColumns;
+    for (int k = 0; k < e.agent_count(); ++k) {
+      if (stopped[k]) continue;
+      const float* f = e.vm_frame(k, 0);
+      const size_t at = vm[k].size();
+      vm[k].resize(at + ff);
+      codec.encode(f, ff, vm[k].data() + at);
+      const float* kk = e.k_frame(k, 0);
+      km[k].insert(km[k].end(), kk, kk + kf);
+      ++frames[k];
+      if (e.agent(k).done) stopped[k] = true;  // its last frame is the one it ended in
+    }
+    const double t = e.simulation().time();
+    for (const sim::Vehicle& v : e.simulation().road().vehicles()) {
+      track.insert(track.end(), {static_cast<double>(v.id), t, v.position.x, v.position.y, v.speed, v.heading});
+      if (v.id >= static_cast<int>(kin_last_t.size())) kin_last_t.resize(v.id + 1, -1e300);
+      const int got = e.kinematic_track(v.id, kin_buf.data(), static_cast<int>(kin_buf.size()));
+      const double av = v.id < static_cast<int>(is_av.size()) && is_av[v.id] ? 1.0 : 0.0;
+      for (int i = 0; i < got; ++i) {
+        const env::KinematicSample& q = kin_buf[i];
+        if (q.t <= kin_last_t[v.id] + 1e-9) continue;
+        kin.insert(kin.end(), {static_cast<double>(v.id), q.t, q.x, q.y, q.v, q.psi, av});
+        kin_last_t[v.id] = q.t;
+      }
+    }
+  }
+};
+
+/// The episode of `seed` under o.policy (idle or random AV actions), up to o.max_steps.
+EpisodeRecording record_episode(env::MultiAgentEnv& e, const RecordOptions& o, uint64_t seed, const FrameCodec& codec) {
+  RandomStream rng(seed, 11);
+  e.reset(seed);
+  EpisodeRecording rec(e);
+  rec.observe(e, codec);
+  std::vector<sim::MetaAction> actions(e.agent_count(), sim::MetaAction::kIdle);
+  while (!e.episode_done() && (o.max_steps <= 0 || rec.steps < o.max_steps)) {
+    if (o.policy == "random") {
+      for (auto& a : actions) a = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
+    }
+    e.step(actions.data());
+    ++rec.steps;
+    rec.observe(e, codec);
+  }
+  return rec;
+}
+
+/// Writes `rec` into `h5` under /episode_<seed>; returns its index entry.
+nlohmann::json write_episode(H5File& h5, const env::MultiAgentEnv& e, const EpisodeRecording& rec, uint64_t seed,
+                             const std::string& split) {
+  const env::ObservationConfig& oc = e.config().observation;
+  const int C = oc.channels(), H = oc.height, W = oc.width, R = oc.k_rows();
+  const std::string group = "/episode_" + std::to_string(seed);
+  nlohmann::json entry{{"seed", seed}, {"split", split}, {"file", split + ".h5"}, {"path", group}, {"steps", rec.steps}};
+  entry["agents"] = nlohmann::json::array();
+  for (int k = 0; k < e.agent_count(); ++k) {
+    const std::string vm_name = group + "/agent" + std::to_string(k) + "/vm";
+    const std::string k_name = group + "/agent" + std::to_string(k) + "/k";
+    h5.write(vm_name, rec.vm[k].data(), {rec.frames[k], C, H, W}, 1, kDeflate);
+    h5.write(k_name, rec.km[k].data(), {rec.frames[k], R, env::ObservationConfig::kColumns}, kKChunkFrames, kDeflate);
+    entry["agents"].push_back({{"agent", k}, {"vehicle_id", e.agent(k).vehicle_id}, {"frames", rec.frames[k]},
+                               {"vm", vm_name}, {"k", k_name}});
+  }
+  h5.set_attribute(group, "steps", rec.steps);
+  const std::string tr_name = group + "/tracks";
+  h5.write(tr_name, rec.track.data(), {static_cast<int64_t>(rec.track.size() / 6), 6}, kTrackChunkRows, kDeflate);
+  entry["tracks"] = tr_name;
+  const std::string kin_name = group + "/kinematics";
+  h5.write(kin_name, rec.kin.data(), {static_cast<int64_t>(rec.kin.size() / 7), 7}, kTrackChunkRows, kDeflate);
+  entry["kinematics"] = kin_name;
+  return entry;
+}
+
+}  // namespace
+
 nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions& o, const std::string& dir) {
   if (o.policy != "idle" && o.policy != "random") {
     throw std::invalid_argument("policy must be idle or random, got '" + o.policy + "'");
@@ -108,8 +215,6 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
   fs::create_directories(dir);
   env::MultiAgentEnv e(config);
   const env::ObservationConfig& oc = config.observation;
-  const int C = oc.channels(), H = oc.height, W = oc.width, R = oc.k_rows();
-  const size_t ff = oc.frame_floats(), kf = static_cast<size_t>(R) * env::ObservationConfig::kColumns;
 
   nlohmann::json index;
   index["format"] = "foresight-prediction-dataset";
@@ -117,8 +222,8 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
   index["storage"] = "hdf5";
   index["scenario"] = o.scenario;
   index["policy"] = o.policy;
-  index["vm_shape"] = {C, H, W};
-  index["k_shape"] = {R, env::ObservationConfig::kColumns};
+  index["vm_shape"] = {oc.channels(), oc.height, oc.width};
+  index["k_shape"] = {oc.k_rows(), env::ObservationConfig::kColumns};
   const FrameCodec codec(o.vm_max);  // the frame code of the actors and the replay
   index["vm_scale"] = o.vm_max / 255.0;
   index["frame_value_max"] = o.vm_max;
@@ -129,62 +234,7 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
 
   for (int ep = 0; ep < o.episodes; ++ep) {
     const uint64_t seed = o.seed + static_cast<uint64_t>(ep);
-    RandomStream rng(seed, 11);
-    e.reset(seed);
-    const int n = e.agent_count();
-    std::vector<std::vector<uint8_t>> vm(n);
-    std::vector<std::vector<float>> km(n);
-    std::vector<int> frames(n, 0);
-    std::vector<bool> stopped(n, false);
-    std::vector<double> track;  // rows id, t, x, y, v, psi
-    // Every vehicle at the kinematic rate: the environment keeps history_seconds of samples per
-    // vehicle, more than one policy step, so each step appends the samples newer than the last.
-    std::vector<double> kin;    // rows id, t, x, y, v, psi, is_av
-    std::vector<double> kin_last_t;
-    std::vector<env::KinematicSample> kin_buf(256);
-    std::vector<char> is_av;
-    for (int k = 0; k < n; ++k) {
-      const int id = e.agent(k).vehicle_id;
-      if (id >= static_cast<int>(is_av.size())) is_av.resize(id + 1, 0);
-      is_av[id] = 1;
-    }
-    auto observe = [&]() {
-      for (int k = 0; k < n; ++k) {
-        if (stopped[k]) continue;
-        const float* f = e.vm_frame(k, 0);
-        const size_t at = vm[k].size();
-        vm[k].resize(at + ff);
-        codec.encode(f, ff, vm[k].data() + at);
-        const float* kk = e.k_frame(k, 0);
-        km[k].insert(km[k].end(), kk, kk + kf);
-        ++frames[k];
-        if (e.agent(k).done) stopped[k] = true;  // its last frame is the one it ended in
-      }
-      const double t = e.simulation().time();
-      for (const sim::Vehicle& v : e.simulation().road().vehicles()) {
-        track.insert(track.end(), {static_cast<double>(v.id), t, v.position.x, v.position.y, v.speed, v.heading});
-        if (v.id >= static_cast<int>(kin_last_t.size())) kin_last_t.resize(v.id + 1, -1e300);
-        const int got = e.kinematic_track(v.id, kin_buf.data(), static_cast<int>(kin_buf.size()));
-        const double av = v.id < static_cast<int>(is_av.size()) && is_av[v.id] ? 1.0 : 0.0;
-        for (int i = 0; i < got; ++i) {
-          const env::KinematicSample& q = kin_buf[i];
-          if (q.t <= kin_last_t[v.id] + 1e-9) continue;
-          kin.insert(kin.end(), {static_cast<double>(v.id), q.t, q.x, q.y, q.v, q.psi, av});
-          kin_last_t[v.id] = q.t;
-        }
-      }
-    };
-    observe();
-    std::vector<sim::MetaAction> actions(n, sim::MetaAction::kIdle);
-    int steps = 0;
-    while (!e.episode_done() && (o.max_steps <= 0 || steps < o.max_steps)) {
-      if (o.policy == "random") {
-        for (auto& a : actions) a = static_cast<sim::MetaAction>(rng.integer(sim::kActionCount));
-      }
-      e.step(actions.data());
-      ++steps;
-      observe();
-    }
+    const EpisodeRecording rec = record_episode(e, o, seed, codec);
     const std::string split = split_of_seed(seed);
     auto file = files.find(split);
     if (file == files.end()) {
@@ -193,26 +243,7 @@ nlohmann::json record_dataset(const env::EnvConfig& config, const RecordOptions&
       file->second.set_attribute("/", "policy_frequency", config.scenario.policy_frequency);
       file->second.set_attribute("/", "kinematic_rate", oc.kinematic_rate);
     }
-    H5File& h5 = file->second;
-    const std::string group = "/episode_" + std::to_string(seed);
-    nlohmann::json entry{{"seed", seed}, {"split", split}, {"file", split + ".h5"}, {"path", group}, {"steps", steps}};
-    entry["agents"] = nlohmann::json::array();
-    for (int k = 0; k < n; ++k) {
-      const std::string vm_name = group + "/agent" + std::to_string(k) + "/vm";
-      const std::string k_name = group + "/agent" + std::to_string(k) + "/k";
-      h5.write(vm_name, vm[k].data(), {frames[k], C, H, W}, 1, kDeflate);
-      h5.write(k_name, km[k].data(), {frames[k], R, env::ObservationConfig::kColumns}, kKChunkFrames, kDeflate);
-      entry["agents"].push_back({{"agent", k}, {"vehicle_id", e.agent(k).vehicle_id}, {"frames", frames[k]},
-                                 {"vm", vm_name}, {"k", k_name}});
-    }
-    h5.set_attribute(group, "steps", steps);
-    const std::string tr_name = group + "/tracks";
-    h5.write(tr_name, track.data(), {static_cast<int64_t>(track.size() / 6), 6}, kTrackChunkRows, kDeflate);
-    entry["tracks"] = tr_name;
-    const std::string kin_name = group + "/kinematics";
-    h5.write(kin_name, kin.data(), {static_cast<int64_t>(kin.size() / 7), 7}, kTrackChunkRows, kDeflate);
-    entry["kinematics"] = kin_name;
-    index["episodes"].push_back(entry);
+    index["episodes"].push_back(write_episode(file->second, e, rec, seed, split));
   }
   files.clear();  // closes the .h5 files before the index names them
   write_text_atomic((fs::path(dir) / "index.json").string(), index.dump(1) + "\n");

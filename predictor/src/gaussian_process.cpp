@@ -147,8 +147,12 @@ double GaussianProcess::condition(const GpHyperparameters& h, LogParameters* gra
     return lml_;
   }
   conditioned_ = true;
-  if (gradient == nullptr) return lml_;
+  if (gradient != nullptr) lml_gradient(h, inv_l2, gradient);
+  return lml_;
+}
 
+void GaussianProcess::lml_gradient(const GpHyperparameters& h, double inv_l2, LogParameters* gradient) {
+  const Eigen::Index n = t_.size();
   // dLML/dtheta_j = 1/2 tr(W dK/dtheta_j) with W = alpha alpha^T - K^{-1} symmetric, summed over
   // the lower triangle (off-diagonal entries twice). K^{-1} is needed only for these traces.
   cholesky_inverse(l_, inv_diag_, inv_);
@@ -188,7 +192,6 @@ double GaussianProcess::condition(const GpHyperparameters& h, LogParameters* gra
   (*gradient)[1] = 0.5 * h.signal_variance * tr_rbf;
   (*gradient)[2] = 0.5 * h.signal_variance * tr_len * inv_l2;
   (*gradient)[3] = 0.5 * h.noise_variance * tr_noise;
-  return lml_;
 }
 
 void GaussianProcess::predict(const Eigen::Ref<const Eigen::VectorXd>& t_star, Eigen::Ref<Eigen::VectorXd> mean,

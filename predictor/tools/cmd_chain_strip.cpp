@@ -58,39 +58,36 @@ std::string step_label(int m, double interval) {
   return buf;
 }
 
-int chain_strip(const ChainStripArgs& a) {
-  const std::string& data_dir = a.data;
-  const std::string& split = a.split;
-  const int sample = a.sample;
-  const int steps = a.steps;
-  const int scale = a.scale;
+/// The models of --model with their labels (--labels, else the files' names) and the largest window.
+struct Models {
+  std::vector<std::unique_ptr<HybridPredictiveNetwork>> nets;
+  std::vector<std::string> labels;
+  int window = 1;
+};
 
+Models load_models(const ChainStripArgs& a) {
   const std::vector<std::string> paths = cli::split_list(a.model);
   if (paths.empty()) throw cli::UsageError("--model: no model given");
-  std::vector<std::string> labels = cli::split_list(a.labels);
-  if (!labels.empty() && labels.size() != paths.size()) {
-    throw cli::UsageError("--labels: " + std::to_string(labels.size()) + " labels for " + std::to_string(paths.size()) +
+  Models m;
+  m.labels = cli::split_list(a.labels);
+  if (!m.labels.empty() && m.labels.size() != paths.size()) {
+    throw cli::UsageError("--labels: " + std::to_string(m.labels.size()) + " labels for " + std::to_string(paths.size()) +
                           " models");
   }
-  std::vector<std::unique_ptr<HybridPredictiveNetwork>> nets;
-  int window = 1;
   for (size_t i = 0; i < paths.size(); ++i) {
-    nets.push_back(HybridPredictiveNetwork::load(paths[i]));
-    window = std::max(window, nets.back()->shape().window);
-    if (labels.size() < paths.size()) labels.push_back(fs::path(paths[i]).filename().string());
-    const HpnShape& a0 = nets.front()->shape();
-    const HpnShape& ai = nets.back()->shape();
+    m.nets.push_back(HybridPredictiveNetwork::load(paths[i]));
+    m.window = std::max(m.window, m.nets.back()->shape().window);
+    if (m.labels.size() < paths.size()) m.labels.push_back(fs::path(paths[i]).filename().string());
+    const HpnShape& a0 = m.nets.front()->shape();
+    const HpnShape& ai = m.nets.back()->shape();
     if (ai.channels != a0.channels || ai.height != a0.height || ai.width != a0.width || ai.k_rows != a0.k_rows) {
       throw std::invalid_argument(paths[i] + ": VM/K shape differs from " + paths[0] + "'s");
     }
   }
-  const HpnShape& s = nets.front()->shape();
-  const int t = a.frame_opt->count() ? a.frame : window - 1;
-  if (t < window - 1) {
-    throw cli::UsageError("--frame: must be " + cli::integer_range(window - 1, 1000000) + " for this window-" +
-                          std::to_string(window) + " model, got '" + std::to_string(t) + "'");
-  }
-  const Dataset data = load_dataset(data_dir, split);
+  return m;
+}
+
+void check_dataset_shape(const Dataset& data, const HpnShape& s, const std::string& data_dir) {
   if (data.shape.channels != s.channels || data.shape.height != s.height || data.shape.width != s.width ||
       data.shape.k_rows != s.k_rows) {
     throw std::invalid_argument(data_dir + ": frames are " + std::to_string(data.shape.channels) + " x " +
@@ -99,65 +96,72 @@ int chain_strip(const ChainStripArgs& a) {
                                 std::to_string(s.channels) + " x " + std::to_string(s.height) + " x " +
                                 std::to_string(s.width) + ", K " + std::to_string(s.k_rows) + " rows");
   }
-  const nlohmann::json index = load_json_file(data_dir + "/index.json");
-  const double interval = 1.0 / index.value("policy_frequency", 1.0);
+}
 
-  // The N-th sequence long enough for the window ending at t and M true frames after it.
-  const int needed = t + steps + 1;
-  const AgentSequence* seq = nullptr;
-  int found = 0, seq_index = -1;
-  for (size_t i = 0; i < data.sequences.size() && !seq; ++i) {
+/// The --sample-th sequence long enough for the window ending at t and M true frames after it.
+const AgentSequence& pick_sequence(const Dataset& data, const ChainStripArgs& a, int t, int window, int* seq_index) {
+  const int needed = t + a.steps + 1;
+  int found = 0;
+  for (size_t i = 0; i < data.sequences.size(); ++i) {
     if (data.sequences[i].frames < needed) continue;
-    if (found++ == sample) {
-      seq = &data.sequences[i];
-      seq_index = static_cast<int>(i);
+    if (found++ == a.sample) {
+      *seq_index = static_cast<int>(i);
+      return data.sequences[i];
     }
   }
-  if (!seq) {
-    throw std::invalid_argument(data_dir + " (" + split + "): --sample " + std::to_string(sample) + " asked, but only " +
-                                std::to_string(found) + " sequences have at least " + std::to_string(needed) +
-                                " frames (window " + std::to_string(window) + " ending at frame " + std::to_string(t) +
-                                " + " + std::to_string(steps) + " steps)");
-  }
+  throw std::invalid_argument(a.data + " (" + a.split + "): --sample " + std::to_string(a.sample) + " asked, but only " +
+                              std::to_string(found) + " sequences have at least " + std::to_string(needed) +
+                              " frames (window " + std::to_string(window) + " ending at frame " + std::to_string(t) +
+                              " + " + std::to_string(a.steps) + " steps)");
+}
 
+/// Each model's chain from the window ending at t, its per-step VM MSE into `vm_mse` (printed with
+/// the K MSE).
+std::vector<ChainResult> run_chains(const Models& models, const AgentSequence& seq, int t, int steps, double interval,
+                                    std::vector<std::vector<double>>* vm_mse) {
+  const HpnShape& s = models.nets.front()->shape();
   const size_t ff = s.frame_floats(), kf = s.k_floats();
-  std::printf("sequence %d (vehicle %d, %d frames), window ending at t = %d, %d steps of %g s\n", seq_index,
-              seq->vehicle_id, seq->frames, t, steps, interval);
   std::vector<ChainResult> chains;
-  std::vector<std::vector<double>> vm_mse;
-  for (size_t i = 0; i < nets.size(); ++i) {
-    const int w = nets[i]->shape().window;
+  for (size_t i = 0; i < models.nets.size(); ++i) {
+    const int w = models.nets[i]->shape().window;
     const size_t first = static_cast<size_t>(t - w + 1);
-    const std::vector<float> vm_window(seq->vm.begin() + static_cast<std::ptrdiff_t>(first * ff),
-                                       seq->vm.begin() + static_cast<std::ptrdiff_t>((first + w) * ff));
-    const std::vector<float> k_window(seq->k.begin() + static_cast<std::ptrdiff_t>(first * kf),
-                                      seq->k.begin() + static_cast<std::ptrdiff_t>((first + w) * kf));
-    chains.push_back(nets[i]->predict_chain(vm_window.data(), k_window.data(), steps));
+    const std::vector<float> vm_window(seq.vm.begin() + static_cast<std::ptrdiff_t>(first * ff),
+                                       seq.vm.begin() + static_cast<std::ptrdiff_t>((first + w) * ff));
+    const std::vector<float> k_window(seq.k.begin() + static_cast<std::ptrdiff_t>(first * kf),
+                                      seq.k.begin() + static_cast<std::ptrdiff_t>((first + w) * kf));
+    chains.push_back(models.nets[i]->predict_chain(vm_window.data(), k_window.data(), steps));
     const ChainResult& chain = chains.back();
-    vm_mse.emplace_back(static_cast<size_t>(steps));
-    std::printf("%s (window %d):\n", labels[i].c_str(), w);
+    vm_mse->emplace_back(static_cast<size_t>(steps));
+    std::printf("%s (window %d):\n", models.labels[i].c_str(), w);
     for (int m = 0; m < steps; ++m) {
-      const float* truth_vm = seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff;
-      const float* truth_k = seq->k.data() + static_cast<size_t>(t + 1 + m) * kf;
-      vm_mse[i][static_cast<size_t>(m)] = mse(chain.vm.data() + static_cast<size_t>(m) * ff, truth_vm, ff);
+      const float* truth_vm = seq.vm.data() + static_cast<size_t>(t + 1 + m) * ff;
+      const float* truth_k = seq.k.data() + static_cast<size_t>(t + 1 + m) * kf;
+      (*vm_mse)[i][static_cast<size_t>(m)] = mse(chain.vm.data() + static_cast<size_t>(m) * ff, truth_vm, ff);
       std::printf("step %d (%s): VM MSE %.6f, K MSE %.6f\n", m + 1, step_label(m + 1, interval).c_str(),
-                  vm_mse[i][static_cast<size_t>(m)], mse(chain.k.data() + static_cast<size_t>(m) * kf, truth_k, kf));
+                  (*vm_mse)[i][static_cast<size_t>(m)], mse(chain.k.data() + static_cast<size_t>(m) * kf, truth_k, kf));
     }
   }
+  return chains;
+}
 
-  // Layout: a label column, then M + 1 picture columns (t, t+1..t+M); a title line above each
-  // column, the true row, then per model a predicted row with an MSE line below each prediction.
+/// The strip: a label column, then M + 1 picture columns (t, t+1..t+M); a title line above each
+/// column, the true row, then per model a predicted row with an MSE line below each prediction.
+void draw_strip(const ChainStripArgs& a, const Models& models, const AgentSequence& seq, int t, double interval,
+                const std::vector<ChainResult>& chains, const std::vector<std::vector<double>>& vm_mse) {
+  const HpnShape& s = models.nets.front()->shape();
+  const size_t ff = s.frame_floats();
+  const int steps = a.steps, scale = a.scale;
   const int pw = s.width * scale, ph = s.height * scale;
   const int gap = 8, left = 140, top = 26, bottom = 24;
-  const int rows = static_cast<int>(nets.size());
+  const int rows = static_cast<int>(models.nets.size());
   const int width = left + (steps + 1) * (pw + gap), height = top + ph + rows * (gap + ph + bottom);
   std::vector<unsigned char> canvas(static_cast<size_t>(width) * height * 3, 0);
   auto column_x = [&](int c) { return left + c * (pw + gap); };
   auto picture = [&](const float* vm) { return sim::velocity_map_picture(vm, s.channels, s.width, s.height, scale); };
-  sim::paste(&canvas, width, height, picture(seq->vm.data() + static_cast<size_t>(t) * ff), pw, ph, column_x(0), top);
+  sim::paste(&canvas, width, height, picture(seq.vm.data() + static_cast<size_t>(t) * ff), pw, ph, column_x(0), top);
   auto row_y = [&](int r) { return top + ph + gap + r * (ph + bottom + gap); };
   for (int m = 0; m < steps; ++m) {
-    sim::paste(&canvas, width, height, picture(seq->vm.data() + static_cast<size_t>(t + 1 + m) * ff), pw, ph,
+    sim::paste(&canvas, width, height, picture(seq.vm.data() + static_cast<size_t>(t + 1 + m) * ff), pw, ph,
                column_x(m + 1), top);
     for (int r = 0; r < rows; ++r) {
       sim::paste(&canvas, width, height, picture(chains[static_cast<size_t>(r)].vm.data() + static_cast<size_t>(m) * ff),
@@ -174,10 +178,32 @@ int chain_strip(const ChainStripArgs& a) {
       std::snprintf(buf, sizeof buf, "MSE %.5f", vm_mse[static_cast<size_t>(r)][static_cast<size_t>(m)]);
       put_text(&img, buf, column_x(m + 1), row_y(r) + ph + 18, 0.45);
     }
-    put_text(&img, rows == 1 ? "predicted" : labels[static_cast<size_t>(r)], 8, row_y(r) + ph / 2 + 5, 0.45);
+    put_text(&img, rows == 1 ? "predicted" : models.labels[static_cast<size_t>(r)], 8, row_y(r) + ph / 2 + 5, 0.45);
   }
   sim::write_png(a.out, canvas, width, height);
   std::printf("wrote %s (%d x %d)\n", a.out.c_str(), width, height);
+}
+
+int chain_strip(const ChainStripArgs& a) {
+  const Models models = load_models(a);
+  const HpnShape& s = models.nets.front()->shape();
+  const int window = models.window;
+  const int t = a.frame_opt->count() ? a.frame : window - 1;
+  if (t < window - 1) {
+    throw cli::UsageError("--frame: must be " + cli::integer_range(window - 1, 1000000) + " for this window-" +
+                          std::to_string(window) + " model, got '" + std::to_string(t) + "'");
+  }
+  const Dataset data = load_dataset(a.data, a.split);
+  check_dataset_shape(data, s, a.data);
+  const nlohmann::json index = load_json_file(a.data + "/index.json");
+  const double interval = 1.0 / index.value("policy_frequency", 1.0);
+  int seq_index = -1;
+  const AgentSequence& seq = pick_sequence(data, a, t, window, &seq_index);
+  std::printf("sequence %d (vehicle %d, %d frames), window ending at t = %d, %d steps of %g s\n", seq_index,
+              seq.vehicle_id, seq.frames, t, a.steps, interval);
+  std::vector<std::vector<double>> vm_mse;
+  const std::vector<ChainResult> chains = run_chains(models, seq, t, a.steps, interval, &vm_mse);
+  draw_strip(a, models, seq, t, interval, chains, vm_mse);
   return 0;
 }
 

@@ -411,9 +411,8 @@ struct EvalArgs {
   bool pre_only = false;
 };
 
-int eval(const EvalArgs& a) {
-  const std::vector<std::string> dirs = cli::split_list(a.data);
-  if (dirs.empty()) throw cli::UsageError("--data needs at least one dataset directory");
+/// --methods (default: every kinematic method), each a kinematic or diagnostic method.
+std::vector<std::string> methods_of(const EvalArgs& a) {
   std::vector<std::string> methods = !a.methods.empty() ? cli::split_list(a.methods) : kinematic_method_names();
   for (const std::string& m : methods) {
     const auto& k = kinematic_method_names();
@@ -422,6 +421,47 @@ int eval(const EvalArgs& a) {
       throw cli::UsageError("--methods: unknown method '" + m + "'");
     }
   }
+  return methods;
+}
+
+/// The PRE rows of one dataset's test split: persistence, blank, then each HPN.
+void add_pre_rows(const std::string& dir, const std::string& scenario,
+                  const std::vector<std::unique_ptr<HybridPredictiveNetwork>>& hpns, const std::vector<std::string>& hpn_paths,
+                  int chain_steps, std::vector<PreRow>* rows) {
+  const Dataset test = load_dataset(dir, "test");
+  for (const auto& net : hpns) {
+    const HpnShape& s = net->shape();
+    if (s.channels != test.shape.channels || s.height != test.shape.height || s.width != test.shape.width ||
+        s.k_rows != test.shape.k_rows) {
+      throw std::invalid_argument(dir + ": VM/K shape does not match the HPN model's");
+    }
+  }
+  PreRow base = baseline_pre(test, chain_steps, false);
+  base.scenario = scenario;
+  PreRow blank = baseline_pre(test, chain_steps, true);
+  blank.scenario = scenario;
+  rows->push_back(base);
+  rows->push_back(blank);
+  std::printf("%s PRE step 1: persistence %.6f, blank %.6f; %d samples\n", scenario.c_str(), base.vm_mse[0],
+              blank.vm_mse[0], base.samples);
+  for (size_t i = 0; i < hpns.size(); ++i) {
+    PreRow row = evaluate_pre(test, hpns[i].get(), chain_steps);
+    row.scenario = scenario;
+    const HpnOptions& o = hpns[i]->options();
+    char what[192];
+    std::snprintf(what, sizeof what, "HPN W %d, latent %d, vehicle weight %g, %s head, floor %g (",
+                  hpns[i]->shape().window, hpns[i]->shape().latent, o.vehicle_weight, vm_head_name(o.vm_head),
+                  o.vehicle_floor);
+    row.model = what + hpn_paths[i] + ")";
+    std::printf("%s PRE step 1: %.6f, %s\n", scenario.c_str(), row.vm_mse[0], row.model.c_str());
+    rows->push_back(row);
+  }
+}
+
+int eval(const EvalArgs& a) {
+  const std::vector<std::string> dirs = cli::split_list(a.data);
+  if (dirs.empty()) throw cli::UsageError("--data needs at least one dataset directory");
+  const std::vector<std::string> methods = methods_of(a);
   const int history = a.history;
   const double horizon = a.horizon;
   const int stride = a.stride;
@@ -462,38 +502,7 @@ int eval(const EvalArgs& a) {
   }
   if (!hpns.empty()) {
     std::vector<PreRow> rows;
-    for (size_t d = 0; d < dirs.size(); ++d) {
-      const std::string& dir = dirs[d];
-      const std::string& scenario = scenarios[d];
-      const Dataset test = load_dataset(dir, "test");
-      for (const auto& net : hpns) {
-        const HpnShape& s = net->shape();
-        if (s.channels != test.shape.channels || s.height != test.shape.height || s.width != test.shape.width ||
-            s.k_rows != test.shape.k_rows) {
-          throw std::invalid_argument(dir + ": VM/K shape does not match the HPN model's");
-        }
-      }
-      PreRow base = baseline_pre(test, chain_steps, false);
-      base.scenario = scenario;
-      PreRow blank = baseline_pre(test, chain_steps, true);
-      blank.scenario = scenario;
-      rows.push_back(base);
-      rows.push_back(blank);
-      std::printf("%s PRE step 1: persistence %.6f, blank %.6f; %d samples\n", scenario.c_str(), base.vm_mse[0],
-                  blank.vm_mse[0], base.samples);
-      for (size_t i = 0; i < hpns.size(); ++i) {
-        PreRow row = evaluate_pre(test, hpns[i].get(), chain_steps);
-        row.scenario = scenario;
-        const HpnOptions& o = hpns[i]->options();
-        char what[192];
-        std::snprintf(what, sizeof what, "HPN W %d, latent %d, vehicle weight %g, %s head, floor %g (",
-                      hpns[i]->shape().window, hpns[i]->shape().latent, o.vehicle_weight, vm_head_name(o.vm_head),
-                      o.vehicle_floor);
-        row.model = what + hpn_paths[i] + ")";
-        std::printf("%s PRE step 1: %.6f, %s\n", scenario.c_str(), row.vm_mse[0], row.model.c_str());
-        rows.push_back(row);
-      }
-    }
+    for (size_t d = 0; d < dirs.size(); ++d) add_pre_rows(dirs[d], scenarios[d], hpns, hpn_paths, chain_steps, &rows);
     write_pre_reports(a.out, rows, chain_steps);
     std::printf("wrote %s/pre.csv, pre.md\n", a.out.c_str());
   }

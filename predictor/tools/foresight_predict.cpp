@@ -143,56 +143,85 @@ struct TrainArgs {
   std::string vm_head = vm_head_name(HpnOptions{}.vm_head);
 };
 
-int train(const TrainArgs& a) {
-  const std::string& keep = a.keep;
-  const int epochs = a.epochs;
-  const int window = a.window;
-  const int batch = a.batch;
-  const long long max_samples = a.max_samples;
-  const double lr = a.lr;
-  const uint64_t seed = static_cast<uint64_t>(a.seed);
-  const Dataset train_data = load_dataset(a.data, "train");
-  const Dataset val_data = load_dataset(a.data, "validation");
-  const std::vector<SampleRef> train_refs = sample_refs(train_data), val_refs = sample_refs(val_data);
-  if (train_refs.empty()) throw std::invalid_argument(a.data + ": no training samples (train split empty)");
+/// Persistence on the validation split (VM_{t+1} = VM_t, K_{t+1} = K_t): the loss to beat.
+void print_persistence_baseline(const Dataset& val_data, const std::vector<SampleRef>& val_refs, const HpnShape& shape) {
+  const size_t ff = shape.frame_floats(), kf = shape.k_floats();
+  double sv = 0, sk = 0;
+  for (const SampleRef& r : val_refs) {
+    const AgentSequence& q = val_data.sequences[static_cast<size_t>(r.sequence)];
+    const size_t t = static_cast<size_t>(r.t);
+    for (size_t i = 0; i < ff; ++i) {
+      const double d = q.vm[t * ff + i] - q.vm[(t + 1) * ff + i];
+      sv += d * d;
+    }
+    for (size_t i = 0; i < kf; ++i) {
+      const double d = q.k[t * kf + i] - q.k[(t + 1) * kf + i];
+      sk += d * d;
+    }
+  }
+  if (!val_refs.empty()) {
+    const double nv = static_cast<double>(val_refs.size());
+    std::printf("validation persistence baseline (next = current): loss %.6f (vm %.6f, k %.6f)\n",
+                sv / (nv * static_cast<double>(ff)) + sk / (nv * static_cast<double>(kf)),
+                sv / (nv * static_cast<double>(ff)), sk / (nv * static_cast<double>(kf)));
+  }
+}
+
+/// Losses summed over samples (weighted by batch size): total, VM, K, VM MSE.
+struct LossSums {
+  double total = 0, vm = 0, k = 0, vm_mse = 0;
+  void add(const HpnLoss& l, double w) { total += l.total * w, vm += l.vm * w, k += l.k * w, vm_mse += l.vm_mse * w; }
+};
+
+/// One epoch's printed line and losses.csv row; `val_n` 0: no validation samples.
+void report_epoch(int epoch, const LossSums& tr, double nt, const LossSums& va, size_t val_n, double secs,
+                  std::ofstream& losses, const std::string& loss_path) {
+  const double nv = std::max<double>(1, static_cast<double>(val_n));
+  std::printf("epoch %d: train loss %.6f (vm %.6f, k %.6f)  ", epoch, tr.total / nt, tr.vm / nt, tr.k / nt);
+  if (val_n == 0) {
+    std::printf("validation: no samples  %.1f s\n", secs);
+  } else {
+    std::printf("validation loss %.6f (vm %.6f, k %.6f; vm mse %.6f)  %.1f s\n", va.total / nv, va.vm / nv, va.k / nv,
+                va.vm_mse / nv, secs);
+  }
+  std::fflush(stdout);
+  char row[320];
+  std::snprintf(row, sizeof row, "%d,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.3f,%.8g,%.8g\n", epoch, tr.total / nt, tr.vm / nt,
+                tr.k / nt, val_n == 0 ? NAN : va.total / nv, val_n == 0 ? NAN : va.vm / nv, val_n == 0 ? NAN : va.k / nv,
+                secs, tr.vm_mse / nt, val_n == 0 ? NAN : va.vm_mse / nv);
+  losses << row << std::flush;
+  if (!losses) throw std::runtime_error("cannot write " + loss_path + " (is the disk full?)");
+}
+
+HpnShape train_shape(const Dataset& train_data, const TrainArgs& a) {
   HpnShape shape;
   shape.channels = train_data.shape.channels;
   shape.height = train_data.shape.height;
   shape.width = train_data.shape.width;
   shape.k_rows = train_data.shape.k_rows;
-  shape.window = window;
+  shape.window = a.window;
   shape.latent = a.latent;
   shape.maps = a.maps;
+  return shape;
+}
+
+int train(const TrainArgs& a) {
+  const int window = a.window;
+  const size_t batch = static_cast<size_t>(a.batch);
+  const uint64_t seed = static_cast<uint64_t>(a.seed);
+  const Dataset train_data = load_dataset(a.data, "train");
+  const Dataset val_data = load_dataset(a.data, "validation");
+  const std::vector<SampleRef> train_refs = sample_refs(train_data), val_refs = sample_refs(val_data);
+  if (train_refs.empty()) throw std::invalid_argument(a.data + ": no training samples (train split empty)");
+  const HpnShape shape = train_shape(train_data, a);
   HpnOptions options = a.options;
   options.vm_head = vm_head_from_name(a.vm_head);
-  HybridPredictiveNetwork net(shape, lr, seed, options);
+  HybridPredictiveNetwork net(shape, a.lr, seed, options);
   std::cout << "HPN: window " << window << ", latent " << shape.latent << ", vehicle weight " << options.vehicle_weight
             << ", VM head " << a.vm_head << ", " << net.parameter_count() << " parameters, flat " << net.flat_features()
             << "; " << train_refs.size() << " train / " << val_refs.size() << " validation samples\n";
   SampleSet buf;
-  {
-    // Persistence baseline on the validation split: VM_{t+1} = VM_t, K_{t+1} = K_t.
-    const size_t ff = shape.frame_floats(), kf = shape.k_floats();
-    double sv = 0, sk = 0;
-    for (const SampleRef& r : val_refs) {
-      const AgentSequence& q = val_data.sequences[static_cast<size_t>(r.sequence)];
-      const size_t t = static_cast<size_t>(r.t);
-      for (size_t i = 0; i < ff; ++i) {
-        const double d = q.vm[t * ff + i] - q.vm[(t + 1) * ff + i];
-        sv += d * d;
-      }
-      for (size_t i = 0; i < kf; ++i) {
-        const double d = q.k[t * kf + i] - q.k[(t + 1) * kf + i];
-        sk += d * d;
-      }
-    }
-    if (!val_refs.empty()) {
-      const double nv = static_cast<double>(val_refs.size());
-      std::printf("validation persistence baseline (next = current): loss %.6f (vm %.6f, k %.6f)\n",
-                  sv / (nv * static_cast<double>(ff)) + sk / (nv * static_cast<double>(kf)),
-                  sv / (nv * static_cast<double>(ff)), sk / (nv * static_cast<double>(kf)));
-    }
-  }
+  print_persistence_baseline(val_data, val_refs, shape);
   RandomStream rng(seed, 3);
   std::vector<int> order(train_refs.size());
   std::iota(order.begin(), order.end(), 0);
@@ -204,47 +233,27 @@ int train(const TrainArgs& a) {
   if (!losses) throw std::invalid_argument(loss_path + ": cannot open for writing");
   losses << "epoch,train,train_vm,train_k,validation,validation_vm,validation_k,seconds,train_vm_mse,validation_vm_mse\n";
   // --keep best (with validation samples): the model files hold the epoch of lowest validation loss.
-  const bool keep_best = keep == "best" && !val_refs.empty();
+  const bool keep_best = a.keep == "best" && !val_refs.empty();
   double best_validation = INFINITY;
   int best_epoch = 0;
-  for (int epoch = 1; epoch <= epochs; ++epoch) {
+  for (int epoch = 1; epoch <= a.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[static_cast<size_t>(rng.integer(static_cast<int>(i)))]);
-    const size_t n = max_samples > 0 ? std::min(order.size(), static_cast<size_t>(max_samples)) : order.size();
-    double tr = 0, tr_vm = 0, tr_k = 0, tr_mse = 0;
-    for (size_t b = 0; b < n; b += static_cast<size_t>(batch)) {
-      const size_t e = std::min(n, b + static_cast<size_t>(batch));
-      const HpnLoss l = net.train_step(batch_of(train_data, window, train_refs, order, b, e, &buf));
-      const double w = static_cast<double>(e - b);
-      tr += l.total * w, tr_vm += l.vm * w, tr_k += l.k * w, tr_mse += l.vm_mse * w;
+    const size_t n = a.max_samples > 0 ? std::min(order.size(), static_cast<size_t>(a.max_samples)) : order.size();
+    LossSums tr, va;
+    for (size_t b = 0; b < n; b += batch) {
+      const size_t e = std::min(n, b + batch);
+      tr.add(net.train_step(batch_of(train_data, window, train_refs, order, b, e, &buf)), static_cast<double>(e - b));
     }
-    double va = 0, va_vm = 0, va_k = 0, va_mse = 0;
     for (size_t b = 0; b < val_order.size(); b += 256) {
       const size_t e = std::min(val_order.size(), b + 256);
-      const HpnLoss l = net.evaluate(batch_of(val_data, window, val_refs, val_order, b, e, &buf));
-      const double w = static_cast<double>(e - b);
-      va += l.total * w, va_vm += l.vm * w, va_k += l.k * w, va_mse += l.vm_mse * w;
+      va.add(net.evaluate(batch_of(val_data, window, val_refs, val_order, b, e, &buf)), static_cast<double>(e - b));
     }
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report_epoch(epoch, tr, static_cast<double>(n), va, val_order.size(), secs, losses, loss_path);
     const double nv = std::max<double>(1, static_cast<double>(val_order.size()));
-    std::printf("epoch %d: train loss %.6f (vm %.6f, k %.6f)  ", epoch, tr / static_cast<double>(n),
-                tr_vm / static_cast<double>(n), tr_k / static_cast<double>(n));
-    if (val_order.empty()) {
-      std::printf("validation: no samples  %.1f s\n", secs);
-    } else {
-      std::printf("validation loss %.6f (vm %.6f, k %.6f; vm mse %.6f)  %.1f s\n", va / nv, va_vm / nv, va_k / nv,
-                  va_mse / nv, secs);
-    }
-    std::fflush(stdout);
-    const double nt = static_cast<double>(n);
-    char row[320];
-    std::snprintf(row, sizeof row, "%d,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.3f,%.8g,%.8g\n", epoch, tr / nt, tr_vm / nt,
-                  tr_k / nt, val_order.empty() ? NAN : va / nv, val_order.empty() ? NAN : va_vm / nv,
-                  val_order.empty() ? NAN : va_k / nv, secs, tr_mse / nt, val_order.empty() ? NAN : va_mse / nv);
-    losses << row << std::flush;
-    if (!losses) throw std::runtime_error("cannot write " + loss_path + " (is the disk full?)");
-    if (keep_best && va / nv < best_validation) {
-      best_validation = va / nv;
+    if (keep_best && va.total / nv < best_validation) {
+      best_validation = va.total / nv;
       best_epoch = epoch;
       net.save(a.out);
     }
@@ -252,7 +261,7 @@ int train(const TrainArgs& a) {
   if (!keep_best) net.save(a.out);
   std::cout << "wrote " << a.out << ", " << a.out << ".json ("
             << (keep_best ? "epoch " + std::to_string(best_epoch) + " of lowest validation loss"
-                          : "epoch " + std::to_string(epochs))
+                          : "epoch " + std::to_string(a.epochs))
             << ") and " << loss_path << "\n";
   return 0;
 }

@@ -27,8 +27,10 @@ class Browser:
         self._from_r, from_w = os.pipe()
 
         def at_3_and_4():  # Chromium reads commands from fd 3 and writes replies to fd 4
-            os.dup2(to_r, 3)
-            os.dup2(from_w, 4)
+            r, w = os.dup(to_r), os.dup(from_w)  # (either may be fd 3 or 4 itself)
+            r, w = os.dup2(r, 1000), os.dup2(w, 1001)
+            os.dup2(r, 3)
+            os.dup2(w, 4)
 
         self.proc = subprocess.Popen(
             [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--no-default-browser-check",

@@ -85,6 +85,8 @@ class GaussianProcess {
  private:
   /// exp(-(k dt)^2 / (2 l^2)) for lags k = 0 .. count-1 into lag_rbf_ (uniform inputs only).
   void fill_lag_table(double inv_2l2, Eigen::Index count) const;
+  /// dLML/d(log-parameters) after a successful condition() (K^{-1} from its Cholesky factor).
+  void lml_gradient(const GpHyperparameters& h, double inv_l2, LogParameters* gradient);
 
   GpOptions options_;
   Eigen::VectorXd t_;       // inputs minus t0 [s]
