@@ -69,7 +69,7 @@ if not isinstance(h, dict):
     fail("must be a JSON object")
 top = {"config", "transport", "root", "build", "domain", "security", "discovery", "discovery_port", "netns_prefix", "env",
        "hosts"}
-host_keys = {"name", "address", "ssh", "learner", "discovery", "actors", "monitor", "prometheus_port", "shm"}
+host_keys = {"name", "address", "ssh", "learner", "discovery", "actors", "monitor", "prometheus_port", "http_port", "shm"}
 for k in h:
     if k not in top:
         fail("unknown key '%s' (allowed: %s)" % (k, ", ".join(sorted(top))))
@@ -102,6 +102,8 @@ for i, e in enumerate(hosts):
     if "ssh" in e and (not isinstance(e["ssh"], str) or not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9._-]*(@[A-Za-z0-9._-]+)?", e["ssh"])):
         fail("host %s: 'ssh' must be a host name or user@host (letters, digits, . _ -), not %s" % (n, json.dumps(e["ssh"])))
     integer("host %s: 'prometheus_port'" % n, e.get("prometheus_port", 9464), 1, 65535)
+    if "http_port" in e:
+        integer("host %s: 'http_port'" % n, e["http_port"], 1, 65535)
     if transport == "netns" and "shm" not in e:
         fail("host %s: transport netns needs 'shm' (the host's own /dev/shm folder)" % n)
     if "shm" in e:
@@ -115,7 +117,7 @@ for i, e in enumerate(hosts):
     actors += a
     out.append("host_names+=(%s)" % shlex.quote(n))
     for k, v in (("addr", e["address"]), ("ssh", e.get("ssh", n)), ("actors", a), ("shm", e.get("shm", "")),
-                 ("prom", e.get("prometheus_port", 9464))):
+                 ("prom", e.get("prometheus_port", 9464)), ("http", e.get("http_port", ""))):
         out.append("host_%s[%s]=%s" % (k, shlex.quote(n), shlex.quote(str(v))))
 if len(learners) != 1:
     fail("exactly one host must have \"learner\": true (found %d)" % len(learners))
@@ -160,7 +162,7 @@ out.append("extra_env=(%s)" % " ".join(shlex.quote("%s=%s" % (k, v)) for k, v in
 print("\n".join(out))
 PY
 ) || exit 2
-declare -A host_addr host_ssh host_actors host_shm host_prom
+declare -A host_addr host_ssh host_actors host_shm host_prom host_http
 host_names=()
 eval "$plan"
 
@@ -284,10 +286,13 @@ for h in "${host_names[@]}"; do
 done
 for h in "${monitor_hosts[@]}"; do
   # bound to the host's fleet address (the monitor binds 127.0.0.1 unless told): Prometheus elsewhere scrapes it
+  # the page (http_port) binds that host's 127.0.0.1 only: it has no authentication (ssh -L to open it)
+  page=()
+  [ -z "${host_http[$h]}" ] || page=(--http-port "${host_http[$h]}")
   on_host "$h" "$RUN_DIR/hosts/$h/monitor.log" "$BIN/actors/foresight-monitor" --quiet --prometheus-port "${host_prom[$h]}" \
-    --prometheus-address "${host_addr[$h]}"
+    --prometheus-address "${host_addr[$h]}" "${page[@]}"
   procs+=("$started|$h|$RUN_DIR/hosts/$h/monitor.log|monitor|0")
-  echo "run-hosts: $h: monitor, Prometheus endpoint http://${host_addr[$h]}:${host_prom[$h]}/metrics"
+  echo "run-hosts: $h: monitor, Prometheus endpoint http://${host_addr[$h]}:${host_prom[$h]}/metrics$([ -z "${host_http[$h]}" ] || echo ", the page on its http://127.0.0.1:${host_http[$h]}/ (ssh -L ${host_http[$h]}:127.0.0.1:${host_http[$h]} ${host_ssh[$h]})")"
 done
 
 rc=0

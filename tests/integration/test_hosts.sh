@@ -54,7 +54,7 @@ cat > hosts.json << EOF
     {"name": "lh", "address": "10.77.0.1", "learner": true, "shm": "$work/netns-shm/lh"},
     {"name": "a1", "address": "10.77.0.2", "actors": 1, "shm": "$work/netns-shm/a1"},
     {"name": "a2", "address": "10.77.0.3", "actors": 1, "shm": "$work/netns-shm/a2"},
-    {"name": "mon", "address": "10.77.0.4", "monitor": true, "prometheus_port": 9464, "shm": "$work/netns-shm/mon"}
+    {"name": "mon", "address": "10.77.0.4", "monitor": true, "prometheus_port": 9464, "http_port": 8765, "shm": "$work/netns-shm/mon"}
   ]
 }
 EOF
@@ -113,6 +113,18 @@ scrape() {
     grep -q 'role="actor"' "$work/metrics.txt" && grep -q 'role="learner"' "$work/metrics.txt"
 }
 check "the Prometheus endpoint (served on mon) shows the learner and the actors" wait_for 20 scrape
+# The page (http_port) on mon's 127.0.0.1: the fleet, and an AV's view through the secured fleet
+# (the actor's av_view and the monitor's watch_request grants)
+page_fleet() {
+  in_host mon curl -sf -o "$work/page_fleet.json" http://127.0.0.1:8765/api/fleet &&
+    grep -q '"role":"learner"' "$work/page_fleet.json" && grep -q '"role":"actor"' "$work/page_fleet.json"
+}
+check "the page (served on mon's 127.0.0.1) lists the learner and the actors" wait_for 20 page_fleet
+page_view() {
+  in_host mon curl -sf -o "$work/page_av.json" "http://127.0.0.1:8765/api/av?actor=0&slot=0" &&
+    ! grep -q '"waiting"' "$work/page_av.json"
+}
+check "an AV's view crosses the secured fleet to the page" wait_for 20 page_view
 if command -v promtool > /dev/null; then
   check "promtool check metrics accepts the endpoint ($(promtool check metrics < metrics.txt 2>&1 | head -1))" \
     sh -c "promtool check metrics < '$work/metrics.txt'"
