@@ -18,7 +18,7 @@ positional=()
 while [ $# -gt 0 ]; do
   case $1 in
     --train-only) TRAIN_ONLY=1 ;;
-    --http-port) HTTP_PORT=${2:-}; shift ;;
+    --http-port) [ $# -ge 2 ] || { echo "run-fleet: --http-port needs a port number" >&2; exit 2; }; HTTP_PORT=$2; shift ;;
     --http-port=*) HTTP_PORT=${1#--http-port=} ;;
     -h|--help) sed -n 2,13p "$0"; exit 0 ;;
     -*) echo "run-fleet: unknown option $1" >&2; exit 2 ;;

@@ -68,6 +68,9 @@ hosts_refused "no learner" "exactly one host" "{$H, \"hosts\": [{\"name\": \"a\"
 hosts_refused "security through the discovery server" "no secure discovery server\|cannot use the discovery server" \
   "{$H, \"security\": \"/x\", \"discovery\": \"server\", \"hosts\": [{\"name\": \"a\", \"address\": \"10.0.0.1\", \"learner\": true, \"actors\": 1, \"discovery\": true}]}"
 hosts_refused "no JSON" "not JSON" "{hosts: "
+(cd "$SRC" && bash deploy/run-fleet.sh tests/data/fleet_test.json "$BUILD" --http-port 0) > "$work/out" 2>&1
+[ $? = 2 ] && grep -q -- "--http-port needs a port number" "$work/out" || { cat "$work/out"; fail "run-fleet --http-port 0: not a usage error"; }
+echo "ok: run-fleet.sh --http-port 0 is a usage error (exit 2)"
 # a fleet launched where a learner already trains: the launcher's learner refuses (exit 3), the
 # launcher says so, exits 3 and leaves none of its processes behind
 export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LEARNER_THREADS=1
@@ -79,11 +82,14 @@ sleep 3
 cfg="$work/second.json"
 python3 -c 'import json,sys; c=json.load(open(sys.argv[1])); c["learner"]["checkpoint_dir"]=sys.argv[2]; c["fleet"]={"duration_s": 30, "actors": 2}; json.dump(c, open(sys.argv[3], "w"))' \
   "$SRC/tests/data/fleet_test.json" "$work/second/checkpoints" "$cfg"
-(cd "$SRC" && bash deploy/run-fleet.sh "$cfg" "$BUILD") > "$work/out" 2>&1
+port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+(cd "$SRC" && bash deploy/run-fleet.sh "$cfg" "$BUILD" --http-port "$port") > "$work/out" 2>&1
 rc=$?
 [ "$rc" = 3 ] || { cat "$work/out"; fail "a fleet beside another learner: run-fleet exited $rc, not 3"; }
 grep -q "the learner refused to start: .*another learner is on DDS domain" "$work/out" || { cat "$work/out"; fail "no reason given"; }
+grep -q "watch it on http://127.0.0.1:$port/" "$work/out" || { cat "$work/out"; fail "--http-port: no page announced"; }
 ! pgrep -f -- "--config $cfg" > /dev/null || fail "the launcher left a process of its fleet behind"
+! pgrep -f -- "--http-port $port" > /dev/null || fail "the launcher left its page's monitor behind"
 kill -0 "$first" || fail "the first learner did not survive"
 kill -INT "$first"; wait "$first"
 echo "ok: a second fleet's learner refused, the launcher exited 3 with nothing left behind"
