@@ -1,6 +1,6 @@
 # The learner process (transport edge: DDS types and participants live here, not in the core).
 # Its parts are a library so that unit tests and the DDS benchmark use the product's code.
-add_library(foresight_learner_process ingest.cpp weight_broadcaster.cpp checkpointer.cpp checkpoint_server.cpp episode_log.cpp trainee.cpp hpn_trainee.cpp learner_presence.cpp
+add_library(foresight_learner_process ingest.cpp weight_broadcaster.cpp checkpointer.cpp checkpoint_server.cpp episode_log.cpp trainee.cpp algorithm.cpp hpn_trainee.cpp learner_presence.cpp
                                       on_policy_trainee.cpp
                                       learner_status.cpp training_loop.cpp)
 target_include_directories(foresight_learner_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -18,7 +18,7 @@ std::string device_of(const fleet::FleetConfig& c) {
 
 learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
   learner::ReplayConfig r;
-  r.capacity = c.learner.algorithm == "a2c" ? 1 : c.learner.replay_capacity;  // A2C does not replay
+  r.capacity = algorithm_replays(c) ? c.learner.replay_capacity : 1;  // A2C does not replay
   r.frame_value_max = c.env.observation.frame_value_max();
   r.crash_share = c.learner.rebalance.crash_share;
   r.crash_steps_before = c.learner.rebalance.crash_steps_before;
@@ -30,7 +30,7 @@ learner::ReplayConfig replay_of(const fleet::FleetConfig& c) {
 
 learner::RateLimiterConfig limiter_of(const fleet::FleetConfig& c) {
   learner::RateLimiterConfig r;
-  r.samples_per_insert = c.learner.algorithm == "a2c" ? 0 : c.learner.samples_per_insert;  // A2C is on-policy
+  r.samples_per_insert = algorithm_replays(c) ? c.learner.samples_per_insert : 0;  // A2C is on-policy
   r.min_size_to_sample = c.learner.prefill;
   r.tolerance = c.learner.samples_per_insert_tolerance;
   r.max_inserts = c.fleet.max_env_steps;
@@ -54,12 +54,9 @@ void check_memory(const fleet::FleetConfig& c, const std::string& path) {
 
 Trainee::Trainee(const fleet::FleetConfig& c)
     : shape(fleet::network_shape(c)),
-      dqn_(c.learner.algorithm == "a2c" ? nullptr
-                                        : std::make_unique<learner::DqnTrainer>(shape, c.learner.dqn, device_of(c),
-                                                                              12345 + static_cast<uint64_t>(c.fleet.seed))),
-      a2c_(c.learner.algorithm == "a2c" ? std::make_unique<OnPolicyTrainee>(c, shape, device_of(c)) : nullptr),
-      trainer(dqn_ ? static_cast<learner::Trainer&>(*dqn_) : a2c_->trainer),
       replay(shape, replay_of(c)),
+      algorithm_(make_algorithm(c, shape, device_of(c), replay, c.prediction.enabled || shape.k_floats > 0)),
+      trainer(algorithm_->trainer()),
       limiter(limiter_of(c)),
       prefill_(c.learner.prefill),
       batch_size_(c.learner.dqn.batch_size),
@@ -68,7 +65,6 @@ Trainee::Trainee(const fleet::FleetConfig& c)
       max_replay_ratio_(c.learner.max_replay_ratio),
       device_(device_of(c)) {
   if (c.prediction.enabled) hpn = std::make_unique<HpnTrainee>(c);
-  rng_ = RandomStream(777 + static_cast<uint64_t>(c.fleet.seed), 1);
 }
 
 void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now) {
@@ -84,26 +80,7 @@ void Trainee::push(const msg::AgentStep& s, uint64_t actor_instance, double now)
     grant_book_.received(actor_instance, 1, now);
   }
   ++received;
-  if (a2c_) {
-    if (!s.final_observation()) a2c_->push(s);  // A2C's n-step returns treat the time limit as before
-    return;
-  }
-  const learner::FrameExtras extras{s.k().data(),         s.k().size(),         s.predicted().data(),
-                                    s.predicted().size(), s.predicted_k().data(), s.predicted_k().size()};
-  const bool with_extras = hpn || shape.k_floats > 0;
-  if (s.final_observation()) {
-    replay.push_final_observation(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(),
-                                  with_extras ? &extras : nullptr);
-    return;
-  }
-  const bool terminal = s.done() && !s.truncated();  // the time limit is bootstrapped, not terminal
-  if (with_extras) {
-    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), extras, s.action(),
-                        s.reward(), terminal, s.unsafe(), s.crashed());
-  } else {
-    replay.push_encoded(s.stream(), static_cast<int>(s.t()), s.frame().data(), s.frame().size(), s.action(), s.reward(),
-                        terminal, s.unsafe(), s.crashed());
-  }
+  algorithm_->store(s);
 }
 
 learner::Grants Trainee::grants(double now) const {
@@ -125,7 +102,7 @@ bool Trainee::warmed_up() const { return !hpn || hpn->updates() >= warmup_update
 
 Trainee::Step Trainee::train_once(int64_t policy_version) {
   waiting_ = false;
-  if (a2c_) return a2c_->train_once(policy_version, &loss) ? Step::kUpdated : Step::kNone;
+  if (!algorithm_->replays()) return algorithm_->update(policy_version, &loss) ? Step::kUpdated : Step::kNone;
   const bool filled = !below_prefill();
   if (!warmed_up()) {
     // VFN+P's warm-up: the HPN alone, its draws counted by the rate limiter so the actors get credit
@@ -152,12 +129,7 @@ Trainee::Step Trainee::train_once(int64_t policy_version) {
     ready = static_cast<double>(sampled) < max_replay_ratio_ * static_cast<double>(received);
     waiting_ = !ready;
   }
-  if (!ready || !replay.sample(batch_size_, rng_, &batch_)) return Step::kNone;
-  try {
-    loss = dqn_->update(batch_);
-  } catch (const learner::NonFiniteLossError& e) {
-    log::warn("learner: skipped an update: ", e.what());
-  }
+  if (!ready || !algorithm_->update(policy_version, &loss)) return Step::kNone;
   sampled += static_cast<uint64_t>(batch_size_);
   limiter.sampled(batch_size_);
   if (hpn) hpn->after_vfn_update(replay);
@@ -177,25 +149,16 @@ FrameSpec Trainee::frame_spec() const {
   return f;
 }
 
-nlohmann::json Trainee::algorithm_stats() const { return a2c_ ? a2c_->stats() : nlohmann::json::object(); }
-std::string Trainee::algorithm_summary() const { return a2c_ ? a2c_->summary() : std::string(); }
-
-size_t Trainee::held() const {
-  if (!a2c_) return replay.size();
-  const learner::OnPolicyStats s = a2c_->buffer.stats();
-  return s.ready + s.waiting;
-}
-size_t Trainee::held_capacity() const {
-  return a2c_ ? static_cast<size_t>(a2c_->buffer_capacity()) : static_cast<size_t>(replay.capacity());
-}
-uint64_t Trainee::rejected_steps() const { return a2c_ ? a2c_->rejected() : replay.rejected(); }
+nlohmann::json Trainee::algorithm_stats() const { return algorithm_->stats(); }
+std::string Trainee::algorithm_summary() const { return algorithm_->summary(); }
+size_t Trainee::held() const { return algorithm_->held(); }
+size_t Trainee::held_capacity() const { return algorithm_->held_capacity(); }
+uint64_t Trainee::rejected_steps() const { return algorithm_->rejected(); }
 
 void Trainee::log_start(const fleet::FleetConfig& c) const {
   log::info("learner: ", nets::network_name(shape), " network (", c.learner.algorithm, "), ",
             nets::describe(nets::plan_vfn(shape)));
-  if (a2c_)
-    log::info("learner: A2C, n-step ", c.learner.a2c.n_steps, ", batch ", c.learner.a2c.batch_size,
-              " fresh samples per update, data at most ", c.learner.a2c.max_policy_lag, " policy version(s) old");
+  if (const std::string d = algorithm_->describe(c); !d.empty()) log::info("learner: ", d);
   log::info("learner: shape ", shape.channels, "x", shape.frames, "x", shape.height, "x", shape.width, ", replay ",
             c.learner.replay_capacity, ", device ", device_, ", ", c.env.scenario.n_avs, " AV slot(s), crash share ",
             c.learner.rebalance.crash_share, " (", c.learner.rebalance.crash_steps_before, " steps before a crash)");

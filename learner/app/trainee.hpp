@@ -1,18 +1,17 @@
-// What the learner trains and from what: the VFN's double-DQN trainer, the replay that stores each
-// frame once (in the bytes the actors sent), and the rate limiter that holds the samples drawn at
-// learner.samples_per_insert per AV step received (or, with it off, within max_replay_ratio); or,
-// with learner.algorithm "a2c", the on-policy actor-critic (on_policy_trainee.hpp), the replay
-// then unused. VFN+P: the HPN trains alone for prediction.warmup_updates before the first VFN
-// update (its samples count for the rate limiter), then beside the VFN.
+// What the learner trains and from what: the approach's algorithm (algorithm.hpp: double DQN, or
+// on-policy A2C), the replay that stores each frame once (in the bytes the actors sent), and the
+// rate limiter that holds the samples drawn at learner.samples_per_insert per AV step received
+// (or, with it off, within max_replay_ratio) for an algorithm that replays. VFN+P: the HPN trains
+// alone for prediction.warmup_updates before the first VFN update (its samples count for the rate
+// limiter), then beside the VFN.
 #pragma once
 
+#include "algorithm.hpp"
 #include "hpn_trainee.hpp"
 #include "ingest.hpp"
-#include "on_policy_trainee.hpp"
 
 #include "foresight/common/random.hpp"
 #include "foresight/fleet/fleet_config.hpp"
-#include "foresight/learner/dqn_trainer.hpp"
 #include "foresight/learner/rate_limiter.hpp"
 #include "foresight/learner/replay_buffer.hpp"
 
@@ -65,13 +64,13 @@ class Trainee {
 
   nets::NetworkShape shape;
 
+  learner::ReplayBuffer replay;  ///< (unused by an on-policy algorithm)
+
  private:
-  std::unique_ptr<learner::DqnTrainer> dqn_;  // one of these two trains
-  std::unique_ptr<OnPolicyTrainee> a2c_;
+  std::unique_ptr<Algorithm> algorithm_;
 
  public:
   learner::Trainer& trainer;
-  learner::ReplayBuffer replay;
   std::unique_ptr<HpnTrainee> hpn;  ///< VFN+P: the HPN trained beside the VFN (null without prediction)
   uint64_t received = 0, sampled = 0, transitions_at_start = 0;
   /// AV steps received (real ones: not masked unsafe copies, not final observations), resumed ones
@@ -87,8 +86,6 @@ class Trainee {
   bool waiting_ = false;
   learner::GrantBook grant_book_;
   std::string device_;
-  RandomStream rng_{777, 1};
-  learner::Batch batch_;
 };
 
 }  // namespace foresight::learner_app

@@ -658,6 +658,26 @@ TEST(CrashFlag, travelsFromTheStepRecorderToTheReplay) {
 // The on-policy path from the actor's recorder through the ingest into the A2C learner: steps of
 // an actor without weights (policy version -1) are refused and counted, the same steps as if
 // chosen by version 0 train, each sample once, and the learner's weights run in QPolicy.
+// issue 24: one algorithm interface, one factory that reads learner.algorithm
+TEST(Algorithm, eachApproachGetsItsFamilyFromTheOneFactory) {
+  for (const char* approach : {"conv2d-dqn", "conv3d-a2c", "conv3d-dqn", "safe-dqn", "vfn", "vfn-p"}) {
+    const nlohmann::json root = {{"approach", approach}, {"highway", {{"n_avs", 2}, {"n_hvs", 4}}}};
+    const fleet::FleetConfig fc = fleet::read_fleet_config(root, "a.json");
+    const bool on_policy = std::string(approach) == "conv3d-a2c";
+    EXPECT_EQ(learner_app::algorithm_replays(fc), !on_policy) << approach;
+    learner_app::Trainee t(fc);
+    EXPECT_EQ(t.limiter.enabled(), !on_policy && fc.learner.samples_per_insert > 0) << approach << ": the rate limiter paces replays only";
+    if (on_policy) {
+      EXPECT_EQ(t.replay.capacity(), 1u) << "A2C keeps no replay";
+      EXPECT_EQ(t.held_capacity(), static_cast<size_t>(fc.learner.a2c.buffer_capacity));
+    } else {
+      EXPECT_EQ(t.held_capacity(), static_cast<size_t>(fc.learner.replay_capacity)) << approach;
+    }
+    EXPECT_EQ(t.trainer.updates(), 0);
+    EXPECT_EQ(t.train_once(0), learner_app::Trainee::Step::kNone) << approach << ": no data, no update";
+  }
+}
+
 TEST(OnPolicyTrainee, trainsOnFreshStepsOnlyAndCountsTheStaleOnes) {
   const nlohmann::json root = {{"approach", "conv3d-a2c"},
                                {"highway", {{"n_avs", 2}, {"n_hvs", 4}}},
