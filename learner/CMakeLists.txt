@@ -7,6 +7,12 @@
 find_package(Torch REQUIRED)
 
 add_subdirectory(nets)
+# The learning algorithms' own config sections (learner.dqn, learner.a2c: readers, defaults, ranges,
+# hashes) as a library of their own, torch-free: the fleet config composes them, the trainers
+# read them, and neither the replay nor DQN depends on the fleet config (the simulator) for it.
+add_library(foresight_learn_config src/dqn_config.cpp src/a2c_config.cpp)
+target_include_directories(foresight_learn_config PUBLIC include)
+target_link_libraries(foresight_learn_config PUBLIC foresight_nets foresight_common)
 add_subdirectory(fleet)
 
 add_library(foresight_learn
@@ -20,5 +26,5 @@ add_library(foresight_learn
 )
 target_include_directories(foresight_learn PUBLIC include PRIVATE src nets/src)
 target_include_directories(foresight_learn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
-target_link_libraries(foresight_learn PUBLIC foresight_nets foresight_fleet_config foresight_common nlohmann_json::nlohmann_json
+target_link_libraries(foresight_learn PUBLIC foresight_nets foresight_learn_config foresight_common nlohmann_json::nlohmann_json
                                       PRIVATE ${TORCH_LIBRARIES})

@@ -16,7 +16,7 @@ LAYERS = {
     "foresight_sim": 2, "foresight_render": 2,
     "foresight_env": 3,
     "foresight_predictor": 4, "foresight_hpn": 4, "foresight_predict_data": 4, "foresight_env_chain": 4,
-    "foresight_safety": 5, "foresight_nets": 5, "foresight_decision": 5,
+    "foresight_safety": 5, "foresight_nets": 5, "foresight_decision": 5, "foresight_learn_config": 5,
     "foresight_fleet_config": 6, "foresight_fleet_msg": 6,
     "foresight_learn": 7,
     "foresight_actor_process": 8, "foresight_learner_process": 8,
