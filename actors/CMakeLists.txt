@@ -55,7 +55,8 @@ target_link_libraries(foresight-curve PRIVATE foresight_common foresight_plot)
 add_executable(foresight-report tools/report.cpp tools/report_verdicts.cpp)
 target_link_libraries(foresight-report PRIVATE foresight_common foresight_plot)
 target_compile_definitions(foresight-report PRIVATE
-  FORESIGHT_PAPER_TABLE="${CMAKE_SOURCE_DIR}/deploy/config/experiment/paper-table3.json")
+  FORESIGHT_PAPER_TABLE="${CMAKE_SOURCE_DIR}/deploy/config/experiment/paper-table3.json"
+  FORESIGHT_RECORD_SCHEMA="${CMAKE_SOURCE_DIR}/deploy/config/experiment/record.schema.json")
 
 # The actor process and the evaluator (transport edge: DDS; the actor links only the networks).
 # Its parts are a library so that unit tests use the product's code.

@@ -106,12 +106,41 @@ void check_number(const json& r, const std::string& file, const std::string& a, 
     bad_field(file, name, "must be a number in [" + fmt("%g", lo) + ", " + fmt("%g", hi) + "], not " + v->dump().substr(0, 40));
 }
 
-void check_string(const json& r, const std::string& file, const std::string& key, bool required) {
-  if (!r.contains(key)) {
-    if (required) bad_field(file, key, "is missing");
-    return;
+/// Whether `v` has one of the schema's types ("a|b"; integer: a number without a fraction).
+bool fits_type(const json& v, const std::string& types) {
+  std::stringstream in(types);
+  for (std::string t; std::getline(in, t, '|');) {
+    if ((t == "string" && v.is_string()) || (t == "boolean" && v.is_boolean()) || (t == "object" && v.is_object()) ||
+        (t == "array" && v.is_array()) || (t == "null" && v.is_null()) || (t == "number" && v.is_number()) ||
+        (t == "integer" && (v.is_number_integer() || (v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))))
+      return true;
   }
-  if (!r.at(key).is_string()) bad_field(file, key, "must be a string, not " + r.at(key).dump().substr(0, 40));
+  return false;
+}
+
+/// The record against deploy/config/experiment/record.schema.json, the fields' one statement that
+/// the writer (deploy/lib/experiment.py) checks too: a missing required key or a wrong type is an
+/// error naming the file and the field.
+void check_schema(const json& r, const std::string& file) {
+  static const json schema = read_json(FORESIGHT_RECORD_SCHEMA);
+  for (const char* name : {"record", "train", "eval"}) {
+    const bool top = std::string(name) == "record";
+    if (!top && (!r.contains(name) || !r.at(name).is_object())) bad_field(file, name, "must be an object");
+    const json& obj = top ? r : r.at(name);
+    const json& spec = schema.at("objects").at(name);
+    for (const char* part : {"required", "optional"}) {
+      const json keys = spec.value(part, json::object());  // (kept: items() of a temporary would dangle)
+      for (const auto& [key, types] : keys.items()) {
+        const std::string field = top ? key : std::string(name) + "." + key;
+        if (!obj.contains(key)) {
+          if (std::string(part) == "required") bad_field(file, field, "is missing");
+          continue;
+        }
+        if (!fits_type(obj.at(key), types.get<std::string>()))
+          bad_field(file, field, "must be " + types.get<std::string>() + ", not " + obj.at(key).dump().substr(0, 40));
+      }
+    }
+  }
 }
 
 /// Reads a cell from its directory: record.json and the per-episode results it names. A missing
@@ -125,8 +154,7 @@ Cell read_cell(const std::string& dir) {
   c.record = read_json(rpath);
   const json& r = c.record;
   if (!r.is_object()) throw std::runtime_error(rpath + ": not a cell record (not a JSON object)");
-  for (const char* k : {"cell", "approach", "scenario", "behaviour"}) check_string(r, rpath, k, true);
-  for (const char* k : {"episodes_file", "code_version", "cell_hash"}) check_string(r, rpath, k, false);
+  check_schema(r, rpath);  // the types; the ranges and the links between the files below
   check_number(r, rpath, "seed", "", 0, 1e6, false);
   c.id = r.at("cell").get<std::string>();
   c.approach = r.at("approach").get<std::string>();
@@ -138,8 +166,6 @@ Cell read_cell(const std::string& dir) {
   const std::string expected = c.approach + "__" + c.scenario + "__" + c.behaviour + (c.seed ? "__seed" + std::to_string(c.seed) : "");
   if (c.id != expected)
     bad_field(rpath, "cell", "'" + c.id + "' is not its approach__scenario__behaviour[__seedN] (" + expected + ")");
-  if (!r.contains("train") || !r.at("train").is_object()) bad_field(rpath, "train", "must be an object");
-  if (!r.contains("eval") || !r.at("eval").is_object()) bad_field(rpath, "eval", "must be an object");
   check_number(r, rpath, "train", "updates", 0, 1e15, true);
   check_number(r, rpath, "train", "train_s", 0, 1e9, true);
   check_number(r, rpath, "train", "episodes", 0, 1e12, false);
@@ -148,13 +174,11 @@ Cell read_cell(const std::string& dir) {
   check_number(r, rpath, "eval", "n", 1, 1e9, true);
   check_number(r, rpath, "wall_s", "", 0, 1e9, false);
   check_number(r, rpath, "finished_unix", "", 0, 1e11, false);
-  if (r.contains("observation") && !r.at("observation").is_object()) bad_field(rpath, "observation", "must be an object");
   const std::string efile = r.value("episodes_file", std::string("eval.json"));
   if (efile.empty() || efile.find('/') != std::string::npos || efile == "." || efile == "..")
     bad_field(rpath, "episodes_file", "must name a file in the cell's own folder, not '" + efile + "'");
   read_episodes(&c, dir + "/" + efile, static_cast<long>(r.at("eval").at("n").get<double>()));
   if (r.contains("curve_file")) {
-    check_string(r, rpath, "curve_file", true);
     read_curve(&c, dir + "/" + r.at("curve_file").get<std::string>());
   }
   return c;

@@ -467,8 +467,60 @@ def cmd_record(args):
         record["curve_file"] = "greedy_curve.csv"
         record["curve_wall_s"] = float(open(os.path.join(d, "curve_wall_s")).read()) if os.path.exists(
             os.path.join(d, "curve_wall_s")) else None
+    problem = record_problem(record, load_json(os.path.join(root, RECORD_SCHEMA), "record schema"))
+    if problem:  # the writer drifted from the schema the report reads with: nothing is written
+        fail("cell %s: its record does not fit %s: %s" % (cid, RECORD_SCHEMA, problem))
     write_atomic(os.path.join(d, "record.json"), record)
     print("%.0f" % record["wall_s"])
+
+
+RECORD_SCHEMA = "deploy/config/experiment/record.schema.json"
+JSON_TYPES = {"string": (str,), "number": (int, float), "boolean": (bool,), "object": (dict,), "array": (list,),
+              "null": (type(None),)}
+
+
+def fits(value, types):
+    """Whether `value` has one of the schema's types ('a|b'); integer: a number without a fraction."""
+    for t in types.split("|"):
+        if isinstance(value, bool):  # (a bool is an int in Python, not a number in JSON)
+            if t == "boolean":
+                return True
+        elif t == "integer":
+            if isinstance(value, int):
+                return True
+        elif isinstance(value, JSON_TYPES[t]):
+            return True
+    return False
+
+
+def record_problem(record, schema):
+    """The first way `record` misses the schema (record.schema.json), or "" when it fits."""
+    for name, obj in (("record", record), ("train", record.get("train")), ("eval", record.get("eval"))):
+        spec = schema["objects"][name]
+        if not isinstance(obj, dict):
+            return "%s is not an object" % name
+        for key, types in spec["required"].items():
+            if key not in obj:
+                return "%s.%s is missing" % (name, key)
+            if not fits(obj[key], types):
+                return "%s.%s is %s, not %s" % (name, key, json.dumps(obj[key])[:40], types)
+        for key, types in spec.get("optional", {}).items():
+            if key in obj and not fits(obj[key], types):
+                return "%s.%s is %s, not %s" % (name, key, json.dumps(obj[key])[:40], types)
+    return ""
+
+
+def cmd_check_records(args):
+    """check-records ROOT RECORD...: each record against the schema; prints the problems, exit 1 if any."""
+    root, paths = args[0], args[1:]
+    schema = load_json(os.path.join(root, RECORD_SCHEMA), "record schema")
+    bad = 0
+    for p in paths:
+        problem = record_problem(load_json(p, "record"), schema)
+        if problem:
+            print("%s: %s" % (p, problem))
+            bad += 1
+    sys.exit(1 if bad else 0)
 
 
 def cmd_eta(args):
@@ -533,8 +585,8 @@ def cmd_own_fleet(args):
 
 def main():
     if len(sys.argv) < 2:
-        fail("usage: experiment.py plan|prepare|ref-configs|segment|trained|merge-eval|record|eta|own-fleet ARGS")
-    cmds = {"plan": cmd_plan, "prepare": cmd_prepare, "ref-configs": cmd_ref_configs, "segment": cmd_segment, "trained": cmd_trained,
+        fail("usage: experiment.py check-records|plan|prepare|ref-configs|segment|trained|merge-eval|record|eta|own-fleet ARGS")
+    cmds = {"check-records": cmd_check_records, "plan": cmd_plan, "prepare": cmd_prepare, "ref-configs": cmd_ref_configs, "segment": cmd_segment, "trained": cmd_trained,
             "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet}
     if sys.argv[1] not in cmds:
         fail("unknown subcommand '%s'" % sys.argv[1])

@@ -149,6 +149,13 @@ lying "-1 evaluation episodes" eval.n "r['eval']['n'] = -1"
 lying "no train_s" train.train_s "del r['train']['train_s']"
 lying "a train_s that is a string" train.train_s "r['train']['train_s'] = 'long'"
 cp "$work/record_v.json" "$OUT/cells/$V/record.json"
+# the record's one schema (deploy/config/experiment/record.schema.json), which the writer checks too
+check "every record the run wrote fits the record schema" \
+  python3 "$SRC/deploy/lib/experiment.py" check-records "$SRC" "$OUT"/cells/*/record.json
+python3 -c "import json,sys; r=json.load(open(sys.argv[1])); del r['train']['updates']; json.dump(r, open(sys.argv[2], 'w'))" \
+  "$work/record_v.json" "$work/unfit.json"
+check "a record without train.updates does not fit it, and the field is named" \
+  sh -c "! python3 '$SRC/deploy/lib/experiment.py' check-records '$SRC' '$work/unfit.json' > '$work/unfit.out' && grep -q 'train.updates is missing' '$work/unfit.out'"
 
 # -- a corrupt record: the report names it and writes nothing
 echo '{"cell": ' > "$OUT/cells/$V/record.json"
