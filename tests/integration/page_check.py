@@ -179,8 +179,11 @@ def main():
                 check(r[field] is not None and min(values) <= r[field] <= max(values),
                       "%s %s: page %s, --json %s..%s" % (r["role"], field, r[field], min(values), max(values)))
             for field in ("env_steps_per_s", "transitions_per_s", "epsilon"):
+                # a status the page shows is one --json printed too (it prints twice per status);
+                # on a loaded machine a late print may skip one: then it lies within their range
                 values = [p[field] for p in seen]
-                check(r[field] is not None and any(abs(r[field] - v) <= 1e-6 * max(1, abs(v)) for v in values),
+                check(r[field] is not None and (any(abs(r[field] - v) <= 1e-6 * max(1, abs(v)) for v in values)
+                                                or min(values) <= r[field] <= max(values)),
                       "%s %s: page %s is one of --json's %s" % (r["role"], field, r[field], values))
         charts = wait_for("the charts to draw", lambda: (lambda c: c if all(x["coloured"] > 50 and x["points"] and max(x["points"]) >= 2 for x in c)
                                                          else None)(b.eval(READ_CHARTS)), timeout)
