@@ -64,13 +64,7 @@ class Board : public DataReaderListener {
       s.rejections(log::printable(s.rejections(), 512));
       std::lock_guard<std::mutex> lock(mu_);
       const std::string key = s.role() + "/" + s.host() + "/" + std::to_string(s.pid());
-      if (rows_.size() >= kMaxRows && rows_.find(key) == rows_.end()) {  // forged processes: the oldest row goes
-        auto oldest = rows_.begin();
-        for (auto it = rows_.begin(); it != rows_.end(); ++it)
-          if (it->second.second < oldest->second.second) oldest = it;
-        rows_.erase(oldest);
-      }
-      rows_[key] = {s, monotonic_seconds()};
+      monitor::put_bounded(&rows_, key, s, monotonic_seconds(), kMaxRows);  // forged processes: the oldest row goes
     }
   }
   std::map<std::string, std::pair<msg::ProcessStatus, double>> snapshot() {
@@ -338,11 +332,13 @@ int run(const Args& a) {
   while (!stop_requested() && monotonic_seconds() - t0 < duration) {
     usleep(static_cast<useconds_t>(a.period * 1e6));
     const double now = monotonic_seconds();
-    if (page) history.add(now - t0, board.rows());
+    if (page || a.json) {  // one snapshot for the history and the line
+      const std::vector<monitor::ProcessRow> rows = board.rows();
+      if (page) history.add(now - t0, rows);
+      if (!a.quiet && a.json) std::printf("%s\n", monitor::fleet_json(rows, now - t0).dump().c_str());
+    }
     if (a.quiet) continue;
-    if (a.json) {
-      std::printf("%s\n", monitor::fleet_json(board.rows(), now - t0).dump().c_str());
-    } else {
+    if (!a.json) {
       print_table(board.snapshot(), now, t0);
     }
     std::fflush(stdout);

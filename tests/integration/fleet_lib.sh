@@ -42,3 +42,10 @@ binds_loopback_only() {  # binds_loopback_only PORT: waits (5 s) for a listener 
   wait_for 5 sh -c "ss -Hltn 'sport = :$port' | grep -q ."
   [ "$(ss -Hltn "sport = :$port" | awk '{print $4}')" = "127.0.0.1:$port" ]
 }
+free_port() {  # a TCP port free on 127.0.0.1 now
+  python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
+stops_on_term() {  # stops_on_term PID: SIGTERM, then true if the process (a child of this shell) exits 0
+  kill -TERM "$1"
+  wait "$1"
+}

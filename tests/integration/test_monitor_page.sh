@@ -39,7 +39,6 @@ c["actor"]["status_period_s"] = 1.0
 json.dump(c, open("fleet.json", "w"))
 EOF
 CONFIG=$work/fleet.json
-free_port() { python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
 port=$(free_port)
 url=http://127.0.0.1:$port
 mkdir evals
@@ -123,8 +122,6 @@ check "--quiet without a port is a usage error (exit 2)" sh -c "'$MON' --quiet -
 kill -INT "$apid" "$lpid" 2> /dev/null
 wait "$apid" 2> /dev/null
 wait "$lpid" 2> /dev/null
-kill -TERM "$mpid"
-wait "$mpid"
-check "the monitor stops cleanly on SIGTERM" test $? = 0
+check "the monitor stops cleanly on SIGTERM" stops_on_term "$mpid"
 echo "passed $passed, failed $failed ($SECONDS s)"
 [ "$failed" = 0 ]

@@ -21,7 +21,7 @@ cd "$work"
 # paced actor: the test is about the endpoint, not throughput (and the actor then stops at once)
 python3 -c "import json,sys; c=json.load(open(sys.argv[1])); c['actor']['max_steps_per_s']=40; json.dump(c, open('fleet.json','w'))" "$CONFIG"
 CONFIG=$work/fleet.json
-port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+port=$(free_port)
 url=http://127.0.0.1:$port/metrics
 
 "$MON" --prometheus-port "$port" --prometheus-address 127.0.0.1 --quiet > monitor.out 2> monitor.err &
@@ -132,14 +132,12 @@ curl -sf --max-time 5 -o metrics5.txt "$url"
 rc=$?
 check "with 6 idle connections open, /metrics answers (curl $rc, $(( ($(date +%s%N) - t2) / 1000000 )) ms)" test "$rc" = 0
 kill "$idle" 2> /dev/null
-port2=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+port2=$(free_port)
 "$MON" --prometheus-port "$port2" --quiet --duration 10 > /dev/null 2>&1 &
 m2=$!; pids+=("$m2")
 check "without --prometheus-address the endpoint binds 127.0.0.1 only" binds_loopback_only "$port2"
 kill "$m2" 2> /dev/null
 
-kill -TERM "$mpid"
-wait "$mpid"
-check "the monitor stops cleanly on SIGTERM" test $? = 0
+check "the monitor stops cleanly on SIGTERM" stops_on_term "$mpid"
 echo "passed $passed, failed $failed ($(( $(date +%s) - t0 )) s)"
 [ "$failed" = 0 ]

@@ -204,7 +204,9 @@ void ActorApp::Impl::step_envs() {
   for (int e = 0; e < fc.actor.envs; ++e) {
     env::MultiAgentEnv& en = *envs[e];
     policy.choose(en, training_slot, epsilon, rng, &actions, &online, prioritizer.get(), &choices);
-    if (e == 0 && watch.watched(monotonic_seconds())) watch.record(monotonic_seconds(), en, episode[0], policy, actions, online, choices);
+    if (e == 0) {  // foresight-monitor's page: nobody watching, one clock read and one atomic load
+      if (const double now = monotonic_seconds(); watch.watched(now)) watch.record(now, en, episode[0], policy, actions, online, choices);
+    }
     safety_counts[e].add(choices);
     recorder.before(en, e, episode[e], actions, choices);
     en.step(actions.data());

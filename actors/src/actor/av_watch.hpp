@@ -5,7 +5,8 @@
 // AvView at most twice a second: the VelocityMap now, K, the network's values of the five actions,
 // what the prioritizer checked and masked (safe score and minimum TTC per action), the action
 // taken, and the M frames the chain predicted M steps ago beside the M frames that then came.
-// Nobody watching, watched() is one atomic load and record() is not called: the fleet pays nothing.
+// Nobody watching, the actor's step reads the clock once and watched() is one atomic load;
+// record() is not called: the fleet pays nothing measurable (docs/distributed.md).
 // Only the actor's first environment is watched. Requests are bounded: one holds at a time (the
 // newest), a slot beyond the environment's AVs is ignored, the lease is capped.
 #pragma once

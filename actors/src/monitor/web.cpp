@@ -81,22 +81,24 @@ size_t FleetHistory::size() const {
 }
 
 nlohmann::json FleetHistory::to_json() const {
+  static const std::pair<const char*, double Point::*> kSeries[] = {
+      {"time", &Point::t},
+      {"env_steps_per_s", &Point::env_steps_per_s},
+      {"updates_per_s", &Point::updates_per_s},
+      {"loss", &Point::loss},
+      {"recent_crash_percent", &Point::crash_percent},
+      {"recent_dt", &Point::dt},
+      {"hpn_loss", &Point::hpn_loss},
+      {"hpn_validation_loss", &Point::hpn_validation_loss},
+      {"replay_size", &Point::replay}};
   std::lock_guard<std::mutex> lock(mu_);
-  nlohmann::json t = nlohmann::json::array(), steps = t, updates = t, loss = t, c = t, dt = t, hpn = t, hpn_val = t, replay = t;
-  for (const Point& p : points_) {
-    t.push_back(p.t);
-    steps.push_back(number(p.env_steps_per_s));
-    updates.push_back(number(p.updates_per_s));
-    loss.push_back(number(p.loss));
-    c.push_back(number(p.crash_percent));
-    dt.push_back(number(p.dt));
-    hpn.push_back(number(p.hpn_loss));
-    hpn_val.push_back(number(p.hpn_validation_loss));
-    replay.push_back(number(p.replay));
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [name, member] : kSeries) {
+    nlohmann::json series = nlohmann::json::array();
+    for (const Point& p : points_) series.push_back(number(p.*member));
+    out[name] = std::move(series);
   }
-  return {{"time", t}, {"env_steps_per_s", steps}, {"updates_per_s", updates}, {"loss", loss},
-          {"recent_crash_percent", c}, {"recent_dt", dt}, {"hpn_loss", hpn}, {"hpn_validation_loss", hpn_val},
-          {"replay_size", replay}};
+  return out;
 }
 
 // ---- one AV's views
@@ -126,14 +128,7 @@ bool ViewStore::add(const msg::AvView& v, double now) {
     ++rejected_;
     return false;
   }
-  const auto key = std::make_pair(v.actor(), static_cast<uint32_t>(v.slot()));
-  if (views_.size() >= kMaxViews && views_.find(key) == views_.end()) {  // forged actors: the oldest goes
-    auto oldest = views_.begin();
-    for (auto it = views_.begin(); it != views_.end(); ++it)
-      if (it->second.second < oldest->second.second) oldest = it;
-    views_.erase(oldest);
-  }
-  views_[key] = {v, now};
+  put_bounded(&views_, std::make_pair(v.actor(), static_cast<uint32_t>(v.slot())), v, now, kMaxViews);
   return true;
 }
 

@@ -27,6 +27,20 @@
 
 namespace foresight::monitor {
 
+/// Stores `value` under `key` at `time` in a map of (value, time) that holds at most `max`
+/// entries: a new key in a full map first pushes out the entry heard longest ago (forged
+/// processes or actors cannot grow the monitor).
+template <typename Map, typename Key, typename Value>
+void put_bounded(Map* map, const Key& key, const Value& value, double time, size_t max) {
+  if (map->size() >= max && map->find(key) == map->end()) {
+    auto oldest = map->begin();
+    for (auto it = map->begin(); it != map->end(); ++it)
+      if (it->second.second < oldest->second.second) oldest = it;
+    map->erase(oldest);
+  }
+  (*map)[key] = {value, time};
+}
+
 /// One process as --json prints it (and /api/fleet serves it).
 nlohmann::json process_json(const ProcessRow& row);
 /// {"time": seconds since the monitor started, "processes": [...]}: one line of --json.
