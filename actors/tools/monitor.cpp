@@ -377,6 +377,9 @@ int main(int argc, char** argv) {
   return cli::run_cli("foresight-monitor", app, argc, argv, [&] {
     if (a.quiet && a.prometheus_port == 0 && a.http_port == 0)
       throw cli::UsageError("--quiet needs --prometheus-port or --http-port (else the monitor shows nothing)");
+    if (a.http_port > 0 && a.prometheus_port == a.http_port && a.prometheus_address != a.http_address)
+      throw cli::UsageError("--prometheus-port and --http-port are the same port (one server, /metrics on the page's port): "
+                            "give it one address, not " + a.prometheus_address + " and " + a.http_address);
     return run(a);
   });
 }

@@ -29,6 +29,7 @@ expect 2 "Run with --help for more information." "$MON" --bogus
 expect 0 "--prometheus-port INT .*\[1, 65535\]" "$MON" --help
 expect 2 "^foresight-monitor: error: --prometheus-port: must be an integer in \[1, 65535\], got '0'" "$MON" --prometheus-port 0
 expect 2 "needs --prometheus-port or --http-port" "$MON" --quiet  # printing nothing and serving nothing is no use
+expect 2 "give it one address" "$MON" --http-port 9 --prometheus-port 9 --prometheus-address 0.0.0.0  # one server, one address
 expect 2 "excludes --quiet" "$MON" --prometheus-port 9464 --quiet --json
 
 for o in --config --checkpoint-dir --updates --episodes --scenarios --policy --seed --json --from-fleet --version --pull-timeout; do
