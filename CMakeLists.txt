@@ -52,13 +52,22 @@ find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 
-add_subdirectory(common)
-add_subdirectory(idl)
-add_subdirectory(actors)
-add_subdirectory(predictor)
-add_subdirectory(learner)
-add_subdirectory(actors/decision actors_decision)
-add_subdirectory(learner/app learner_app)
+# The modules in layer order (docs/architecture.md, "Modules in layers"; CTest architecture_layers
+# fails when a module links one of a higher layer or includes another module's src/).
+add_subdirectory(common)                # 0 base, 1 transport
+add_subdirectory(idl)                   # 1 transport
+add_subdirectory(actors/simulation)     # 2 simulation
+add_subdirectory(actors/environment)    # 3 environment
+add_subdirectory(predictor)             # 4 prediction
+add_subdirectory(actors/decision)       # 5 decision
+add_subdirectory(learner/nets)          # 5 decision
+add_subdirectory(learner/learning)      # 6 learning
+add_subdirectory(learner/fleet)         # 7 configuration
+add_subdirectory(actors/actor)          # 8 applications
+add_subdirectory(learner/app)
+add_subdirectory(actors/monitor)
+add_subdirectory(actors/eval)
+add_subdirectory(actors/tools)
 
 if(FORESIGHT_BUILD_TESTS OR FORESIGHT_BUILD_BENCHMARKS)
   enable_testing()

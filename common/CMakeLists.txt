@@ -1,17 +1,3 @@
-add_library(foresight_common src/config.cpp src/log.cpp src/rejections.cpp src/atomic_file.cpp src/checksum.cpp src/chunks.cpp src/frame_codec.cpp
-                             src/npy.cpp src/stats.cpp)
-target_include_directories(foresight_common PUBLIC include)
-# CLI11 (header-only) for foresight/common/cli.hpp, the command-line conventions of every program.
-target_link_libraries(foresight_common PUBLIC nlohmann_json::nlohmann_json CLI11::CLI11 PRIVATE xxhash)
-
-# Line plots as PNG (plot.hpp): OpenCV stays out of foresight_common and of the header.
-add_library(foresight_plot src/plot.cpp)
-target_include_directories(foresight_plot PUBLIC include)
-target_link_libraries(foresight_plot PRIVATE ${OpenCV_LIBS} foresight_common)
-target_include_directories(foresight_plot SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-
-# DDS participant and QoS helpers: only the processes at the transport edge link this.
-add_library(foresight_dds src/dds.cpp)
-target_include_directories(foresight_dds PUBLIC include)
-target_link_libraries(foresight_dds PUBLIC foresight_common fastrtps fastcdr)
-target_compile_definitions(foresight_dds PRIVATE FORESIGHT_DEFAULT_QOS="${CMAKE_SOURCE_DIR}/deploy/qos/foresight_qos.xml")
+# common/: two modules (docs/architecture.md): base (layer 0) and transport (layer 1).
+add_subdirectory(base)
+add_subdirectory(transport)

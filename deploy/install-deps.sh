@@ -11,7 +11,7 @@ PACKAGES=(
   liblbfgspp-dev           # bounded L-BFGS (LBFGS++, header-only) for the GP hyperparameter fits
   nlohmann-json3-dev       # JSON config and fixtures
   libyaml-cpp-dev          # YAML config
-  libcli11-dev             # command-line parsing (common/include/foresight/common/cli.hpp)
+  libcli11-dev             # command-line parsing (common/base/include/foresight/common/cli.hpp)
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev fastddsgen fastdds-tools default-jre-headless   # DDS transport, IDL generation
   libtorch-dev libopenblas0-pthread                                # networks; OpenBLAS or BLAS is ~50x slower

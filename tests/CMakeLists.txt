@@ -67,6 +67,8 @@ set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
 # The library graph in layers (docs/architecture.md): no library links one of a higher layer
 add_test(NAME architecture_layers COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py ${CMAKE_SOURCE_DIR})
+# ... and the check catches a deliberate back-edge (a copy of the tree with a link and an include that go up)
+add_test(NAME architecture_layers_back_edge COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --back-edge ${CMAKE_SOURCE_DIR})
 
 # Hostile peers without DDS-Security (issue 23): a fitting impostor heard first, a reader that never
 # takes its samples (its own domain: runs beside the unit tests)

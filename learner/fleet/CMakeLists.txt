@@ -1,5 +1,6 @@
-# foresight_fleet_config: the one reader of a fleet config file (every section, its defaults and
-# ranges), shared by the learner, the actor, the evaluator and `deploy/run-fleet.sh` (through
+# Module learner/fleet (layer 7, configuration; README.md). foresight_fleet_config: the one reader
+# of a fleet config file (it composes every module's section, its defaults and ranges), shared by
+# the learner, the actor, the evaluator and `deploy/run-fleet.sh` (through
 # `foresight-learner --check-config`). Torch-free and DDS-free.
 add_library(foresight_fleet_config src/fleet_config.cpp src/approach.cpp)
 target_include_directories(foresight_fleet_config PUBLIC include)

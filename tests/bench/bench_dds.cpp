@@ -8,7 +8,7 @@
 //   weights:    a writer broadcasts a blob of M MB in chunks K times; the reader reports the
 //               latency from the first chunk's write to the verified blob (p50, p99).
 #include "foresight/common/cli.hpp"
-#include "foresight/common/dds.hpp"
+#include "foresight/transport/dds.hpp"
 #include "foresight/common/process.hpp"
 #include "weight_broadcaster.hpp"
 

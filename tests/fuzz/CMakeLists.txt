@@ -28,9 +28,8 @@ foresight_fuzz_target(fuzz_ingest SOURCES fuzz_ingest.cpp LIBS foresight_learner
 foresight_fuzz_target(fuzz_weights_inbox SOURCES fuzz_weights_inbox.cpp LIBS foresight_actor_process
                       OPTIONS -rss_limit_mb=4096)
 
-find_package(Torch REQUIRED)  # fuzz_weights builds a VFN (learner/nets/src/vfn.hpp) for its valid blob
+find_package(Torch REQUIRED)  # fuzz_weights builds a VFN (foresight/nets/vfn.hpp) for its valid blob
 foresight_fuzz_target(fuzz_weights SOURCES fuzz_weights.cpp LIBS foresight_nets ${TORCH_LIBRARIES})
-target_include_directories(fuzz_weights PRIVATE ${PROJECT_SOURCE_DIR}/learner/nets/src)
 target_include_directories(fuzz_weights SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 foreach(t fuzz_ingest fuzz_weights_inbox)
   target_link_libraries(${t} PRIVATE foresight_idl fastrtps fastcdr)

@@ -5,7 +5,7 @@
 
 #include "fuzz_util.hpp"
 
-#include "foresight/common/dds.hpp"
+#include "foresight/transport/dds.hpp"
 
 #include <fastdds/rtps/common/SerializedPayload.h>
 

@@ -7,7 +7,7 @@
 // so that the fuzzer gets past it to the fields. After a load that succeeds, the network runs.
 #include "fuzz_util.hpp"
 
-#include "vfn.hpp"
+#include "foresight/nets/vfn.hpp"
 
 #include "foresight/common/checksum.hpp"
 #include "foresight/nets/hpn_weights.hpp"

@@ -1,4 +1,4 @@
-# Tests and benchmarks of learner/. The tests include learner/src/vfn.hpp (the torch module), so
+# Tests and benchmarks of learner/. The tests include foresight/nets/vfn.hpp (the torch module), so
 # they get libtorch's headers as SYSTEM includes like the libraries do.
 if(FORESIGHT_BUILD_TESTS)
   find_package(Torch REQUIRED)  # variables and imported targets are per directory
@@ -11,14 +11,13 @@ if(FORESIGHT_BUILD_TESTS)
     test_schedule.cpp
     test_rate_limiter.cpp
     test_a2c.cpp)
-  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/nets/src ${CMAKE_SOURCE_DIR}/learner/src)
+  target_include_directories(foresight_learner_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/learning/src)
   target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(foresight_learner_tests PRIVATE foresight_learn foresight_nets ${TORCH_LIBRARIES}
                                                         GTest::gtest GTest::gtest_main)
   # VFN+P: the HPN trained by the learner (learner/app/hpn_trainee), its weights, checkpoint, the
   # replay's K and predicted frames, the batched chain and its look-ahead
   add_executable(foresight_prediction_tests test_prediction.cpp)
-  target_include_directories(foresight_prediction_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/app)
   target_link_libraries(foresight_prediction_tests PRIVATE foresight_learner_process foresight_env_chain
                                                            GTest::gtest GTest::gtest_main)
   include(GoogleTest)

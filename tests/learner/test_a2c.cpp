@@ -8,7 +8,7 @@
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "learner_test_util.hpp"
-#include "vfn.hpp"
+#include "foresight/nets/vfn.hpp"
 
 #include <gtest/gtest.h>
 

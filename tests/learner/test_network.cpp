@@ -2,7 +2,7 @@
 #include "foresight/nets/network_shape.hpp"
 #include "foresight/nets/weights.hpp"
 #include "learner_test_util.hpp"
-#include "vfn.hpp"
+#include "foresight/nets/vfn.hpp"
 
 #include <gtest/gtest.h>
 

@@ -16,7 +16,7 @@
 #include "foresight/common/checksum.hpp"
 #include "foresight/common/chunks.hpp"
 #include "foresight/common/cli.hpp"
-#include "foresight/common/dds.hpp"
+#include "foresight/transport/dds.hpp"
 #include "foresight/common/process.hpp"
 
 #include "foresightPubSubTypes.h"

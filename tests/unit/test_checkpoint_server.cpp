@@ -1,5 +1,5 @@
 // The checkpoint server's lookup (newest, by weights version, an unknown version, a corrupt one)
-// and the files a pull writes, without DDS (learner/app/checkpoint_server.hpp, nets/checkpoint.hpp).
+// and the files a pull writes, without DDS (learner/app/include/checkpoint_server.hpp, nets/checkpoint.hpp).
 #include "checkpoint_server.hpp"
 
 #include "foresight/common/atomic_file.hpp"

@@ -1,7 +1,7 @@
 // The type support every Participant registers (net::checked_type): a malformed sample is refused
 // by deserialize() instead of throwing Fast CDR's BadParamException through Fast DDS into the
 // listener's thread (docs/fuzzing.md, found by tests/fuzz/fuzz_ingest).
-#include "foresight/common/dds.hpp"
+#include "foresight/transport/dds.hpp"
 
 #include "foresightPubSubTypes.h"
 

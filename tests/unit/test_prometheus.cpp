@@ -1,4 +1,4 @@
-// The monitor's Prometheus exposition (actors/src/monitor/prometheus.hpp) without HTTP: label
+// The monitor's Prometheus exposition (actors/monitor/include/prometheus.hpp) without HTTP: label
 // escaping, one HELP and one TYPE line per family, the values of a fleet's statuses, counters that
 // never go backwards, the rejections per reason.
 #include "prometheus.hpp"

@@ -1,6 +1,6 @@
 #include "foresight/nets/q_policy.hpp"
 
-#include "vfn.hpp"
+#include "foresight/nets/vfn.hpp"
 
 #include <torch/cuda.h>
 #include <torch/utils.h>

@@ -1,4 +1,4 @@
-#include "vfn.hpp"
+#include "foresight/nets/vfn.hpp"
 
 #include "foresight/nets/weights.hpp"
 
