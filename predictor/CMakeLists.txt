@@ -15,7 +15,8 @@ add_library(foresight_predictor
   src/baselines.cpp
   src/gp_predictor.cpp
   src/kinematic_predictor.cpp
-  src/predictor_config.cpp)
+  src/predictor_config.cpp
+  src/prediction_config.cpp)
 target_include_directories(foresight_predictor PUBLIC include)
 target_include_directories(foresight_predictor SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR} ${LBFGSPP_INCLUDE_DIR})
 target_link_libraries(foresight_predictor PUBLIC foresight_common Eigen3::Eigen PRIVATE ${CHOLMOD_LIBRARY})

@@ -215,7 +215,7 @@ def find_cycle(edges):
 
 def back_edge(source):
     """A copy of the tree with two deliberate violations; both must be reported."""
-    r = subprocess.run(["git", "-C", source, "ls-files"], capture_output=True, text=True)
+    r = subprocess.run(["git", "-C", source, "ls-files", "--cached", "--others", "--exclude-standard"], capture_output=True, text=True)
     if r.returncode == 0:
         files = r.stdout.split()
     else:  # not a git checkout: the tree without build folders

@@ -6,7 +6,7 @@ find_package(Torch REQUIRED)
 
 # The learning algorithms' config sections (learner.dqn, learner.a2c: readers, defaults, ranges,
 # hashes), torch-free: the fleet config composes them, the trainers read them.
-add_library(foresight_learn_config src/dqn_config.cpp src/a2c_config.cpp)
+add_library(foresight_learn_config src/dqn_config.cpp src/a2c_config.cpp src/algorithm_family.cpp)
 target_include_directories(foresight_learn_config PUBLIC include)
 target_link_libraries(foresight_learn_config PUBLIC foresight_nets foresight_common)
 

@@ -1,7 +1,12 @@
 # Shared by the fleet integration tests (source it): a scratch folder `work`, a random DDS
 # domain, the processes a test starts in `pids` (killed, their /dev/shm files and the folder
-# removed at exit, also when the test fails), and the helpers check, json and wait_for.
+# removed at exit, also when the test fails), and the helpers check, json and wait_for. With BUILD
+# set before it is sourced: LEARNER, ACTOR, EVAL, MON and INJECT, the build tree's programs.
 CLEAN_SHM=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)/deploy/clean-shm.sh
+if [ -n "${BUILD:-}" ]; then  # the programs of the build tree the test was given
+  LEARNER=$BUILD/learner/foresight-learner ACTOR=$BUILD/actors/foresight-actor EVAL=$BUILD/actors/foresight-eval
+  MON=$BUILD/actors/foresight-monitor INJECT=$BUILD/tests/foresight-inject
+fi
 work=$(mktemp -d)
 export FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 20 )) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 FORESIGHT_LOG=info
 export FORESIGHT_LEARNER_THREADS=1  # tests: one thread per process (the launchers would give the learner every core)

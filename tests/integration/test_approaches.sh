@@ -11,9 +11,6 @@
 set -uo pipefail
 BUILD=$1
 BASE=$2
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
-EVAL=$BUILD/actors/foresight-eval
 # shellcheck source=fleet_lib.sh
 source "$(dirname "$0")/fleet_lib.sh"
 cd "$work"

@@ -9,10 +9,6 @@
 set -uo pipefail
 BUILD=$1
 CONFIG=$2
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
-EVAL=$BUILD/actors/foresight-eval
-INJECT=$BUILD/tests/foresight-inject
 # shellcheck source=fleet_lib.sh
 source "$(dirname "$0")/fleet_lib.sh"
 cd "$work"

@@ -6,9 +6,6 @@
 set -uo pipefail
 BUILD=$1
 CONFIG=$2
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
-INJECT=$BUILD/tests/foresight-inject
 shm_before=$(ls /dev/shm | sort)
 # shellcheck source=fleet_lib.sh
 source "$(dirname "$0")/fleet_lib.sh"

@@ -15,9 +15,6 @@
 set -uo pipefail
 BUILD=$(cd "$1" && pwd)
 SRC=$(cd "$2" && pwd)
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
-INJECT=$BUILD/tests/foresight-inject
 # shellcheck source=fleet_lib.sh
 source "$SRC/tests/integration/fleet_lib.sh"
 # shellcheck source=netns_lib.sh

@@ -13,10 +13,6 @@ set -uo pipefail
 BUILD=$(cd "$1" && pwd)
 CONFIG=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
 HERE=$(cd "$(dirname "$0")" && pwd)
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
-MON=$BUILD/actors/foresight-monitor
-EVAL=$BUILD/actors/foresight-eval
 CHROMIUM=$(command -v chromium || command -v chromium-browser || true)
 [ -n "$CHROMIUM" ] || { echo "SKIP: no Chromium (Debian package chromium)"; exit 77; }
 command -v curl > /dev/null || { echo "SKIP: no curl"; exit 77; }

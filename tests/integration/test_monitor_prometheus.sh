@@ -8,10 +8,6 @@
 set -uo pipefail
 BUILD=$(cd "$1" && pwd)
 CONFIG=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
-MON=$BUILD/actors/foresight-monitor
-INJECT=$BUILD/tests/foresight-inject
 command -v promtool > /dev/null || { echo "SKIP: no promtool (Debian package prometheus)"; exit 77; }
 command -v curl > /dev/null || { echo "SKIP: no curl"; exit 77; }
 # shellcheck source=fleet_lib.sh

@@ -10,8 +10,6 @@
 set -uo pipefail
 BUILD=$1
 CONFIG=$2
-LEARNER=$BUILD/learner/foresight-learner
-ACTOR=$BUILD/actors/foresight-actor
 # shellcheck source=fleet_lib.sh
 source "$(dirname "$0")/fleet_lib.sh"
 cd "$work"

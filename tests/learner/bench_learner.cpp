@@ -123,15 +123,7 @@ BENCHMARK(BM_ReplaySample)->Args({0, 0})->Args({0, 30})->Unit(benchmark::kMicros
 // instead of carrying them in the transitions: the M = 4 chain for the 64 states and 64 next states
 // of one VFN batch (batch:128), one batched HPN call per chain step.
 predictor::HpnShape fast_hpn(int maps) {
-  predictor::HpnShape s;
-  s.channels = 4;
-  s.height = 32;
-  s.width = 128;
-  s.k_rows = 9;
-  s.window = 3;
-  s.latent = 512;
-  s.maps = maps;
-  return s;
+  return predictor::HpnShape{/*channels*/ 4, /*height*/ 32, /*width*/ 128, /*k_rows*/ 9, /*window*/ 3, /*latent*/ 512, maps};
 }
 
 void BM_HpnTrainStep(benchmark::State& state) {

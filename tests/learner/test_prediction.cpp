@@ -25,14 +25,7 @@ using namespace foresight::learner::testing;
 namespace {
 
 predictor::HpnShape small_hpn() {
-  predictor::HpnShape s;
-  s.channels = 2;
-  s.height = 8;
-  s.width = 16;
-  s.k_rows = 3;
-  s.window = 2;
-  s.latent = 16;
-  return s;
+  return predictor::HpnShape{/*channels*/ 2, /*height*/ 8, /*width*/ 16, /*k_rows*/ 3, /*window*/ 2, /*latent*/ 16, /*maps*/ 32};
 }
 
 struct HpnData {

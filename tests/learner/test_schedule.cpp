@@ -13,14 +13,8 @@ using foresight::learner::SemiSequentialSchedule;
 
 namespace {
 ScheduleConfig three_slots() {
-  ScheduleConfig c;
-  c.slots = 3;
-  c.phase_updates = 10;
-  c.publish_every = 4;
-  c.epsilon_start = 1.0;
-  c.epsilon_end = 0.1;
-  c.epsilon_decay_steps = 100;
-  return c;
+  return ScheduleConfig{/*slots*/ 3, /*phase_updates*/ 10, /*publish_every*/ 4, /*epsilon_start*/ 1.0, /*epsilon_end*/ 0.1,
+                        /*epsilon_decay_steps*/ 100};
 }
 }  // namespace
 

@@ -15,14 +15,9 @@ using namespace foresight::predictor;
 
 namespace {
 
+// width 30 is not a power of two: the decoder must restore the exact size
 HpnShape small_shape(int window) {
-  HpnShape s;
-  s.channels = 2;
-  s.height = 16;
-  s.width = 30;  // not a power of two: the decoder must restore the exact size
-  s.k_rows = 3;
-  s.window = window;
-  return s;
+  return HpnShape{/*channels*/ 2, /*height*/ 16, /*width*/ 30, /*k_rows*/ 3, window, /*latent*/ 512, /*maps*/ 32};
 }
 
 struct Synthetic {

@@ -16,14 +16,7 @@ using namespace foresight::predictor;
 namespace {
 
 HpnShape small_shape() {
-  HpnShape s;
-  s.channels = 2;
-  s.height = 16;
-  s.width = 24;
-  s.k_rows = 3;
-  s.window = 3;
-  s.latent = 64;
-  return s;
+  return HpnShape{/*channels*/ 2, /*height*/ 16, /*width*/ 24, /*k_rows*/ 3, /*window*/ 3, /*latent*/ 64, /*maps*/ 32};
 }
 
 struct Window {

@@ -23,6 +23,7 @@
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/learner/algorithm_family.hpp"
 #include "foresight/fleet/learner_choice.hpp"
 #include "foresight/decision/policy.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
@@ -675,6 +676,17 @@ TEST(Algorithm, eachApproachGetsItsFamilyFromTheOneFactory) {
     }
     EXPECT_EQ(t.trainer.updates(), 0);
     EXPECT_EQ(t.train_once(0), learner_app::Trainee::Step::kNone) << approach << ": no data, no update";
+    // the network head comes from the family's row, the same for every process
+    EXPECT_EQ(fleet::network_shape(fc).head, on_policy ? nets::Head::kActorCritic : nets::Head::kQ) << approach;
+    EXPECT_EQ(learner::algorithm_family(fc.learner.algorithm).head, fleet::network_shape(fc).head) << approach;
+  }
+  EXPECT_THROW(learner::algorithm_family("ppo"), std::invalid_argument);
+  EXPECT_EQ(learner::algorithm_names(), (std::vector<std::string>{"dqn", "a2c"}));
+  try {
+    fleet::read_fleet_config(nlohmann::json{{"learner", {{"algorithm", "ppo"}}}}, "a.json");
+    ADD_FAILURE() << "an unknown learner.algorithm was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'ppo'"), std::string::npos) << e.what();
   }
 }
 

@@ -13,6 +13,7 @@
 #include "foresight/common/frame_codec.hpp"
 #include "foresight/common/log.hpp"
 #include "foresight/common/process.hpp"
+#include "foresight/fleet/decision_config.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/safety/episode_safety.hpp"
 
@@ -155,13 +156,9 @@ ActorApp::Impl::Impl(const fleet::FleetConfig& config, const ActorOptions& optio
 
 /// VFN+P: the HPN chain for every AV, its frames in the VFN's input.
 void ActorApp::Impl::wire_prediction() {
-  const predictor::HpnShape hpn_shape = fleet::hpn_shape(fc);
-  auto hpn = std::make_unique<predictor::HybridPredictiveNetwork>(hpn_shape);
-  inbox.bound_blob_bytes(0, blob_bound(hpn->parameter_count()));
-  policy.enable_prediction(std::move(hpn), std::make_unique<predictor::EnvChain>(
-                                               fc.prediction.horizon_steps, 1.0 / fc.env.scenario.policy_frequency, fc.safety.gp));
+  inbox.bound_blob_bytes(0, blob_bound(fleet::enable_prediction(policy, fc)));
   recorder.send_predictions(policy.chain());
-  log::info("actor ", o.actor_id, ": VFN+P: ", hpn_shape.window, " history + ", fc.prediction.horizon_steps,
+  log::info("actor ", o.actor_id, ": VFN+P: ", fleet::hpn_shape(fc).window, " history + ", fc.prediction.horizon_steps,
             " predicted frames (persistence until the learner's HPN arrives)");
 }
 

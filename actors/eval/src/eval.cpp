@@ -15,6 +15,7 @@
 #include "foresight/common/log.hpp"
 #include "foresight/decision/policy.hpp"
 #include "foresight/env/env.hpp"
+#include "foresight/fleet/decision_config.hpp"
 #include "foresight/fleet/fleet_config.hpp"
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/hpn_weights.hpp"
@@ -150,9 +151,10 @@ std::unique_ptr<decision::Policy> make_decision(const fleet::FleetConfig& fc, co
   decide->set_greedy(true);
   if (fc.prediction.enabled || (src.use_safety && src.safety.look_ahead == "hpn-gp")) {
     if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
-    decide->enable_prediction(std::make_unique<predictor::HybridPredictiveNetwork>(fleet::hpn_shape(fc), 1e-3, seed),
-                              std::make_unique<predictor::EnvChain>(fc.prediction.horizon_steps,
-                                                                    1.0 / en.config().scenario.policy_frequency, src.safety.gp));
+    fleet::FleetConfig chain_config = fc;
+    chain_config.safety.gp = src.safety.gp;  // the checkpoint's safety section, as it was trained
+    chain_config.env.scenario.policy_frequency = en.config().scenario.policy_frequency;  // this scenario's step
+    fleet::enable_prediction(*decide, chain_config, seed);
     if (!src.hpn_weights.empty()) decide->load_hpn_weights(src.hpn_weights, 0);
   }
   if (a.policy == "checkpoint") {

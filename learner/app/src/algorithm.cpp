@@ -3,6 +3,7 @@
 #include "on_policy_trainee.hpp"
 
 #include "foresight/common/log.hpp"
+#include "foresight/learner/algorithm_family.hpp"
 #include "foresight/learner/dqn_trainer.hpp"
 
 namespace foresight::learner_app {
@@ -97,11 +98,16 @@ class A2cAlgorithm : public Algorithm {
 
 }  // namespace
 
-bool algorithm_replays(const fleet::FleetConfig& c) { return c.learner.algorithm != "a2c"; }
+bool algorithm_replays(const fleet::FleetConfig& c) { return learner::algorithm_family(c.learner.algorithm).replays; }
 
 std::unique_ptr<Algorithm> make_algorithm(const fleet::FleetConfig& c, const nets::NetworkShape& shape,
                                           const std::string& device, learner::ReplayBuffer& replay, bool with_extras) {
-  if (c.learner.algorithm == "a2c") return std::make_unique<A2cAlgorithm>(c, shape, device);
+  switch (learner::algorithm_family(c.learner.algorithm).family) {
+    case learner::Family::kA2c:
+      return std::make_unique<A2cAlgorithm>(c, shape, device);
+    case learner::Family::kDqn:
+      break;
+  }
   return std::make_unique<DqnAlgorithm>(c, shape, device, replay, with_extras);
 }
 

@@ -2,6 +2,7 @@
 
 #include "foresight/common/checksum.hpp"
 #include "foresight/common/log.hpp"
+#include "foresight/learner/algorithm_family.hpp"
 #include "foresight/predictor/env_chain.hpp"
 #include "foresight/sim/scenario.hpp"
 
@@ -50,7 +51,7 @@ RebalanceConfig read_rebalance(ConfigSection s) {
 LearnerConfig read_learner(ConfigSection s) {
   LearnerConfig c;
   c.network = s.choice("network", c.network, {"conv3d", "conv2d"});
-  c.algorithm = s.choice("algorithm", c.algorithm, {"dqn", "a2c"});
+  c.algorithm = s.choice("algorithm", c.algorithm, learner::algorithm_names());
   c.kinematic_input = s.boolean("kinematic_input", c.kinematic_input);
   if (c.kinematic_input && (c.network != "conv3d" || c.algorithm != "dqn"))
     s.fail("kinematic_input", "the kinematic input is built for the conv3d DQN (network conv3d, algorithm dqn), not for " +
@@ -99,25 +100,6 @@ LearnerConfig read_learner(ConfigSection s) {
   return c;
 }
 
-PredictionConfig read_prediction(ConfigSection s) {
-  PredictionConfig c;
-  c.enabled = s.boolean("enabled", c.enabled);
-  c.horizon_steps = s.integer("horizon_steps", c.horizon_steps, 1, 20);
-  c.latent = s.integer("latent", c.latent, 8, 8192);
-  c.maps = s.integer("maps", c.maps, 1, 256);
-  c.learning_rate = s.number("learning_rate", c.learning_rate, 1e-7, 1);
-  c.batch_size = s.integer("batch_size", c.batch_size, 1, 4096);
-  c.updates_per_vfn_update = s.number("updates_per_vfn_update", c.updates_per_vfn_update, 0, 100);
-  c.publish_every = s.integer("publish_every", c.publish_every, 1, 1000000);
-  c.validation_share = s.number("validation_share", c.validation_share, 0, 0.5);
-  c.validation_every = s.integer("validation_every", c.validation_every, 1, 1000000);
-  c.validation_batches = s.integer("validation_batches", c.validation_batches, 1, 1000);
-  c.init_model = s.text("init_model", c.init_model);
-  c.warmup_updates = s.integer("warmup_updates", c.warmup_updates, 0, 100000000);
-  s.finish();
-  return c;
-}
-
 FleetSection read_fleet(ConfigSection s) {
   FleetSection c;
   c.actors = s.integer("actors", c.actors, 1, 256);
@@ -159,7 +141,7 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   top.mark_used("approach");
   c.scenario = top.choice("scenario", c.scenario, sim::scenario_names());
   c.safety = safety::read_safety_config(top.section("safety"));
-  c.prediction = read_prediction(top.section("prediction"));
+  c.prediction = predictor::read_prediction_config(top.section("prediction"));
   if (c.safety.enabled && c.safety.look_ahead == "hpn-gp" && !c.prediction.enabled)
     top.section("safety").fail("look_ahead", "'hpn-gp' reads the HPN chain's K': it needs \"prediction\": {\"enabled\": true}");
   c.actor = read_actor(top.section("actor"));
@@ -201,7 +183,7 @@ nets::NetworkShape network_shape(const FleetConfig& c) {
                             oc.width,
                             sim::kActionCount,
                             conv2d ? nets::Trunk::kConv2d : nets::Trunk::kConv3d,
-                            c.learner.algorithm == "a2c" ? nets::Head::kActorCritic : nets::Head::kQ,
+                            learner::algorithm_family(c.learner.algorithm).head,
                             k_floats};
 }
 

@@ -133,16 +133,8 @@ std::string A2cTrainer::save_checkpoint(const std::string& dir, const nlohmann::
   contents.online = online_weights();
   contents.target = contents.online;
   contents.optimizer = save_optimizer_state(*m.adam);
-  TrainerRecord record;
-  record.model = "a2c";
-  record.updates = m.updates;
-  record.target_version = m.updates;
-  record.skipped_updates = m.skipped;
-  record.shape = m.shape;
-  record.config = to_json(m.config);
-  record.config_hash = config_hash(m.config, m.shape);
-  record.keep_checkpoints = m.config.keep_checkpoints;
-  return write_trainer_checkpoint(dir, record, contents, metadata);
+  return write_trainer_checkpoint(dir, trainer_record("a2c", m.updates, m.updates, m.skipped, m.shape, m.config),
+                                  contents, metadata);
 }
 
 bool A2cTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) {
@@ -155,10 +147,7 @@ bool A2cTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* 
     m.adam = std::move(adam);
     m.updates = ck.meta.at("updates").get<int64_t>();
     m.skipped = ck.meta.value("skipped_updates", int64_t{0});
-    const std::string hash = nets::hex64(config_hash(m.config, m.shape));
-    if (ck.meta.value("config_hash", std::string()) != hash)
-      log::warn("checkpoint ", ck.json_path, " was written with another A2C config; resuming with the current one");
-    log::info("resumed A2C trainer from ", ck.json_path, " at update ", m.updates);
+    log_resumed(ck, config_hash(m.config, m.shape), "A2C", "A2C trainer", m.updates);
   }, metadata);
 }
 

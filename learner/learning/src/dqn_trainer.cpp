@@ -173,16 +173,8 @@ std::string DqnTrainer::save_checkpoint(const std::string& dir, const nlohmann::
   contents.online = online_weights();
   contents.target = target_weights();
   contents.optimizer = save_optimizer_state(*m.adam);
-  TrainerRecord record;
-  record.model = "vfn";
-  record.updates = m.updates;
-  record.target_version = m.target_version;
-  record.skipped_updates = m.skipped;
-  record.shape = m.shape;
-  record.config = to_json(m.config);
-  record.config_hash = config_hash(m.config, m.shape);
-  record.keep_checkpoints = m.config.keep_checkpoints;
-  return write_trainer_checkpoint(dir, record, contents, metadata);
+  return write_trainer_checkpoint(dir, trainer_record("vfn", m.updates, m.target_version, m.skipped, m.shape, m.config),
+                                  contents, metadata);
 }
 
 bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* metadata) {
@@ -209,11 +201,7 @@ bool DqnTrainer::load_latest_checkpoint(const std::string& dir, nlohmann::json* 
     m.updates = meta.at("updates").get<int64_t>();
     m.target_version = meta.at("target_version").get<int64_t>();
     m.skipped = meta.value("skipped_updates", int64_t{0});
-    const std::string hash = nets::hex64(config_hash(m.config, m.shape));
-    if (meta.value("config_hash", std::string()) != hash)
-      log::warn("checkpoint ", ck.json_path, " was written with another DQN config (hash ",
-                meta.value("config_hash", std::string("?")), ", now ", hash, "); resuming with the current one");
-    log::info("resumed VFN trainer from ", ck.json_path, " at update ", m.updates);
+    log_resumed(ck, config_hash(m.config, m.shape), "DQN", "VFN trainer", m.updates);
   }, metadata);
 }
 

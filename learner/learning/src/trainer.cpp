@@ -28,6 +28,15 @@ std::string write_trainer_checkpoint(const std::string& dir, const TrainerRecord
   return meta_path;
 }
 
+void log_resumed(const nets::Checkpoint& ck, uint64_t hash, const std::string& what, const std::string& trainer,
+                 int64_t updates) {
+  const std::string now = nets::hex64(hash);
+  if (ck.meta.value("config_hash", std::string()) != now)
+    log::warn("checkpoint ", ck.json_path, " was written with another ", what, " config (hash ",
+              ck.meta.value("config_hash", std::string("?")), ", now ", now, "); resuming with the current one");
+  log::info("resumed ", trainer, " from ", ck.json_path, " at update ", updates);
+}
+
 void keep_newest_checkpoints(const std::string& dir, int64_t newest, int keep) {
   namespace fs = std::filesystem;
   std::error_code ec;

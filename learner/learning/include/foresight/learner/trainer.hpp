@@ -12,6 +12,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace foresight::learner {
@@ -51,6 +52,26 @@ struct TrainerRecord {
   uint64_t config_hash = 0;
   int keep_checkpoints = 3;
 };
+/// The record of an algorithm's trainer (`Config`: DqnConfig, A2cConfig, with their to_json and
+/// config_hash beside them).
+template <class Config>
+TrainerRecord trainer_record(std::string model, int64_t updates, int64_t target_version, int64_t skipped,
+                             const nets::NetworkShape& shape, const Config& config) {
+  TrainerRecord r;
+  r.model = std::move(model);
+  r.updates = updates;
+  r.target_version = target_version;
+  r.skipped_updates = skipped;
+  r.shape = shape;
+  r.config = to_json(config);
+  r.config_hash = config_hash(config, shape);
+  r.keep_checkpoints = config.keep_checkpoints;
+  return r;
+}
+/// After a resume from `ck`: warns when it was written with another config than the current one
+/// (`hash`: config_hash of the current config; `what`: "DQN", "A2C") and logs the resume.
+void log_resumed(const nets::Checkpoint& ck, uint64_t hash, const std::string& what, const std::string& trainer,
+                 int64_t updates);
 /// Writes <dir>/vfn-<updates>.ckpt and its .json record (format, model, version, updates,
 /// target_version, skipped_updates, shape, config, config_hash, created_unix, `metrics`), then
 /// applies the retention below. Returns the .json path; throws std::runtime_error.
