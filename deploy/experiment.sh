@@ -65,27 +65,14 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM
 [[ ${FORESIGHT_DOMAIN:-} =~ ^[0-9]+$ ]] || FORESIGHT_DOMAIN=$(( (RANDOM % 200) + 10 ))
 export FORESIGHT_DOMAIN
 
-# the one approach table (names, scenarios, behaviours): the learner's
-"$BUILD/learner/foresight-learner" --list-approaches > "$OUT/approaches.json.tmp" && mv "$OUT/approaches.json.tmp" "$OUT/approaches.json" ||
-  { echo "experiment: $BUILD/learner/foresight-learner --list-approaches failed" >&2; exit 1; }
-plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
-read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S CURVE_EPISODES < <(python3 -c '
-import json, sys
-b = json.load(open(sys.argv[1])); e = b["eval"]; t = b["train"]
-print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
-      t.get("curve_episodes", 0) if t.get("curve_every_env_steps") else 0)
-' "$BUDGET_FILE")
-APPROACH_LIST=$(python3 -c 'import json,sys; print(",".join(json.load(open(sys.argv[1]))["approaches"]))' "$OUT/experiment.json")
-total=$(echo "$plan" | wc -l)
-{ printf 'bash deploy/experiment.sh'; [ ${#ARGS[@]} -gt 0 ] && printf ' %q' "${ARGS[@]}"; echo; } > "$OUT/command.txt"
-echo "experiment: budget $BUDGET_FILE, $total cells, out $OUT/ ($(echo "$plan" | grep -c ' done$' || true) already done)"
-
 # The fleet runs in a session of its own (its process group is OUT/fleet.pgid), so that it can be
-# stopped as a whole. A fleet left by a killed experiment.sh is stopped here before anything starts.
+# stopped as a whole. A fleet left by a killed experiment.sh is stopped here, first (it would
+# train on while this run prepares).
 stop_fleet() {  # stop_fleet PGID: INT to the group (the learner's final checkpoint), after 30 s KILL
   local g=$1 i
   kill -TERM "$g" 2>/dev/null || true
   kill -INT -- "-$g" 2>/dev/null || return 0
+  kill -CONT -- "-$g" 2>/dev/null || true  # a stopped fleet (^Z, SIGSTOP) handles them too
   for i in $(seq 1 60); do
     kill -0 -- "-$g" 2>/dev/null || break
     sleep 0.5
@@ -107,6 +94,22 @@ if [ -s "$OUT/fleet.pgid" ]; then
   fi
   rm -f "$OUT/fleet.pgid"
 fi
+
+# the one approach table (names, scenarios, behaviours): the learner's
+"$BUILD/learner/foresight-learner" --list-approaches > "$OUT/approaches.json.tmp" && mv "$OUT/approaches.json.tmp" "$OUT/approaches.json" ||
+  { echo "experiment: $BUILD/learner/foresight-learner --list-approaches failed" >&2; exit 1; }
+plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
+read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S CURVE_EPISODES < <(python3 -c '
+import json, sys
+b = json.load(open(sys.argv[1])); e = b["eval"]; t = b["train"]
+print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
+      t.get("curve_episodes", 0) if t.get("curve_every_env_steps") else 0)
+' "$BUDGET_FILE")
+APPROACH_LIST=$(python3 -c 'import json,sys; print(",".join(json.load(open(sys.argv[1]))["approaches"]))' "$OUT/experiment.json")
+total=$(echo "$plan" | wc -l)
+{ printf 'bash deploy/experiment.sh'; [ ${#ARGS[@]} -gt 0 ] && printf ' %q' "${ARGS[@]}"; echo; } > "$OUT/command.txt"
+echo "experiment: budget $BUDGET_FILE, $total cells, out $OUT/ ($(echo "$plan" | grep -c ' done$' || true) already done)"
+
 fleet=""
 evaluators=()
 interrupted=0

@@ -60,10 +60,18 @@ if(FORESIGHT_BUILD_TESTS)
   add_test(NAME cli_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_tools_cli.sh ${CMAKE_BINARY_DIR})
 endif()
 
-# Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm
-add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
+# Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm.
+# As root it gets a /dev/shm of its own (integration/private_shm.sh) and runs beside the other
+# tests; otherwise alone, since it checks that nothing of it is left in the host's /dev/shm.
+execute_process(COMMAND id -u OUTPUT_VARIABLE FORESIGHT_TEST_UID OUTPUT_STRIP_TRAILING_WHITESPACE)
+add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/private_shm.sh
+         bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
-set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+if(FORESIGHT_TEST_UID STREQUAL "0")
+  set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600)
+else()
+  set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+endif()
 
 # The library graph in layers (docs/architecture.md): no library links one of a higher layer
 add_test(NAME architecture_layers COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py ${CMAKE_SOURCE_DIR})
@@ -99,7 +107,7 @@ set_tests_properties(monitor_page PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240 RUN
 # learner killed (and restarted) during a pull, corrupt chunks; no partial file left
 add_test(NAME checkpoint_pull COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_checkpoint_pull.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
-set_tests_properties(checkpoint_pull PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
+set_tests_properties(checkpoint_pull PROPERTIES TIMEOUT 240)
 
 # Each built approach preset (conv2d-dqn, conv3d-a2c, conv3d-dqn, safe-dqn, vfn, vfn-p) trains for seconds and is evaluated
 add_test(NAME fleet_approaches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_approaches.sh
@@ -143,7 +151,7 @@ set_tests_properties(no_result_lost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 # the discovery server and its backup, link cuts, netem, a killed learner, intruders, the metrics
 # endpoint and a checkpoint pulled over DDS (root only; skipped, code 77, otherwise).
 add_test(NAME fleet_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_hosts.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+set_tests_properties(fleet_hosts PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)  # its hosts' /dev/shm are its own
 
 # run-hosts.sh and a hostile hosts file: bad types and ranges refused (exit 2, the key named), and
 # (root) a fleet over namespaces whose paths and env values hold $(...), `;`, quotes and spaces

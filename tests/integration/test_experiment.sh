@@ -54,12 +54,12 @@ check "an unknown approach is exit 2 naming it" test "$rc" = 2 -a -n "$(grep "un
 (cd "$SRC" && exec bash deploy/experiment.sh --budget "$work/tiny.json" --out "$OUT" --build "$BUILD") > "$work/run1.log" 2>&1 &
 exp=$!
 pids+=("$exp")
-second_has_checkpoint() {  # a checkpoint of less than half the budget
+second_has_checkpoint() {  # a checkpoint of less than a third of the budget
   python3 - "$OUT/cells/$V/checkpoints" <<'PY'
 import glob, json, sys
 for p in glob.glob(sys.argv[1] + "/*.json"):
     try:
-        if json.load(open(p))["metrics"]["train_s"] < 7:
+        if json.load(open(p))["metrics"]["train_s"] < 5:  # early: the orphan trains on until run 2 stops it
             sys.exit(0)
     except (OSError, ValueError, KeyError):
         pass
