@@ -99,13 +99,8 @@ fi
 "$BUILD/learner/foresight-learner" --list-approaches > "$OUT/approaches.json.tmp" && mv "$OUT/approaches.json.tmp" "$OUT/approaches.json" ||
   { echo "experiment: $BUILD/learner/foresight-learner --list-approaches failed" >&2; exit 1; }
 plan=$($PY plan "$BUDGET_FILE" "$OUT" "$APPROACHES" "$SCENARIOS" "$BEHAVIOURS" "$ROOT") || exit 2
-read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S CURVE_EPISODES < <(python3 -c '
-import json, sys
-b = json.load(open(sys.argv[1])); e = b["eval"]; t = b["train"]
-print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
-      t.get("curve_episodes", 0) if t.get("curve_every_env_steps") else 0)
-' "$BUDGET_FILE")
-APPROACH_LIST=$(python3 -c 'import json,sys; print(",".join(json.load(open(sys.argv[1]))["approaches"]))' "$OUT/experiment.json")
+settings=$($PY settings "$BUDGET_FILE" "$OUT") || exit 2
+read -r EVAL_EPISODES EVAL_SEED WORKERS FALLBACK_S CURVE_EPISODES APPROACH_LIST <<< "$settings"
 total=$(echo "$plan" | wc -l)
 { printf 'bash deploy/experiment.sh'; [ ${#ARGS[@]} -gt 0 ] && printf ' %q' "${ARGS[@]}"; echo; } > "$OUT/command.txt"
 echo "experiment: budget $BUDGET_FILE, $total cells, out $OUT/ ($(echo "$plan" | grep -c ' done$' || true) already done)"
@@ -159,8 +154,7 @@ references() {
     echo "[baseline idle $scenario $behaviour] $summary"
   fi
   for a in ${APPROACH_LIST//,/ }; do
-    safety=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["safety"])' \
-      "$("$BUILD/learner/foresight-learner" --config "$r/$a.json" --check-config)") || exit 2
+    safety=$($PY safety-of "$("$BUILD/learner/foresight-learner" --config "$r/$a.json" --check-config)") || exit 2
     if [ "$safety" != off ] && [ ! -f "$r/idle_$safety/eval.json" ]; then
       mkdir -p "$r/idle_$safety"
       evaluate "$r/idle_$safety" "$r/$a.json" "[reference idle + $safety $scenario $behaviour]" --policy idle --safety on
@@ -211,10 +205,7 @@ while read -r idx cid approach scenario behaviour hash state seed; do
     rc=0
     progress='^t=|^fleet: (actor|the learner)'
     if [ -n "$HOSTS" ]; then  # the cell on the hosts file's fleet: its config is the cell's run.json
-      python3 -c '
-import json, os, sys
-h = json.load(open(sys.argv[1])); h["config"] = os.path.abspath(sys.argv[2])
-json.dump(h, open(sys.argv[3], "w"), indent=1)' "$HOSTS" "$d/run.json" "$d/hosts.json" || exit 2
+      $PY hosts-for-cell "$HOSTS" "$d/run.json" "$d/hosts.json" || exit 2
       setsid bash deploy/run-hosts.sh "$d/hosts.json" --run-dir "$d" > "$d/fleet.out" 2>&1 9>&- &
       progress='.'
     else

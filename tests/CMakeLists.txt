@@ -169,3 +169,17 @@ set_tests_properties(hosts_ssh PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240)  # th
 add_test(NAME experiment_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_experiment.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(experiment_resume PROPERTIES TIMEOUT 900)
+
+# A fresh build has no CTest cost data, so -j would start the long tests in the order they are
+# declared, the longest last. Their measured seconds (2-core machine, the suite on -j2) make CTest
+# start them first; CTest replaces these with its own measurements after a run.
+foreach(cost experiment_resume:250 fleet_hosts:165 fleet_integration:150 fleet_approaches:105
+             fleet_hostile_peers:60 checkpoint_pull:58 fleet_rate_limiter:35 no_result_lost:31 monitor_page:30
+             hosts_hostile:21 hosts_ssh:19 fleet_config_check:19 monitor_prometheus:17 cli_tools:16)
+  string(REPLACE ":" ";" cost "${cost}")
+  list(GET cost 0 name)
+  list(GET cost 1 seconds)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${seconds})
+  endif()
+endforeach()

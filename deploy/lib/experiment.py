@@ -583,11 +583,37 @@ def cmd_own_fleet(args):
     sys.exit(1)
 
 
+def cmd_settings(args):
+    """settings BUDGET OUT: the run's settings for experiment.sh, one line: eval episodes, eval seed,
+    eval workers, the fallback seconds per cell, curve episodes (0: no curves), the approaches of
+    the plan (OUT/experiment.json, comma-separated)."""
+    b = load_json(args[0], "budget")
+    e, t = b["eval"], b["train"]
+    plan = load_json(os.path.join(args[1], "experiment.json"), "plan")
+    print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
+          t.get("curve_episodes", 0) if t.get("curve_every_env_steps") else 0, ",".join(plan["approaches"]))
+
+
+def cmd_safety_of(args):
+    """safety-of CHECK_CONFIG_JSON: the prioritizer's look-ahead ("off" without one) of a config, from
+    the JSON foresight-learner --check-config prints."""
+    print(json.loads(args[0])["safety"])
+
+
+def cmd_hosts_for_cell(args):
+    """hosts-for-cell HOSTS RUN_JSON OUT: the hosts file HOSTS with the cell's config RUN_JSON, to OUT."""
+    h = load_json(args[0], "hosts file")
+    h["config"] = os.path.abspath(args[1])
+    write_atomic(args[2], h)
+
+
 def main():
     if len(sys.argv) < 2:
-        fail("usage: experiment.py check-records|plan|prepare|ref-configs|segment|trained|merge-eval|record|eta|own-fleet ARGS")
+        fail("usage: experiment.py check-records|plan|prepare|ref-configs|segment|trained|merge-eval|record|eta|own-fleet|"
+             "settings|safety-of|hosts-for-cell ARGS")
     cmds = {"check-records": cmd_check_records, "plan": cmd_plan, "prepare": cmd_prepare, "ref-configs": cmd_ref_configs, "segment": cmd_segment, "trained": cmd_trained,
-            "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet}
+            "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet,
+            "settings": cmd_settings, "safety-of": cmd_safety_of, "hosts-for-cell": cmd_hosts_for_cell}
     if sys.argv[1] not in cmds:
         fail("unknown subcommand '%s'" % sys.argv[1])
     try:

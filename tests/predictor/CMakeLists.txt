@@ -25,6 +25,9 @@ if(FORESIGHT_BUILD_TESTS)
 
   add_test(NAME predictor.cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_foresight_predict.sh
            $<TARGET_FILE:foresight-predict>)
+  # measured seconds, so that a fresh build's CTest starts them first (tests/CMakeLists.txt, COST)
+  set_tests_properties(predictor.cli PROPERTIES COST 31)
+  set_tests_properties(predictor.cli_record_train PROPERTIES COST 18)
 
   # Accuracy on highway-env recordings (prints a report; see docs/predictor.md).
   add_executable(foresight_predictor_accuracy accuracy_predictor.cpp)
