@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 SEED=${1:-0}
 bash deploy/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j"$(nproc)" --target foresight-sim
+cmake --build build -j"$(getconf _NPROCESSORS_ONLN)" --target foresight-sim
 mkdir -p out
 for s in highway merge exit intersection roundabout; do
   ./build/actors/foresight-sim run --scenario "$s" --seed "$SEED" --episodes 1 --policy random --video "out/$s.avi"

@@ -5,7 +5,7 @@
 #   default 60 s and every target. New interesting inputs go to a temporary directory (printed;
 #   kept with FUZZ_KEEP=1), never into tests/fuzz/corpus; a crash leaves its input under
 #   $FUZZ_OUT (default: that temporary directory) as crash-*/oom-*/timeout-*, and the script exits 1.
-# Environment: BUILD (default build-fuzz), JOBS (build jobs, default nproc), FUZZ_PARALLEL (targets
+# Environment: BUILD (default build-fuzz), JOBS (build jobs, default the cores), FUZZ_PARALLEL (targets
 #   run at once, default 1), FUZZ_MAX_LEN (default 65536), FUZZ_SEEDS=1 (regenerate the seeds that
 #   the targets write themselves: DDS samples, checkpoint files), FUZZ_NO_BUILD=1 (run what is built).
 set -euo pipefail
@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-60}
 shift || true
 BUILD=${BUILD:-build-fuzz}
-JOBS=${JOBS:-$(nproc)}
+JOBS=${JOBS:-$(getconf _NPROCESSORS_ONLN)}  # not nproc: it reads OMP_NUM_THREADS
 ALL=(fuzz_fixture fuzz_config fuzz_track_csv fuzz_checkpoint fuzz_weights fuzz_npy fuzz_chunks fuzz_ingest fuzz_weights_inbox)
 TARGETS=("$@")
 [[ ${#TARGETS[@]} -gt 0 ]] || TARGETS=("${ALL[@]}")

@@ -2,13 +2,13 @@
 # Builds the project with AddressSanitizer + UndefinedBehaviorSanitizer (gcc, -O1 with debug info)
 # in build-asan and runs the unit and integration tests under it (docs/fuzzing.md).
 # Usage: bash deploy/sanitize.sh [build-dir] [extra ctest args...]
-# Environment: JOBS (default: nproc), CTEST_EXCLUDE (a ctest -E regex; default: the exclusions of
+# Environment: JOBS (default: the cores), CTEST_EXCLUDE (a ctest -E regex; default: the exclusions of
 # docs/fuzzing.md "Sanitized test run").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build-asan}
 shift || true
-JOBS=${JOBS:-$(nproc)}
+JOBS=${JOBS:-$(getconf _NPROCESSORS_ONLN)}  # not nproc: it reads OMP_NUM_THREADS
 launcher=()
 if command -v ccache >/dev/null; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \

@@ -11,5 +11,5 @@ cd "$(dirname "$0")/.."
 CONFIG=${1:-deploy/config/local.json}
 bash deploy/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j"$(nproc)" --target foresight-learner foresight-actor foresight-monitor foresight-eval foresight-curve
+cmake --build build -j"$(getconf _NPROCESSORS_ONLN)" --target foresight-learner foresight-actor foresight-monitor foresight-eval foresight-curve
 exec bash deploy/run-fleet.sh "$CONFIG" build --http-port "${FORESIGHT_HTTP_PORT:-8765}"
