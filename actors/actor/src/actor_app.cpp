@@ -156,7 +156,8 @@ ActorApp::Impl::Impl(const fleet::FleetConfig& config, const ActorOptions& optio
 
 /// VFN+P: the HPN chain for every AV, its frames in the VFN's input.
 void ActorApp::Impl::wire_prediction() {
-  inbox.bound_blob_bytes(0, blob_bound(fleet::enable_prediction(policy, fc)));
+  const double step_s = 1.0 / fc.env.scenario.policy_frequency;
+  inbox.bound_blob_bytes(0, blob_bound(fleet::enable_prediction(policy, fc, fc.safety.gp, step_s)));
   recorder.send_predictions(policy.chain());
   log::info("actor ", o.actor_id, ": VFN+P: ", fleet::hpn_shape(fc).window, " history + ", fc.prediction.horizon_steps,
             " predicted frames (persistence until the learner's HPN arrives)");

@@ -151,10 +151,8 @@ std::unique_ptr<decision::Policy> make_decision(const fleet::FleetConfig& fc, co
   decide->set_greedy(true);
   if (fc.prediction.enabled || (src.use_safety && src.safety.look_ahead == "hpn-gp")) {
     if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
-    fleet::FleetConfig chain_config = fc;
-    chain_config.safety.gp = src.safety.gp;  // the checkpoint's safety section, as it was trained
-    chain_config.env.scenario.policy_frequency = en.config().scenario.policy_frequency;  // this scenario's step
-    fleet::enable_prediction(*decide, chain_config, seed);
+    // the checkpoint's safety section (as it was trained), this scenario's policy step
+    fleet::enable_prediction(*decide, fc, src.safety.gp, 1.0 / en.config().scenario.policy_frequency, seed);
     if (!src.hpn_weights.empty()) decide->load_hpn_weights(src.hpn_weights, 0);
   }
   if (a.policy == "checkpoint") {

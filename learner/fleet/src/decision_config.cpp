@@ -8,13 +8,13 @@
 
 namespace foresight::fleet {
 
-int64_t enable_prediction(decision::Policy& policy, const FleetConfig& config, uint64_t seed) {
+int64_t enable_prediction(decision::Policy& policy, const FleetConfig& config, const predictor::PredictorOptions& gp,
+                          double step_s, uint64_t seed) {
   if (!config.prediction.enabled) throw std::invalid_argument("the HPN chain needs the config's prediction section enabled");
   auto hpn = std::make_unique<predictor::HybridPredictiveNetwork>(hpn_shape(config), 1e-3, seed);
   const int64_t parameters = hpn->parameter_count();
   policy.enable_prediction(std::move(hpn),
-                           std::make_unique<predictor::EnvChain>(config.prediction.horizon_steps,
-                                                                 1.0 / config.env.scenario.policy_frequency, config.safety.gp));
+                           std::make_unique<predictor::EnvChain>(config.prediction.horizon_steps, step_s, gp));
   return parameters;
 }
 
