@@ -7,12 +7,13 @@
 # dt_lo, dt_hi, episodes) and RUN_DIR/greedy_curve.png (C and DT against environment steps).
 # Usage: bash deploy/curve.sh CONFIG [--run-dir DIR] [--build DIR] [--episodes N] [--seed S] [--safety on|off]
 #   --run-dir: default the config's run directory; --episodes: default the config's eval.episodes;
-#   --seed: first evaluation seed (default 2000000, held out: training seeds are actor x 1000003 + ...);
+#   --seed: first evaluation seed (default 990000000, foresight-eval's: held out of every fleet of under 64
+#   actors x 16 envs and 8,800 episodes per env, learner/fleet/include/foresight/fleet/seeds.hpp);
 #   --safety: default the prioritizer the run trained with (on when its config has one);
 #   a point already in the CSV (same updates, episodes, seed and safety) is not evaluated again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-CONFIG="" RUN_DIR="" BUILD=build EPISODES="" SEED=2000000 SAFETY=""
+CONFIG="" RUN_DIR="" BUILD=build EPISODES="" SEED=990000000 SAFETY=""
 while [ $# -gt 0 ]; do
   case $1 in
     --run-dir) RUN_DIR=$2; shift 2 ;;
@@ -20,7 +21,7 @@ while [ $# -gt 0 ]; do
     --episodes) EPISODES=$2; shift 2 ;;
     --seed) SEED=$2; shift 2 ;;
     --safety) SAFETY=$2; shift 2 ;;
-    -h|--help) sed -n 2,12p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,13p "$0"; exit 0 ;;
     -*) echo "curve: unknown option $1" >&2; exit 2 ;;
     *) [ -z "$CONFIG" ] || { echo "curve: one config only" >&2; exit 2; }; CONFIG=$1; shift ;;
   esac

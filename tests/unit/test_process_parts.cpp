@@ -23,6 +23,7 @@
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/contract_msg.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/fleet/seeds.hpp"
 #include "foresight/learner/algorithm_family.hpp"
 #include "foresight/fleet/learner_choice.hpp"
 #include "foresight/decision/policy.hpp"
@@ -34,6 +35,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <set>
 #include <thread>
 #include <filesystem>
 #include <array>
@@ -1613,4 +1615,29 @@ TEST(LearnerChoice, whenTheFollowedOneIsGoneTheLiveLearnerThatPrecedesIsFollowed
   EXPECT_EQ(choice.add(real, 1.5, 2), V::kContender);
   EXPECT_EQ(choice.add(next, 3.5, 2), V::kReplaced) << "the churn instance followed fell silent";
   EXPECT_EQ(choice.followed().learner_instance(), 21u) << "not the newcomer: the live learner that started earlier";
+}
+
+// The fleet's seeds: the overlap count is exact (against enumerating every training seed), the
+// default evaluation seeds are held out of fleets in the stated bounds, and 1,000,000 (the old
+// default) was not held out of a 2-actor fleet.
+TEST(FleetSeeds, OverlapCountsEveryTrainingSeedInTheRangeAndTheDefaultIsHeldOut) {
+  using namespace foresight::fleet;
+  EXPECT_EQ(first_training_seed(1, 0), 1000003u);
+  EXPECT_EQ(training_episode_seed(first_training_seed(1, 2), 3, 4), 1000003u + 2000000014u + 3 * 7919u + 4 * 104729u);
+  for (const uint64_t lo : {0ULL, 1000000ULL, 2000000ULL, 3000000ULL, 1000000000ULL}) {
+    for (const int fleet_seed : {0, 1}) {
+      std::set<uint64_t> in_range;
+      for (int a = 0; a < 3; ++a)
+        for (int e = 0; e < 2; ++e)
+          for (uint64_t k = 0; k < 40; ++k) {
+            const uint64_t s = training_episode_seed(first_training_seed(a, fleet_seed), e, k);
+            if (s >= lo && s < lo + 500000) in_range.insert(s);
+          }
+      EXPECT_EQ(training_seed_overlap(lo, 500000, 3, 2, fleet_seed, 40), in_range.size()) << lo << " " << fleet_seed;
+    }
+  }
+  EXPECT_EQ(training_seed_overlap(1000000, 100, 2, 1, 0, 1000), 1u);  // actor 1's first episode
+  for (const int fleet_seed : {0, 1, 2, 1000000})
+    EXPECT_EQ(training_seed_overlap(kHeldOutSeed, 100000, 63, 15, fleet_seed, 8800), 0u) << fleet_seed;
+  EXPECT_GT(training_seed_overlap(kHeldOutSeed, 100000, 63, 15, 0, 20000), 0u);  // the bound is real
 }

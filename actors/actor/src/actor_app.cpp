@@ -15,6 +15,7 @@
 #include "foresight/common/process.hpp"
 #include "foresight/fleet/decision_config.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/fleet/seeds.hpp"
 #include "foresight/safety/episode_safety.hpp"
 
 #include <atomic>
@@ -45,8 +46,7 @@ DataWriter* episodes_writer(net::Participant& p, uint64_t learner) {
 uint64_t blob_bound(int64_t parameters) { return 2 * 4 * static_cast<uint64_t>(parameters) + (1u << 20); }
 
 uint64_t first_seed(const fleet::FleetConfig& fc, const ActorOptions& o) {
-  return o.seed >= 0 ? static_cast<uint64_t>(o.seed)
-                     : static_cast<uint64_t>(o.actor_id) * 1000003ULL + static_cast<uint64_t>(fc.fleet.seed) * 1000000007ULL;
+  return o.seed >= 0 ? static_cast<uint64_t>(o.seed) : fleet::first_training_seed(o.actor_id, fc.fleet.seed);
 }
 
 PublisherConfig publisher_config(const fleet::FleetConfig& fc, int actor_id, const FrameCodec& codec, uint64_t instance) {
@@ -130,7 +130,7 @@ ActorApp::Impl::Impl(const fleet::FleetConfig& config, const ActorOptions& optio
       epsilon(config.actor.epsilon) {
   for (int e = 0; e < fc.actor.envs; ++e) {
     envs.push_back(std::make_unique<env::MultiAgentEnv>(fc.env));
-    envs.back()->reset(seed + static_cast<uint64_t>(e) * 7919);
+    envs.back()->reset(fleet::training_episode_seed(seed, e, 0));
   }
   w_transitions = transitions_writer(*sender, 0);
   // Transitions go out once a learner that this actor fits has announced itself (the handshake).
@@ -215,7 +215,7 @@ void ActorApp::Impl::step_envs() {
       env::EpisodeMetrics m = en.metrics();
       safety_counts[e].finish(&m);
       report->episode_done(m, episode[e], policy.online_version());
-      en.reset(seed + static_cast<uint64_t>(e) * 7919 + ++episode[e] * 104729);
+      en.reset(fleet::training_episode_seed(seed, e, ++episode[e]));
     }
   }
   out->flush();

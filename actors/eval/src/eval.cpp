@@ -17,6 +17,7 @@
 #include "foresight/env/env.hpp"
 #include "foresight/fleet/decision_config.hpp"
 #include "foresight/fleet/fleet_config.hpp"
+#include "foresight/fleet/seeds.hpp"
 #include "foresight/nets/checkpoint.hpp"
 #include "foresight/nets/hpn_weights.hpp"
 #include "foresight/predictor/env_chain.hpp"
@@ -40,7 +41,7 @@ struct Args {
   std::string config, checkpoint_dir, scenarios, policy = "checkpoint", json, safety, export_hpn;
   long updates = -1;
   int episodes = 20;
-  long long seed = 1000000;
+  long long seed = static_cast<long long>(fleet::kHeldOutSeed);
   CLI::Option* episodes_opt = nullptr;
   bool from_fleet = false;
   long long version = -1;
@@ -186,6 +187,22 @@ void run_episodes(env::MultiAgentEnv& en, decision::Policy& decide, safety::Safe
   }
 }
 
+/// A checkpoint's evaluation seeds against its fleet's training seeds (fleet::training_seed_overlap,
+/// bounded by the checkpoint's episode count): a warning and {"trained_on": N} in the JSON when any
+/// evaluation seed could have been trained on. Training seeds are the fleet config's (actors,
+/// actor.envs, fleet.seed): a fleet launched with other values is not checked.
+nlohmann::json held_out(const fleet::FleetConfig& fc, const Source& src, uint64_t seed, int episodes) {
+  const nlohmann::json& m = src.meta.contains("metrics") ? src.meta["metrics"] : src.meta;
+  const uint64_t ran = m.value("episodes", uint64_t{0}) > 0 ? m.value("episodes", uint64_t{0}) : m.value("env_steps", uint64_t{0});
+  const uint64_t n = fleet::training_seed_overlap(seed, static_cast<uint64_t>(episodes), fc.fleet.actors, fc.actor.envs,
+                                                  fc.fleet.seed, ran);
+  if (n > 0)
+    log::warn("eval: ", n, " of the ", episodes, " evaluation seeds from ", seed, " may be training seeds of this fleet (",
+              fc.fleet.actors, " actors x ", fc.actor.envs, " envs, fleet.seed ", fc.fleet.seed, ", up to ", ran,
+              " episodes each): they are not held out; the default --seed ", fleet::kHeldOutSeed, " is");
+  return {{"first_seed", seed}, {"episodes", episodes}, {"trained_on", n}};
+}
+
 int run(const Args& given) {
   const fleet::FleetConfig fc = fleet::read_fleet_config(given.config);
   const Args a = given.from_fleet ? pull_from_fleet(fc, given) : given;
@@ -194,6 +211,7 @@ int run(const Args& given) {
   const int episodes = a.episodes_opt->count() ? a.episodes : fc.eval.episodes;
   const uint64_t seed = static_cast<uint64_t>(a.seed);
   Source src = load_source(fc, a);
+  const nlohmann::json seeds = a.policy == "checkpoint" ? held_out(fc, src, seed, episodes) : nlohmann::json();
   env::MetricsAggregator agg;
   nlohmann::json per_episode = nlohmann::json::array();
   RandomStream rng(seed, 5);
@@ -219,6 +237,7 @@ int run(const Args& given) {
   nlohmann::json out{{"policy", a.policy}, {"checkpoint", src.meta}, {"seed", seed}, {"approach", src.approach},
                      {"safety", prioritized}, {"rows", rows}, {"episodes", per_episode}};
   if (prioritized) out["safety_config"] = safety::to_json(src.safety);
+  if (!seeds.is_null()) out["held_out"] = seeds;
   const std::string text = out.dump(2) + "\n";
   write_file_atomic(a.json, text.data(), text.size());
   return 0;
