@@ -58,6 +58,8 @@ endif()
 # The command-line conventions of the small programs: --help, exit codes, range messages.
 if(FORESIGHT_BUILD_TESTS)
   add_test(NAME cli_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_tools_cli.sh ${CMAKE_BINARY_DIR})
+  # docs/results.md regenerated from its records equals the committed one (no stale verdict).
+  add_test(NAME results_report_current COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_results_current.sh ${CMAKE_BINARY_DIR})
 endif()
 
 # Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm.

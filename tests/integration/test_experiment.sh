@@ -198,6 +198,7 @@ check "... beside the references" grep -q '^| always-IDLE + prioritizer (gp-indi
 check "... whether it beats its prioritizer alone, computed" grep -qE '^\| \*\*VFN\*\* .*\| (\*\*yes\*\*|no: [CD]T?)' "$S/results.md"
 check "... the greedy curves' figure" bash -c "file '$S/img/results_greedy_highway_mixed.png' | grep -q PNG"
 check "... and the computed verdicts" grep -q "^\*\*Against the prioritizer alone\*\*" "$S/results.md"
+check "... and how the curves end, counted" grep -qE "^The budget (\*\*is\*\* |is \*\*not\*\* )long enough for the curves by this test: [0-9]+ of [0-9]+ still change" "$S/results.md"
 
 no_leftovers() { ! pgrep -f -- "[f]oresight-.*$work/|[e]xperiment.sh.*$work/" > /dev/null; }
 

@@ -66,7 +66,9 @@ void read_episodes(Cell* c, const std::string& epath, long expected);
 std::vector<std::vector<std::string>> read_csv(const std::string& path);
 
 /// A cell's greedy learning curve: deploy/curve.sh's CSV (env_steps, updates, crash_percent,
-/// crash_lo, crash_hi, dt_mean, ...), sorted by AV steps then updates.
+/// crash_lo, crash_hi, dt_mean[, dt_lo, dt_hi, episodes, ...]), sorted by AV steps then updates.
+/// With dt_lo, dt_hi and episodes, a point also carries its standard errors (binomial for C, the
+/// 95 % interval's half width / 1.96 for DT).
 void read_curve(Cell* c, const std::string& path) {
   const auto rows = read_csv(path);
   if (rows.empty() || rows[0].size() < 6 || rows[0][0] != "env_steps" || rows[0][2] != "crash_percent" || rows[0][5] != "dt_mean")
@@ -74,12 +76,20 @@ void read_curve(Cell* c, const std::string& path) {
   for (size_t i = 1; i < rows.size(); ++i) {
     if (rows[i].size() < 6) throw std::runtime_error(path + ": line " + std::to_string(i + 1) + " has fewer than 6 fields");
     CurvePoint p;
-    double* fields[] = {&p.env_steps, &p.updates, &p.c, &p.c_lo, &p.c_hi, &p.dt};
-    for (size_t k = 0; k < 6; ++k) {
+    double dt_lo = 0, dt_hi = 0;
+    double* fields[] = {&p.env_steps, &p.updates, &p.c, &p.c_lo, &p.c_hi, &p.dt, &dt_lo, &dt_hi, &p.episodes};
+    const size_t known = rows[0].size() >= 9 && rows[0][6] == "dt_lo" && rows[0][7] == "dt_hi" && rows[0][8] == "episodes" ? 9 : 6;
+    if (rows[i].size() < known) throw std::runtime_error(path + ": line " + std::to_string(i + 1) + " has fewer than " + std::to_string(known) + " fields");
+    for (size_t k = 0; k < known; ++k) {
       char* end = nullptr;
       *fields[k] = std::strtod(rows[i][k].c_str(), &end);
       if (rows[i][k].empty() || *end != '\0' || !std::isfinite(*fields[k]))
         throw std::runtime_error(path + ": line " + std::to_string(i + 1) + ": '" + rows[i][k] + "' is not a number");
+    }
+    if (p.episodes >= 1) {
+      const double q = std::clamp(p.c / 100.0, 0.0, 1.0);
+      p.c_se = 100.0 * std::sqrt(q * (1 - q) / p.episodes);
+      p.dt_se = std::max(0.0, dt_hi - dt_lo) / (2 * 1.96);
     }
     c->curve.push_back(p);
   }

@@ -25,6 +25,9 @@ extern const std::vector<std::string> kSweep;  ///< the merge figure's behaviour
 /// One point of a cell's greedy learning curve (deploy/curve.sh's greedy_curve.csv).
 struct CurvePoint {
   double env_steps = 0, updates = 0, c = 0, c_lo = 0, c_hi = 0, dt = 0;
+  /// standard errors of c (pp) and dt (m) from the point's `episodes` episodes; episodes 0: not
+  /// known (a CSV without dt_lo, dt_hi and episodes)
+  double c_se = 0, dt_se = 0, episodes = 0;
 };
 
 struct Cell {

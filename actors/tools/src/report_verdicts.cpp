@@ -139,9 +139,14 @@ std::vector<CurvePoint> mean_curve(const std::vector<const Cell*>& seeds, double
   for (const auto& [k, ps] : at) {
     if (ps.size() != seeds.size()) continue;
     CurvePoint m;
-    for (const CurvePoint& p : ps) m.env_steps += p.env_steps, m.updates += p.updates, m.c += p.c, m.dt += p.dt;
+    m.episodes = ps.front().episodes;
+    for (const CurvePoint& p : ps) {
+      m.env_steps += p.env_steps, m.updates += p.updates, m.c += p.c, m.dt += p.dt;
+      m.c_se += p.c_se * p.c_se, m.dt_se += p.dt_se * p.dt_se, m.episodes = std::min(m.episodes, p.episodes);
+    }
     const double n = static_cast<double>(ps.size());
     m.env_steps /= n, m.updates /= n, m.c /= n, m.dt /= n;
+    m.c_se = std::sqrt(m.c_se) / n, m.dt_se = std::sqrt(m.dt_se) / n;  // the seeds' evaluations are independent
     out.push_back(m);
   }
   return out;
@@ -152,11 +157,48 @@ double curve_every(const Report& r) {
   return b.contains("train") ? b["train"].value("curve_every_env_steps", 0.0) : 0.0;
 }
 
-/// Flat at the end: the last step of the mean curve changes C by at most 5 pp and DT by at most 5 %.
-bool flat_at_end(const std::vector<CurvePoint>& m) {
-  if (m.size() < 3) return false;
+/// How the mean curve ends, from its last step (the last two points):
+/// - kFlat: C changes by at most 5 pp and DT by at most 5 %;
+/// - kWithinNoise: not flat, but neither change is beyond 1.96 standard errors of the difference
+///   of the two points (their episodes' binomial and DT errors, the two points taken as
+///   independent: the curve's seeds are the same at every point, so this overstates the noise and
+///   leans towards this class);
+/// - kChanging: a change beyond both (or the points' episodes are not known), i.e. still learning
+///   or unlearning at the end of the budget;
+/// - kTooShort: fewer than 3 points.
+enum class CurveEnd { kFlat, kWithinNoise, kChanging, kTooShort };
+
+CurveEnd curve_end(const std::vector<CurvePoint>& m) {
+  if (m.size() < 3) return CurveEnd::kTooShort;
   const CurvePoint &a = m[m.size() - 2], &z = m.back();
-  return std::fabs(z.c - a.c) <= 5.0 && std::fabs(z.dt - a.dt) <= 0.05 * std::max(1.0, a.dt);
+  const double dc = std::fabs(z.c - a.c), ddt = std::fabs(z.dt - a.dt);
+  if (dc <= 5.0 && ddt <= 0.05 * std::max(1.0, a.dt)) return CurveEnd::kFlat;
+  if (a.episodes < 1 || z.episodes < 1) return CurveEnd::kChanging;
+  const double nc = 1.96 * std::hypot(a.c_se, z.c_se), ndt = 1.96 * std::hypot(a.dt_se, z.dt_se);
+  return dc <= std::max(5.0, nc) && ddt <= std::max(0.05 * std::max(1.0, a.dt), ndt) ? CurveEnd::kWithinNoise : CurveEnd::kChanging;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& x : v) out += (out.empty() ? "" : "; ") + x;
+  return out;
+}
+
+/// The curves' ends by class (curve_end), with the last step's change of each one that is not flat.
+std::string curve_ends_text(std::map<CurveEnd, std::vector<std::string>>& ends, int curves) {
+  std::ostringstream md;
+  const auto count = [&](CurveEnd e) { return std::to_string(ends[e].size()); };
+  md << "**How the curves end** (the mean curve's last step, between its last two points):\n\n"
+     << "- **flat** (C changes by at most 5 pp and DT by at most 5 %): " << count(CurveEnd::kFlat) << " of " << curves << " curves;\n"
+     << "- **within the evaluation's noise** (a larger change, but neither beyond 1.96 standard errors of the two points' "
+        "difference, from their episodes): "
+     << count(CurveEnd::kWithinNoise) << (ends[CurveEnd::kWithinNoise].empty() ? "" : ": " + join(ends[CurveEnd::kWithinNoise])) << ";\n"
+     << "- **still changing** (beyond both): " << count(CurveEnd::kChanging)
+     << (ends[CurveEnd::kChanging].empty() ? "" : ": " + join(ends[CurveEnd::kChanging])) << ";\n";
+  if (!ends[CurveEnd::kTooShort].empty()) md << "- **too short** (under 3 points): " << count(CurveEnd::kTooShort) << ";\n";
+  md << "\nThe budget " << (ends[CurveEnd::kChanging].empty() ? "**is** " : "is **not** ")
+     << "long enough for the curves by this test: " << count(CurveEnd::kChanging) << " of " << curves << " still change at its end.\n";
+  return md.str();
 }
 
 /// One H2 comparison per block: VFN+P's seeds against the VFN's (C, %).
@@ -212,8 +254,8 @@ void comparison(Report& r) {
 
 void greedy_curves(Report& r) {
   const double every = curve_every(r);
-  int drawn = 0, flat = 0, curves = 0;
-  std::string flat_list;
+  int drawn = 0, curves = 0;
+  std::map<CurveEnd, std::vector<std::string>> ends;
   std::ostringstream figs;
   for (const auto& [s, b] : blocks(r)) {
     plot::Panel pc{s + " (" + b + "): greedy C (%)", "AV steps", "C [%]", {}, true};
@@ -228,11 +270,9 @@ void greedy_curves(Report& r) {
       for (const CurvePoint& p : m) sc.x.push_back(p.env_steps), sc.y.push_back(p.c), sd.x.push_back(p.env_steps), sd.y.push_back(p.dt);
       pc.series.push_back(sc), pd.series.push_back(sd);
       ++curves;
-      if (flat_at_end(m)) {
-        ++flat;
-      } else {
-        flat_list += (flat_list.empty() ? "" : ", ") + name_of(a) + " on " + s + " (" + b + ")";
-      }
+      const CurvePoint &y = m[m.size() - 2], &z = m.back();
+      ends[curve_end(m)].push_back(name_of(a) + " on " + s + " (" + b + fmt(", C %+.0f pp", z.c - y.c) +
+                                   fmt(", DT %+.0f %%)", 100 * (z.dt - y.dt) / std::max(1.0, y.dt)));
     }
     if (pc.series.empty()) continue;
     const std::string png = "results_greedy_" + s + "_" + b + ".png";
@@ -245,8 +285,7 @@ void greedy_curves(Report& r) {
   md << "## Greedy learning curves\n\nEach cell's kept checkpoints (every " << fmt("%.0f", every)
      << " AV steps) and its untrained network at 0, evaluated greedily with its prioritizer on held-out seeds of their own "
         "(`deploy/curve.sh`: the same seeds for every cell); the mean over the training seeds per approach.\n\n"
-     << figs.str() << "\n**Flat by the end** (the mean curve's last step changes C by at most 5 pp and DT by at most 5 %): "
-     << flat << " of " << curves << " curves" << (flat_list.empty() ? "." : "; not flat: " + flat_list + ".") << "\n\n";
+     << figs.str() << "\n" << curve_ends_text(ends, curves) << "\n";
 }
 
 void verdicts(Report& r) {
