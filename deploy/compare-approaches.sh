@@ -30,50 +30,9 @@ done
 mkdir -p runs/approaches
 for n in "${names[@]}"; do
   cfg=runs/approaches/$n.json
-  python3 - "$BASE" "$n" "$DURATION" "$EPISODES" "$cfg" <<'PY'
-import json, sys
-base, name, duration, episodes, out = sys.argv[1:]
-c = json.load(open(base))
-c["approach"] = "vfn" if name == "vfn-norebalance" else name
-if name == "vfn-norebalance":
-    c["learner"].setdefault("rebalance", {})["crash_share"] = 0.0
-if name == "conv3d-a2c":
-    # the base's DQN cadence would override the preset's (publish after every update, a phase
-    # per update: on-policy data must come from the newest weights, docs/approaches.md)
-    for k in ("publish_every", "phase_updates"):
-        c["learner"].pop(k, None)
-c["learner"]["checkpoint_dir"] = "runs/approaches/%s/checkpoints" % name
-c.setdefault("fleet", {})["duration_s"] = float(duration)
-c.setdefault("eval", {})["episodes"] = int(episodes)
-json.dump(c, open(out, "w"), indent=1)
-PY
+  python3 deploy/lib/compare_approaches.py config "$BASE" "$n" "$DURATION" "$EPISODES" "$cfg"
   rm -rf "runs/approaches/$n/checkpoints" "runs/approaches/$n/episodes.csv"  # a fresh learning curve
   echo "== $n: training ${DURATION}s"
   bash deploy/run-fleet.sh "$cfg" "$BIN" | tee "runs/approaches/$n.log" | grep -E "^fleet|^t=" | tail -4
 done
-python3 - "${names[@]}" <<'PY'
-import json, sys
-print("\napproach            policy                 safety  C (%)  AV C (%)  DT (m)  masked/ep   updates")
-a2c = []
-for n in sys.argv[1:]:
-    d = "runs/approaches/%s" % n
-    for f in ["eval_checkpoint", "eval_checkpoint_safety_off", "eval_untrained", "eval_idle_safety_off", "eval_idle_safety_on"]:
-        try:
-            j = json.load(open("%s/%s.json" % (d, f)))
-        except OSError:
-            continue
-        r = j["rows"][0]
-        upd = j.get("checkpoint", {}).get("updates", "") if f.startswith("eval_checkpoint") else ""
-        print("%-19s %-22s %-6s %6.1f %8.1f %7.1f %10.2f %9s" % (n, f[5:], "on" if r["safety"] else "off", r["crash_percent"],
-              r["av_crash_percent"], r["dt_mean"], r["masked_per_episode"], upd))
-    try:
-        st = json.load(open("%s/learner_stats.json" % d))
-    except OSError:
-        continue
-    if "a2c_used" in st:
-        a2c.append("%s: A2C samples used %d (%d updates), stale dropped %d, incomplete %d, overflow %d, received %d steps"
-                   % (n, st["a2c_used"], st["updates"], st["a2c_stale_dropped"], st["a2c_incomplete_dropped"],
-                      st["a2c_overflow_dropped"], st["steps"]))
-for line in a2c:
-    print(line)
-PY
+python3 deploy/lib/compare_approaches.py summary "${names[@]}"

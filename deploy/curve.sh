@@ -32,11 +32,11 @@ case $SAFETY in ""|on|off) ;; *) echo "curve: --safety on|off" >&2; exit 2 ;; es
 [ -z "$EPISODES" ] || [[ $EPISODES =~ ^[1-9][0-9]*$ ]] || { echo "curve: --episodes takes a positive number" >&2; exit 2; }
 launch=$("$BUILD/learner/foresight-learner" --config "$CONFIG" --check-config) ||
   { echo "curve: $CONFIG is not a valid fleet config" >&2; exit 2; }
-[ -n "$RUN_DIR" ] || RUN_DIR=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["run_dir"])' "$launch")
+[ -n "$RUN_DIR" ] || RUN_DIR=$(python3 deploy/lib/curve.py run-dir "$launch")
 # the prioritizer the run trained with, for every point (the untrained network's too: foresight-eval
 # runs a baseline policy without one unless told)
 if [ -z "$SAFETY" ]; then
-  SAFETY=$(python3 -c 'import json,sys; print("off" if json.loads(sys.argv[1])["safety"] == "off" else "on")' "$launch")
+  SAFETY=$(python3 deploy/lib/curve.py safety "$launch")
 fi
 [ -d "$RUN_DIR/curve" ] || { echo "curve: no $RUN_DIR/curve (set learner.curve_every_env_steps and train)" >&2; exit 1; }
 flags=(--config "$CONFIG" --seed "$SEED" --safety "$SAFETY")
@@ -45,33 +45,12 @@ out=$RUN_DIR/greedy_curve.csv
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 # the points: (env_steps, updates) of each kept checkpoint, oldest first
-mapfile -t points < <(python3 - "$RUN_DIR/curve" <<'PY'
-import glob, json, os, sys
-pts = []
-for f in glob.glob(os.path.join(sys.argv[1], "vfn-*.json")):
-    try:
-        m = json.load(open(f))
-    except ValueError:
-        print("curve: skipped %s (not JSON)" % f, file=sys.stderr)
-        continue
-    r = m.get("metrics", m)
-    pts.append((int(r.get("env_steps", 0)), int(m.get("updates", r.get("updates", 0)))))
-for s, u in sorted(set(pts)):
-    print(s, u)
-PY
-)
+mapfile -t points < <(python3 deploy/lib/curve.py points "$RUN_DIR/curve")
 [ "${#points[@]}" -gt 0 ] || { echo "curve: no checkpoint records in $RUN_DIR/curve" >&2; exit 1; }
 key="${EPISODES:-cfg}:$SEED:$SAFETY"
 [ -f "$out" ] || echo "env_steps,updates,crash_percent,crash_lo,crash_hi,dt_mean,dt_lo,dt_hi,episodes,key" > "$out"
 row() {  # env_steps updates eval.json -> one CSV line
-  python3 - "$1" "$2" "$3" "$key" <<'PY'
-import json, sys
-steps, updates, path, key = sys.argv[1:]
-r = json.load(open(path))["rows"][0]
-c, d = r.get("crash_ci95", [r["crash_percent"]] * 2), r.get("dt_ci95", [r["dt_mean"]] * 2)
-print("%s,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%d,%s" % (steps, updates, r["crash_percent"], c[0], c[1], r["dt_mean"], d[0], d[1],
-      r["episodes"], key))
-PY
+  python3 deploy/lib/curve.py row "$1" "$2" "$3" "$key"
 }
 done_before() { grep -q "^$1,$2,.*,$key\$" "$out"; }
 n=0

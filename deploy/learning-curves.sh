@@ -53,31 +53,10 @@ for sc in "${scenarios[@]}"; do
     for seed in "${seeds[@]}"; do
       run=$OUT/$sc/$ap-s$seed
       mkdir -p "$run"
-      python3 - "$run" "$ap" "$sc" "$seed" "$STEPS" "$EVERY" "$EPISODES" <<'PY'
-import json, sys
-run, ap, sc, seed, steps, every, episodes = sys.argv[1:]
-c = json.load(open("deploy/config/local.json"))
-c["approach"], c["scenario"] = ap, sc
-if sc != "highway":
-    c.pop("highway", None)
-c["learner"].update({"checkpoint_dir": run + "/checkpoints", "curve_every_env_steps": int(every), "checkpoint_every_s": 60})
-c["fleet"].update({"max_env_steps": int(steps), "duration_s": 7200, "seed": int(seed)})
-c["eval"] = {"episodes": int(episodes)}
-json.dump(c, open(run + "/fleet.json", "w"), indent=1)
-PY
+      python3 deploy/lib/learning_curves.py config "$run" "$ap" "$sc" "$seed" "$STEPS" "$EVERY" "$EPISODES"
       # done: trained to the budget (it ends a few AV steps short: the actors step all their AVs at
       # once) and its last checkpoint evaluated
-      if python3 - "$run" "$STEPS" <<'PY'
-import csv, json, sys
-run, steps = sys.argv[1], int(sys.argv[2])
-try:
-    trained = json.load(open(run + "/learner_stats.json"))["env_steps"]
-    last = max(int(r["env_steps"]) for r in csv.DictReader(open(run + "/greedy_curve.csv")))
-except (OSError, ValueError, KeyError):
-    sys.exit(1)
-sys.exit(0 if trained >= steps - 64 and last >= trained - 64 else 1)
-PY
-      then
+      if python3 deploy/lib/learning_curves.py done "$run" "$STEPS"; then
         echo "learning-curves: $sc $ap seed $seed: done"
       else
         echo "learning-curves: $sc $ap seed $seed: training to $STEPS AV steps"
@@ -105,47 +84,7 @@ PY
     done
   fi
 done
-python3 - "$OUT" "$STEPS" "${scenarios[@]}" <<'PY'
-import csv, glob, os, statistics, sys
-out, steps, scenarios = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
-print("\n| scenario | approach | seed | C at 0 (%) | C at the end (%) [95 % CI] | DT at 0 (m) | DT at the end (m) | AV steps at the end |")
-print("|---|---|---|---|---|---|---|---|")
-for sc in scenarios:
-    for path in sorted(glob.glob(os.path.join(out, sc, "*", "greedy_curve.csv"))):
-        rows = list(csv.DictReader(open(path)))
-        first, last = rows[0], rows[-1]
-        name = os.path.basename(os.path.dirname(path))
-        ap, seed = name.rsplit("-s", 1)
-        print("| %s | %s | %s | %.1f | %.1f [%.1f, %.1f] | %.0f | %.0f | %s |" % (sc, ap, seed, float(first["crash_percent"]),
-              float(last["crash_percent"]), float(last["crash_lo"]), float(last["crash_hi"]), float(first["dt_mean"]),
-              float(last["dt_mean"]), last["env_steps"]))
-PY
+python3 deploy/lib/learning_curves.py table "$OUT" "$STEPS" "${scenarios[@]}"
 [ "$FINAL" -gt 0 ] || exit 0
-python3 - "$OUT" "$FINAL" "$APPROACHES" "${scenarios[@]}" <<'PY'
-import glob, json, os, statistics, sys
-out, n, approaches, scenarios = sys.argv[1], sys.argv[2], sys.argv[3].split(","), sys.argv[4:]
-def row(path):
-    r = json.load(open(path))["rows"][0]
-    return r["crash_percent"], r["dt_mean"], r.get("crash_ci95", [r["crash_percent"]] * 2)
-print("\nThe last checkpoints and the references, %s held-out episodes each (seeds 2500000...), prioritizer on"
-      " unless said\n" % n)
-print("| scenario | policy | seeds | C (%) mean [min, max] | DT (m) mean [min, max] |")
-print("|---|---|---|---|---|")
-for sc in scenarios:
-    for name, f in (("always-IDLE, no prioritizer", "ref_idle_off.json"), ("always-IDLE + prioritizer", "ref_idle_on.json")):
-        p = os.path.join(out, sc, f)
-        if os.path.exists(p):
-            c, d, ci = row(p)
-            print("| %s | %s | - | %.1f [%.1f, %.1f] (95 %% CI) | %.1f |" % (sc, name, c, ci[0], ci[1], d))
-    for ap in approaches:
-        p = os.path.join(out, sc, "ref_untrained_%s.json" % ap)
-        if os.path.exists(p):
-            c, d, ci = row(p)
-            print("| %s | untrained %s + prioritizer | - | %.1f [%.1f, %.1f] (95 %% CI) | %.1f |" % (sc, ap, c, ci[0], ci[1], d))
-        rows = [row(f) for f in sorted(glob.glob(os.path.join(out, sc, ap + "-s*", "final_eval.json")))]
-        if rows:
-            cs, ds = [r[0] for r in rows], [r[1] for r in rows]
-            print("| %s | trained %s + prioritizer | %d | %.1f [%.1f, %.1f] | %.1f [%.1f, %.1f] |" % (sc, ap, len(rows),
-                  statistics.mean(cs), min(cs), max(cs), statistics.mean(ds), min(ds), max(ds)))
-PY
+python3 deploy/lib/learning_curves.py final "$OUT" "$FINAL" "$APPROACHES" "${scenarios[@]}"
 

@@ -63,13 +63,21 @@ if(FORESIGHT_BUILD_TESTS)
 endif()
 
 # Real processes over DDS: learner + actors, kills and restarts, malformed samples, /dev/shm.
-# As root it gets a /dev/shm of its own (integration/private_shm.sh) and runs beside the other
-# tests; otherwise alone, since it checks that nothing of it is left in the host's /dev/shm.
+# One decision, here: where the configure can give it a /dev/shm of its own (root and unshare:
+# integration/private_shm.sh --own) it runs beside the other tests; otherwise alone (--shared), since
+# it checks that nothing of it is left in the host's /dev/shm. A run that cannot honour --own fails.
 execute_process(COMMAND id -u OUTPUT_VARIABLE FORESIGHT_TEST_UID OUTPUT_STRIP_TRAILING_WHITESPACE)
-add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/private_shm.sh
+execute_process(COMMAND unshare --mount --propagation private true RESULT_VARIABLE FORESIGHT_UNSHARE_RC
+                OUTPUT_QUIET ERROR_QUIET)
+if(FORESIGHT_TEST_UID STREQUAL "0" AND FORESIGHT_UNSHARE_RC EQUAL 0)
+  set(FORESIGHT_SHM_MODE --own)
+else()
+  set(FORESIGHT_SHM_MODE --shared)
+endif()
+add_test(NAME fleet_integration COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/private_shm.sh ${FORESIGHT_SHM_MODE}
          bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet.sh
          ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/data/fleet_test.json)
-if(FORESIGHT_TEST_UID STREQUAL "0")
+if(FORESIGHT_SHM_MODE STREQUAL "--own")
   set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600)
 else()
   set_tests_properties(fleet_integration PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)

@@ -224,7 +224,7 @@ def cell_config(b, base, a, s, h, cell_dir, seed=0):
 
 
 def cell_hash(config, b):
-    identity = {"config": config, "eval": {"episodes": b["eval"]["episodes"], "seed": b["eval"].get("seed", 1000000)}}
+    identity = {"config": config, "eval": {"episodes": b["eval"]["episodes"], "seed": b["eval"].get("seed", 990000000)}}
     if "curve_episodes" in b["train"]:  # the greedy curve's evaluations (a budget without one keeps its old hashes)
         identity["curve_episodes"] = b["train"]["curve_episodes"]
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"))
@@ -590,7 +590,7 @@ def cmd_settings(args):
     b = load_json(args[0], "budget")
     e, t = b["eval"], b["train"]
     plan = load_json(os.path.join(args[1], "experiment.json"), "plan")
-    print(e["episodes"], e.get("seed", 1000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
+    print(e["episodes"], e.get("seed", 990000000), e.get("workers", 1), b.get("measured_cell_s", t.get("duration_s", 600) + 60),
           t.get("curve_episodes", 0) if t.get("curve_every_env_steps") else 0, ",".join(plan["approaches"]))
 
 
