@@ -18,7 +18,7 @@ SCENARIOS=${SCENARIOS:-"highway merge exit intersection roundabout"}
 BEHAVIOURS=${BEHAVIOURS:-"mixed aggressive moderate conservative"}
 EXTRA=${1:-"{}"}
 if [ "$EXTRA" = before ]; then
-  b='"idm_brake_limit": 6, "idm_no_reverse": false, "idm_look_past_lane_end": false'
+  b='"idm_brake_limit_m_per_s2": 6, "idm_no_reverse": false, "idm_look_past_lane_end": false'
   EXTRA="{\"highway\": {$b}, \"merge\": {$b, \"downstream_length\": 150}, \"exit\": {$b}, \"intersection\": {$b, \"committed_keep_going\": false}, \"roundabout\": {$b, \"right_of_way\": false, \"exit_from_outer_lane\": false}}"
 fi
 SIM=$BUILD/actors/foresight-sim

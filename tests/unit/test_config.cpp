@@ -1,4 +1,5 @@
 #include "foresight/common/config.hpp"
+#include "foresight/env/reward.hpp"
 #include "foresight/sim/scenario.hpp"
 
 #include <gtest/gtest.h>
@@ -40,6 +41,36 @@ TEST(Config, errorsNameFileKeyAndRange) {
   EXPECT_EQ(error_of([&] { hw.number("duration", 18, 1, 600); }),
             "cfg.json: key 'highway.duration': expected a number in [1, 600], got \"long\"");
   EXPECT_NE(error_of([&] { hw.finish(); }).find("unknown key 'highway.lanse'"), std::string::npos);
+}
+
+// Keys carry their units (issue 24); the names before the convention are still read, with a
+// warning, and giving both is an error naming them.
+TEST(Config, renamedKeysReadTheOldNameAndRefuseBoth) {
+  using namespace foresight::sim;
+  const auto fresh = nlohmann::json::parse(R"({"duration_s": 12, "speed_limit_m_per_s": 25, "policy_frequency_hz": 3,
+                                               "av_target_speeds_m_per_s": [20, 30]})");
+  const ScenarioConfig a = read_scenario_config(ScenarioKind::kHighway, ConfigSection(&fresh, "f.json", "highway"));
+  EXPECT_EQ(a.duration, 12);
+  EXPECT_EQ(a.speed_limit, 25);
+  EXPECT_EQ(a.policy_frequency, 3);
+  EXPECT_EQ(a.av_target_speeds.size(), 2u);
+  const auto old = nlohmann::json::parse(R"({"duration": 12, "speed_limit": 25, "policy_frequency": 3, "road_length": 900})");
+  ConfigSection os(&old, "f.json", "highway");
+  EXPECT_EQ(os.given_name("duration_s", "duration"), "duration");
+  EXPECT_EQ(os.given_name("road_length_m", "road_length"), "road_length");
+  EXPECT_EQ(os.given_name("gap_min_m", "gap_min"), "gap_min_m");  // neither given: the new name
+  const ScenarioConfig b = read_scenario_config(ScenarioKind::kHighway, ConfigSection(&old, "f.json", "highway"));
+  EXPECT_EQ(b.duration, 12);
+  EXPECT_EQ(b.speed_limit, 25);
+  EXPECT_EQ(b.policy_frequency, 3);
+  EXPECT_EQ(b.road_length, 900);
+  const auto both = nlohmann::json::parse(R"({"duration": 12, "duration_s": 12})");
+  EXPECT_EQ(error_of([&] { read_scenario_config(ScenarioKind::kHighway, ConfigSection(&both, "f.json", "highway")); }),
+            "f.json: key 'highway.duration': given together with its new name 'duration_s': keep only 'duration_s'");
+  const auto reward = nlohmann::json::parse(R"({"social_range": 80, "d_min_m": 2})");
+  const foresight::env::RewardConfig r = foresight::env::read_reward_config(ConfigSection(&reward, "f.json", "reward"), 20, 30);
+  EXPECT_EQ(r.social_range, 80);
+  EXPECT_EQ(r.d_min, 2);
 }
 
 TEST(Config, scenarioReaderRejectsTyposAndBadValues) {

@@ -1179,7 +1179,7 @@ TEST(PolicyLag, isUnknownWhileNoLearnerThatFitsIsFollowed) {
 TEST(Truncation, aTimeLimitedLastStepIsBootstrappedFromTheFinalObservation) {
   // Generate: a 4 s highway episode, IDLE throughout (no AV arrives or crashes in 4 s at seed 3)
   const nlohmann::json root = {{"observation", {{"preset", "fast"}}},
-                               {"highway", {{"n_avs", 2}, {"n_hvs", 4}, {"duration", 4}}},
+                               {"highway", {{"n_avs", 2}, {"n_hvs", 4}, {"duration_s", 4}}},
                                {"learner", {{"prefill", 1}, {"replay_capacity", 64}}}};
   const fleet::FleetConfig fc = fleet::read_fleet_config(root, "truncation.json");
   ActorSide side(fc);
@@ -1492,7 +1492,7 @@ struct LoopRig {
         episodes("") {}
   static nlohmann::json config(const std::string& dir, const std::string& patch) {
     nlohmann::json c = nlohmann::json::parse(R"({"approach": "vfn", "observation": {"preset": "fast"},
-             "highway": {"n_avs": 2, "n_hvs": 4, "duration": 10},
+             "highway": {"n_avs": 2, "n_hvs": 4, "duration_s": 10},
              "learner": {"replay_capacity": 2000, "prefill": 32, "max_replay_ratio": 8, "publish_every": 2,
                          "phase_updates": 5, "checkpoint_every_s": 1e9, "dqn": {"batch_size": 8}}})");
     c["learner"]["checkpoint_dir"] = dir;

@@ -128,12 +128,12 @@ ObservationConfig read_observation_config(ConfigSection s) {
   c.speed_min = s.number("speed_min", c.speed_min, -100, 0);
   c.speed_max = s.number("speed_max", c.speed_max, 0.1, 100);
   c.summed = s.choice("layers", c.summed ? "summed" : "separate", {"separate", "summed"}) == "summed";
-  c.perception_range = s.number("perception_range", c.perception_range, 1, 1000);
+  c.perception_range = s.number("perception_range_m", "perception_range", c.perception_range, 1, 1000);
   c.cooperative = s.boolean("cooperative", c.cooperative);
   c.neighbours = s.integer("neighbours", c.neighbours, 0, 64);
   c.k_position_scale = s.number("k_position_scale", c.k_position_scale, 1, 10000);
   c.history_seconds = s.number("history_seconds", c.history_seconds, 0, 30);
-  c.kinematic_rate = s.number("kinematic_rate", c.kinematic_rate, 0.5, 120);
+  c.kinematic_rate = s.number("kinematic_rate_hz", "kinematic_rate", c.kinematic_rate, 0.5, 120);
   s.finish();
   return c;
 }

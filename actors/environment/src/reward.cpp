@@ -17,8 +17,8 @@ RewardConfig read_reward_config(ConfigSection s, double speed_min, double speed_
   c.r_unsafe = s.number("r_unsafe", c.r_unsafe, -1000, 1000);
   c.speed_min = s.number("speed_min", c.speed_min, 0, 40);
   c.speed_max = s.number("speed_max", c.speed_max, c.speed_min + 0.1, 40);
-  c.social_range = s.number("social_range", c.social_range, 0, 10000);
-  c.d_min = s.number("d_min", c.d_min, 0.01, 100);
+  c.social_range = s.number("social_range_m", "social_range", c.social_range, 0, 10000);
+  c.d_min = s.number("d_min_m", "d_min", c.d_min, 0.01, 100);
   s.finish();
   return c;
 }

@@ -261,31 +261,31 @@ ScenarioConfig default_scenario_config(ScenarioKind kind) {
 
 ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
   ScenarioConfig c = default_scenario_config(kind);
-  c.duration = s.number("duration", c.duration, 1, 600);
-  c.policy_frequency = s.integer("policy_frequency", c.policy_frequency, 1, 15);
-  c.simulation_frequency = s.integer("simulation_frequency", c.simulation_frequency, 1, 120);
+  c.duration = s.number("duration_s", "duration", c.duration, 1, 600);
+  c.policy_frequency = s.integer("policy_frequency_hz", "policy_frequency", c.policy_frequency, 1, 15);
+  c.simulation_frequency = s.integer("simulation_frequency_hz", "simulation_frequency", c.simulation_frequency, 1, 120);
   if (c.simulation_frequency % c.policy_frequency != 0) {
-    throw ConfigError(s.file() + ": key '" + s.key_path("simulation_frequency") + "': must be a multiple of policy_frequency");
+    throw ConfigError(s.file() + ": key '" + s.key_path("simulation_frequency_hz") + "': must be a multiple of policy_frequency_hz");
   }
   const int max_avs = kind == ScenarioKind::kIntersection || kind == ScenarioKind::kRoundabout ? 4 : 32;
   c.n_avs = s.integer("n_avs", c.n_avs, 1, max_avs);
   c.behaviour = s.choice("behaviour", c.behaviour, behaviour_names());
   c.randomize_delta = s.boolean("randomize_delta", c.randomize_delta);
-  c.av_target_speeds = s.numbers("av_target_speeds", c.av_target_speeds, 0, 40);
+  c.av_target_speeds = s.numbers("av_target_speeds_m_per_s", "av_target_speeds", c.av_target_speeds, 0, 40);
   if (c.av_target_speeds.size() < 2) {
-    throw ConfigError(s.file() + ": key '" + s.key_path("av_target_speeds") + "': needs at least 2 speeds");
+    throw ConfigError(s.file() + ": key '" + s.key_path("av_target_speeds_m_per_s") + "': needs at least 2 speeds");
   }
-  c.av_speed = s.number("av_speed", c.av_speed, 0, 40);
+  c.av_speed = s.number("av_speed_m_per_s", "av_speed", c.av_speed, 0, 40);
   c.av_driver = s.choice("av_driver", c.av_driver, {"mdp", "idm"});
-  c.idm_brake_limit = s.number("idm_brake_limit", c.idm_brake_limit, 1, 20);
+  c.idm_brake_limit = s.number("idm_brake_limit_m_per_s2", "idm_brake_limit", c.idm_brake_limit, 1, 20);
   c.idm_no_reverse = s.boolean("idm_no_reverse", c.idm_no_reverse);
   c.idm_look_past_lane_end = s.boolean("idm_look_past_lane_end", c.idm_look_past_lane_end);
   switch (kind) {
     case ScenarioKind::kHighway:
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 200);
       c.lanes = s.integer("lanes", c.lanes, 1, 8);
-      c.speed_limit = s.number("speed_limit", c.speed_limit, 1, 40);
-      c.road_length = s.number("road_length", c.road_length, 100, 100000);
+      c.speed_limit = s.number("speed_limit_m_per_s", "speed_limit", c.speed_limit, 1, 40);
+      c.road_length = s.number("road_length_m", "road_length", c.road_length, 100, 100000);
       c.ego_spacing = s.number("ego_spacing", c.ego_spacing, 0.1, 10);
       c.vehicles_density = s.number("vehicles_density", c.vehicles_density, 0.1, 10);
       break;
@@ -293,27 +293,27 @@ ScenarioConfig read_scenario_config(ScenarioKind kind, ConfigSection s) {
     case ScenarioKind::kExit:
       c.n_hvs = s.integer("n_hvs", c.n_hvs, 0, 100);
       c.lanes = s.integer("lanes", c.lanes, 1, 4);
-      c.speed_limit = s.number("speed_limit", c.speed_limit, 1, 40);
+      c.speed_limit = s.number("speed_limit_m_per_s", "speed_limit", c.speed_limit, 1, 40);
       if (kind == ScenarioKind::kMerge) {
-        c.approach_length = s.number("approach_length", c.approach_length, 0, 2000);
-        c.downstream_length = s.number("downstream_length", c.downstream_length, 10, 10000);
+        c.approach_length = s.number("approach_length_m", "approach_length", c.approach_length, 0, 2000);
+        c.downstream_length = s.number("downstream_length_m", "downstream_length", c.downstream_length, 10, 10000);
       }
-      c.front_x = s.number("front_x", c.front_x, 0, kind == ScenarioKind::kMerge ? 305 + c.downstream_length : 395);
-      c.gap_min = s.number("gap_min", c.gap_min, 8, 200);
-      c.gap_max = s.number("gap_max", c.gap_max, c.gap_min, 200);
-      c.mission_position = s.number("mission_position", c.mission_position, 0, kind == ScenarioKind::kMerge ? 149 : 395);
-      c.mission_speed = s.number("mission_speed", c.mission_speed, 0, 40);
-      c.mission_target_speed = s.number("mission_target_speed", c.mission_target_speed, 1, 40);
+      c.front_x = s.number("front_x_m", "front_x", c.front_x, 0, kind == ScenarioKind::kMerge ? 305 + c.downstream_length : 395);
+      c.gap_min = s.number("gap_min_m", "gap_min", c.gap_min, 8, 200);
+      c.gap_max = s.number("gap_max_m", "gap_max", c.gap_max, c.gap_min, 200);
+      c.mission_position = s.number("mission_position_m", "mission_position", c.mission_position, 0, kind == ScenarioKind::kMerge ? 149 : 395);
+      c.mission_speed = s.number("mission_speed_m_per_s", "mission_speed", c.mission_speed, 0, 40);
+      c.mission_target_speed = s.number("mission_target_speed_m_per_s", "mission_target_speed", c.mission_target_speed, 1, 40);
       {
         const int per_lane = (c.n_avs + c.n_hvs + c.lanes - 1) / c.lanes;
         if ((per_lane - 1) * c.gap_max > c.front_x + c.approach_length) {
           throw ConfigError(s.file() + ": key '" + s.key_path("n_hvs") + "': " + std::to_string(per_lane) +
-                            " vehicles per lane at gaps up to gap_max do not fit behind front_x");
+                            " vehicles per lane at gaps up to gap_max_m do not fit behind front_x_m");
         }
       }
       if (kind == ScenarioKind::kMerge) {
-        c.hv_speed_min = s.number("hv_speed_min", c.hv_speed_min, 0, 40);
-        c.hv_speed_max = s.number("hv_speed_max", c.hv_speed_max, c.hv_speed_min, 40);
+        c.hv_speed_min = s.number("hv_speed_min_m_per_s", "hv_speed_min", c.hv_speed_min, 0, 40);
+        c.hv_speed_max = s.number("hv_speed_max_m_per_s", "hv_speed_max", c.hv_speed_max, c.hv_speed_min, 40);
       } else {
         c.hv_lane_change = s.boolean("hv_lane_change", c.hv_lane_change);
       }

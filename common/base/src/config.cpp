@@ -1,5 +1,7 @@
 #include "foresight/common/config.hpp"
 
+#include "foresight/common/log.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -70,6 +72,26 @@ static std::string range_text(double lo, double hi) {
   std::ostringstream s;
   s << "[" << lo << ", " << hi << "]";
   return s.str();
+}
+
+std::string ConfigSection::given_name(const std::string& key, const std::string& old_key) {
+  if (!has(old_key)) return key;
+  if (has(key)) fail(old_key, "given together with its new name '" + key + "': keep only '" + key + "'");
+  log::warn(file_, ": key '", key_path(old_key), "' is now '", key_path(key), "'; reading it");
+  return old_key;
+}
+
+double ConfigSection::number(const std::string& key, const std::string& old_key, double def, double lo, double hi) {
+  return number(given_name(key, old_key), def, lo, hi);
+}
+
+int ConfigSection::integer(const std::string& key, const std::string& old_key, int def, int lo, int hi) {
+  return integer(given_name(key, old_key), def, lo, hi);
+}
+
+std::vector<double> ConfigSection::numbers(const std::string& key, const std::string& old_key, const std::vector<double>& def,
+                                           double lo, double hi) {
+  return numbers(given_name(key, old_key), def, lo, hi);
 }
 
 double ConfigSection::number(const std::string& key, double def, double lo, double hi) {

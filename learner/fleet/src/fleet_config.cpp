@@ -19,12 +19,7 @@ const std::vector<std::string> kProcessSections{"approach", "scenario", "safety"
 
 /// A key renamed to the unit convention: the old spelling is still read, with a warning.
 double seconds(ConfigSection& s, const std::string& key, const std::string& old_key, double def, double lo, double hi) {
-  if (s.has(old_key) && !s.has(key)) {
-    log::warn(s.file(), ": key '", s.key_path(old_key), "' is now '", s.key_path(key), "' (seconds); reading it");
-    return s.number(old_key, def, lo, hi);
-  }
-  if (s.has(old_key)) s.fail(old_key, "given together with its new name '" + key + "': keep only '" + key + "'");
-  return s.number(key, def, lo, hi);
+  return s.number(key, old_key, def, lo, hi);
 }
 
 ActorConfig read_actor(ConfigSection s) {

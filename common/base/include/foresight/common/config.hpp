@@ -45,6 +45,16 @@ class ConfigSection {
   /// A non-empty array of strings, each one of `allowed`.
   std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& def,
                                    const std::vector<std::string>& allowed);
+  /// A key named with its unit (`key`, e.g. "duration_s", "speed_limit_m_per_s"): `old_key`, its
+  /// name before the unit convention, is still read, with a warning naming the new one; both
+  /// given is an error.
+  double number(const std::string& key, const std::string& old_key, double def, double lo, double hi);
+  int integer(const std::string& key, const std::string& old_key, int def, int lo, int hi);
+  std::vector<double> numbers(const std::string& key, const std::string& old_key, const std::vector<double>& def, double lo,
+                              double hi);
+  /// The name a renamed key is given under in this section: `old_key` when only it is given
+  /// (warned once here), else `key` (throws when both are).
+  std::string given_name(const std::string& key, const std::string& old_key);
   /// A nested section; an absent key gives an empty section (all defaults).
   ConfigSection section(const std::string& key);
   bool has(const std::string& key) const;
