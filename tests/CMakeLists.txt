@@ -3,52 +3,36 @@ set(FORESIGHT_REFERENCE_DIR "${CMAKE_SOURCE_DIR}/../shared/reference/highway_env
     "highway-env reference scenes (shared/reference/highway_env)")
 set(FORESIGHT_TEST_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
 
+# Each library module's unit tests are in its own tests/ folder, added here (after the variables
+# above) and built under build/tests/<name>: common/base, common/transport, actors/simulation,
+# actors/environment, actors/decision, actors/monitor, predictor, learner/learning (with
+# learner/nets). What stays in tests/: the applications' parts (unit/), the CLI, integration, fuzz
+# and benchmark tests, which span modules.
+include(GoogleTest)
+foreach(m common/base:common common/transport:transport actors/simulation:simulation
+          actors/environment:environment actors/decision:decision actors/monitor:monitor)
+  string(REPLACE ":" ";" m "${m}")
+  list(GET m 0 folder)
+  list(GET m 1 name)
+  add_subdirectory(${CMAKE_SOURCE_DIR}/${folder}/tests ${CMAKE_BINARY_DIR}/tests/${name})
+endforeach()
+
 if(FORESIGHT_BUILD_TESTS)
-  add_executable(foresight_unit_tests
-    unit/test_geometry.cpp
-    unit/test_config.cpp
-    unit/test_lane.cpp
-    unit/test_fidelity.cpp
-    unit/test_scenarios.cpp
-    unit/test_env.cpp
-    unit/test_cli.cpp
-    unit/test_frame_codec.cpp
-    unit/test_npy.cpp
-    unit/test_plot.cpp
-    unit/test_stats.cpp)
-  target_link_libraries(foresight_unit_tests PRIVATE foresight_env foresight_plot GTest::gtest GTest::gtest_main)
-  target_compile_definitions(foresight_unit_tests PRIVATE
-    FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
-    FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
-  add_executable(foresight_dds_unit_tests unit/test_chunks.cpp unit/test_dds_types.cpp)
-  target_link_libraries(foresight_dds_unit_tests PRIVATE foresight_dds foresight_idl GTest::gtest GTest::gtest_main)
+  # The applications' parts: the actor's and the learner's pieces, the fleet config, the
+  # checkpoint server, the HPN trainee (VFN+P: its weights, checkpoint, the replay's K and
+  # predicted frames, the batched chain and its look-ahead).
   add_executable(foresight_process_tests unit/test_process_parts.cpp unit/test_checkpoint_server.cpp)
   target_link_libraries(foresight_process_tests PRIVATE foresight_actor_process foresight_learner_process foresight_fleet_config
                                                       foresight_monitor_web GTest::gtest GTest::gtest_main)
   target_compile_definitions(foresight_process_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  # The safety prioritizer's core (rollout, TTC, look-ahead, Algorithms 2 and 3): no torch, no DDS.
-  add_executable(foresight_safety_tests unit/test_safety.cpp)
-  target_link_libraries(foresight_safety_tests PRIVATE foresight_safety GTest::gtest GTest::gtest_main)
-  target_compile_definitions(foresight_safety_tests PRIVATE FORESIGHT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  # The monitor's Prometheus exposition, without HTTP.
-  add_executable(foresight_monitor_tests unit/test_prometheus.cpp unit/test_monitor_web.cpp)
-  target_link_libraries(foresight_monitor_tests PRIVATE foresight_monitor_web GTest::gtest GTest::gtest_main)
-  add_executable(foresight_alloc_test unit/test_alloc.cpp)
-  target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)
-  if(FORESIGHT_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-    # gcc -O1 -fsanitize=address sees the test's malloc-backed operator new/delete as mismatched
-    # (a false positive: both sides are the replacements); the test itself runs under ASan.
-    target_compile_options(foresight_alloc_test PRIVATE -Wno-mismatched-new-delete)
-  endif()
-  include(GoogleTest)
-  gtest_discover_tests(foresight_alloc_test DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(foresight_dds_unit_tests DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(foresight_monitor_tests DISCOVERY_TIMEOUT 60)
   gtest_discover_tests(foresight_process_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
-  gtest_discover_tests(foresight_unit_tests DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(foresight_safety_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=warn")
+  add_executable(foresight_prediction_tests unit/test_prediction.cpp)
+  target_include_directories(foresight_prediction_tests PRIVATE ${CMAKE_SOURCE_DIR}/learner/learning/tests)
+  target_link_libraries(foresight_prediction_tests PRIVATE foresight_learner_process foresight_env_chain
+                                                           GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(foresight_prediction_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
 
   # The CLI end to end: replay a reference scene, bad input, a video of each scenario.
   add_test(NAME cli_sim COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_foresight_sim.sh
@@ -144,8 +128,8 @@ if(FORESIGHT_BUILD_BENCHMARKS)
   target_link_libraries(foresight_bench_safety PRIVATE foresight_safety foresight_nets benchmark::benchmark)
 endif()
 
-add_subdirectory(learner)
-add_subdirectory(predictor)
+add_subdirectory(${CMAKE_SOURCE_DIR}/learner/learning/tests ${CMAKE_BINARY_DIR}/tests/learner)
+add_subdirectory(${CMAKE_SOURCE_DIR}/predictor/tests ${CMAKE_BINARY_DIR}/tests/predictor)
 
 # The launcher refuses a fleet config with a misspelt key before starting anything.
 add_test(NAME fleet_config_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/test_fleet_config.sh

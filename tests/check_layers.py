@@ -11,7 +11,9 @@ then fails (exit 1, naming what is wrong) when
     module's source includes a file by a relative path that leaves its folder;
   - a module folder lacks its CMakeLists.txt, src/ or README.md, or its README lacks one of the
     sections Purpose, Inputs, Outputs, Config, Limits, Tests, or names a test file that is not there.
-Executables and test targets (tests/) are checked only for their module (tests are not modules).
+Executables and test targets (tests/ and the modules' tests/ folders) are checked only for their
+module (tests are not modules). Every library module has a tests/ folder of its own (its unit
+tests; TESTS_ELSEWHERE names the exceptions and where their tests are).
 
 Usage: check_layers.py SOURCE_DIR            check the tree
        check_layers.py --back-edge SOURCE_DIR  copy the tree, add a link from the simulation to the
@@ -49,6 +51,12 @@ MODULES = {
 }
 APPLICATIONS = 8
 README_SECTIONS = ["Purpose", "Inputs", "Outputs", "Config", "Limits", "Tests"]
+# Library modules without a tests/ folder of their own, and where their tests are instead.
+TESTS_ELSEWHERE = {
+    "idl": "generated types: their round trips are common/transport/tests/test_dds_types.cpp",
+    "learner/nets": "its tests share learner/learning/tests' fixtures (learner_test_util.hpp) and run there",
+    "learner/fleet": "FleetConfig.* and LearnerChoice.* are in tests/unit/test_process_parts.cpp with the applications' parts",
+}
 
 
 def configure(source, tmp):
@@ -109,7 +117,7 @@ def check_readme(source, module, problems):
         if s.lower() not in words:
             problems.append(f"{module}/README.md lacks a section '## {s}'")
     tests = re.search(r"^## +Tests\b(.*?)(?=^## |\Z)", text, re.M | re.S)
-    for t in re.findall(r"`(tests/[\w./-]+)`", tests.group(1) if tests else ""):
+    for t in re.findall(r"`((?:[\w-]+/)*tests/[\w./-]+)`", tests.group(1) if tests else ""):
         if not os.path.exists(os.path.join(source, t)):
             problems.append(f"{module}/README.md names {t}, which is not there")
 
@@ -176,6 +184,8 @@ def check(source):
             if m != "idl" and not os.path.exists(os.path.join(source, m, part)):
                 problems.append(f"module {m} has no {part}")
         check_readme(source, m, problems)
+        if MODULES[m] != APPLICATIONS and m not in TESTS_ELSEWHERE and not os.path.isfile(os.path.join(source, m, "tests", "CMakeLists.txt")):
+            problems.append(f"module {m} has no tests/ folder of its own (tests/check_layers.py TESTS_ELSEWHERE says where, if elsewhere)")
 
     checked = sum(1 for a, b in edges if a in LAYERS and b in LAYERS)
     for p in problems:

@@ -51,7 +51,7 @@ struct RoadRules {
 };
 
 /// A set of 64-bit keys with open addressing in one vector: O(1) insert, and clear() keeps the
-/// capacity, so that the simulation's hot loop allocates nothing once warm (tests/unit/test_alloc).
+/// capacity, so that the simulation's hot loop allocates nothing once warm (actors/environment/tests/test_alloc.cpp).
 class PairSet {
  public:
   /// True if `key` was not in the set (it is now).

@@ -1,4 +1,5 @@
-# Tests and benchmarks of learner/. The tests include foresight/nets/vfn.hpp (the torch module), so
+# Tests and benchmarks of the learning module (and of learner/nets, whose tests share this folder's
+# fixtures, learner_test_util.hpp); added from tests/CMakeLists.txt, built in build/tests/learner. The tests include foresight/nets/vfn.hpp (the torch module), so
 # they get libtorch's headers as SYSTEM includes like the libraries do.
 if(FORESIGHT_BUILD_TESTS)
   find_package(Torch REQUIRED)  # variables and imported targets are per directory
@@ -15,14 +16,7 @@ if(FORESIGHT_BUILD_TESTS)
   target_include_directories(foresight_learner_tests SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(foresight_learner_tests PRIVATE foresight_learn foresight_nets ${TORCH_LIBRARIES}
                                                         GTest::gtest GTest::gtest_main)
-  # VFN+P: the HPN trained by the learner (learner/app/hpn_trainee), its weights, checkpoint, the
-  # replay's K and predicted frames, the batched chain and its look-ahead
-  add_executable(foresight_prediction_tests test_prediction.cpp)
-  target_link_libraries(foresight_prediction_tests PRIVATE foresight_learner_process foresight_env_chain
-                                                           GTest::gtest GTest::gtest_main)
   include(GoogleTest)
-  gtest_discover_tests(foresight_prediction_tests DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
   # Pinned threads: the suite runs on 2-core machines beside other tests.
   gtest_discover_tests(foresight_learner_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1;FORESIGHT_LOG=error")
