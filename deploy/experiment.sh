@@ -172,6 +172,21 @@ references() {
 walls=()
 done_n=0
 start_all=$(date +%s)
+# own_prioritizer DIR CID SCENARIO BEHAVIOUR TAG: for a cell whose prioritizer uses its own trained
+# HPN (hpn-gp), always-IDLE under that prioritizer on the same seeds (foresight-eval
+# --hpn-from-checkpoint: OUT/references/S__B/idle_own_CID), its "prioritizer alone": the block's
+# idle_hpn-gp reference has an untrained HPN (the chain's persistence); skipped when done
+own_prioritizer() {
+  local d=$1 cid=$2 tag=$5 look
+  local r=$OUT/references/${3}__${4}/idle_own_$cid
+  [ -f "$r/eval.json" ] && return 0
+  look=$($PY safety-of "$("$BUILD/learner/foresight-learner" --config "$d/cell.json" --check-config)") || exit 2
+  [ "$look" = hpn-gp ] || return 0
+  mkdir -p "$r"
+  evaluate "$r" "$d/cell.json" "$tag idle under its trained prioritizer" --policy idle --safety on --hpn-from-checkpoint
+  echo "$tag always-IDLE under its own trained prioritizer (hpn-gp with its HPN): $summary"
+}
+
 block=""
 while read -r idx cid approach scenario behaviour hash state seed; do
   d=$OUT/cells/$cid
@@ -183,6 +198,7 @@ while read -r idx cid approach scenario behaviour hash state seed; do
   if [ "$state" = done ]; then
     done_n=$((done_n + 1))
     echo "$tag done before (record.json, hash $hash): skipped"
+    own_prioritizer "$d" "$cid" "$scenario" "$behaviour" "$tag"
     continue
   fi
   if [ "$state" = changed ]; then
@@ -256,6 +272,7 @@ while read -r idx cid approach scenario behaviour hash state seed; do
   left_n=$((total - done_n))
   echo "$tag recorded: $summary; cell wall ${wall}s (this run $(( $(date +%s) - cell_start ))s)." \
        "cells done $done_n/$total, left $left_n, ETA $($PY eta "$left_n" "$FALLBACK_S" "${walls[@]}")"
+  own_prioritizer "$d" "$cid" "$scenario" "$behaviour" "$tag"
 done <<< "$plan"
 echo "experiment: all $total cells recorded in $OUT/cells/ ($(( $(date +%s) - start_all ))s this run)"
 trap - EXIT INT TERM

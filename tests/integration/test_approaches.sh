@@ -93,6 +93,13 @@ meta=$(ls vfn-p/checkpoints/vfn-*.json | sort -V | tail -1)
 check "vfn-p: the checkpoint records the HPN's updates" test "$(json "$meta" '"hpn_updates" in d["metrics"]')" = True
 check "vfn-p: the VFN sees 3 history + 4 predicted frames" test "$(json "$meta" 'd["shape"]["frames"]')" = 7
 check "vfn-p: the learner exported the HPN for foresight-predict" test -s vfn-p/checkpoints/hpn-final.pt.json
+# always-IDLE under the trained VFN+P's own prioritizer: its checkpoint's HPN for the hpn-gp look-ahead
+"$EVAL" --config vfn-p.json --policy idle --safety on --hpn-from-checkpoint --episodes 2 --json idle-hpn.json > idle-hpn.log 2>&1
+check "vfn-p: always-IDLE with the checkpoint's HPN (--hpn-from-checkpoint) under hpn-gp (rc $?)" \
+  test "$(json idle-hpn.json 'd["hpn_from_checkpoint"] and d["safety_config"]["look_ahead"]')" = hpn-gp
+"$EVAL" --config vfn-p.json --policy checkpoint --hpn-from-checkpoint --episodes 1 > idle-hpn-bad.log 2>&1
+check "vfn-p: --hpn-from-checkpoint with --policy checkpoint is a usage error naming the option (rc $?)" \
+  grep -q -- "--hpn-from-checkpoint: for --policy idle or untrained" idle-hpn-bad.log
 
 echo "passed $passed, failed $failed"
 [ "$failed" = 0 ]

@@ -200,6 +200,25 @@ check "... the greedy curves' figure" bash -c "file '$S/img/results_greedy_highw
 check "... and the computed verdicts" grep -q "^\*\*Against the prioritizer alone\*\*" "$S/results.md"
 check "... and how the curves end, counted" grep -qE "^The budget (\*\*is\*\* |is \*\*not\*\* )long enough for the curves by this test: [0-9]+ of [0-9]+ still change" "$S/results.md"
 
+# -- a VFN+P cell: always-IDLE under its own trained prioritizer (its checkpoint's HPN), which the
+#    report judges it against instead of the block's untrained-HPN idle_hpn-gp
+budget "$work/own.json" '{"approaches": ["vfn-p"], "train": {"max_env_steps": 200, "actors": 1},
+  "config": {"learner": {"checkpoint_every_s": 1, "samples_per_insert": 2}}}'
+run_experiment "$work/own.json" "$work/own.log" --out "$work/exp_own"
+rc=$?
+O=$work/exp_own
+P=$O/references/highway__mixed/idle_own_vfn-p__highway__mixed
+check "a VFN+P cell: exit 0 ($rc)" test "$rc" = 0
+[ "$rc" = 0 ] || tail -20 "$work/own.log"
+check "... always-IDLE under its own trained prioritizer, on the cells' seeds" \
+  test "$(json "$P/eval.json" '",".join(str(e["seed"]) for e in d["episodes"])')" = "4000000,4000001,4000002,4000003,4000004,4000005"
+check "... with its checkpoint's HPN and hpn-gp" jtrue "$P/eval_w0.json" 'd["hpn_from_checkpoint"] and d["safety_config"]["look_ahead"] == "hpn-gp"'
+check "... the report shows it and judges VFN+P against it" \
+  bash -c "grep -q \"^| always-IDLE + VFN+P's trained prioritizer (hpn-gp, each seed's HPN; its prioritizer alone) |\" '$O/results.md' &&
+           grep -qE '^\| \*\*VFN\+P\*\* .*\| (\*\*yes\*\*|no: [CD]T?)' '$O/results.md'"
+run_experiment "$work/own.json" "$work/own2.log" --out "$work/exp_own" --no-report
+check "run again: the reference is not evaluated again" test "$(grep -c "always-IDLE under its own trained prioritizer" "$work/own2.log")" = 0
+
 no_leftovers() { ! pgrep -f -- "[f]oresight-.*$work/|[e]xperiment.sh.*$work/" > /dev/null; }
 
 # -- a cell handed to the multi-host launcher (--hosts): two network namespaces, the learner on one

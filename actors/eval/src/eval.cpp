@@ -44,6 +44,7 @@ struct Args {
   long long seed = static_cast<long long>(fleet::kHeldOutSeed);
   CLI::Option* episodes_opt = nullptr;
   bool from_fleet = false;
+  bool hpn_from_checkpoint = false;  ///< idle/untrained: the look-ahead's HPN from the checkpoint
   long long version = -1;
   double pull_timeout_s = 60;
 };
@@ -108,8 +109,20 @@ Source load_source(const fleet::FleetConfig& fc, const Args& a) {
   src.approach = a.policy == "checkpoint" ? "" : a.policy == "untrained" ? fc.approach : a.policy;
   src.safety = fc.safety;
   src.use_safety = a.safety == "on";
-  if (a.policy != "checkpoint") return src;
   const std::string dir = !a.checkpoint_dir.empty() ? a.checkpoint_dir : fc.learner.checkpoint_dir;
+  if (a.policy != "checkpoint") {
+    // a reference under a trained VFN+P's prioritizer: its HPN (the hpn-gp look-ahead, and the
+    // chain's frames of an untrained network), not the VFN
+    if (a.hpn_from_checkpoint) {
+      std::vector<uint8_t> unused;
+      if (!fc.prediction.enabled || !nets::load_checkpoint_weights(dir, a.updates, fleet::network_shape(fc), &unused, &src.meta,
+                                                                   &src.hpn_weights) ||
+          src.hpn_weights.empty())
+        throw std::runtime_error("--hpn-from-checkpoint: no valid checkpoint with an HPN in '" + dir + "'");
+      log::info("eval: the HPN of the checkpoint after ", src.meta.value("updates", 0L), " updates from ", dir);
+    }
+    return src;
+  }
   if (!nets::load_checkpoint_weights(dir, a.updates, fleet::network_shape(fc), &src.weights, &src.meta,
                                      fc.prediction.enabled ? &src.hpn_weights : nullptr)) {
     throw std::runtime_error("no valid checkpoint" + (a.updates >= 0 ? " after " + std::to_string(a.updates) + " updates" : std::string()) +
@@ -238,6 +251,7 @@ int run(const Args& given) {
                      {"safety", prioritized}, {"rows", rows}, {"episodes", per_episode}};
   if (prioritized) out["safety_config"] = safety::to_json(src.safety);
   if (!seeds.is_null()) out["held_out"] = seeds;
+  if (a.hpn_from_checkpoint) out["hpn_from_checkpoint"] = true;
   const std::string text = out.dump(2) + "\n";
   write_file_atomic(a.json, text.data(), text.size());
   return 0;
@@ -269,6 +283,9 @@ int main(int argc, char** argv) {
   app.add_option("--export-hpn", a.export_hpn,
                  "VFN+P: write the checkpoint's HPN (newest, or --updates N) as a foresight-predict model file and exit")
       ->type_name("OUT.pt");
+  CLI::Option* hpn = app.add_flag("--hpn-from-checkpoint", a.hpn_from_checkpoint,
+                                  "--policy idle|untrained: take the HPN (the hpn-gp look-ahead, the chain's frames) from the\n"
+                                  "checkpoint (--checkpoint-dir, --updates), e.g. always-IDLE under a trained VFN+P's prioritizer");
   CLI::Option* from_fleet =
       app.add_flag("--from-fleet", a.from_fleet,
                    "pull the checkpoint from the learner on DDS domain $FORESIGHT_DOMAIN (no shared file system needed)\n"
@@ -281,5 +298,9 @@ int main(int argc, char** argv) {
                   "--from-fleet: seconds for the whole pull, waiting for the learner included")
       ->type_name("S")
       ->needs(from_fleet);
-  return cli::run_cli("foresight-eval", app, argc, argv, [&] { return run(a); });
+  return cli::run_cli("foresight-eval", app, argc, argv, [&] {
+    if (hpn->count() && (a.policy == "checkpoint" || a.policy == "random"))
+      throw cli::UsageError("--hpn-from-checkpoint: for --policy idle or untrained (a checkpoint brings its own HPN)");
+    return run(a);
+  });
 }

@@ -302,6 +302,13 @@ Experiment read_experiment(const std::string& dir) {
     if (auto b = read_baseline(dir, c.scenario, c.behaviour)) x.baselines.push_back(*b);
     read_references(&x, c.scenario, c.behaviour);
   }
+  for (const Cell& p : x.pooled) {
+    std::vector<const Cell*> own;
+    for (const Cell* c : x.seeds_of(p.approach, p.scenario, p.behaviour))
+      if (const Cell* o = x.reference(p.scenario, p.behaviour, "idle_own_" + c->id)) own.push_back(o);
+    if (!own.empty() && own.size() == static_cast<size_t>(p.seeds))
+      x.own_prioritizer[p.approach + "/" + p.scenario + "__" + p.behaviour] = pool(own);
+  }
   return x;
 }
 

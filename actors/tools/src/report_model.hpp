@@ -56,6 +56,10 @@ struct Experiment {
   std::vector<Cell> baselines;       ///< always-IDLE without a prioritizer per scenario and behaviour ("idle")
   /// "S__B/idle_LOOKAHEAD", "S__B/untrained_APPROACH": the references on the cells' evaluation seeds
   std::map<std::string, Cell> references;
+  /// "APPROACH/S__B": always-IDLE under each seed's own trained prioritizer (its HPN: the
+  /// references idle_own_CELL that experiment.sh adds for hpn-gp cells), the seeds pooled; only
+  /// where every seed has one
+  std::map<std::string, Cell> own_prioritizer;
   /// The pooled cell (every seed) of approach a on s under b; "idle": the baseline; or nullptr.
   const Cell* find(const std::string& a, const std::string& s, const std::string& b) const;
   /// Each seed's cell of approach a on s under b, in seed order.

@@ -67,10 +67,17 @@ std::string spread_text(const Spread& s, const char* f) {
 
 /// The prioritizer alone for approach a: always-IDLE under the look-ahead its untrained network ran
 /// with (without a prioritizer: always-IDLE without one).
+/// The prioritizer alone for approach a: always-IDLE under the prioritizer it trained with. Where
+/// that prioritizer uses the cell's own trained HPN (hpn-gp) and every seed has its reference
+/// (idle_own_CELL), their pool: the block's idle_hpn-gp reference has an untrained HPN (the chain's
+/// persistence), another prioritizer. Otherwise the block's idle_LOOKAHEAD, or without a
+/// prioritizer the baseline.
 const Cell* prioritizer_alone(const Report& r, const std::string& a, const std::string& s, const std::string& b, std::string* look) {
   const Cell* u = r.x.reference(s, b, "untrained_" + a);
   *look = u ? u->look_ahead : "?";
   if (*look == "off") return r.x.find("idle", s, b);
+  const auto own = r.x.own_prioritizer.find(a + "/" + s + "__" + b);
+  if (own != r.x.own_prioritizer.end()) return &own->second;
   return r.x.reference(s, b, "idle_" + *look);
 }
 
@@ -100,7 +107,14 @@ void comparison_block(Report& r, const std::string& s, const std::string& b) {
   for (const auto& a : r.approaches) {
     std::string look;
     prioritizer_alone(r, a, s, b, &look);
-    if (look != "off" && looks.insert(look).second) md << reference_row(r.x.reference(s, b, "idle_" + look), "always-IDLE + prioritizer (" + look + ")");
+    if (look != "off" && looks.insert(look).second) md << reference_row(r.x.reference(s, b, "idle_" + look), "always-IDLE + prioritizer (" + look +
+                                                                            (look == "hpn-gp" ? ", untrained HPN: the chain's persistence" : "") + ")");
+  }
+  for (const auto& a : r.approaches) {
+    const auto own = r.x.own_prioritizer.find(a + "/" + s + "__" + b);
+    if (own != r.x.own_prioritizer.end())
+      md << reference_row(&own->second, "always-IDLE + " + name_of(a) + "'s trained prioritizer (" + own->second.look_ahead +
+                                            ", each seed's HPN; its prioritizer alone)");
   }
   for (const auto& a : r.approaches) {
     std::string look;
