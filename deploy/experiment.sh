@@ -181,7 +181,7 @@ own_prioritizer() {
   local r=$OUT/references/${3}__${4}/idle_own_$cid
   [ -f "$r/eval.json" ] && return 0
   look=$($PY safety-of "$("$BUILD/learner/foresight-learner" --config "$d/cell.json" --check-config)") || exit 2
-  [ "$look" = hpn-gp ] || return 0
+  case $look in hpn-gp*) ;; *) return 0 ;; esac
   mkdir -p "$r"
   evaluate "$r" "$d/cell.json" "$tag idle under its trained prioritizer" --policy idle --safety on --hpn-from-checkpoint
   echo "$tag always-IDLE under its own trained prioritizer (hpn-gp with its HPN): $summary"

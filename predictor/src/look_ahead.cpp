@@ -163,13 +163,38 @@ class ChainLookAhead : public LookAhead {
 
 }  // namespace
 
+namespace {
+
+/// "A+B": every vehicle as each of two look-aheads predicts it, both futures side by side, so the
+/// prioritizer's time to collision is the smaller of the two predictions' (an action is safe only
+/// if it is safe under both).
+class UnionLookAhead final : public LookAhead {
+ public:
+  UnionLookAhead(std::string name, std::unique_ptr<LookAhead> a, std::unique_ptr<LookAhead> b)
+      : name_(std::move(name)), a_(std::move(a)), b_(std::move(b)) {}
+  const char* name() const override { return name_.c_str(); }
+  void predict(const env::MultiAgentEnv& env, int agent, const std::vector<double>& times,
+               std::vector<PerceivedFuture>* out) override {
+    a_->predict(env, agent, times, out);
+    b_->predict(env, agent, times, &second_);
+    out->insert(out->end(), second_.begin(), second_.end());
+  }
+
+ private:
+  std::string name_;
+  std::unique_ptr<LookAhead> a_, b_;
+  std::vector<PerceivedFuture> second_;
+};
+
+}  // namespace
+
 std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPrediction>* predictions) {
   if (predictions == nullptr) throw std::invalid_argument("look-ahead hpn-gp: no chain output to read");
   return std::make_unique<ChainLookAhead>(predictions);
 }
 
 const std::vector<std::string>& look_ahead_names() {
-  static const std::vector<std::string> names{"cs", "gp-indirect", "hpn-gp"};
+  static const std::vector<std::string> names{"cs", "gp-indirect", "hpn-gp", "hpn-gp+gp-indirect"};
   return names;
 }
 
@@ -197,6 +222,11 @@ std::unique_ptr<LookAhead> make_look_ahead(const std::string& method, const Pred
   if (method == "cs") return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("cs"), false);
   if (method == "gp-indirect") {
     return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("gp-indirect", options), true);
+  }
+  if (const size_t plus = method.find('+'); plus != std::string::npos) {  // "A+B", e.g. "hpn-gp+gp-indirect"
+    const std::string a = method.substr(0, plus), b = method.substr(plus + 1);
+    if (a.find('+') == std::string::npos && b.find('+') == std::string::npos && a != b)
+      return std::make_unique<UnionLookAhead>(method, make_look_ahead(a, options, chain), make_look_ahead(b, options, chain));
   }
   if (method == "hpn-gp") {
     if (chain != nullptr) return make_chain_look_ahead(chain);

@@ -298,6 +298,37 @@ TEST(LookAhead, predictsTheKRowsAfterTheEgo) {
   EXPECT_THROW(predictor::make_look_ahead("hpn"), std::invalid_argument);
 }
 
+// "A+B": every vehicle as each look-ahead predicts it, so the prioritizer's time to collision is the
+// smaller of the two predictions' (an action is safe only if safe under both).
+TEST(LookAhead, aUnionGivesBothPredictionsSoTheSmallerTtcCounts) {
+  env::MultiAgentEnv e(env::default_env_config(sim::ScenarioKind::kHighway));
+  e.reset(5);
+  std::vector<MetaAction> idle(e.agent_count(), MetaAction::kIdle);
+  for (int k = 0; k < 3; ++k) e.step(idle.data());
+  const double now = e.simulation().time();
+  const std::vector<double> times{now + 1, now + 2};
+  auto both = predictor::make_look_ahead("cs+gp-indirect");
+  EXPECT_STREQ(both->name(), "cs+gp-indirect");
+  std::vector<predictor::PerceivedFuture> u, a, b;
+  both->predict(e, 0, times, &u);
+  predictor::make_look_ahead("cs")->predict(e, 0, times, &a);
+  predictor::make_look_ahead("gp-indirect")->predict(e, 0, times, &b);
+  ASSERT_GT(a.size(), 0u);
+  ASSERT_EQ(u.size(), a.size() + b.size());
+  for (size_t j = 0; j < a.size(); ++j) {
+    EXPECT_EQ(u[j].vehicle_id, a[j].vehicle_id);
+    EXPECT_DOUBLE_EQ(u[j].states[1].x, a[j].states[1].x);
+    EXPECT_EQ(u[a.size() + j].vehicle_id, b[j].vehicle_id);
+    EXPECT_DOUBLE_EQ(u[a.size() + j].states[1].x, b[j].states[1].x);
+  }
+  EXPECT_THROW(predictor::make_look_ahead("cs+cs"), std::invalid_argument);
+  EXPECT_THROW(predictor::make_look_ahead("cs+hpn"), std::invalid_argument);
+  EXPECT_THROW(predictor::make_look_ahead("hpn-gp+gp-indirect"), std::invalid_argument);  // no chain
+  // the config accepts the union VFN+P can use
+  const auto j = nlohmann::json::parse(R"({"look_ahead": "hpn-gp+gp-indirect"})");
+  EXPECT_EQ(safety::read_safety_config(ConfigSection(&j, "f.json", "safety")).look_ahead, "hpn-gp+gp-indirect");
+}
+
 TEST(LookAhead, gpUsesTheFittedDefaultsAndTheTrackHistory) {
   const predictor::PredictorOptions d = predictor::default_look_ahead_options();
   ASSERT_TRUE(d.speed && d.heading);

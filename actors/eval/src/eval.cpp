@@ -163,7 +163,7 @@ std::unique_ptr<decision::Policy> make_decision(const fleet::FleetConfig& fc, co
   nets::seed_initial_weights(seed);  // the untrained network is the same in every run
   auto decide = std::make_unique<decision::Policy>(fleet::network_shape(fc), nets::default_device(), kind);
   decide->set_greedy(true);
-  if (fc.prediction.enabled || (src.use_safety && src.safety.look_ahead == "hpn-gp")) {
+  if (fc.prediction.enabled || (src.use_safety && src.safety.look_ahead.rfind("hpn-gp", 0) == 0)) {
     if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
     // the checkpoint's safety section (as it was trained), this scenario's policy step
     fleet::enable_prediction(*decide, fc, src.safety.gp, 1.0 / en.config().scenario.policy_frequency, seed);

@@ -137,7 +137,7 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   c.scenario = top.choice("scenario", c.scenario, sim::scenario_names());
   c.safety = safety::read_safety_config(top.section("safety"));
   c.prediction = predictor::read_prediction_config(top.section("prediction"));
-  if (c.safety.enabled && c.safety.look_ahead == "hpn-gp" && !c.prediction.enabled)
+  if (c.safety.enabled && c.safety.look_ahead.rfind("hpn-gp", 0) == 0 && !c.prediction.enabled)
     top.section("safety").fail("look_ahead", "'hpn-gp' reads the HPN chain's K': it needs \"prediction\": {\"enabled\": true}");
   c.actor = read_actor(top.section("actor"));
   c.learner = read_learner(top.section("learner"));

@@ -60,7 +60,8 @@ struct ChainPrediction {
 /// std::logic_error otherwise (the chain must run before the prioritizer).
 std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPrediction>* predictions);
 
-/// The look-ahead method names: "cs", "gp-indirect", "hpn-gp".
+/// The look-ahead method names: "cs", "gp-indirect", "hpn-gp", "hpn-gp+gp-indirect" (both: every
+/// vehicle as each predicts it, so a time to collision is the smaller of the two).
 const std::vector<std::string>& look_ahead_names();
 
 /// GP-indirect's defaults for the look-ahead: the GpOptions and FitOptions defaults with fixed,
@@ -72,8 +73,10 @@ PredictorOptions default_look_ahead_options();
 /// The one factory of look-aheads: "cs", "gp-indirect" (`options` only matter for the GP; without
 /// fixed hyperparameters it fits each vehicle's series per call, ~100x slower) or "hpn-gp" (reads
 /// `chain`, the predictions of the HPN chain that runs before the prioritizer: the actor's and the
-/// evaluator's EnvChain). Throws std::invalid_argument for another name (the message lists the
-/// known ones) and for "hpn-gp" without a chain.
+/// evaluator's EnvChain), or two of them joined by "+" ("hpn-gp+gp-indirect": each vehicle as
+/// both predict it, side by side, so that the prioritizer's time to collision is the smaller).
+/// Throws std::invalid_argument for another name (the message lists the known ones) and for
+/// "hpn-gp" without a chain.
 std::unique_ptr<LookAhead> make_look_ahead(const std::string& method,
                                            const PredictorOptions& options = default_look_ahead_options(),
                                            const std::vector<ChainPrediction>* chain = nullptr);
