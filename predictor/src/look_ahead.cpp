@@ -1,6 +1,7 @@
 #include "foresight/predictor/look_ahead.hpp"
 
 #include "foresight/predictor/env_tracks.hpp"
+#include "foresight/common/log.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -81,6 +82,12 @@ KinematicState constant_velocity(const KinematicState& a, double t) {
 class ChainLookAhead : public LookAhead {
  public:
   explicit ChainLookAhead(const std::vector<ChainPrediction>* predictions) : predictions_(predictions) {}
+  ~ChainLookAhead() override {
+    // where the predicted rows came from (FORESIGHT_LOG=debug): the GP's futures or constant speed
+    if (log::threshold() == log::Level::kDebug)
+      log::write(log::Level::kDebug, "look-ahead hpn-gp: vehicle rows predicted from the GP's futures " + std::to_string(rows_gp_) +
+                                         ", at constant speed " + std::to_string(rows_cv_));
+  }
   const char* name() const override { return "hpn-gp"; }
 
   void predict(const env::MultiAgentEnv& env, int agent, const std::vector<double>& times,
@@ -100,18 +107,6 @@ class ChainLookAhead : public LookAhead {
     const sim::Road& road = env.simulation().road();
     const int rows = oc.k_rows();
     const int* ids = env.k_row_ids(agent);
-    // the ego's pose at each chain instant: its kinematic future, else constant speed
-    const int ego_index = road.index_of_id(ids[0]);
-    ego_.resize(static_cast<size_t>(p.steps));
-    for (int m = 0; m < p.steps; ++m) {
-      const double tm = now + (m + 1) * p.interval;
-      if (!p.rows.empty() && p.rows[0].states.size() == static_cast<size_t>(p.steps)) {
-        ego_[m] = p.rows[0].states[m];
-      } else if (ego_index >= 0) {
-        const sim::Vehicle& e = road.vehicles()[static_cast<size_t>(ego_index)];
-        ego_[m] = constant_velocity({now, e.position.x, e.position.y, e.speed, e.heading}, tm);
-      }
-    }
     size_t used = 0;
     for (int r = 1; r < rows; ++r) {
       if (ids[r] < 0) continue;
@@ -128,19 +123,19 @@ class ChainLookAhead : public LookAhead {
       chain_.resize(static_cast<size_t>(p.steps));
       const bool gp_row = static_cast<size_t>(r) < p.rows.size() && p.rows[r].vehicle_id == ids[r] &&
                           p.rows[r].states.size() == static_cast<size_t>(p.steps);
+      // a row without the GP's future (its track has fewer than 2 samples: just after a reset, when
+      // the HPN's input window is the reset frame repeated and its K' row is out of what it learned)
+      // moves at constant speed, as in every look-ahead (LookAhead::predict). Reading the HPN's row
+      // there instead made a trained HPN's first decisions of an episode unsafe: on the exit,
+      // always-IDLE under it crashed in 80 % of 20 episodes, 30 % with constant speed there.
       for (int m = 0; m < p.steps; ++m) {
         const double tm = now + (m + 1) * p.interval;
-        const float* row = p.k.data() + (static_cast<size_t>(m) * rows + r) * env::ObservationConfig::kColumns;
         if (gp_row) {
           chain_[m] = p.rows[r].states[m];
-        } else if (row[0] > 0.5f && ego_index >= 0) {
-          const KinematicState& e = ego_[m];
-          const double c = std::cos(e.psi), s = std::sin(e.psi);
-          const double lx = row[1] * oc.k_position_scale, ly = row[2] * oc.k_position_scale;
-          chain_[m] = {tm, e.x + lx * c - ly * s, e.y + lx * s + ly * c, row[3] * sim::Vehicle::kMaxSpeed,
-                       e.psi + row[4] * kPi};
+          rows_gp_ += m == 0;
         } else {
           chain_[m] = constant_velocity(current, tm);
+          rows_cv_ += m == 0;
         }
         chain_[m].t = tm;
       }
@@ -158,7 +153,8 @@ class ChainLookAhead : public LookAhead {
 
  private:
   const std::vector<ChainPrediction>* predictions_;
-  Track ego_, chain_;
+  Track chain_;
+  uint64_t rows_gp_ = 0, rows_cv_ = 0;
 };
 
 }  // namespace

@@ -362,6 +362,46 @@ TEST(ChainLookAhead, putsTheRowsWhereKPrimeDoesAndInterpolatesBetween) {
   EXPECT_THROW(look->predict(en, 0, {en.simulation().time() + 1}, &out), std::logic_error);  // stale chain
 }
 
+// Just after a reset no vehicle has a track of 2 samples, so the GP has no future for any row; the
+// look-ahead then moves them at constant speed whatever the HPN's K' says (its input window is the
+// reset frame repeated): a trained HPN's K' there made always-IDLE crash in 80 % of 20 exit
+// episodes against 30 % (docs/results-discussion.md).
+TEST(ChainLookAhead, rowsWithoutAGpFutureMoveAtConstantSpeedWhateverTheHpnSays) {
+  auto cfg = env::default_env_config(sim::scenario_kind("highway"));
+  cfg.scenario.n_avs = 2;
+  env::MultiAgentEnv en(cfg);
+  en.reset(11);
+  const double now = en.simulation().time();
+  const int rows = cfg.observation.k_rows();
+  const int* ids = en.k_row_ids(0);
+  // agent 0's chain as an HPN would leave it: every K' row present, 30 m ahead of the ego and at
+  // 2 m/s, and no GP future for any row (no track of 2 samples yet)
+  std::vector<predictor::ChainPrediction> chain(2);
+  predictor::ChainPrediction& p = chain[0];
+  p.time = now, p.steps = 2, p.interval = 1.0, p.hpn_version = 3;
+  p.k.assign(static_cast<size_t>(p.steps * rows * env::ObservationConfig::kColumns), 0.0f);
+  for (int m = 0; m < p.steps; ++m)
+    for (int r = 0; r < rows; ++r) {
+      float* row = p.k.data() + (static_cast<size_t>(m) * rows + r) * env::ObservationConfig::kColumns;
+      row[0] = 1.0f, row[1] = static_cast<float>(30.0 / cfg.observation.k_position_scale);
+      row[3] = static_cast<float>(2.0 / sim::Vehicle::kMaxSpeed);
+    }
+  p.rows.resize(static_cast<size_t>(rows));
+  for (int r = 0; r < rows; ++r) p.rows[r].vehicle_id = ids[r];
+  auto look = predictor::make_chain_look_ahead(&chain);
+  std::vector<predictor::PerceivedFuture> out;
+  look->predict(en, 0, {now + 1.0, now + 2.0}, &out);
+  ASSERT_FALSE(out.empty());
+  for (const predictor::PerceivedFuture& f : out) {
+    const sim::Vehicle& v = en.simulation().road().vehicles()[en.simulation().road().index_of_id(f.vehicle_id)];
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_NEAR(f.states[k].x, v.position.x + (k + 1) * v.speed * std::cos(v.heading), 1e-9) << f.vehicle_id;
+      EXPECT_NEAR(f.states[k].y, v.position.y + (k + 1) * v.speed * std::sin(v.heading), 1e-9) << f.vehicle_id;
+      EXPECT_EQ(f.states[k].v, v.speed);
+    }
+  }
+}
+
 TEST(VfnPlusPInitModel, anOfflineHpnIsTheStartingPointAndAMismatchIsAnError) {
   TempDir dir("vfnp_init");
   fleet::FleetConfig fc = vfnp_config(dir.str());

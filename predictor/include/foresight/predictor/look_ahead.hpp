@@ -50,12 +50,14 @@ struct ChainPrediction {
   int64_t hpn_version = -1;     ///< the HPN weights; -1: none (persistence frames)
 };
 
-/// "hpn-gp": each perceived vehicle (row r of the current K) is where the chain's K' puts it at
-/// t + m * interval, m = 1..M: the row's kinematic future where the GP correction replaced the
-/// row (K' equals it there), else the HPN's row read in the frame of the ego's predicted pose (or,
-/// for an ego without a prediction, its constant-speed pose; a row the HPN marks absent moves at
-/// constant speed). Between the chain's instants the state is interpolated linearly from the
-/// current one; after the last it moves at constant velocity. `predictions` (indexed by agent)
+/// "hpn-gp": each perceived vehicle (row r of the current K) is where the chain's corrected K' puts
+/// it at t + m * interval, m = 1..M: the row's kinematic future where the GP correction replaced
+/// the row (K' equals it there). A row without one (its track has fewer than 2 samples: just after
+/// a reset, when the HPN's input window is the reset frame repeated) moves at constant speed, as in
+/// every look-ahead, not where the HPN's own row puts it (that made a trained HPN's first
+/// decisions of an episode unsafe: test ChainLookAhead.rowsWithoutAGpFutureMoveAtConstantSpeed...).
+/// Between the chain's instants the state is interpolated linearly from the current one; after the
+/// last it moves at constant velocity. `predictions` (indexed by agent)
 /// must hold agent k's chain made at the current simulation time: predict() throws
 /// std::logic_error otherwise (the chain must run before the prioritizer).
 std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPrediction>* predictions);
