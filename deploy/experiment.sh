@@ -180,7 +180,7 @@ own_prioritizer() {
   local d=$1 cid=$2 tag=$5 look
   local r=$OUT/references/${3}__${4}/idle_own_$cid
   [ -f "$r/eval.json" ] && return 0
-  look=$($PY safety-of "$("$BUILD/learner/foresight-learner" --config "$d/cell.json" --check-config)") || exit 2
+  look=$($PY look-ahead-of "$d/eval.json") || exit 2  # as the cell was evaluated
   case $look in hpn-gp*) ;; *) return 0 ;; esac
   mkdir -p "$r"
   evaluate "$r" "$d/cell.json" "$tag idle under its trained prioritizer" --policy idle --safety on --hpn-from-checkpoint

@@ -600,6 +600,13 @@ def cmd_safety_of(args):
     print(json.loads(args[0])["safety"])
 
 
+def cmd_look_ahead_of(args):
+    """look-ahead-of EVAL_JSON: the prioritizer's look-ahead a cell was evaluated with ("off" without
+    one), from its merged eval.json (merge-eval keeps the workers' look_ahead)."""
+    e = load_json(args[0], "evaluation")
+    print(e.get("look_ahead", "?") if e.get("safety") else "off")
+
+
 def cmd_hosts_for_cell(args):
     """hosts-for-cell HOSTS RUN_JSON OUT: the hosts file HOSTS with the cell's config RUN_JSON, to OUT."""
     h = load_json(args[0], "hosts file")
@@ -610,10 +617,11 @@ def cmd_hosts_for_cell(args):
 def main():
     if len(sys.argv) < 2:
         fail("usage: experiment.py check-records|plan|prepare|ref-configs|segment|trained|merge-eval|record|eta|own-fleet|"
-             "settings|safety-of|hosts-for-cell ARGS")
+             "settings|safety-of|look-ahead-of|hosts-for-cell ARGS")
     cmds = {"check-records": cmd_check_records, "plan": cmd_plan, "prepare": cmd_prepare, "ref-configs": cmd_ref_configs, "segment": cmd_segment, "trained": cmd_trained,
             "merge-eval": cmd_merge_eval, "record": cmd_record, "eta": cmd_eta, "own-fleet": cmd_own_fleet,
-            "settings": cmd_settings, "safety-of": cmd_safety_of, "hosts-for-cell": cmd_hosts_for_cell}
+            "settings": cmd_settings, "safety-of": cmd_safety_of, "look-ahead-of": cmd_look_ahead_of,
+            "hosts-for-cell": cmd_hosts_for_cell}
     if sys.argv[1] not in cmds:
         fail("unknown subcommand '%s'" % sys.argv[1])
     try:

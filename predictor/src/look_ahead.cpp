@@ -123,6 +123,7 @@ class ChainLookAhead : public LookAhead {
       chain_.resize(static_cast<size_t>(p.steps));
       const bool gp_row = static_cast<size_t>(r) < p.rows.size() && p.rows[r].vehicle_id == ids[r] &&
                           p.rows[r].states.size() == static_cast<size_t>(p.steps);
+      ++(gp_row ? rows_gp_ : rows_cv_);
       // a row without the GP's future (its track has fewer than 2 samples: just after a reset, when
       // the HPN's input window is the reset frame repeated and its K' row is out of what it learned)
       // moves at constant speed, as in every look-ahead (LookAhead::predict). Reading the HPN's row
@@ -130,13 +131,7 @@ class ChainLookAhead : public LookAhead {
       // always-IDLE under it crashed in 80 % of 20 episodes, 30 % with constant speed there.
       for (int m = 0; m < p.steps; ++m) {
         const double tm = now + (m + 1) * p.interval;
-        if (gp_row) {
-          chain_[m] = p.rows[r].states[m];
-          rows_gp_ += m == 0;
-        } else {
-          chain_[m] = constant_velocity(current, tm);
-          rows_cv_ += m == 0;
-        }
+        chain_[m] = gp_row ? p.rows[r].states[m] : constant_velocity(current, tm);
         chain_[m].t = tm;
       }
       f.states.resize(times.size());
@@ -192,6 +187,15 @@ std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPredicti
 const std::vector<std::string>& look_ahead_names() {
   static const std::vector<std::string> names{"cs", "gp-indirect", "hpn-gp", "hpn-gp+gp-indirect"};
   return names;
+}
+
+bool look_ahead_reads_chain(const std::string& method) {
+  for (size_t start = 0;;) {
+    const size_t plus = method.find('+', start);
+    if (method.compare(start, plus == std::string::npos ? std::string::npos : plus - start, "hpn-gp") == 0) return true;
+    if (plus == std::string::npos) return false;
+    start = plus + 1;
+  }
 }
 
 PredictorOptions default_look_ahead_options() {

@@ -324,6 +324,13 @@ TEST(LookAhead, aUnionGivesBothPredictionsSoTheSmallerTtcCounts) {
   EXPECT_THROW(predictor::make_look_ahead("cs+cs"), std::invalid_argument);
   EXPECT_THROW(predictor::make_look_ahead("cs+hpn"), std::invalid_argument);
   EXPECT_THROW(predictor::make_look_ahead("hpn-gp+gp-indirect"), std::invalid_argument);  // no chain
+  // which look-aheads need the HPN chain: hpn-gp, alone or on either side of a union
+  EXPECT_TRUE(predictor::look_ahead_reads_chain("hpn-gp"));
+  EXPECT_TRUE(predictor::look_ahead_reads_chain("hpn-gp+gp-indirect"));
+  EXPECT_TRUE(predictor::look_ahead_reads_chain("gp-indirect+hpn-gp"));
+  EXPECT_FALSE(predictor::look_ahead_reads_chain("cs+gp-indirect"));
+  EXPECT_FALSE(predictor::look_ahead_reads_chain("hpn-gpx"));
+  EXPECT_FALSE(predictor::look_ahead_reads_chain("gp-indirect"));
   // the config accepts the union VFN+P can use
   const auto j = nlohmann::json::parse(R"({"look_ahead": "hpn-gp+gp-indirect"})");
   EXPECT_EQ(safety::read_safety_config(ConfigSection(&j, "f.json", "safety")).look_ahead, "hpn-gp+gp-indirect");

@@ -4,8 +4,6 @@
 if(FORESIGHT_BUILD_TESTS)
   add_executable(foresight_env_tests test_env.cpp test_config.cpp test_frame_codec.cpp)
   target_link_libraries(foresight_env_tests PRIVATE foresight_env GTest::gtest GTest::gtest_main)
-  target_compile_definitions(foresight_env_tests PRIVATE FORESIGHT_REFERENCE_DIR="${FORESIGHT_REFERENCE_DIR}"
-                                                         FORESIGHT_TEST_DATA_DIR="${FORESIGHT_TEST_DATA_DIR}")
   gtest_discover_tests(foresight_env_tests DISCOVERY_TIMEOUT 60)
   add_executable(foresight_alloc_test test_alloc.cpp)
   target_link_libraries(foresight_alloc_test PRIVATE foresight_env GTest::gtest GTest::gtest_main)

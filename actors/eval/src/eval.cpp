@@ -22,6 +22,7 @@
 #include "foresight/nets/hpn_weights.hpp"
 #include "foresight/predictor/env_chain.hpp"
 #include "foresight/predictor/hpn.hpp"
+#include "foresight/predictor/look_ahead.hpp"
 #include "foresight/nets/q_policy.hpp"
 #include "foresight/safety/episode_safety.hpp"
 #include "foresight/safety/prioritizer.hpp"
@@ -88,7 +89,7 @@ int export_hpn(const fleet::FleetConfig& fc, const Args& a) {
   predictor::HybridPredictiveNetwork hpn(fleet::hpn_shape(fc));
   nets::load_hpn_weights(hpn, hpn_weights);
   hpn.save(a.export_hpn);
-  const nlohmann::json& m = meta.contains("metrics") ? meta["metrics"] : meta;
+  const nlohmann::json& m = nets::checkpoint_metrics(meta);
   std::printf("HPN of checkpoint %s (%ld VFN updates, %ld HPN updates) -> %s\n", dir.c_str(), meta.value("updates", 0L),
               m.value("hpn_updates", 0L), a.export_hpn.c_str());
   return 0;
@@ -129,7 +130,7 @@ Source load_source(const fleet::FleetConfig& fc, const Args& a) {
                              " in '" + dir + "'");
   }
   log::info("eval: checkpoint after ", src.meta.value("updates", 0L), " updates from ", dir);
-  const nlohmann::json& m = src.meta.contains("metrics") ? src.meta["metrics"] : src.meta;
+  const nlohmann::json& m = nets::checkpoint_metrics(src.meta);
   src.approach = m.value("approach", std::string("unknown"));
   if (a.safety.empty() && m.contains("safety")) {
     // the prioritizer the checkpoint was trained with (its recorded "safety" section)
@@ -163,7 +164,7 @@ std::unique_ptr<decision::Policy> make_decision(const fleet::FleetConfig& fc, co
   nets::seed_initial_weights(seed);  // the untrained network is the same in every run
   auto decide = std::make_unique<decision::Policy>(fleet::network_shape(fc), nets::default_device(), kind);
   decide->set_greedy(true);
-  if (fc.prediction.enabled || (src.use_safety && src.safety.look_ahead.rfind("hpn-gp", 0) == 0)) {
+  if (fc.prediction.enabled || (src.use_safety && predictor::look_ahead_reads_chain(src.safety.look_ahead))) {
     if (!fc.prediction.enabled) throw std::runtime_error("the 'hpn-gp' look-ahead needs the config's prediction section enabled");
     // the checkpoint's safety section (as it was trained), this scenario's policy step
     fleet::enable_prediction(*decide, fc, src.safety.gp, 1.0 / en.config().scenario.policy_frequency, seed);
@@ -205,7 +206,7 @@ void run_episodes(env::MultiAgentEnv& en, decision::Policy& decide, safety::Safe
 /// evaluation seed could have been trained on. Training seeds are the fleet config's (actors,
 /// actor.envs, fleet.seed): a fleet launched with other values is not checked.
 nlohmann::json held_out(const fleet::FleetConfig& fc, const Source& src, uint64_t seed, int episodes) {
-  const nlohmann::json& m = src.meta.contains("metrics") ? src.meta["metrics"] : src.meta;
+  const nlohmann::json& m = nets::checkpoint_metrics(src.meta);
   const uint64_t ran = m.value("episodes", uint64_t{0}) > 0 ? m.value("episodes", uint64_t{0}) : m.value("env_steps", uint64_t{0});
   const uint64_t n = fleet::training_seed_overlap(seed, static_cast<uint64_t>(episodes), fc.fleet.actors, fc.actor.envs,
                                                   fc.fleet.seed, ran);

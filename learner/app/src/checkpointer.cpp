@@ -1,6 +1,7 @@
 #include "checkpointer.hpp"
 
 #include "foresight/common/log.hpp"
+#include "foresight/nets/checkpoint.hpp"
 #include "foresight/common/process.hpp"
 
 #include "foresightPubSubTypes.h"
@@ -34,7 +35,7 @@ bool Checkpointer::resume(RunProgress* p) {
       return false;
     hpn_->apply_staged();
   }
-  const auto& m = meta.contains("metrics") ? meta["metrics"] : meta;
+  const nlohmann::json& m = nets::checkpoint_metrics(meta);
   p->version = m.value("version", int64_t{0});
   p->phase = m.value("phase", uint64_t{0});
   p->transitions = m.value("transitions", uint64_t{0});

@@ -4,6 +4,7 @@
 #include "foresight/common/log.hpp"
 #include "foresight/learner/algorithm_family.hpp"
 #include "foresight/predictor/env_chain.hpp"
+#include "foresight/predictor/look_ahead.hpp"
 #include "foresight/sim/scenario.hpp"
 
 #include <algorithm>
@@ -17,17 +18,13 @@ namespace {
 /// The sections read here; read_env_config reads the scenario, observation and reward ones.
 const std::vector<std::string> kProcessSections{"approach", "scenario", "safety", "prediction", "actor", "learner", "fleet", "eval"};
 
-/// A key renamed to the unit convention: the old spelling is still read, with a warning.
-double seconds(ConfigSection& s, const std::string& key, const std::string& old_key, double def, double lo, double hi) {
-  return s.number(key, old_key, def, lo, hi);
-}
 
 ActorConfig read_actor(ConfigSection s) {
   ActorConfig c;
   c.envs = s.integer("envs", c.envs, 1, 64);
   c.batch_bytes = s.integer("batch_bytes", c.batch_bytes, 1, 64 << 20);
   c.buffer_batches = s.integer("buffer_batches", c.buffer_batches, 1, 1 << 20);
-  c.status_period_s = seconds(s, "status_period_s", "status_period", c.status_period_s, 0.05, 60);
+  c.status_period_s = s.number("status_period_s", "status_period", c.status_period_s, 0.05, 60);
   c.epsilon = s.number("epsilon", c.epsilon, 0, 1);
   c.max_steps_per_s = s.number("max_steps_per_s", c.max_steps_per_s, 0, 1e6);
   c.device = s.choice("device", c.device, {"cpu", "cuda", "auto"});
@@ -70,7 +67,7 @@ LearnerConfig read_learner(ConfigSection s) {
   } else {
     c.epsilon_decay_steps = s.number("epsilon_decay_steps", c.epsilon_decay_steps, 1, 1e12);
   }
-  c.checkpoint_every_s = seconds(s, "checkpoint_every_s", "checkpoint_every", c.checkpoint_every_s, 0.1, 1e9);
+  c.checkpoint_every_s = s.number("checkpoint_every_s", "checkpoint_every", c.checkpoint_every_s, 0.1, 1e9);
   c.checkpoint_dir = s.text("checkpoint_dir", c.checkpoint_dir);
   c.curve_every_env_steps = s.integer("curve_every_env_steps", c.curve_every_env_steps, 0, 2000000000);
   c.chunk_bytes = s.integer("chunk_bytes", c.chunk_bytes, 1024, 64 << 20);
@@ -137,7 +134,7 @@ FleetConfig read_fleet_config(const nlohmann::json& root, const std::string& pat
   c.scenario = top.choice("scenario", c.scenario, sim::scenario_names());
   c.safety = safety::read_safety_config(top.section("safety"));
   c.prediction = predictor::read_prediction_config(top.section("prediction"));
-  if (c.safety.enabled && c.safety.look_ahead.rfind("hpn-gp", 0) == 0 && !c.prediction.enabled)
+  if (c.safety.enabled && predictor::look_ahead_reads_chain(c.safety.look_ahead) && !c.prediction.enabled)
     top.section("safety").fail("look_ahead", "'hpn-gp' reads the HPN chain's K': it needs \"prediction\": {\"enabled\": true}");
   c.actor = read_actor(top.section("actor"));
   c.learner = read_learner(top.section("learner"));

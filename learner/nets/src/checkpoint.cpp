@@ -304,4 +304,8 @@ bool load_checkpoint_weights(const std::string& dir, int64_t updates, const Netw
   return false;
 }
 
+const nlohmann::json& checkpoint_metrics(const nlohmann::json& metadata) {
+  return metadata.contains("metrics") ? metadata["metrics"] : metadata;
+}
+
 }  // namespace foresight::nets

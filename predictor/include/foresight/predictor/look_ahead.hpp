@@ -66,6 +66,10 @@ std::unique_ptr<LookAhead> make_chain_look_ahead(const std::vector<ChainPredicti
 /// vehicle as each predicts it, so a time to collision is the smaller of the two).
 const std::vector<std::string>& look_ahead_names();
 
+/// Whether look-ahead `method` reads the HPN chain's predictions ("hpn-gp", alone or in a union):
+/// it needs the chain (the config's prediction section enabled) to be made.
+bool look_ahead_reads_chain(const std::string& method);
+
 /// GP-indirect's defaults for the look-ahead: the GpOptions and FitOptions defaults with fixed,
 /// shared hyperparameters for speed and heading (online conditioning, no per-vehicle fit), fitted
 /// with `foresight-predict fit-gp` on recorded tracks of all five scenarios
