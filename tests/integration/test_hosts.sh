@@ -146,7 +146,7 @@ for pair in a1:0 a2:1; do
   sent=$(json "$A" 'd["steps"]')
   got=$(json "$L" "d['actors'].get('$id', {}).get('steps', -1)")
   gaps=$(json "$L" "d['actors'].get('$id', {}).get('gaps', -1)")
-  check "$host: $sent steps sent, $got received, $gaps gaps, $(json "$L" "d['actors'].get('$id', {}).get('duplicates', -1)") duplicates dropped, $(json "$A" 'd["resent_batches"]') batches resent" \
+  check "$host: $sent steps sent, $got received, $gaps gaps, $(json "$L" "d['actors'].get('$id', {}).get('duplicates', -1)") duplicates dropped, $(json "$A" 'd["resent_batches"]') batches resent ($(json "$A" 'd["dropped"]') dropped, $(json "$A" 'd["held"]') held at the end)" \
     test "$sent" -gt 0 -a "$sent" = "$got" -a "$gaps" = 0
   check "$host: weights arrived ($(json "$A" 'd["versions_received"]') versions, acting with v$(json "$A" 'd["online_version"]'))" \
     test "$(json "$A" 'd["versions_received"]')" -ge 2

@@ -223,6 +223,43 @@ TEST(TransitionPublisher, sendsAgainWhatALostLearnerDidNotAcknowledge) {
   EXPECT_EQ(p.sent_steps(), 10u);
 }
 
+// What the fleet test compares with the learner's count: a batch is counted as sent at its first
+// write. One sent again after the link went down, and then dropped from the full buffer (or still
+// held when the actor stops), may have reached the learner the first time: it stays counted.
+TEST(TransitionPublisher, aBatchCountsAsSentOnceEvenIfItsResendIsDropped) {
+  FakeLearner l;
+  l.matched = true;
+  uint64_t unmatched = 0;
+  auto sink = l.sink();
+  sink.acknowledged = [] { return false; };  // the learner got them, the acknowledgments were lost
+  sink.unmatched = [&] { return unmatched; };
+  auto config = small_batches(2);
+  config.actor_instance = 7;  // a process's batches: the learner tells a resend from a restart
+  actor::TransitionPublisher p(config, sink);
+  for (uint32_t t = 0; t < 4; ++t) p.add(step_with_frame(10, t));  // batches 0, 1 written
+  ASSERT_EQ(l.received.size(), 2u);
+  EXPECT_EQ(p.sent_steps(), 4u);
+  l.matched = false;
+  ++unmatched;
+  // 0, 1 back in the queue; with 2 they overflow it (the newest, 2, is dropped), 3 pushes 0 out
+  for (uint32_t t = 4; t < 8; ++t) p.add(step_with_frame(10, t));
+  EXPECT_EQ(p.resent_batches(), 2u);
+  EXPECT_EQ(p.held(), 2u);
+  EXPECT_EQ(p.dropped(), 2u);
+  EXPECT_EQ(p.sent_steps(), 4u);  // 0 and 1 went out once
+  l.matched = true;
+  p.flush();
+  ASSERT_EQ(l.received.size(), 4u);  // 0, 1, then 1 again and 3
+  EXPECT_EQ(l.received[2].sequence_number(), 1u);
+  EXPECT_EQ(l.received[3].sequence_number(), 3u);
+  EXPECT_EQ(p.sent_batches(), 3u);
+  EXPECT_EQ(p.sent_steps(), 6u);  // what the learner keeps: 0, 1 and 3 (the second 1 is a duplicate)
+
+  learner_app::Ingest ingest(learner_app::FrameSpec{1, 2, 5, 4.0, 5});
+  for (const auto& b : l.received) ingest.accept(b);
+  EXPECT_EQ(ingest.stats()["actors"]["3"]["steps"], p.sent_steps());
+}
+
 // The learner's side of the same: a resent batch it had already received is dropped as a
 // duplicate, a late one fills its gap, and a new actor process (instance) counts from its first.
 TEST(Ingest, dropsResentDuplicatesAndFillsLateGaps) {

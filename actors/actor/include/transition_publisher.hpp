@@ -61,6 +61,9 @@ class TransitionPublisher {
   /// -1: none yet). Without it every batch's lag is -1.
   void track_learner_version(std::function<int64_t()> known_version) { known_version_ = std::move(known_version); }
 
+  /// The batches (steps) written at least once, each counted at its first write: a batch sent
+  /// again after a learner was lost is not counted twice, nor uncounted when it is then dropped or
+  /// still held at the end (the learner may well have received it the first time).
   uint64_t sent_batches() const { return sent_batches_; }
   uint64_t sent_steps() const { return sent_steps_; }
   uint64_t dropped() const { return dropped_; }
@@ -87,6 +90,7 @@ class TransitionPublisher {
   foresight::msg::TransitionBatch batch_;
   size_t batch_frame_bytes_ = 0;
   uint64_t next_sequence_ = 0;
+  uint64_t first_unwritten_ = 0;  ///< the lowest sequence number never written (batches go out in order)
   std::deque<foresight::msg::TransitionBatch> held_;
   std::deque<foresight::msg::TransitionBatch> unacked_;  ///< written, not yet acknowledged by every reader
   uint64_t unmatched_seen_ = 0;

@@ -95,11 +95,7 @@ void TransitionPublisher::requeue_unacknowledged() {
 void TransitionPublisher::send_unacknowledged_again(const char* why) {
   if (unacked_.empty()) return;
   log::warn("actor ", config_.actor, ": ", why, " with ", unacked_.size(), " batch(es) unacknowledged; sending them again");
-  resent_batches_ += unacked_.size();
-  for (const auto& b : unacked_) {  // counted again when they are sent again
-    sent_steps_ -= b.steps().size();
-    --sent_batches_;
-  }
+  resent_batches_ += unacked_.size();  // counted as sent at their first write, not again
   for (auto it = unacked_.rbegin(); it != unacked_.rend(); ++it) held_.push_front(std::move(*it));
   unacked_.clear();
   candidate_count_ = 0;
@@ -154,8 +150,11 @@ void TransitionPublisher::flush() {
     if (!sink_.write(held_.front())) return;  // history full past max_blocking_time: retry later
     const int64_t known = known_version_ ? known_version_() : -1;
     policy_lag_ = known < 0 ? -1 : std::max<int64_t>(0, known - newest_policy_version(held_.front()));
-    sent_steps_ += held_.front().steps().size();
-    ++sent_batches_;
+    if (held_.front().sequence_number() >= first_unwritten_) {  // a first write, not a resend
+      sent_steps_ += held_.front().steps().size();
+      ++sent_batches_;
+      first_unwritten_ = held_.front().sequence_number() + 1;
+    }
     if (sink_.acknowledged) {
       unacked_.push_back(std::move(held_.front()));
       if (unacked_.size() > config_.buffer_batches) {  // long unconfirmed: let it go
