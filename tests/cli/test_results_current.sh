@@ -22,4 +22,15 @@ if ! diff -u "$SRC/docs/results.md" "$work/docs/results.md" > "$work/diff"; then
   head -40 "$work/diff"
   exit 1
 fi
+# Where every seed's own prioritizer decided alike (the same outcomes in every episode), always-IDLE
+# under it is one measurement: its row must be the block's hpn-gp reference, not a narrower
+# interval from the same episodes counted once per seed.
+bad=$(awk -F'|' '/^### /{hpn=""} /^\| always-IDLE \+ prioritizer \(hpn-gp/{hpn=$6}
+  /trained prioritizer .*counted once/{n++; if ($6 != hpn) print $0}
+  END{if (n == 0) print "none"}' "$SRC/docs/results.md")
+case $bad in
+  none) echo "SKIP: no block with alike own prioritizers in docs/results.md" ;;
+  "") echo "PASS: an own-prioritizer reference whose seeds decided alike equals the block's hpn-gp reference" ;;
+  *) echo "FAIL: own-prioritizer rows counted once differ from their block's hpn-gp reference:"; echo "$bad"; exit 1 ;;
+esac
 echo "PASS: docs/results.md is what '$cmd' writes from docs/results/ ($(ls "$SRC/docs/results/cells" | wc -l) cells)"

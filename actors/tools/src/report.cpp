@@ -259,6 +259,11 @@ void read_episodes(Cell* cp, const std::string& epath, long expected) {
   summarise(&c);
 }
 
+/// Whether two evaluations had the same episodes with the same outcomes (crashes, every DT).
+bool same_outcomes(const Cell& a, const Cell& b) {
+  return a.n == b.n && a.crashed == b.crashed && a.av_crash == b.av_crash && a.hv_only == b.hv_only && a.dts == b.dts;
+}
+
 /// The seeds of one approach x scenario x behaviour as one cell: their episodes together.
 Cell pool(const std::vector<const Cell*>& seeds) {
   Cell p = *seeds.front();
@@ -306,8 +311,15 @@ Experiment read_experiment(const std::string& dir) {
     std::vector<const Cell*> own;
     for (const Cell* c : x.seeds_of(p.approach, p.scenario, p.behaviour))
       if (const Cell* o = x.reference(p.scenario, p.behaviour, "idle_own_" + c->id)) own.push_back(o);
-    if (!own.empty() && own.size() == static_cast<size_t>(p.seeds))
-      x.own_prioritizer[p.approach + "/" + p.scenario + "__" + p.behaviour] = pool(own);
+    if (own.empty() || own.size() != static_cast<size_t>(p.seeds)) continue;
+    // The same episodes with the same outcomes (the seeds' prioritizers decided alike: hpn-gp reads
+    // no HPN weights since c0dcc9c) are one measurement: pooled once, not as independent episodes.
+    std::vector<const Cell*> distinct;
+    for (const Cell* o : own) {
+      const bool repeat = std::any_of(distinct.begin(), distinct.end(), [o](const Cell* d) { return same_outcomes(*d, *o); });
+      if (!repeat) distinct.push_back(o);
+    }
+    x.own_prioritizer[p.approach + "/" + p.scenario + "__" + p.behaviour] = pool(distinct);
   }
   return x;
 }

@@ -114,7 +114,10 @@ void comparison_block(Report& r, const std::string& s, const std::string& b) {
     const auto own = r.x.own_prioritizer.find(a + "/" + s + "__" + b);
     if (own != r.x.own_prioritizer.end())
       md << reference_row(&own->second, "always-IDLE + " + name_of(a) + "'s trained prioritizer (" + own->second.look_ahead +
-                                            ", each seed's HPN; its prioritizer alone)");
+                                            (own->second.seeds == 1 && r.x.seeds_of(a, s, b).size() > 1
+                                                 ? ", each seed's HPN, every one alike: counted once"
+                                                 : ", each seed's HPN") +
+                                            "; its prioritizer alone)");
   }
   for (const auto& a : r.approaches) {
     std::string look;
