@@ -152,6 +152,15 @@ class ChainLookAhead : public LookAhead {
   uint64_t rows_gp_ = 0, rows_cv_ = 0;
 };
 
+/// Whether `method` names a union "A+B" of two different look-aheads (one '+'), and its parts.
+bool union_parts(const std::string& method, std::string* a, std::string* b) {
+  const size_t plus = method.find('+');
+  if (plus == std::string::npos || method.find('+', plus + 1) != std::string::npos) return false;
+  *a = method.substr(0, plus);
+  *b = method.substr(plus + 1);
+  return *a != *b;
+}
+
 }  // namespace
 
 namespace {
@@ -190,12 +199,8 @@ const std::vector<std::string>& look_ahead_names() {
 }
 
 bool look_ahead_reads_chain(const std::string& method) {
-  for (size_t start = 0;;) {
-    const size_t plus = method.find('+', start);
-    if (method.compare(start, plus == std::string::npos ? std::string::npos : plus - start, "hpn-gp") == 0) return true;
-    if (plus == std::string::npos) return false;
-    start = plus + 1;
-  }
+  std::string a, b;
+  return method == "hpn-gp" || (union_parts(method, &a, &b) && (a == "hpn-gp" || b == "hpn-gp"));
 }
 
 PredictorOptions default_look_ahead_options() {
@@ -223,11 +228,8 @@ std::unique_ptr<LookAhead> make_look_ahead(const std::string& method, const Pred
   if (method == "gp-indirect") {
     return std::make_unique<KinematicLookAhead>(method, make_kinematic_predictor("gp-indirect", options), true);
   }
-  if (const size_t plus = method.find('+'); plus != std::string::npos) {  // "A+B", e.g. "hpn-gp+gp-indirect"
-    const std::string a = method.substr(0, plus), b = method.substr(plus + 1);
-    if (a.find('+') == std::string::npos && b.find('+') == std::string::npos && a != b)
-      return std::make_unique<UnionLookAhead>(method, make_look_ahead(a, options, chain), make_look_ahead(b, options, chain));
-  }
+  if (std::string a, b; union_parts(method, &a, &b))  // "A+B", e.g. "hpn-gp+gp-indirect"
+    return std::make_unique<UnionLookAhead>(method, make_look_ahead(a, options, chain), make_look_ahead(b, options, chain));
   if (method == "hpn-gp") {
     if (chain != nullptr) return make_chain_look_ahead(chain);
     throw std::invalid_argument("look-ahead 'hpn-gp' reads the HPN chain's output: it needs the chain (the config's prediction section enabled)");

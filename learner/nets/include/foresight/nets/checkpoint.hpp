@@ -106,12 +106,12 @@ std::string write_checkpoint_files(const std::string& dir, const CheckpointFiles
 /// false when none is usable (or the named one is missing or unusable). Throws
 /// CheckpointShapeMismatch when a checkpoint is for another network. `metadata` may be null.
 /// With `hpn_weights`, a checkpoint must also hold the HPN (VFN+P), whose weights blob goes there.
-/// The run metrics of a checkpoint record (`metadata` as load_checkpoint_weights gives it): its
-/// "metrics" object, or the record itself where it has none (older records kept them at the top).
-const nlohmann::json& checkpoint_metrics(const nlohmann::json& metadata);
-
 bool load_checkpoint_weights(const std::string& dir, int64_t updates, const NetworkShape& shape,
                              std::vector<uint8_t>* online_weights, nlohmann::json* metadata,
                              std::vector<uint8_t>* hpn_weights = nullptr);
+
+/// The run metrics of a checkpoint record (`metadata` as load_checkpoint_weights gives it): its
+/// "metrics" object, or the record itself where it has none (older records kept them at the top).
+const nlohmann::json& checkpoint_metrics(const nlohmann::json& metadata);
 
 }  // namespace foresight::nets
