@@ -71,6 +71,10 @@ endif()
 add_test(NAME architecture_layers COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py ${CMAKE_SOURCE_DIR})
 # ... and the check catches a deliberate back-edge (a copy of the tree with a link and an include that go up)
 add_test(NAME architecture_layers_back_edge COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py --back-edge ${CMAKE_SOURCE_DIR})
+# No function over 80 lines and no program's main over 60 outside the tests (issue 24), and the
+# scanner catches a long function and a long main in a synthetic tree
+add_test(NAME architecture_function_lengths COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_functions.py ${CMAKE_SOURCE_DIR})
+add_test(NAME architecture_function_lengths_self_test COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_functions.py --self-test)
 
 # Hostile peers without DDS-Security (issue 23): a fitting impostor heard first, a reader that never
 # takes its samples (its own domain: runs beside the unit tests)
