@@ -2,8 +2,8 @@
 """Function lengths outside the tests (issue 24): no function over 80 lines, no program's main over 60.
 
 Usage: check_functions.py SOURCE_DIR        checks the C++ sources git tracks (every file when not
-                                            a git checkout) outside tests/, the modules' tests/
-                                            folders, fuzz targets and benchmarks
+                                            a git checkout) outside tests/ and the modules' tests/
+                                            folders (where the fuzz targets and benchmarks are too)
        check_functions.py --self-test       checks that a synthetic tree's long function and long
                                             main are caught and its braces in strings, comments
                                             and raw strings are not counted
@@ -101,9 +101,9 @@ def source_files(root):
         listed = [os.path.relpath(os.path.join(d, f), root) for d, _, fs in os.walk(root) for f in fs]
     for rel in sorted(listed):
         parts = rel.split(os.sep)
-        if not rel.endswith(SOURCE_SUFFIXES) or "tests" in parts or "fuzz" in parts or "bench" in parts:
+        if not rel.endswith(SOURCE_SUFFIXES) or "tests" in parts:
             continue
-        if any(p.startswith("build") or p.startswith(".") for p in parts[:-1]):
+        if any(p.startswith("build") or p.startswith(".") for p in parts[:-1]):  # outside git: build trees
             continue
         yield rel
 
